@@ -1,0 +1,241 @@
+"""How to run a deck: the LAMMPS Python module (default), the wheel's `lmp`, or the LIGGGHTS binary.
+
+Every run happens in a child process (``python -m orchestrator.lammps_worker``
+or the engine binary), so an engine crash or ``ERROR:`` can never take the
+orchestrator down; ``np > 1`` runs the child under ``mpiexec``. The LAMMPS
+wheel links ``libmpi.so.12`` from the ``mpich`` wheel: this module finds it
+and makes it loadable (preload in the worker, LD_LIBRARY_PATH for children),
+so no user ever sets LD_LIBRARY_PATH.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import metadata
+from pathlib import Path
+from typing import Callable, Optional
+
+from .errors import EngineError
+
+ERROR_RE = re.compile(r"^(ERROR(?: on proc \d+)?:.*)$", re.M)
+LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
+                         "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
+                         "to the path of a liggghts binary")
+
+
+@lru_cache(maxsize=1)
+def mpich_lib_dir() -> Optional[Path]:
+    """Folder holding libmpi.so.12 of the `mpich` wheel (None when the wheel is absent)."""
+    try:
+        files = metadata.files("mpich") or []
+    except metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == "libmpi.so.12":
+            return Path(str(f.locate())).resolve().parent
+    return None
+
+
+@lru_cache(maxsize=1)
+def mpiexec_path() -> Optional[str]:
+    """The mpich wheel's mpiexec (same MPI as the LAMMPS wheel)."""
+    try:
+        for f in metadata.files("mpich") or []:
+            if f.name == "mpiexec" and "bin" in f.parts:
+                return str(Path(str(f.locate())).resolve())
+    except metadata.PackageNotFoundError:
+        pass
+    cand = Path(sys.executable).parent / "mpiexec"
+    return str(cand) if cand.exists() else None
+
+
+def child_env(threads: int = 1) -> dict:
+    env = dict(os.environ)
+    lib = mpich_lib_dir()
+    if lib is not None:
+        env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+    env["OMP_NUM_THREADS"] = str(threads)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+@dataclass
+class EngineResult:
+    ok: bool
+    returncode: int
+    wall_s: float
+    log_path: Path
+    error_line: Optional[str] = None
+    version: str = ""
+    stderr_tail: str = ""
+    command: list[str] = field(default_factory=list)
+
+
+def first_error_line(text: str) -> Optional[str]:
+    m = ERROR_RE.search(text)
+    return m.group(1).strip() if m else None
+
+
+def _version_from_log(log: Path) -> str:
+    try:
+        with open(log, errors="replace") as fh:
+            first = fh.readline().strip()
+    except OSError:
+        return ""
+    return first if first.startswith(("LAMMPS", "LIGGGHTS")) else ""
+
+
+class _Engine:
+    backend = ""
+
+    def command(self, deck: str, log: str, np: int, threads: int) -> list[str]:
+        raise NotImplementedError
+
+    def run(self, deck: Path | str, cwd: Path | str, log_name: str, *, np: int = 1, threads: int = 1,
+            on_log: Callable[[str], None] | None = None, timeout_s: float | None = None,
+            poll_s: float = 0.5) -> EngineResult:
+        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure."""
+        if np < 1 or threads < 1:
+            raise EngineError(f"np = {np}, threads = {threads}: valid: integers >= 1")
+        cwd = Path(cwd)
+        log = cwd / log_name
+        if log.exists():
+            log.unlink()
+        cmd = self.command(Path(deck).name, log_name, np, threads)
+        t0 = time.perf_counter()
+        with open(cwd / f"{log_name}.stderr", "w") as err:
+            proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
+                                    stderr=err, start_new_session=True)
+            pos = 0
+            try:
+                while True:
+                    try:
+                        proc.wait(timeout=poll_s)
+                        done = True
+                    except subprocess.TimeoutExpired:
+                        done = False
+                    if on_log is not None and log.exists():
+                        with open(log, errors="replace") as fh:
+                            fh.seek(pos)
+                            chunk = fh.read()
+                            pos = fh.tell()
+                        if chunk:
+                            on_log(chunk)
+                    if done:
+                        break
+                    if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
+                        _kill(proc)
+                        break
+            except BaseException:
+                _kill(proc)
+                raise
+        wall = time.perf_counter() - t0
+        stderr_text = (cwd / f"{log_name}.stderr").read_text(errors="replace")
+        log_text = log.read_text(errors="replace") if log.exists() else ""
+        err_line = first_error_line(log_text) or first_error_line(stderr_text)
+        rc = proc.returncode if proc.returncode is not None else -9
+        if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:
+            err_line = f"timeout: killed after {timeout_s:g} s wall time"
+        ok = rc == 0 and err_line is None
+        if not ok and err_line is None:
+            tail = stderr_text.strip().splitlines()[-3:]
+            err_line = (f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else ""))
+        return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log),
+                            stderr_text[-2000:], cmd)
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
+
+
+class LammpsModule(_Engine):
+    """LAMMPS through its Python module (the PyPI wheel), in a child process."""
+    backend = "lammps"
+
+    def command(self, deck, log, np, threads):
+        worker = [sys.executable, "-m", "orchestrator.lammps_worker", deck, log, str(threads)]
+        if np == 1:
+            return worker
+        mpiexec = mpiexec_path()
+        if mpiexec is None:
+            raise EngineError("np > 1 needs mpiexec from the `mpich` wheel (pip install 'lammps[mpi]')")
+        return [mpiexec, "-n", str(np)] + worker
+
+    @staticmethod
+    def version() -> str:
+        try:
+            return f"LAMMPS python module {metadata.version('lammps')}"
+        except metadata.PackageNotFoundError as exc:
+            raise EngineError("the LAMMPS Python module is not installed: pip install "
+                              "'lammps[mpi]==2025.7.22.4.0'") from exc
+
+
+class LammpsBinary(_Engine):
+    """The wheel's `lmp` executable (the same build), for bare-engine comparisons."""
+    backend = "lammps"
+
+    def command(self, deck, log, np, threads):
+        lmp = shutil.which("lmp") or str(Path(sys.executable).parent / "lmp")
+        base = [lmp, "-in", deck, "-log", log, "-screen", "none"]
+        if np == 1:
+            return base
+        return [mpiexec_path() or "mpiexec", "-n", str(np)] + base
+
+
+@lru_cache(maxsize=4)
+def liggghts_path() -> Optional[str]:
+    env = os.environ.get("SINKDEM_LIGGGHTS")
+    if env:
+        return env if Path(env).is_file() else None
+    return shutil.which("liggghts")
+
+
+class Liggghts(_Engine):
+    """The LIGGGHTS binary (Debian's liggghts 3.8.0); MPI ranks through Open MPI's mpirun."""
+    backend = "liggghts"
+
+    def __init__(self):
+        if liggghts_path() is None:
+            raise EngineError(LIGGGHTS_INSTALL_HINT)
+
+    def command(self, deck, log, np, threads):
+        base = [liggghts_path(), "-in", deck, "-log", log, "-screen", "none"]
+        if np == 1:
+            return base
+        mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+        if mpirun is None:
+            raise EngineError("np > 1 with LIGGGHTS needs Open MPI's mpirun (apt-get install -y openmpi-bin)")
+        extra = ["--allow-run-as-root", "--oversubscribe"] if os.geteuid() == 0 else []
+        return [mpirun, *extra, "-np", str(np)] + base
+
+    @staticmethod
+    def version() -> str:
+        path = liggghts_path()
+        if path is None:
+            raise EngineError(LIGGGHTS_INSTALL_HINT)
+        out = subprocess.run([path, "-h"], capture_output=True, text=True, timeout=30).stdout
+        first = out.strip().splitlines()[0] if out.strip() else "LIGGGHTS (unknown version)"
+        return first
+
+
+def get_engine(backend: str, mode: str = "module") -> _Engine:
+    if backend == "lammps":
+        return LammpsModule() if mode == "module" else LammpsBinary()
+    if backend == "liggghts":
+        return Liggghts()
+    raise EngineError(f"backend {backend!r}: valid: lammps, liggghts")
+
+
+def engine_version(backend: str) -> str:
+    return LammpsModule.version() if backend == "lammps" else Liggghts.version()

@@ -1,0 +1,52 @@
+"""Typed errors of sinkdem; the CLI maps them to exit codes.
+
+Exit codes (DESIGN.md): 0 ok, 1 the simulation or fit failed, 2 invalid input.
+"""
+from __future__ import annotations
+
+
+class SinkdemError(Exception):
+    """Base of every error sinkdem raises on purpose."""
+
+    exit_code = 1
+
+
+class SpecError(SinkdemError, ValueError):
+    """Invalid user input: names the key path, the offending value and the valid range."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, path: str = "", value: object = None, valid: str = ""):
+        self.path = path
+        self.value = value
+        self.valid = valid
+        super().__init__(message)
+
+
+class RenderError(SinkdemError):
+    """A template failed to render (missing variable, refused combination)."""
+
+    exit_code = 2
+
+
+class EngineError(SinkdemError, RuntimeError):
+    """The engine failed; carries the engine's ERROR line when there is one."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, *, error_line: str | None = None, log_path: str | None = None):
+        self.error_line = error_line
+        self.log_path = log_path
+        super().__init__(message)
+
+
+class ParseError(SinkdemError, ValueError):
+    """An engine output file could not be read; names the file and the line."""
+
+    exit_code = 1
+
+
+class FitError(SinkdemError, ValueError):
+    """A fit could not be made (too few points, no penetration phase, no finite root)."""
+
+    exit_code = 1

@@ -1,0 +1,74 @@
+"""Cost estimate of a scene before anything runs: particles, steps, particle-steps, wall time.
+
+wall = steps * (per_step_s + per_particle_step_s * particles), with the two constants of
+each backend measured on this machine (``data/throughput.json``, refitted by
+bench/bench_estimate.py). Steps: bed settling = settle_factor x the column's free-fall
+steps; sink = re-equilibration + expected sink time + 1.5 rest windows.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from importlib import resources
+
+from . import spec as S
+from .variables import deck_context
+
+
+@lru_cache(maxsize=1)
+def throughput_table() -> dict:
+    return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
+
+
+@dataclass
+class Estimate:
+    particles: int
+    timestep_s: float
+    bed_steps: int
+    sink_steps: int
+    steps: int
+    particle_steps: float
+    bed_wall_s: float
+    sink_wall_s: float
+    predicted_wall_s: float
+    expected_t_sink_s: float
+    Pi: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
+    tab = throughput_table()[backend]
+    bed = deck_context(scene, "bed", backend=backend)
+    sink = deck_context(scene, "sink", backend=backend)
+    n = bed["bead_count"] + 1
+    dt = S.timestep_s(scene)
+    bed_steps = int(tab["settle_factor"] * bed["settle_min_steps"])
+    t_sink = S.expected_sink_time_s(scene)
+    sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
+    sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
+    per_step = tab["per_step_s"] + tab["per_particle_step_s"] * n
+    return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
+                    steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
+                    bed_wall_s=bed_steps * per_step, sink_wall_s=sink_steps * per_step,
+                    predicted_wall_s=(bed_steps + sink_steps) * per_step, expected_t_sink_s=t_sink,
+                    Pi=S.stiffness_number_Pi(scene))
+
+
+def cmd_estimate(args) -> int:
+    from .cli import _print_json, _scene, _fmt_time
+    scene = _scene(args, g_eff=args.g_eff)
+    e = estimate_scene(scene, args.backend)
+    if args.json:
+        _print_json(e.to_dict())
+        return 0
+    print(f"scene            {scene.name} ({args.backend}, g_eff = {scene.g_eff_m_s2:g} m/s2, Pi = {e.Pi:.3g})")
+    print(f"particles        {e.particles}")
+    print(f"timestep         {e.timestep_s:.4g} s")
+    print(f"steps            bed {e.bed_steps}, sink {e.sink_steps} (expected t_sink {e.expected_t_sink_s:.3g} s)")
+    print(f"particle-steps   {e.particle_steps:.4g}")
+    print(f"predicted wall   {_fmt_time(e.predicted_wall_s)} (bed {_fmt_time(e.bed_wall_s)} once per bed, "
+          f"sink {_fmt_time(e.sink_wall_s)}) on one core")
+    return 0

@@ -1,0 +1,512 @@
+"""LAMMPS (2007 to 2025) and LIGGGHTS 3.x log files -> one pandas table per run section.
+
+Pure I/O, no physics. One line-driven state machine (`_Scanner`) serves both the whole-file reader
+(`parse_log`) and the incremental reader (`ThermoFollower`) that follows a log as it is written.
+
+A run section starts at a thermo header (after the "Memory usage per processor" /
+"Per MPI rank memory allocation" line) and ends at its "Loop time of" line. Recognised thermo
+layouts: column rows (`thermo_style custom`, `one`, old `granular`), `multi` (a
+"---- Step N ----- CPU = t (sec) ----" line followed by "Name = value" triples) and YAML
+(`thermo_style yaml` / `thermo_modify line yaml`). Lines between thermo rows that are not rows
+(WARNING, LIGGGHTS "INFO: Particle insertion ..." and " - a total of ..." lines, anything else)
+are skipped; WARNING and ERROR lines are collected with their 1-based line numbers.
+
+A log cut mid-line (a killed job, a log still being written) loses its last, partial line: that row
+is dropped, and the open run section is "truncated" (no loop time). A run section open when an
+ERROR line is printed is "failed".
+"""
+from __future__ import annotations
+
+import io
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Callable
+
+import pandas as pd
+
+_BANNER = re.compile(r"^(LAMMPS|LIGGGHTS)\s+\((.*)\)\s*$")
+_MEMORY = re.compile(r"^\s*(Memory usage per processor|Per MPI rank memory allocation)")
+_LOOP = re.compile(r"^Loop time of\s+(\S+)\s+on\s+(\d+)\s+procs(?:\s+\((\d+)\s+MPI\s+x\s+(\d+)\s+OpenMP\))?"
+                   r"\s+for\s+(\d+)\s+steps\s+with\s+(\S+)\s+atoms")
+_CPU = re.compile(r"^([\d.]+)% CPU use with (\d+) MPI tasks x (\d+|no) OpenMP threads")
+_PERF = re.compile(r"^Performance:\s*(.*)$")
+_OLD_TIMING = re.compile(r"^(\w+)\s+time \(%\)\s*=\s*(\S+)\s+\((\S+)\)")
+_TABLE_HEAD = re.compile(r"^Section\s*\|")
+_MULTI_HEAD = re.compile(r"^-+\s*Step\s+(\d+)\s+-+\s*CPU\s*=\s*(\S+)\s*\(sec\)\s*-*\s*$")
+_KV = re.compile(r"(\S+)\s+=\s+(\S+)")
+_WALL = re.compile(r"^Total wall time:\s*(\d+):(\d+):(\d+)")
+_WARN = re.compile(r"^WARNING( on proc \d+)?:")
+_ERROR = re.compile(r"^ERROR( on proc \d+)?:")
+_CONTINUATION = ("For more information see", "Last input line:", "Last command:")
+_GRID = re.compile(r"^\s*(\d+) by (\d+) by (\d+) (?:MPI )?processor grid")
+_THREADS = re.compile(r"^\s*using (\d+) OpenMP thread\(s\) per MPI task")
+_COMMAND = re.compile(r"^\s*(run|minimize|rerun)\s+\S")
+_KEYWORD = re.compile(r"^[A-Za-z_][\w\[\]/.+-]*$")
+_NUM = r"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|(?i:nan|inf|infinity))"
+_ROW_RES: dict[int, re.Pattern] = {}
+# thermo keywords that count things; every other column is float64 even if all its values print as
+# integers (an all-zero E_mol, a KinEng of "-0" once every atom is lost)
+_INT_KEYWORDS = {"Step", "Elapsed", "Elaplong", "Atoms", "Nbuild", "Ndanger", "Bonds", "Angles",
+                 "Dihedrals", "Impropers"}
+_MONTHS = {m: i for i, m in enumerate("Jan Feb Mar Apr May Jun Jul Aug Sep Oct Nov Dec".split(), 1)}
+
+
+def _row_re(ncols: int) -> re.Pattern:
+    if ncols not in _ROW_RES:
+        _ROW_RES[ncols] = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM}){{{ncols - 1}}}\s*$")
+    return _ROW_RES[ncols]
+
+
+def _float(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+@dataclass
+class RunSection:
+    """One `run`/`minimize` section of a log: its thermo table and what the engine said after it.
+
+    `procs` is the number of MPI ranks and `threads` the OpenMP threads per rank (None when the log
+    does not say; LIGGGHTS and LAMMPS before ~2012 never do). `timing` maps section name to
+    {"min", "avg", "max", "%varavg", "%total"} (LAMMPS since ~2014) or {"time", "percent"} (older
+    LAMMPS, LIGGGHTS), times in seconds. `first_line`/`last_line` are 1-based line numbers.
+    """
+
+    index: int
+    style: str                      # "columns" | "multi" | "yaml"
+    columns: list[str]
+    table: pd.DataFrame
+    first_line: int
+    last_line: int
+    status: str                     # "complete" | "truncated" | "failed"
+    command: str | None = None      # the echoed run/minimize command, when the log echoes input
+    loop_time_s: float | None = None
+    steps: int | None = None
+    atoms: int | None = None
+    procs: int | None = None
+    threads: int | None = None
+    cpu_use_pct: float | None = None
+    performance: dict[str, float] = field(default_factory=dict)
+    timing: dict[str, dict[str, float | None]] = field(default_factory=dict)
+    timing_threads: dict[str, dict[str, float | None]] = field(default_factory=dict)
+    warnings: list[tuple[int, str]] = field(default_factory=list)
+    errors: list[tuple[int, str]] = field(default_factory=list)
+    notes: list[tuple[int, str]] = field(default_factory=list)   # other lines among the rows
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete"
+
+    @property
+    def particle_steps_per_s(self) -> float | None:
+        """atoms * steps / loop_time [1/s]; None unless the run finished with a positive loop time.
+        `atoms` is the count at the end of the run (it can change during insertion or loss)."""
+        if self.loop_time_s and self.atoms is not None and self.steps is not None:
+            return self.atoms * self.steps / self.loop_time_s
+        return None
+
+    def to_dict(self, table: bool = True) -> dict:
+        d = {"run": self.index + 1}
+        d.update((k, getattr(self, k)) for k in (
+            "style", "columns", "first_line", "last_line", "status", "command",
+            "loop_time_s", "steps", "atoms", "procs", "threads", "cpu_use_pct", "performance",
+            "timing", "timing_threads", "warnings", "errors", "notes"))
+        d["rows"] = len(self.table)
+        d["particle_steps_per_s"] = self.particle_steps_per_s
+        if table:
+            d["table"] = {"columns": list(self.table.columns), "data": [
+                [_json_num(v) for v in row] for row in self.table.itertuples(index=False)]}
+        return _jsonable(d)
+
+
+@dataclass
+class LogFile:
+    """A parsed log. `status`: "failed" if the engine printed an ERROR, else "truncated" if a run
+    section has no loop time (killed, or still running), else "complete"."""
+
+    path: str | None
+    engine: str | None              # "LAMMPS" | "LIGGGHTS" | None (no banner line)
+    version: str | None             # the banner's text in parentheses
+    release: str | None             # "2025-07-22" for LAMMPS, "3.8.0" for LIGGGHTS
+    runs: list[RunSection]
+    warnings: list[tuple[int, str]]
+    errors: list[tuple[int, str]]
+    wall_time_s: float | None       # "Total wall time" (not printed by LIGGGHTS or old LAMMPS)
+    lines: int
+    cut_line: int | None            # line number of a final line without newline (dropped)
+
+    @property
+    def status(self) -> str:
+        if self.errors:
+            return "failed"
+        return "truncated" if any(r.status != "complete" for r in self.runs) else "complete"
+
+    def to_dict(self, tables: bool = True) -> dict:
+        d = {k: getattr(self, k) for k in ("path", "engine", "version", "release", "warnings",
+                                           "errors", "wall_time_s", "lines", "cut_line")}
+        d["status"] = self.status
+        d["runs"] = [r.to_dict(table=tables) for r in self.runs]
+        return _jsonable(d)
+
+
+def _json_num(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v.item() if hasattr(v, "item") else v
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    return _json_num(obj)
+
+
+class _Run:
+    """A run section being read."""
+
+    def __init__(self, index: int, lineno: int, command: str | None):
+        self.index, self.first_line, self.last_line, self.command = index, lineno, lineno, command
+        self.style, self.columns, self.rows, self.records = "columns", [], [], []
+        self.record: dict | None = None
+        self.record_cut = False
+        self.status = "open"
+        self.info: dict = {"performance": {}, "timing": {}, "timing_threads": {}, "warnings": [],
+                           "errors": [], "notes": []}
+
+
+class _Scanner:
+    """Line-driven state machine. `feed(lineno, line, eol)` one line at a time (without its newline;
+    eol False for a final line cut off mid-way), then `finish()`."""
+
+    def __init__(self, on_row: Callable[[_Run, dict], None] | None = None):
+        self.on_row = on_row
+        self.engine = self.version = None
+        self.runs: list[_Run] = []
+        self.cur: _Run | None = None       # run whose thermo rows are being read
+        self.last: _Run | None = None      # most recent run, receiving its post-run summary
+        self.state = "out"                 # out | header | columns | multi | yaml
+        self.table_target: str | None = None
+        self.warnings, self.errors = [], []
+        self.msg: tuple[list, int] | None = None
+        self.grid = self.ctx_threads = None
+        self.command: str | None = None
+        self.wall = None
+        self.lines = 0
+        self.cut_line = None
+
+    # ---- line dispatch -------------------------------------------------------------------------
+    def feed(self, lineno: int, line: str, eol: bool = True) -> None:
+        self.lines = lineno
+        if not eol:
+            self.cut_line = lineno
+            if self.cur is not None and self.cur.record is not None:
+                self.cur.record_cut = True
+            return
+        s = line.rstrip("\r\n")
+        st = s.strip()
+        if self.msg is not None and st.startswith(_CONTINUATION):
+            target, i = self.msg
+            for lst in target:
+                lst[i] = (lst[i][0], lst[i][1] + " " + st)
+            return
+        self.msg = None
+        if _WARN.match(s) or _ERROR.match(s):
+            self._message(lineno, st, is_error=s.startswith("ERROR"))
+            return
+        if self.state == "columns" and self._row(lineno, s):
+            return
+        if self.state == "multi" and self._multi(lineno, s, st):
+            return
+        if self.state == "yaml" and self._yaml(lineno, s, st):
+            return
+        m = _LOOP.match(st)
+        if m:
+            self._loop(lineno, m)
+            return
+        if self.state == "header" and self._header(lineno, s, st):
+            return
+        if _MEMORY.match(s):
+            self._close("truncated")
+            self.state = "header"
+            return
+        if self.state in ("out", "header") and self._header(lineno, s, st, strict=True):
+            return
+        if self.cur is not None:
+            self.cur.info["notes"].append((lineno, st))
+            return
+        self._context(lineno, s, st)
+
+    def _message(self, lineno, st, is_error):
+        lists = [self.errors if is_error else self.warnings]
+        if self.cur is not None:
+            lists.append(self.cur.info["errors" if is_error else "warnings"])
+        for lst in lists:
+            lst.append((lineno, st))
+        self.msg = (lists, -1)
+        if is_error and self.cur is not None:
+            self.cur.status = "failed"
+
+    # ---- thermo blocks ---------------------------------------------------------------------------
+    def _start(self, lineno: int, style: str, columns: list[str]) -> _Run:
+        self._close("truncated")
+        run = _Run(len(self.runs), lineno, self.command)
+        self.command = None
+        run.style, run.columns = style, columns
+        run.ctx = (self.grid, self.ctx_threads)
+        self.runs.append(run)
+        self.cur = self.last = run
+        self.state = style
+        self.table_target = None
+        return run
+
+    def _header(self, lineno, s, st, strict=False) -> bool:
+        if not st:
+            return not strict
+        m = _MULTI_HEAD.match(st)
+        if m:
+            run = self._start(lineno, "multi", [])
+            self._new_record(run, m)
+            return True
+        if st.startswith("keywords:"):
+            self._start(lineno, "yaml", [t.strip().strip("'\"") for t in
+                                         st[len("keywords:"):].strip(" []").split(",") if t.strip()])
+            return True
+        if st == "---" and not strict:
+            return True
+        toks = st.split()
+        if all(_KEYWORD.match(t) for t in toks) and (not strict or toks[0] == "Step"):
+            self._start(lineno, "columns", toks)
+            return True
+        return False
+
+    def _row(self, lineno, s) -> bool:
+        run = self.cur
+        if not _row_re(len(run.columns)).match(s):
+            return False
+        run.rows.append(s)
+        run.last_line = lineno
+        if self.on_row:
+            self.on_row(run, dict(zip(run.columns, map(float, s.split()))))
+        return True
+
+    def _new_record(self, run, m):
+        self._flush_record(run)
+        run.record = {"Step": int(m.group(1)), "CPU": float(m.group(2))}
+
+    def _flush_record(self, run, closing=False):
+        rec, run.record = run.record, None
+        if rec is None:
+            return
+        if closing and (run.record_cut or (run.records and len(rec) < len(run.records[0]))):
+            return                          # the last record of a cut log is incomplete
+        run.records.append(rec)
+        if not run.columns:
+            run.columns = list(rec)
+        if self.on_row:
+            self.on_row(run, rec)
+
+    def _multi(self, lineno, s, st) -> bool:
+        run = self.cur
+        m = _MULTI_HEAD.match(st)
+        if m:
+            self._new_record(run, m)
+            run.last_line = lineno
+            return True
+        pairs = _KV.findall(st)
+        if pairs and run.record is not None and _KV.sub("", st).strip() == "":
+            for k, v in pairs:
+                run.record[k] = _float(v)
+            run.last_line = lineno
+            return True
+        return False
+
+    def _yaml(self, lineno, s, st) -> bool:
+        run = self.cur
+        if st.startswith("- [") and st.endswith("]"):
+            vals = [t.strip() for t in st[3:-1].split(",") if t.strip()]
+            if len(vals) == len(run.columns):
+                row = " ".join(vals)
+                if _row_re(len(vals)).match(row):
+                    run.rows.append(row)
+                    run.last_line = lineno
+                    if self.on_row:
+                        self.on_row(run, dict(zip(run.columns, map(float, vals))))
+                    return True
+        return st in ("data:", "...", "---")
+
+    def _loop(self, lineno, m):
+        run = self.cur if self.cur is not None else self.last
+        if run is None or run.status not in ("open", "failed"):
+            return
+        loop, nprocs, mpi, omp, steps, atoms = m.groups()
+        run.info.update(loop_time_s=float(loop), steps=int(steps), atoms=int(float(atoms)),
+                        loop_procs=int(nprocs))
+        if mpi:
+            run.info.update(procs=int(mpi), threads=int(omp))
+        run.last_line = lineno
+        self._close("complete")
+
+    def _close(self, status: str) -> None:
+        run, self.cur = self.cur, None
+        self.state = "out"
+        if run is None:
+            return
+        if run.style == "multi":
+            self._flush_record(run, closing=status != "complete")
+        if run.status == "open":
+            run.status = status
+
+    # ---- everything outside thermo blocks ------------------------------------------------------
+    def _context(self, lineno, s, st) -> None:
+        m = _BANNER.match(st)
+        if m and self.engine is None:
+            self.engine, self.version = m.groups()
+            return
+        if _COMMAND.match(s):
+            self.command = " ".join(st.split())
+            return
+        m = _GRID.match(s)
+        if m:
+            self.grid = int(m.group(1)) * int(m.group(2)) * int(m.group(3))
+            return
+        m = _THREADS.match(s)
+        if m:
+            self.ctx_threads = int(m.group(1))
+            return
+        m = _WALL.match(st)
+        if m:
+            h, mi, se = map(int, m.groups())
+            self.wall = 3600.0 * h + 60.0 * mi + se
+            return
+        run = self.last
+        if run is None:
+            return
+        m = _CPU.match(st)
+        if m:
+            run.info.update(cpu_use_pct=float(m.group(1)), procs=int(m.group(2)),
+                            threads=1 if m.group(3) == "no" else int(m.group(3)))
+            return
+        m = _PERF.match(st)
+        if m:
+            for part in m.group(1).split(","):
+                v = part.split()
+                if len(v) == 2 and _float(v[0]) is not None:
+                    run.info["performance"][v[1]] = float(v[0])
+            return
+        m = _OLD_TIMING.match(st)
+        if m:
+            run.info["timing"][m.group(1)] = {"time": _float(m.group(2)), "percent": _float(m.group(3))}
+            return
+        if st.startswith("MPI task timing breakdown"):
+            self.table_target = "timing"
+        elif st.startswith("Thread timing"):
+            self.table_target = "timing_threads"
+        elif _TABLE_HEAD.match(st):
+            self.table_target = self.table_target or "timing"
+        elif self.table_target and "|" in st:
+            cells = [c.strip() for c in st.split("|")]
+            if len(cells) == 6:
+                keys = ("min", "avg", "max", "%varavg", "%total")
+                run.info[self.table_target][cells[0]] = {k: _float(c) for k, c in zip(keys, cells[1:])}
+        elif not st:
+            self.table_target = None
+
+    # ---- result --------------------------------------------------------------------------------
+    def finish(self, path: str | None = None) -> LogFile:
+        if self.cur is not None:
+            self._close("failed" if self.cur.status == "failed" else "truncated")
+        runs = [self._section(r) for r in self.runs]
+        release = None
+        if self.engine == "LIGGGHTS" and self.version:
+            m = re.search(r"(\d+\.\d+(?:\.\d+)?)", self.version)
+            release = m.group(1) if m else None
+        elif self.version:
+            m = re.match(r"(\d{1,2})\s+([A-Z][a-z]{2})[a-z]*\s+(\d{4})", self.version)
+            if m and m.group(2) in _MONTHS:
+                release = f"{m.group(3)}-{_MONTHS[m.group(2)]:02d}-{int(m.group(1)):02d}"
+        return LogFile(path, self.engine, self.version, release, runs, self.warnings, self.errors,
+                       self.wall, self.lines, self.cut_line)
+
+    def _section(self, r: _Run) -> RunSection:
+        info = dict(r.info)
+        loop_procs = info.pop("loop_procs", None)
+        grid, ctx_threads = r.ctx
+        threads = info.get("threads") or ctx_threads
+        procs = info.get("procs") or grid
+        if procs is None and loop_procs is not None:
+            procs = loop_procs // threads if threads and loop_procs % threads == 0 else loop_procs
+        info.update(procs=procs, threads=threads)
+        return RunSection(index=r.index, style=r.style, columns=list(r.columns),
+                          table=_table(r), first_line=r.first_line, last_line=r.last_line,
+                          status=r.status, command=r.command, **info)
+
+
+def _table(r: _Run) -> pd.DataFrame:
+    cols = list(r.columns)
+    for i, c in enumerate(cols):                  # `thermo_style custom step step` is legal
+        if cols.index(c) != i:
+            cols[i] = f"{c}.{i}"
+    if r.style == "multi":
+        df = pd.DataFrame.from_records(r.records, columns=cols or None)
+    elif not r.rows:
+        df = pd.DataFrame({c: pd.Series(dtype="float64") for c in cols})
+    else:
+        df = pd.read_csv(io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None, names=cols,
+                         engine="c", dtype="float64")
+    for c in df.columns:
+        if c in _INT_KEYWORDS and len(df) and df[c].notna().all() and (df[c] % 1 == 0).all():
+            df[c] = df[c].astype("int64")
+    return df
+
+
+def parse_log_lines(lines, path: str | None = None) -> LogFile:
+    """Parse an iterable of lines (each with its newline, as a file yields them)."""
+    sc = _Scanner()
+    n = 0
+    for n, line in enumerate(lines, 1):
+        sc.feed(n, line, line.endswith("\n"))
+    return sc.finish(path)
+
+
+class ThermoFollower:
+    """Follow a log as the engine writes it: `feed(text)` returns the thermo rows (dict column ->
+    float) completed by that text. A partial last line is kept until its newline arrives; a
+    `multi` record is returned when the next one (or the run's end) begins."""
+
+    def __init__(self):
+        self._rows: list[dict] = []
+        self._sc = _Scanner(on_row=lambda run, row: self._rows.append(row))
+        self._buf = ""
+        self._n = 0
+
+    def feed(self, text: str) -> list[dict[str, float]]:
+        lines = (self._buf + text).split("\n")
+        self._buf = lines.pop()
+        for line in lines:
+            self._n += 1
+            self._sc.feed(self._n, line, True)
+        rows, self._rows = self._rows, []
+        return rows
+
+    @property
+    def run_index(self) -> int | None:
+        """0-based index of the run section being (or last) read; None before the first."""
+        return self._sc.last.index if self._sc.last is not None else None
+
+    @property
+    def command(self) -> str | None:
+        """The echoed run command of that section (e.g. "run 400000"), for a progress bar."""
+        return self._sc.last.command if self._sc.last is not None else None
+
+    @property
+    def in_run(self) -> bool:
+        return self._sc.cur is not None
+
+    @property
+    def errors(self) -> list[tuple[int, str]]:
+        return list(self._sc.errors)
