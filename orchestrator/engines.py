@@ -210,7 +210,9 @@ class Liggghts(_Engine):
             raise EngineError(LIGGGHTS_INSTALL_HINT)
 
     def command(self, deck, log, np, threads):
-        base = [liggghts_path(), "-in", deck, "-log", log, "-screen", "none"]
+        # `-screen none` segfaults in 3.8.0: fix insert/pack's Region::reset_random prints to the
+        # (NULL) screen; send the screen to the null device instead
+        base = [liggghts_path(), "-in", deck, "-log", log, "-screen", os.devnull]
         if np == 1:
             return base
         mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")

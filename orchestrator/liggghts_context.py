@@ -11,23 +11,34 @@ decks ask for; these variables carry the differences (docs/liggghts.md has the m
   dimensionless contact and the collision check measures it), so `liggghts_restitution` is the
   asked e. E < 5e6 Pa needs `soft_particles yes`, E > 1e9 Pa `hard_particles yes`.
 - insertion: `fix insert/pack` places beads at random without overlap, which cannot reach the
-  LAMMPS lattice's 0.35 packing; the LIGGGHTS column is taller (`liggghts_insert_height_m`).
+  LAMMPS lattice's 0.35 packing; the LIGGGHTS column is taller (`liggghts_insert_height_m`), and
+  `settle_min_steps` is the free-fall time of that column.
 - time-step check: `fix check/timestep/gran` reports dt as fractions of the Rayleigh and Hertz
   times; the decks print them on `SINKDEM_TIMESTEP` lines.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 
+from .capabilities import LIGGGHTS_MAX_E_PA, LIGGGHTS_MIN_E_PA
+
 LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
-LIGGGHTS_MIN_E_PA = 5e6
-LIGGGHTS_MAX_E_PA = 1e9
+
+
+@dataclass(frozen=True)
+class Var:
+    """Same fields as variables.Var (that module imports this one, so it cannot be imported here
+    without a cycle when this module is loaded first)."""
+    name: str
+    unit: str
+    meaning: str
+    source: str
+    decks: str = "all"
 
 
 def _vars():
-    from .variables import Var  # lazy: variables imports this module at its end
-
     rows = [
         ("liggghts_restitution", "-", "coefficientRestitution handed to LIGGGHTS (equals the asked e: "
          "its hertz damping gives exactly e, see docs/liggghts.md)", "material.restitution", "all"),
@@ -129,6 +140,10 @@ def liggghts_context(scene, kind: str, ctx: dict) -> dict:
         top = max(ctx["box_top_m"], height + 8 * r)
         out["liggghts_box_top_m"] = top
         if kind == "bed":
+            # no rest test before the free fall of the (taller) LIGGGHTS column is over
+            t_fall = math.sqrt(2.0 * height / ctx["settle_gravity_m_s2"])
+            out["settle_min_steps"] = min(ctx["settle_max_steps"], max(ctx["settle_min_steps"],
+                                                                       int(round(t_fall / dt))))
             out.update({
                 "liggghts_insert_bottom_m": bottom,
                 "liggghts_insert_height_m": height,

@@ -1,23 +1,40 @@
-"""Progress bars on stderr, fed by the engine's thermo output.
+"""Progress on stderr, fed by the engine's thermo output: one bar per run, one board per campaign.
 
-On a terminal the bar redraws in place; otherwise (CI, files) it prints a line
-at most every 10 % or 30 s, so logs stay short.
+On a terminal bars redraw in place; otherwise (CI, files) a line is printed at most every 10 %
+or 30 s, so logs stay short.
 """
 from __future__ import annotations
 
 import sys
+import threading
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 from .parse import ThermoFollower
 
 
+def _bar(frac: float, width: int = 24) -> str:
+    filled = int(round(min(max(frac, 0.0), 1.0) * width))
+    return "#" * filled + "." * (width - filled)
+
+
+def _fmt_s(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.1f} min"
+    return f"{s / 3600:.1f} h"
+
+
 class Progress:
-    def __init__(self, enabled: bool = True, label: str = "", stream=None, width: int = 28):
+    """One run's bar. With `sink`, updates go to the sink (a campaign board) instead of a stream."""
+
+    def __init__(self, enabled: bool = True, label: str = "", stream=None,
+                 sink: Optional[Callable[[str, str, float, str], None]] = None):
         self.enabled = enabled
         self.stream = stream or sys.stderr
+        self.sink = sink
         self.label = label
-        self.width = width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._last_print = 0.0
         self._last_frac = -1.0
@@ -27,23 +44,23 @@ class Progress:
     def update(self, phase: str, frac: float, text: str = "") -> None:
         if not self.enabled:
             return
+        if self.sink is not None:
+            self.sink(self.label, phase, frac, text)
+            return
         frac = min(max(frac, 0.0), 1.0)
         now = time.monotonic()
         if not self.tty and frac - self._last_frac < 0.1 and now - self._last_print < 30 and frac < 1.0:
             return
-        filled = int(round(frac * self.width))
-        bar = "#" * filled + "." * (self.width - filled)
-        line = f"{self.label} {phase:5s} [{bar}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s)"
-        if self.tty:
-            self.stream.write("\r" + line[:160].ljust(100))
-        else:
-            self.stream.write(line + "\n")
+        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s)"
+        self.stream.write(("\r" + line[:160].ljust(100)) if self.tty else line + "\n")
         self.stream.flush()
         self._drawn = True
         self._last_print, self._last_frac = now, frac
 
     def close(self) -> None:
-        if self.enabled and self.tty and self._drawn:
+        if self.sink is not None:
+            self.sink(self.label, "done", 1.0, "")
+        elif self.enabled and self.tty and self._drawn:
             self.stream.write("\n")
             self.stream.flush()
 
@@ -51,23 +68,81 @@ class Progress:
 class ThermoWatcher:
     """Feeds a Progress from log text: x (a thermo column) against an expected total."""
 
-    def __init__(self, bar: Progress, phase: str, x_column: str, x_total: float,
-                 unit: str = ""):
+    def __init__(self, bar: Progress, phase: str, x_column: str, x_total: float):
         self.bar = bar
         self.phase = phase
         self.x_column = x_column
         self.x_total = max(float(x_total), 1e-30)
         self.follower = ThermoFollower()
-        self.last: Optional[dict] = None
 
     def feed(self, text: str) -> None:
         for row in self.follower.feed(text):
-            self.last = row
             x = row.get(self.x_column)
             if x is None:
                 continue
             frac = x / self.x_total
-            label = f"{self.x_column}={x:.4g}/{self.x_total:.4g}"
-            if frac > 1.0:
-                label += " (past the expected value)"
+            label = f"{self.x_column}={x:.4g}/{self.x_total:.4g}" + (" (past the expected value)" if frac > 1 else "")
             self.bar.update(self.phase, min(frac, 0.99), label)
+
+
+class Board:
+    """Campaign progress: runs done of total with an ETA from the cost estimate, and each run in flight."""
+
+    def __init__(self, total: int, estimated_total_s: float, jobs: int, enabled: bool = True, stream=None):
+        self.total = total
+        self.est_total = max(estimated_total_s, 1e-9)
+        self.jobs = max(jobs, 1)
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.done = 0
+        self.failed = 0
+        self.est_done = 0.0
+        self.flight: dict[str, str] = {}
+        self._lock = threading.Lock()
+        self._t0 = time.monotonic()
+        self._lines = 0
+        self._last = 0.0
+
+    def eta_s(self) -> Optional[float]:
+        elapsed = time.monotonic() - self._t0
+        if self.est_done <= 0:
+            return self.est_total / self.jobs
+        speed = self.est_done / elapsed  # estimated seconds of work finished per wall second
+        return max(self.est_total - self.est_done, 0.0) / max(speed, 1e-9)
+
+    def run_update(self, label: str, phase: str, frac: float, text: str) -> None:
+        with self._lock:
+            if phase == "done":
+                self.flight.pop(label, None)
+            else:
+                self.flight[label] = f"{phase:5s} [{_bar(frac, 16)}] {frac * 100:4.0f}% {text}"
+            self._draw()
+
+    def finished(self, label: str, ok: bool, est_s: float) -> None:
+        with self._lock:
+            self.done += 1
+            self.failed += 0 if ok else 1
+            self.est_done += est_s
+            self.flight.pop(label, None)
+            self._draw(force=True)
+
+    def _draw(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        eta = self.eta_s()
+        head = (f"campaign [{_bar(self.done / max(self.total, 1))}] {self.done}/{self.total} runs"
+                f"{f' ({self.failed} failed)' if self.failed else ''}, ETA {_fmt_s(eta) if eta is not None else '?'}")
+        if self.tty:
+            if self._lines:
+                self.stream.write(f"\x1b[{self._lines}F")
+            lines = [head] + [f"  {k}: {v}" for k, v in sorted(self.flight.items())]
+            for ln in lines:
+                self.stream.write("\x1b[2K" + ln[:150] + "\n")
+            self._lines = len(lines)
+        elif force or now - self._last > 30:
+            flight = "; ".join(f"{k} {v.split(']')[0]}]" for k, v in sorted(self.flight.items()))
+            self.stream.write(head + (f" | {flight}" if flight else "") + "\n")
+            self._last = now
+        self.stream.flush()

@@ -119,6 +119,8 @@ class RunOptions:
     progress: bool = True
     timeout_s: Optional[float] = None
     engine_mode: str = "module"
+    label: Optional[str] = None
+    progress_sink: Optional[Callable[[str, str, float, str], None]] = None
 
 
 def expected_t_sink_s(scene: S.Scene) -> float:
@@ -149,7 +151,8 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     }
     write_json_atomic(run_dir / "spec.json", spec_doc)
     (run_dir / "sink.in").write_text(sink_deck.text)
-    bar = Progress(enabled=opts.progress, label=f"{scene.name} {backend}")
+    bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend}",
+                   sink=opts.progress_sink)
     t_start = time.perf_counter()
     base = {"spec_hash": h, "backend": backend, "engine_version": prov["engine_version"],
             "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": S.intruder_mass_kg(scene),

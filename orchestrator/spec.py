@@ -133,10 +133,12 @@ class Numerics(_Strict):
     allow_unstable_timestep: bool = Field(False, description="accept a timestep above the stable limit (for tests)")
     neighbor_skin_over_radius: float = Field(0.2, gt=0.0, le=4.0,
                                              description="neighbour skin as a fraction of the bead radius")
-    stiffness_policy: Literal["fixed_E", "constant_Pi"] = Field(
-        "fixed_E", description="fixed_E: E as given; constant_Pi: E scaled with g_eff so Pi = E/(rho g r) is constant")
+    stiffness_policy: Literal["fixed_E", "constant_Pi", "Pi_floor"] = Field(
+        "fixed_E", description="fixed_E: E as given; constant_Pi: E scaled with g_eff so Pi = E/(rho g r) is "
+        "constant; Pi_floor: E lowered where Pi would exceed Pi_target (cheap low-g runs, still rigid)")
     Pi_target: Optional[float] = Field(None, gt=1.0, le=1e12,
-                                       description="Pi held by constant_Pi (None = the Pi of the given E at Earth's g)")
+                                       description="Pi of constant_Pi (None = the Pi of the given E at Earth's g) "
+                                       "or the floor of Pi_floor (required)")
     pair_variant: Literal["granular", "gran_hertz_history"] = Field(
         "granular", description="LAMMPS pair style: granular (constant restitution) or the faster legacy gran/hertz/history")
 
@@ -203,16 +205,21 @@ class Scene(_Strict):
         if self.container.bed_depth_m < 4 * r:
             raise ValueError(f"container.bed_depth_m = {self.container.bed_depth_m!r} is under four bead radii; "
                              f"valid: container.bed_depth_m >= {4 * r:.6g} m")
+        if self.numerics.stiffness_policy == "Pi_floor" and self.numerics.Pi_target is None:
+            raise ValueError("numerics.Pi_target is required with numerics.stiffness_policy = 'Pi_floor'; "
+                             "valid: a number > 1 (the Pi below which E is not lowered)")
         n = bead_count(self)
         if not (10 <= n <= 50_000_000):
             raise ValueError(f"container gives {n} beads; valid: 10 to 5e7 beads "
                              f"(change container.radius_m, container.bed_depth_m or bead.radius_m)")
-        frac = timestep_s(self) / rayleigh_time_s(self)
+        g_worst = max((self.g_eff_m_s2, settle_gravity_m_s2(self)),
+                      key=lambda g: timestep_s(self, g) / rayleigh_time_s(self, g))
+        frac = timestep_s(self, g_worst) / rayleigh_time_s(self, g_worst)
         if frac > MAX_STABLE_RAYLEIGH_FRACTION and not self.numerics.allow_unstable_timestep:
             raise ValueError(
-                f"timestep {timestep_s(self):.6g} s is {frac:.3g} of the Rayleigh time "
-                f"{rayleigh_time_s(self):.6g} s; valid: <= {MAX_STABLE_RAYLEIGH_FRACTION} of it "
-                f"(<= {MAX_STABLE_RAYLEIGH_FRACTION * rayleigh_time_s(self):.6g} s), "
+                f"timestep {timestep_s(self, g_worst):.6g} s is {frac:.3g} of the Rayleigh time "
+                f"{rayleigh_time_s(self, g_worst):.6g} s; valid: <= {MAX_STABLE_RAYLEIGH_FRACTION} of it "
+                f"(<= {MAX_STABLE_RAYLEIGH_FRACTION * rayleigh_time_s(self, g_worst):.6g} s), "
                 f"or set numerics.allow_unstable_timestep = true")
         return self
 
@@ -236,32 +243,37 @@ def bead_count(s: Scene) -> int:
     return int(round(s.container.packing_fraction * v_bed / (4.0 / 3.0 * math.pi * s.bead.radius_m ** 3)))
 
 
-def youngs_modulus_used_Pa(s: Scene) -> float:
-    """E the decks use: as given (fixed_E) or E = Pi rho g_eff r (constant_Pi)."""
+def youngs_modulus_used_Pa(s: Scene, g_m_s2: float | None = None) -> float:
+    """E the decks use at gravity g (default g_eff): as given (fixed_E), E = Pi rho g r
+    (constant_Pi), or min(E, Pi_target rho g r) (Pi_floor)."""
+    g = s.g_eff_m_s2 if g_m_s2 is None else g_m_s2
     if s.numerics.stiffness_policy == "fixed_E":
         return s.material.youngs_modulus_Pa
+    if s.numerics.stiffness_policy == "Pi_floor":
+        return min(s.material.youngs_modulus_Pa, s.numerics.Pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m)
     pi_target = s.numerics.Pi_target or s.material.youngs_modulus_Pa / (
         s.bead.density_kg_m3 * G_EARTH_M_S2 * s.bead.radius_m)
-    return pi_target * s.bead.density_kg_m3 * s.g_eff_m_s2 * s.bead.radius_m
+    return pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m
 
 
-def stiffness_number_Pi(s: Scene) -> float:
-    """Pi = E / (rho g_eff r): the only stiffness group with gravity and Hertz contacts."""
-    return youngs_modulus_used_Pa(s) / (s.bead.density_kg_m3 * s.g_eff_m_s2 * s.bead.radius_m)
+def stiffness_number_Pi(s: Scene, g_m_s2: float | None = None) -> float:
+    """Pi = E / (rho g r): the only stiffness group with gravity and Hertz contacts."""
+    g = s.g_eff_m_s2 if g_m_s2 is None else g_m_s2
+    return youngs_modulus_used_Pa(s, g) / (s.bead.density_kg_m3 * g * s.bead.radius_m)
 
 
-def rayleigh_time_s(s: Scene) -> float:
-    """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu))."""
+def rayleigh_time_s(s: Scene, g_m_s2: float | None = None) -> float:
+    """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu)), E used at gravity g."""
     nu = s.material.poisson_ratio
-    shear_Pa = youngs_modulus_used_Pa(s) / (2.0 * (1.0 + nu))
+    shear_Pa = youngs_modulus_used_Pa(s, g_m_s2) / (2.0 * (1.0 + nu))
     return math.pi * s.bead.radius_m * math.sqrt(s.bead.density_kg_m3 / shear_Pa) / (0.1631 * nu + 0.8766)
 
 
-def timestep_s(s: Scene) -> float:
+def timestep_s(s: Scene, g_m_s2: float | None = None) -> float:
     """dt: given, or a fraction of the Rayleigh time (which scales with E^-1/2)."""
     if s.numerics.timestep_s is not None:
         return s.numerics.timestep_s
-    return s.numerics.timestep_rayleigh_fraction * rayleigh_time_s(s)
+    return s.numerics.timestep_rayleigh_fraction * rayleigh_time_s(s, g_m_s2)
 
 
 def settle_gravity_m_s2(s: Scene) -> float:
@@ -506,8 +518,8 @@ def spec_hash(s: Scene, backend: str = "lammps") -> str:
 
 
 def bed_key(s: Scene, backend: str = "lammps") -> str:
-    """Hash of what shapes the bed: beads, material, container, settling, numerics, seed; not g_eff
-    unless the bed is settled at g_eff or the stiffness depends on g_eff."""
+    """Hash of what shapes the bed: beads, material, container, settling, numerics, seed, and the
+    stiffness the bed settles with; not g_eff unless the bed is settled at g_eff."""
     d = {
         "bead": s.bead.model_dump(mode="json"),
         "material": s.material.model_dump(mode="json"),
@@ -516,7 +528,7 @@ def bed_key(s: Scene, backend: str = "lammps") -> str:
         "numerics": s.numerics.model_dump(mode="json"),
         "seed": s.seed,
         "backend": backend,
-        "E_used_Pa": youngs_modulus_used_Pa(s),
+        "E_bed_Pa": youngs_modulus_used_Pa(s, settle_gravity_m_s2(s)),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
     }
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]

@@ -195,9 +195,10 @@ def _steps(t_s: float, dt: float, minimum: int = 1) -> int:
     return max(minimum, int(round(t_s / dt)))
 
 
-def contact_constants(s: S.Scene) -> dict:
-    """Stiffness constants of the LAMMPS Hertz/Mindlin model and the legacy gran/hertz/history."""
-    E = S.youngs_modulus_used_Pa(s)
+def contact_constants(s: S.Scene, g_m_s2: float | None = None) -> dict:
+    """Stiffness constants of the LAMMPS Hertz/Mindlin model and the legacy gran/hertz/history,
+    with the stiffness used at gravity g (default g_eff)."""
+    E = S.youngs_modulus_used_Pa(s, g_m_s2)
     nu = s.material.poisson_ratio
     kn = 4.0 / 3.0 * E / (2.0 * (1.0 - nu * nu))
     kt = s.material.kt_over_kn * kn
@@ -207,7 +208,7 @@ def contact_constants(s: S.Scene) -> dict:
     r = s.bead.radius_m
     m_eff = S.bead_mass_kg(s) / 2.0
     r_eff = r / 2.0
-    v_imp = math.sqrt(s.g_eff_m_s2 * s.intruder.radius_m)
+    v_imp = math.sqrt((s.g_eff_m_s2 if g_m_s2 is None else g_m_s2) * s.intruder.radius_m)
     d_max = (15.0 * m_eff * v_imp ** 2 / (16.0 * (kn * 0.75) * math.sqrt(r_eff))) ** 0.4
     k_lin = kn * math.sqrt(r_eff * d_max)  # effective linear stiffness at the peak overlap
     ln_e = math.log(s.material.restitution)
@@ -222,14 +223,15 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> 
     """All variables of one deck, computed from a validated scene."""
     r = s.bead.radius_m
     R = s.intruder.radius_m
-    dt = S.timestep_s(s)
     g = s.g_eff_m_s2
+    g_deck = S.settle_gravity_m_s2(s) if kind == "bed" else g  # the bed settles with its own stiffness
+    dt = S.timestep_s(s, g_deck)
     fill = lattice_fill(s)
     ctx = {
         "sinkdem_version": __version__, "deck": kind, "backend": backend, "scene_name": s.name,
         "bead_radius_m": r, "bead_diameter_m": 2 * r, "bead_density_kg_m3": s.bead.density_kg_m3,
         "bead_mass_kg": S.bead_mass_kg(s),
-        "youngs_modulus_Pa": S.youngs_modulus_used_Pa(s), "poisson_ratio": s.material.poisson_ratio,
+        "youngs_modulus_Pa": S.youngs_modulus_used_Pa(s, g_deck), "poisson_ratio": s.material.poisson_ratio,
         "restitution": s.material.restitution, "friction": s.material.friction,
         "kt_over_kn": s.material.kt_over_kn, "gammat_over_gamman": s.material.gammat_over_gamman,
         "rolling_friction": s.material.rolling_friction, "pair_variant": s.numerics.pair_variant,
@@ -240,7 +242,7 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> 
         "neighbor_skin_m": s.numerics.neighbor_skin_over_radius * r,
         "timestep_s": dt,
     }
-    ctx.update(contact_constants(s))
+    ctx.update(contact_constants(s, g_deck))
     if kind in ("bed", "sink"):
         ctx.update({"spec_hash": S.spec_hash(s, backend), "bed_key": S.bed_key(s, backend),
                     "seed": s.seed, "bead_count": fill.count, "bed_data_file": BED_DATA_FILE,

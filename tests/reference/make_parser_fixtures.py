@@ -9,7 +9,7 @@ MPICH `mpiexec` for 2 ranks) or by LIGGGHTS 3.8.0 (`/usr/bin/liggghts`, under Op
 for 2 ranks). The only files not written by an engine are the `*.cut` logs: a real log cut in the
 middle of one line, the way a killed job leaves it. fixtures/MANIFEST.json records, for each file,
 the engine banner, the command line, the exit code, the date and what the file is there to show.
-Runtime: about 10 s.
+Runtime: a few seconds.
 """
 from __future__ import annotations
 

@@ -1,0 +1,77 @@
+"""`sinkdem campaign`, `sinkdem status` and `sinkdem report`."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from .campaign import campaign_status, load_campaign, write_campaign_json
+from .errors import SpecError
+
+
+def cmd_campaign(args) -> int:
+    from .executors import run_campaign_runs
+    from .report import write_report
+    from .results import write_results
+    c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)
+    if args.np is not None:
+        if args.np < 1:
+            raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")
+        c.np_ranks = args.np
+    jobs = args.jobs if args.jobs is not None else c.jobs
+    if jobs < 1:
+        raise SpecError(f"--jobs = {jobs}: valid: an integer >= 1", path="--jobs", value=jobs, valid=">= 1")
+    executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
+    cdir = Path(args.output) if args.output else Path("runs") / c.name
+    write_campaign_json(c, cdir)
+    t0 = time.perf_counter()
+    before = campaign_status(cdir)
+    print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
+          f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
+          f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
+    outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress)
+    df, summary = write_results(cdir)
+    report = None if args.no_report else write_report(cdir, df, summary)
+    after = campaign_status(cdir)
+    wall = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"campaign_dir": str(cdir), "status": {k: after[k] for k in
+                          ("total", "done", "failed", "running", "pending")}, "wall_s": wall,
+                          "summary": summary, "report": str(report) if report else None}, indent=2))
+    else:
+        print(f"{after['done']}/{after['total']} done, {after['failed']} failed, {after['pending']} pending, "
+              f"{after['running']} running elsewhere; {wall:.0f} s")
+        for o in outs:
+            if o.get("status") == "failed":
+                print(f"  failed {o['run_id']}: {o.get('error')}")
+        ts = ((summary.get("fit") or {}).get("t_sink") or {})
+        if ts:
+            print(f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]")
+        if report:
+            print(f"report: {report}")
+    return 0 if after["failed"] == 0 and after["pending"] == 0 and after["running"] == 0 else 1
+
+
+def cmd_status(args) -> int:
+    st = campaign_status(Path(args.campaign_dir))
+    if args.json:
+        print(json.dumps(st, indent=2))
+    else:
+        print(f"{st['campaign']}: {st['total']} runs: {st['done']} done, {st['running']} running, "
+              f"{st['failed']} failed, {st['pending']} pending")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+    from .results import write_results
+    cdir = Path(args.campaign_dir)
+    campaign_status(cdir)  # validates the folder
+    df, summary = write_results(cdir)
+    path = write_report(cdir, df, summary)
+    if args.json:
+        print(json.dumps({"report": str(path), "summary": summary}, indent=2))
+    else:
+        print(path)
+    return 0

@@ -1,0 +1,110 @@
+"""Executors of a campaign's runs: local (threads supervising engine child processes) or Parsl.
+
+Beds are packed first (each unique bed once, in parallel), then the runs. A run is claimed by
+taking its lock file without waiting; a run another process holds is skipped, a run with a
+result is skipped, so two campaign processes on one folder never run the same run twice.
+One failing run never stops the others: its result.json records the failure.
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Optional
+
+from filelock import Timeout
+
+from . import spec as S
+from .beds import ensure_bed
+from .campaign import Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state
+from .errors import SinkdemError
+from .estimate import estimate_scene
+from .progress import Board
+from .runner import RunOptions, run_scene
+
+
+def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int,
+                templates: Optional[str], label: str, progress_sink=None) -> dict:
+    """Claim and run one run of a campaign (also the Parsl app body: plain arguments only)."""
+    cdir_p = Path(cdir)
+    lock = run_lock(cdir_p, run_id)
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        return {"run_id": run_id, "skipped": "running in another process"}
+    try:
+        if run_state(cdir_p, run_id) == "done":
+            return {"run_id": run_id, "skipped": "done"}
+        scene = S.validate_scene(scene_data)
+        rdir = run_dir(cdir_p, run_id)
+        rdir.mkdir(parents=True, exist_ok=True)
+        with open(rdir / "attempts.log", "a") as fh:  # one line per start: audits "never run twice"
+            fh.write(f"{time.time():.3f} pid {os.getpid()} start\n")
+        opts = RunOptions(backend=backend, np_ranks=np_ranks, templates_dir=Path(templates) if templates else None,
+                          bed_cache=bed_cache_dir(cdir_p), progress=progress_sink is not None, label=label,
+                          progress_sink=progress_sink)
+        old = rdir / "result.json"
+        if old.exists():  # a failed result from an earlier attempt: keep it beside the retry
+            old.replace(rdir / "result.previous.json")
+        result = run_scene(scene, rdir, opts)
+        return {"run_id": run_id, "status": result["status"], "error": result.get("error")}
+    finally:
+        lock.release()
+
+
+def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> dict:
+    """Pack every bed the pending runs need, once each; returns key -> error message for failures."""
+    beds = {}
+    for r in todo:
+        beds.setdefault(S.bed_key(r.scene, c.backend), r.scene)
+    errors = {}
+
+    def pack(key, scene):
+        try:
+            ensure_bed(scene, backend=c.backend, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
+                       templates_dir=c.templates)
+        except SinkdemError as exc:
+            errors[key] = str(exc)
+
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        list(pool.map(lambda kv: pack(*kv), beds.items()))
+    return errors
+
+
+def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> list[dict]:
+    _pack_beds(c, cdir, todo, jobs, board)  # a bed failure is recorded by each of its runs
+    outs = []
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futs = {}
+        for r in todo:
+            label = _label(r)
+            fut = pool.submit(execute_run, S.scene_dict(r.scene), str(cdir), r.run_id, c.backend, c.np_ranks,
+                              str(c.templates) if c.templates else None, label, board.run_update)
+            futs[fut] = (r, label)
+        for fut in as_completed(futs):
+            r, label = futs[fut]
+            try:
+                out = fut.result()
+            except Exception as exc:  # a bug or a disk error in one run must not stop the others
+                out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            outs.append(out)
+            board.finished(label, out.get("status") in ("ok", "reached_floor") or "skipped" in out,
+                           estimate_scene(r.scene, c.backend).sink_wall_s)
+    return outs
+
+
+def _label(r: RunEntry) -> str:
+    return r.run_id[:8] + " " + " ".join(f"{k.split('.')[-1]}={v}" for k, v in r.sweep.items())
+
+
+def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool) -> list[dict]:
+    todo = [r for r in c.runs if run_state(cdir, r.run_id) in ("pending", "failed")]
+    est = sum(estimate_scene(r.scene, c.backend).sink_wall_s for r in todo)
+    board = Board(len(todo), est, jobs, enabled=progress)
+    if not todo:
+        return []
+    if executor == "parsl":
+        from .parsl_executor import run_parsl
+        return run_parsl(c, cdir, todo, jobs, board)
+    return run_local(c, cdir, todo, jobs, board)

@@ -1,0 +1,105 @@
+"""Parsl executor for clusters: each run is a Parsl python app on a HighThroughputExecutor.
+
+Default configuration: a LocalProvider on loopback (what the tests use). A campaign may name
+its own configuration file in ``[parsl] config = "cluster.py"``: a Python file defining
+``make_config(run_dir: str, jobs: int) -> parsl.config.Config`` (docs/cluster.md has a Slurm
+one with MPI ranks per run). Beds are packed first, in parallel apps, then the runs.
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+from . import spec as S
+from .campaign import Campaign, RunEntry, bed_cache_dir
+from .errors import SpecError
+
+
+def default_config(run_dir: str, jobs: int):
+    from parsl.config import Config
+    from parsl.executors import HighThroughputExecutor
+    from parsl.providers import LocalProvider
+    return Config(
+        executors=[HighThroughputExecutor(
+            label="sinkdem_local", address="127.0.0.1", loopback_address="127.0.0.1",
+            max_workers_per_node=jobs, cores_per_worker=1,
+            provider=LocalProvider(init_blocks=1, min_blocks=1, max_blocks=1))],
+        run_dir=run_dir, strategy="none", initialize_logging=False)
+
+
+def load_config(c: Campaign, run_dir: str, jobs: int):
+    path = c.parsl.get("config")
+    if not path:
+        return default_config(run_dir, jobs)
+    p = Path(path)
+    if not p.is_absolute() and c.source is not None:
+        p = c.source.parent / p
+    if not p.is_file():
+        raise SpecError(f"parsl.config = {str(path)!r}: no such file; valid: a Python file defining "
+                        "make_config(run_dir, jobs)", path="parsl.config", value=str(path), valid="file")
+    spec = importlib.util.spec_from_file_location("sinkdem_parsl_config", p)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if not hasattr(mod, "make_config"):
+        raise SpecError(f"{p}: defines no make_config(run_dir, jobs)", path="parsl.config", value=str(p),
+                        valid="make_config(run_dir, jobs)")
+    return mod.make_config(run_dir, jobs)
+
+
+def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, templates):
+    from pathlib import Path as _P
+
+    from orchestrator import spec as _S
+    from orchestrator.beds import ensure_bed
+    from orchestrator.errors import SinkdemError
+    try:
+        ensure_bed(_S.validate_scene(scene_data), backend=backend, cache_dir=_P(cache), np_ranks=np_ranks,
+                   templates_dir=_P(templates) if templates else None)
+        return None
+    except SinkdemError as exc:
+        return str(exc)
+
+
+def _run_app_body(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int, templates, label: str):
+    from orchestrator.executors import execute_run
+    return execute_run(scene_data, cdir, run_id, backend, np_ranks, templates, label, None)
+
+
+def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -> list[dict]:
+    import parsl
+    from parsl import python_app
+
+    # Parsl starts its interchange and worker pool as scripts from the environment's bin folder
+    bindir = str(Path(sys.executable).parent)
+    if bindir not in os.environ.get("PATH", "").split(os.pathsep):
+        os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+    cfg = load_config(c, str(Path(cdir).resolve() / "parsl"), jobs)
+    dfk = parsl.load(cfg)
+    try:
+        bed_app = python_app(_bed_app_body, data_flow_kernel=dfk)
+        run_app = python_app(_run_app_body, data_flow_kernel=dfk)
+        tdir = str(c.templates) if c.templates else None
+        beds = {}
+        for r in todo:
+            beds.setdefault(S.bed_key(r.scene, c.backend), r.scene)
+        for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
+                    for s in beds.values()]:
+            fut.result()
+        futs = [(r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend, c.np_ranks,
+                            tdir, r.run_id[:8])) for r in todo]
+        outs = []
+        from .estimate import estimate_scene
+        for r, fut in futs:
+            try:
+                out = fut.result()
+            except Exception as exc:  # a worker lost or an app error: recorded, the others go on
+                out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            outs.append(out)
+            board.finished(r.run_id[:8], out.get("status") in ("ok", "reached_floor") or "skipped" in out,
+                           estimate_scene(r.scene, c.backend).sink_wall_s)
+        return outs
+    finally:
+        dfk.cleanup()
+        parsl.clear()

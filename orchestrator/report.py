@@ -1,0 +1,230 @@
+"""Figures (matplotlib, Agg) and report.md of a campaign folder.
+
+fig_dynamics.png is the paper's Fig. 2/3: a/g, v and z against t and a/g_eff against z, one
+curve per g_eff. fig_scaling.png is its Fig. 4: z_sink against g_eff with the Eq. 7 line from
+the fitted alpha, t_sink against g_eff on log axes with the fitted power law, kappa against
+g_eff with kappa = alpha g_eff.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .gravity import G_EARTH_M_S2, describe_g  # noqa: E402
+
+
+def _smooth(a: np.ndarray, w: int) -> np.ndarray:
+    if w <= 1 or a.size < w:
+        return a
+    cs = np.concatenate(([0.0], np.cumsum(a)))
+    out = (cs[w:] - cs[:-w]) / w
+    pad = (a.size - out.size) // 2
+    return np.concatenate((np.full(pad, np.nan), out, np.full(a.size - out.size - pad, np.nan)))
+
+
+def _curves(df: pd.DataFrame, cdir: Path) -> list[tuple[float, pd.DataFrame]]:
+    """One trajectory per g_eff: the ok run with the lowest seed."""
+    ok = df[df["status"] == "ok"].sort_values(["g_eff_m_s2", "seed"])
+    out = []
+    for g, grp in ok.groupby("g_eff_m_s2"):
+        f = Path(cdir) / "runs" / grp.iloc[0]["run_id"] / "trajectory.csv"
+        if f.exists():
+            out.append((float(g), pd.read_csv(f)))
+    return out
+
+
+def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
+    curves = _curves(df, cdir)
+    if not curves:
+        return None
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7.5))
+    gs = [g for g, _ in curves]
+    norm = matplotlib.colors.LogNorm(vmin=min(gs), vmax=max(gs) * (1.0001 if min(gs) == max(gs) else 1))
+    cmap = matplotlib.colormaps["viridis"]
+    for g, t in curves:
+        c = cmap(norm(g))
+        L = max(float(t["z_m"].max()), 1e-6)
+        dt = float(np.median(np.diff(t["t_s"]))) if len(t) > 1 else 1.0
+        w = max(1, int(round(0.02 * math.sqrt(L / g) / dt)))
+        a_s = _smooth(t["a_m_s2"].to_numpy(), w)
+        lab = f"{describe_g(g)} ({g:.3g} m/s$^2$)"
+        ax[0, 0].plot(t["t_s"], a_s / G_EARTH_M_S2, color=c, lw=1, label=lab)
+        ax[0, 1].plot(t["t_s"], t["v_m_s"], color=c, lw=1.2)
+        ax[1, 0].plot(t["t_s"], t["z_m"] * 100, color=c, lw=1.2)
+        ax[1, 1].plot(t["z_m"] * 100, a_s / g, color=c, lw=1)
+    ax[0, 0].set(xlabel="t [s]", ylabel="a / g", title="(A) acceleration")
+    ax[0, 1].set(xlabel="t [s]", ylabel="v [m/s]", title="(B) velocity")
+    ax[1, 0].set(xlabel="t [s]", ylabel="z [cm]", title="(C) penetration below the free surface")
+    ax[1, 1].set(xlabel="z [cm]", ylabel="a / g$_{eff}$", title="(D) normalised acceleration")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=7, loc="upper right")
+    ax[1, 1].axhline(0, color="k", lw=0.5)
+    fig.suptitle("Sink dynamics, one run per g$_{eff}$ (a smoothed over 0.02 sqrt(z$_{max}$/g$_{eff}$); "
+                 "positive down)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        return None
+    g = ok["g_eff_m_s2"].to_numpy(float)
+    gg = np.geomspace(g.min() / 1.5, g.max() * 1.5, 100)
+    fit = summary.get("fit") or {}
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.3))
+    ax[0].semilogx(g, ok["z_sink_m"] * 100, "o", mfc="none", label="DEM runs")
+    model = summary.get("model") or {}
+    if model.get("z_sink_eq7_m"):
+        ax[0].axhline(model["z_sink_eq7_m"] * 100, ls="--", color="k",
+                      label=f"Eq. 7 with fitted alpha: {model['z_sink_eq7_m'] * 100:.2f} cm")
+    zs = fit.get("z_sink") or {}
+    if zs.get("z_sink_mean_m"):
+        ax[0].axhline(zs["z_sink_mean_m"] * 100, color="C1", lw=0.8,
+                      label=f"mean {zs['z_sink_mean_m'] * 100:.2f} +- {zs['z_sink_std_m'] * 100:.2f} cm")
+    ax[0].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="z$_{sink}$ [cm]", title="(A) final sink depth")
+    ax[0].set_ylim(bottom=0)
+    ax[1].loglog(g, ok["t_sink_s"], "o", mfc="none", label="DEM runs")
+    ts = fit.get("t_sink") or {}
+    if ts.get("exponent") is not None:
+        ax[1].loglog(gg, ts["prefactor_s"] * gg ** ts["exponent"], "k--",
+                     label=f"fit: exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, "
+                           f"{ts['exponent_ci95_high']:.3f}]")
+        ax[1].loglog(gg, ts["t_sink_at_earth_g_s"] * (gg / G_EARTH_M_S2) ** -0.5, ":", color="gray",
+                     label="slope -1/2 through the 1 g fit value")
+    ax[1].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="t$_{sink}$ [s]", title="(B) sink time")
+    k = ok["kappa_N_m"].to_numpy(float)
+    ax[2].plot(g, k, "o", mfc="none", label="kappa from a(z), Eq. 2")
+    if "kappa_energy_N_m" in ok:
+        ax[2].plot(g, ok["kappa_energy_N_m"], "x", color="C2", label="kappa from v$^2$(z), Eq. 4")
+    al = fit.get("alpha") or {}
+    if al.get("alpha_N_s2_m2") is not None:
+        ax[2].plot(gg, al["alpha_N_s2_m2"] * gg, "k--",
+                   label=f"kappa = alpha g, alpha = {al['alpha_N_s2_m2']:.4g} +- {al['alpha_se_N_s2_m2']:.2g}")
+    ax[2].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="kappa [N/m]", title="(C) friction parameter")
+    ax[2].set_xscale("log")
+    ax[2].set_yscale("log")
+    for a in ax:
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _pm(series: pd.Series, scale: float = 1.0, fmt: str = ".3g") -> str:
+    s = series.dropna().astype(float) * scale
+    if s.empty:
+        return "-"
+    if len(s) == 1:
+        return f"{s.iloc[0]:{fmt}}"
+    return f"{s.mean():{fmt}} +- {s.std(ddof=1):.2g}"
+
+
+def templates_used(df: pd.DataFrame, cdir: Path) -> dict:
+    origins: dict[str, set] = {}
+    for rid in df.get("run_id", []):
+        f = Path(cdir) / "runs" / rid / "spec.json"
+        if f.exists():
+            for t in json.loads(f.read_text()).get("templates", []):
+                origins.setdefault(t["name"], set()).add(t["origin"] + ":" + t["sha256"][:12])
+    user = sorted(n for n, o in origins.items() if any(x.startswith("user") for x in o))
+    return {"user_templates": user, "mixed": bool(user) and len(user) < len(origins),
+            "all": {n: sorted(o) for n, o in origins.items()}}
+
+
+def write_report(cdir: Path, df: pd.DataFrame, summary: dict) -> Path:
+    cdir = Path(cdir)
+    fig_dir = cdir / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    f1 = fig_dynamics(df, cdir, fig_dir / "fig_dynamics.png") if not df.empty else None
+    f2 = fig_scaling(df, summary, fig_dir / "fig_scaling.png") if not df.empty else None
+    doc = json.loads((cdir / "campaign.json").read_text())
+    L = [f"# Campaign {doc['name']}", ""]
+    if doc.get("description"):
+        L += [doc["description"], ""]
+    L += [f"Scene `{Path(doc['scene']).name}` on `{doc['backend']}`; {len(doc['runs'])} runs "
+          f"({summary.get('status_counts', {})}).", ""]
+    if not df.empty:
+        versions = sorted(df["engine_version"].dropna().unique()) if "engine_version" in df else []
+        L += [f"Engine: {', '.join(versions) or '?'}.", ""]
+        tu = templates_used(df, cdir)
+        if tu["user_templates"]:
+            L += [f"**Templates: mixed** - user templates {', '.join(tu['user_templates'])} override the shipped "
+                  "ones (hashes in each run's spec.json).", ""]
+        else:
+            L += ["Templates: all shipped (hashes in each run's spec.json).", ""]
+    fit = summary.get("fit") or {}
+    L += ["## Results by g_eff", "",
+          "| g_eff [m/s2] | body | runs ok | z_sink [cm] | t_sink [s] | v_max [m/s] | kappa a(z) [N/m] | kappa energy [N/m] |",
+          "|---|---|---|---|---|---|---|---|"]
+    ok = df[df["status"] == "ok"] if not df.empty else df
+    if not df.empty:
+        for g, grp in df.groupby("g_eff_m_s2"):
+            o = grp[grp["status"] == "ok"]
+            L.append(f"| {g:.4g} | {describe_g(float(g))} | {len(o)}/{len(grp)} | {_pm(o['z_sink_m'], 100)} | "
+                     f"{_pm(o['t_sink_s'])} | {_pm(o['v_max_m_s'])} | {_pm(o['kappa_N_m'])} | "
+                     f"{_pm(o['kappa_energy_N_m']) if 'kappa_energy_N_m' in o else '-'} |")
+    L += ["", "## Fits", ""]
+    zs, ts, al = fit.get("z_sink"), fit.get("t_sink"), fit.get("alpha")
+    if zs:
+        L.append(f"- z_sink: mean {zs['z_sink_mean_m'] * 100:.3g} cm, spread {zs['z_sink_std_m'] * 100:.2g} cm "
+                 f"({zs['z_sink_rel_spread'] * 100:.1f} %); trend {zs['slope_m_per_decade'] * 100:+.3g} cm per decade "
+                 f"of g_eff, 95 % interval [{zs['slope_ci95_low_m_per_decade'] * 100:.3g}, "
+                 f"{zs['slope_ci95_high_m_per_decade'] * 100:.3g}] ({'flat' if zs['flat'] else 'not flat'} within it).")
+    if ts:
+        L.append(f"- t_sink ~ g_eff^b with b = {ts['exponent']:.3f}, 95 % interval [{ts['exponent_ci95_low']:.3f}, "
+                 f"{ts['exponent_ci95_high']:.3f}] ({'contains' if ts['consistent_with_minus_half'] else 'excludes'} "
+                 f"the paper's -1/2); t_sink at 1 g {ts['t_sink_at_earth_g_s']:.3g} s.")
+    if al:
+        L.append(f"- kappa = alpha g_eff: alpha = {al['alpha_N_s2_m2']:.4g} +- {al['alpha_se_N_s2_m2']:.2g} N s2/m2 "
+                 f"(R^2 {al['r2']:.3f}); with an intercept: alpha {al['alpha_icpt_N_s2_m2']:.4g} +- "
+                 f"{al['alpha_icpt_se_N_s2_m2']:.2g}, kappa0 {al['kappa0_N_m']:.3g} +- {al['kappa0_se_N_m']:.2g} N/m.")
+    model = summary.get("model")
+    if model:
+        if model.get("z_sink_eq7_m"):
+            L.append(f"- Eq. 7 with the fitted alpha (c = alpha lambda / m = {model['c']:.3g}): z_sink = "
+                     f"{model['z_sink_eq7_m'] * 100:.3g} cm, against the measured mean above.")
+        else:
+            L.append(f"- Eq. 7 with the fitted alpha: {model['message']}")
+    for p in fit.get("problems", []) if fit else []:
+        L.append(f"- fit problem: {p}")
+    cost = summary.get("cost", {})
+    bed = cost.get("bed", {})
+    L += ["", "## Cost", "",
+          f"- engine wall time: {cost.get('total_engine_wall_s', 0):.0f} s "
+          f"(sink runs {cost.get('sink_wall_s', 0):.0f} s, bed packing {bed.get('bed_wall_s', 0):.0f} s); "
+          f"{cost.get('particle_steps', 0):.3g} particle-steps in the sink runs"]
+    if bed:
+        L.append(f"- bed reuse: {bed['beds_packed']} bed(s) packed for {bed['runs_using_them']} runs; packing one "
+                 f"per run would have cost {bed['bed_wall_without_reuse_s']:.0f} s, so reuse saved "
+                 f"{bed['saved_s']:.0f} s ({bed['saved_fraction'] * 100:.0f} % of bed packing).")
+    if "particle_steps_per_s" in ok and not ok.empty:
+        L.append(f"- throughput: {ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run")
+    failed = df[~df["status"].isin(["ok"])] if not df.empty else df
+    if not failed.empty:
+        L += ["", "## Runs without a sink depth", "", "| run | g_eff | status | error |", "|---|---|---|---|"]
+        for _, r in failed.iterrows():
+            L.append(f"| {r['run_id']} | {r['g_eff_m_s2']:.4g} | {r['status']} | {str(r.get('error') or r.get('message') or '')[:200]} |")
+    L += ["", "## Figures", ""]
+    if f1:
+        L += ["![dynamics](figures/fig_dynamics.png)", "",
+              "Fig. 2/3 style: acceleration, velocity and depth against time and a/g_eff against depth.", ""]
+    if f2:
+        L += ["![scaling](figures/fig_scaling.png)", "",
+              "Fig. 4 style: z_sink, t_sink and kappa against g_eff with the fits above.", ""]
+    out = cdir / "report.md"
+    out.write_text("\n".join(L) + "\n")
+    return out

@@ -1,0 +1,166 @@
+"""Campaigns: the format, the run matrix, a real run with results and report, resume after
+SIGKILL, two processes on one folder, and the Parsl executor on loopback."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from orchestrator import spec as S
+from orchestrator.campaign import campaign_status, load_campaign
+from orchestrator.errors import SpecError
+
+from conftest import ROOT, SINKDEM, sinkdem
+
+# high gravities keep the real runs short (t_sink ~ g^-1/2)
+FAST = ["jupiter", "2g", "neptune"]
+
+
+def write_campaign(path: Path, g_values, seeds=(1,), extra="") -> Path:
+    gs = ", ".join(f'"{g}"' for g in g_values)
+    path.write_text(f'name = "t"\nscene = "ci"\n{extra}\n[sweep]\ng_eff = [{gs}]\nseed = {list(seeds)}\n')
+    return path
+
+
+def test_paper_study_example_is_the_papers_study():
+    c = load_campaign(ROOT / "examples" / "paper_study.toml")
+    gs = sorted({r.scene.g_eff_m_s2 for r in c.runs})
+    assert len(gs) >= 7 and gs[0] < 0.01 and gs[-1] == pytest.approx(24.79)  # an asteroid to Jupiter
+    assert {r.scene.seed for r in c.runs} == {1, 2, 3}
+    assert len(c.runs) == len(gs) * 3
+    assert len({r.run_id for r in c.runs}) == len(c.runs)
+
+
+def test_run_ids_are_spec_hashes_and_zip_mode(tmp_path):
+    f = tmp_path / "z.toml"
+    f.write_text('name = "z"\nscene = "ci"\n[set]\n"intruder.density_kg_m3" = 200.0\n'
+                 '[sweep]\nmode = "zip"\ng_eff = ["moon", 3.71, "2g"]\nseed = [1, 2, 3]\n')
+    c = load_campaign(f)
+    assert [(r.sweep["g_eff"], r.sweep["seed"]) for r in c.runs] == [("moon", 1), (3.71, 2), ("2g", 3)]
+    for r in c.runs:
+        assert r.run_id == S.spec_hash(r.scene, "lammps")
+        assert r.scene.intruder.density_kg_m3 == 200.0
+    prod = load_campaign(write_campaign(tmp_path / "p.toml", ["moon", "mars"], (1, 2, 3)))
+    assert len(prod.runs) == 6
+    # a sweep over any scene field
+    f.write_text('name = "f"\nscene = "ci"\n[sweep]\n"material.friction" = [0.3, 0.5]\n')
+    assert [r.scene.material.friction for r in load_campaign(f).runs] == [0.3, 0.5]
+
+
+@pytest.mark.parametrize("body, fragment", [
+    ('scene = "ci"\n[sweep]\ng_eff = []\n', "empty sweep"),
+    ('scene = "ci"\n[sweep]\ng_eff = ["vulcan"]\n', "vulcan"),
+    ('scene = "ci"\n[sweep]\nmode = "zip"\ng_eff = ["moon"]\nseed = [1, 2]\n', "differ in length"),
+    ('scene = "nope"\n[sweep]\nseed = [1]\n', "not a preset"),
+    ('scene = "ci"\nexecuter = 1\n[sweep]\nseed = [1]\n', "unknown campaign key"),
+    ('scene = "ci"\n[sweep]\n"material.restitution" = [0.5, 1.5]\n', "material.restitution"),
+    ('scene = "ci"\n[executor]\njobs = 0\n[sweep]\nseed = [1]\n', "executor.jobs"),
+    ('scene = "ci"\n', "no sweep axes"),
+])
+def test_bad_campaigns(tmp_path, body, fragment):
+    f = tmp_path / "bad.toml"
+    f.write_text(body)
+    with pytest.raises(SpecError, match=fragment):
+        load_campaign(f)
+
+
+@pytest.mark.engine
+def test_small_campaign_results_report_and_resume(tmp_path):
+    camp = write_campaign(tmp_path / "c.toml", FAST[:2])
+    out = tmp_path / "out"
+    p = sinkdem("campaign", camp, "-o", out, "--jobs", "2", "--no-progress", timeout=600)
+    assert p.returncode == 0, p.stderr + p.stdout
+    for name in ("campaign.json", "results.csv", "results.parquet", "summary.json", "report.md",
+                 "figures/fig_dynamics.png", "figures/fig_scaling.png"):
+        assert (out / name).is_file(), name
+    df = pd.read_csv(out / "results.csv")
+    assert len(df) == 2 and set(df["status"]) == {"ok"}
+    assert {"sweep.g_eff", "sweep.seed", "run_id", "z_sink_m", "t_sink_s", "kappa_N_m",
+            "effective_contact.kt_over_kn"} <= set(df.columns)
+    assert pd.read_parquet(out / "results.parquet")["run_id"].tolist() == df["run_id"].tolist()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status_counts"] == {"ok": 2}
+    assert "bed reuse" in (out / "report.md").read_text()
+    st = sinkdem("status", out, "--json")
+    assert json.loads(st.stdout)["done"] == 2
+    stamps = {r: (out / "runs" / r / "result.json").stat().st_mtime_ns for r in df["run_id"]}
+    again = sinkdem("campaign", camp, "-o", out, "--no-progress", timeout=600)
+    assert again.returncode == 0 and "0 to run" in again.stderr
+    assert stamps == {r: (out / "runs" / r / "result.json").stat().st_mtime_ns for r in df["run_id"]}
+
+
+def _attempts(run_dir: Path) -> int:
+    f = run_dir / "attempts.log"
+    return len(f.read_text().splitlines()) if f.exists() else 0
+
+
+@pytest.mark.engine
+def test_sigkill_mid_campaign_then_resume(tmp_path):
+    camp = write_campaign(tmp_path / "c.toml", FAST)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--jobs", "1", "--no-progress"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                            env=os.environ.copy())
+    deadline = time.time() + 300
+    while time.time() < deadline:  # wait until one run is done and the next is in flight
+        done = list(out.glob("runs/*/result.json"))
+        flight = [d for d in out.glob("runs/*") if d.is_dir() and (d / "log.sink").exists()
+                  and not (d / "result.json").exists()]
+        if done and flight:
+            break
+        time.sleep(0.5)
+    else:
+        proc.kill()
+        pytest.fail("campaign did not reach the kill point")
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    first_done = {d.parent.name for d in out.glob("runs/*/result.json")}
+    assert 1 <= len(first_done) < 3
+    st = campaign_status(out)
+    assert st["running"] == 0 and st["done"] == len(first_done)  # a killed run is pending, not running
+    p = sinkdem("campaign", camp, "-o", out, "--no-progress", timeout=600)
+    assert p.returncode == 0, p.stderr
+    st = campaign_status(out)
+    assert st["done"] == 3 and st["pending"] == st["failed"] == 0
+    for d in out.glob("runs/*"):
+        if d.is_dir():
+            assert _attempts(d) == (1 if d.name in first_done else _attempts(d))
+            assert _attempts(d) <= 2
+            json.loads((d / "result.json").read_text())  # complete, parseable
+    assert not list(out.rglob("*.tmp")), "a partial file was left behind"
+    assert len(pd.read_csv(out / "results.csv")) == 3
+
+
+@pytest.mark.engine
+def test_two_campaign_processes_never_run_a_run_twice(tmp_path):
+    camp = write_campaign(tmp_path / "c.toml", FAST[:2])
+    out = tmp_path / "out"
+    procs = [subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--jobs", "1", "--no-progress"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+             for _ in range(2)]
+    for p in procs:
+        p.communicate(timeout=600)
+    runs = [d for d in out.glob("runs/*") if d.is_dir()]
+    assert len(runs) == 2
+    assert all(_attempts(d) == 1 for d in runs), [(d.name, _attempts(d)) for d in runs]
+    assert campaign_status(out)["done"] == 2
+    pd.read_csv(out / "results.csv")
+
+
+@pytest.mark.engine
+def test_parsl_executor_on_loopback(tmp_path):
+    pytest.importorskip("parsl")
+    camp = write_campaign(tmp_path / "c.toml", FAST[:2])
+    out = tmp_path / "out"
+    p = sinkdem("campaign", camp, "-o", out, "--executor", "parsl", "--jobs", "2", "--no-progress",
+                "--no-report", timeout=600)
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert campaign_status(out)["done"] == 2
+    assert (out / "parsl").is_dir()

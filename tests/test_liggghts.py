@@ -1,0 +1,236 @@
+"""The LIGGGHTS backend (Debian's liggghts 3.8.0): real runs of the collision, bed and sink decks.
+
+Engine tests skip only when the binary is missing and the environment variable CI is unset;
+with CI set a missing LIGGGHTS is a failure. The pure tests below them check the rendered decks
+and the contact formulas against the LIGGGHTS source without running the engine.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator import spec as S
+from orchestrator.capabilities import liggghts_ratios
+from orchestrator.collide import run_collision
+from orchestrator.datafile import read_atoms
+from orchestrator.engines import LIGGGHTS_INSTALL_HINT, Liggghts, get_engine, liggghts_path
+from orchestrator.liggghts_context import beta_of_restitution, restitution_of_hertz_damping
+from orchestrator.render import list_templates, render_deck, render_scene
+from orchestrator.variables import VAR_NAMES, deck_context, lattice_fill
+
+from conftest import sinkdem
+
+TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) "
+                         r"hertz_fraction (\S+) skin_fraction (\S+)$", re.M)
+
+
+def require_liggghts() -> str:
+    """The LIGGGHTS binary, or skip (no binary, CI unset) / fail (no binary, CI set)."""
+    liggghts_path.cache_clear()
+    path = liggghts_path()
+    if path is None:
+        reason = f"LIGGGHTS binary not found: {LIGGGHTS_INSTALL_HINT}"
+        if os.environ.get("CI"):
+            pytest.fail(f"CI is set, so a missing engine is an error. {reason}")
+        print(f"skipping: {reason} (set CI=1 to make this a failure)")
+        pytest.skip(f"{reason} (set CI=1 to make this a failure)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def liggghts():
+    return require_liggghts()
+
+
+@pytest.fixture(scope="module")
+def ci_liggghts(tmp_path_factory, liggghts):
+    """`sinkdem run ci --backend liggghts --g-eff earth --json` (real LIGGGHTS), once per module."""
+    out = tmp_path_factory.mktemp("ci-liggghts") / "run"
+    proc = sinkdem("run", "ci", "--backend", "liggghts", "--g-eff", "earth", "--json", "--no-progress",
+                   "-o", out)
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    return {"result": json.loads(proc.stdout), "dir": out, "stderr": proc.stderr}
+
+
+# ---------------------------------------------------------------- real LIGGGHTS runs
+
+
+@pytest.mark.engine
+@pytest.mark.liggghts
+@pytest.mark.parametrize("speed", [0.1, 1.0])
+def test_restitution_is_0_2_bead_bead_and_bead_wall(liggghts, speed, tmp_path):
+    c = run_collision(S.load_scene("ci"), speed, tmp_path, backend="liggghts")
+    assert c.restitution_pair == pytest.approx(0.200, abs=0.002)
+    assert c.restitution_wall == pytest.approx(0.200, abs=0.002)
+    # honest: the engine is given the asked restitution itself, no calibrated stand-in
+    log = (tmp_path / "log.collide").read_text()
+    assert "coefficientRestitution peratomtypepair 2 0.2 0.2 0.2 0.2" in log
+    assert "LIGGGHTS-PUBLIC 3.8.0" in log.splitlines()[0]
+
+
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_restitution_holds_for_another_e_and_a_soft_material(liggghts, tmp_path):
+    """e = 0.5 with E = 1e6 Pa (below LIGGGHTS's 5e6 floor: the deck must say soft_particles yes)."""
+    scene = S.load_scene("ci", sets=["material.restitution=0.5", "material.youngs_modulus_Pa=1e6"])
+    c = run_collision(scene, 0.5, tmp_path, backend="liggghts")
+    assert c.restitution_pair == pytest.approx(0.500, abs=0.003)
+    assert c.restitution_wall == pytest.approx(0.500, abs=0.003)
+    assert "soft_particles  yes" in (tmp_path / "collide.in").read_text()
+
+
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_a_short_insertion_is_refused_with_an_error_line(liggghts, tmp_path):
+    """insert/pack only warns when the region is too small; the deck turns it into an ERROR."""
+    scene = S.load_scene("ci")
+    ctx = deck_context(scene, "bed", backend="liggghts")
+    ctx["liggghts_insert_height_m"] = ctx["liggghts_insert_bottom_m"] + 6 * scene.bead.radius_m
+    (tmp_path / "bed.in").write_text(render_deck("bed", ctx, "liggghts").text)
+    res = get_engine("liggghts").run(tmp_path / "bed.in", tmp_path, "log.bed", timeout_s=120)
+    assert not res.ok
+    assert res.error_line.startswith("ERROR: insert/pack placed "), res.error_line
+    assert res.error_line.endswith(f"of {ctx['bead_count']} beads (raise the insertion column)")
+    assert not (tmp_path / "bed.data").exists()
+
+
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_ci_run_on_liggghts_at_earth_gravity(ci_liggghts):
+    r, d = ci_liggghts["result"], ci_liggghts["dir"]
+    scene = S.load_scene("ci")
+    assert r["status"] == "ok", r
+    assert r["backend"] == "liggghts" and r["stop_reason"] == "at rest"
+    assert r["engine_version"].startswith("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0")
+    for name in ("spec.json", "bed.in", "sink.in", "log.bed", "log.sink", "bed.data", "traj.raw",
+                 "trajectory.csv", "result.json"):
+        assert (d / name).is_file(), name
+    spec = json.loads((d / "spec.json").read_text())
+    assert any(t["name"] == "liggghts/contact.j2" and t["origin"] == "shipped" for t in spec["templates"])
+    # the bed: exactly the asked bead count, all inside the container, above the floor
+    atoms = read_atoms(d / "bed.data")
+    n = lattice_fill(scene).count
+    assert len(atoms.id) == n == r["bead_count"] and r["particles"] == n + 1
+    assert np.all(atoms.type == 1) and np.allclose(atoms.diameter_m, 2 * scene.bead.radius_m)
+    rho = np.hypot(atoms.xyz_m[:, 0], atoms.xyz_m[:, 1])
+    assert rho.max() < scene.container.radius_m and atoms.xyz_m[:, 2].min() > 0.9 * scene.bead.radius_m
+    assert 0.5 < r["packing_fraction"] < 0.65
+    # the trajectory: same format as the LAMMPS run, starting at the release row
+    raw = np.loadtxt(d / "traj.raw", comments="#", ndmin=2)
+    assert raw[0, 0] == 0 and raw[0, 1] == 0 and raw[0, 3] == 0
+    assert raw[0, 4] == pytest.approx(-S.intruder_mass_kg(scene) * 9.80665, rel=1e-3)  # fz includes gravity
+    traj = pd.read_csv(d / "trajectory.csv")
+    assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2"]
+    assert traj["t_s"].iloc[0] == 0 and traj["z_m"].iloc[0] == 0 and np.all(np.diff(traj["t_s"]) > 0)
+    tail = traj["z_m"].iloc[int(0.9 * len(traj)):]
+    assert r["z_sink_m"] > 0.005 and tail.max() - tail.min() < 0.01 * r["z_sink_m"]
+    assert r["floor_gap_m"] > 2 * scene.intruder.radius_m
+    assert 0.02 < r["t_sink_s"] < 1.0 and r["particle_steps_per_s"] > 1e5
+    # what the engine really used
+    kt_kn, gt_gn = liggghts_ratios(scene.material.poisson_ratio)
+    assert r["effective_contact"]["kt_over_kn"] == pytest.approx(kt_kn)
+
+
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_check_timestep_gran_fractions_are_in_the_logs(ci_liggghts):
+    """LIGGGHTS's own Rayleigh estimate must agree with the scene's dt = 0.3 T_R."""
+    d = ci_liggghts["dir"]
+    scene = S.load_scene("ci")
+    for log, phase in (("log.bed", "bed"), ("log.sink", "sink")):
+        rows = TIMESTEP_RE.findall((d / log).read_text())
+        assert [p for p, *_ in rows] == [phase], rows
+        _, step, f_r, f_h, f_skin = rows[0]
+        assert float(f_r) == pytest.approx(scene.numerics.timestep_rayleigh_fraction, rel=1e-6)
+        assert 0 < float(f_h) < 0.1 and 0 < float(f_skin) < 0.5
+    text = (d / "log.sink").read_text()
+    assert "WARNING: time-step" not in text and "ERROR" not in text
+
+
+# ---------------------------------------------------------------- no engine needed
+
+
+def test_missing_binary_skips_locally_and_fails_in_ci(monkeypatch):
+    monkeypatch.setenv("SINKDEM_LIGGGHTS", "/nonexistent/liggghts")
+    try:
+        monkeypatch.delenv("CI", raising=False)
+        with pytest.raises(pytest.skip.Exception, match="LIGGGHTS binary not found"):
+            require_liggghts()
+        monkeypatch.setenv("CI", "true")
+        with pytest.raises(pytest.fail.Exception, match="CI is set"):
+            require_liggghts()
+    finally:
+        liggghts_path.cache_clear()
+
+
+@pytest.mark.liggghts
+def test_engine_command_never_uses_screen_none(liggghts):
+    """`-screen none` segfaults LIGGGHTS 3.8.0 in fix insert/pack (Region::reset_random)."""
+    cmd = Liggghts().command("bed.in", "log.bed", 1, 1)
+    assert cmd[cmd.index("-screen") + 1] == os.devnull
+    assert cmd[:3] == [liggghts, "-in", "bed.in"]
+
+
+def test_every_variable_a_liggghts_template_uses_is_declared():
+    rows = [r for r in list_templates() if r["name"].startswith("liggghts/")]
+    assert {r["name"] for r in rows} >= {f"liggghts/{n}.j2" for n in (
+        "bed.in", "sink.in", "collide.in", "header", "box", "neighbor", "contact", "walls", "insertion",
+        "gravity", "integrate", "intruder", "outputs", "stop")}
+    for r in rows:
+        assert set(r["variables"]) <= VAR_NAMES, (r["name"], set(r["variables"]) - VAR_NAMES)
+    s = S.load_scene("ci")
+    for kind in ("bed", "sink", "collide"):
+        assert set(deck_context(s, kind, backend="liggghts")) <= VAR_NAMES
+
+
+def _is_prime(n: int) -> bool:
+    return n > 1 and all(n % k for k in range(2, int(n ** 0.5) + 1))
+
+
+def test_liggghts_decks_avoid_the_known_traps():
+    s = S.load_scene("ci", g_eff="mars")
+    bed = render_scene(s, "bed", "liggghts").text
+    sink = render_scene(s, "sink", "liggghts").text
+    for text in (bed, sink):
+        assert re.search(r"^neighbor\s+\S+ bin$", text, re.M) and " multi" not in text
+        commands = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+        assert not any(re.match(r"fix\s+\S+\s+\S+\s+halt\b", ln) for ln in commands)  # no fix halt in 3.8
+        assert "soft_particles" not in text and "hard_particles" not in text  # E = 1e7 Pa
+        assert "wall/gran model hertz tangential history primitive type 1 zcylinder 0.025 0 0" in text
+        assert "wall/gran model hertz tangential history primitive type 1 zplane 0" in text
+        assert "pair_style      gran model hertz tangential history" in text
+    n = lattice_fill(s).count
+    assert f"particles_in_region {n}" in bed and "write_data      bed.data" in bed
+    assert "gravity 9.80665" in bed and "fix             gravity all gravity 3.71 vector 0 0 -1" in sink
+    bed_commands = "\n".join(ln for ln in bed.splitlines() if not ln.startswith("#"))
+    seeds = [int(x) for x in re.findall(r"(?:particletemplate/sphere|discrete|seed) (\d+)", bed_commands)]
+    assert len(seeds) == 3 and all(p > 10000 and _is_prime(p) for p in seeds)
+    assert "read_data       bed.data" in sink and "SINKDEM_END" in sink and "check/timestep/gran" in sink
+    soft = render_scene(S.load_scene("ci", sets=["material.youngs_modulus_Pa=1e6"]), "sink", "liggghts").text
+    assert "soft_particles  yes" in soft
+    hard = render_scene(S.load_scene("ci", sets=["material.youngs_modulus_Pa=5e9"]), "sink", "liggghts").text
+    assert "hard_particles  yes" in hard
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.25, 0.3, 0.45])
+def test_liggghts_ratios_follow_its_hertz_source(nu):
+    """normal_model_hertz.h / global_properties.cpp: kn = 4/3 Y* a, kt = 8 G* a, S_n = 2 Y* a,
+    gamma ~ sqrt(S m*); Y* = 1/(2(1-nu^2)/E), G* = 1/(2 * 2(2-nu)(1+nu)/E) for one material."""
+    E = 1e7
+    y_eff = 1.0 / (2 * (1 - nu ** 2) / E)
+    g_eff = 1.0 / (2 * 2 * (2 - nu) * (1 + nu) / E)
+    kt_kn, gt_gn = liggghts_ratios(nu)
+    assert kt_kn == pytest.approx((8 * g_eff) / (4 / 3 * y_eff), rel=1e-12)
+    assert gt_gn == pytest.approx(math.sqrt((8 * g_eff) / (2 * y_eff)), rel=1e-12)
+
+
+@pytest.mark.parametrize("e", [0.06, 0.2, 0.5, 0.9])
+def test_hertz_damping_of_liggghts_gives_exactly_the_asked_restitution(e):
+    """The dimensionless contact x'' = -x^1.5 - sqrt(5)|beta| x^0.25 x' returns e for beta(e)."""
+    assert restitution_of_hertz_damping(beta_of_restitution(e)) == pytest.approx(e, abs=1e-5)
