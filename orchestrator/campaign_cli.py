@@ -11,10 +11,10 @@ from .errors import SpecError
 
 
 def cmd_campaign(args) -> int:
+    c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)  # validate first
     from .executors import run_campaign_runs
     from .report import write_report
     from .results import write_results
-    c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)
     if args.np is not None:
         if args.np < 1:
             raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")

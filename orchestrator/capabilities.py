@@ -49,6 +49,9 @@ def engine_warnings(scene: S.Scene, backend: str) -> list[str]:
                        f"it uses gamma_t/gamma_n = sqrt(2(1-nu)/(2-nu)) = {gt_gn:.4g}")
         if scene.numerics.pair_variant != "granular":
             out.append("numerics.pair_variant applies to LAMMPS only; LIGGGHTS uses gran model hertz")
+        if m.restitution <= 0.05:
+            out.append(f"material.restitution = {m.restitution:g}: LIGGGHTS requires 0.05 < coefficientRestitution "
+                       "<= 1 and will stop with an ERROR")
         if m.rolling_friction > 0:
             out.append(f"material.rolling_friction = {m.rolling_friction:g} maps to LIGGGHTS's `rolling_friction cdt` "
                        "(constant directional torque), not LAMMPS's `rolling sds` spring-dashpot-slider")

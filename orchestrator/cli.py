@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -97,10 +96,11 @@ def cmd_render(args) -> int:
 
 
 def cmd_run(args) -> int:
+    scene = _scene(args, g_eff=args.g_eff, seed=args.seed)  # validate before the heavy imports
+    tdir = _templates_arg(args)
     from .runner import RunOptions, run_scene
-    scene = _scene(args, g_eff=args.g_eff, seed=args.seed)
     opts = RunOptions(backend=args.backend, np_ranks=args.np, threads=args.threads,
-                      templates_dir=_templates_arg(args), bed_cache=args.bed_cache,
+                      templates_dir=tdir, bed_cache=args.bed_cache,
                       progress=not args.no_progress, timeout_s=args.timeout)
     from .capabilities import engine_warnings
     for w in engine_warnings(scene, args.backend):
@@ -313,7 +313,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("regress", help="compare this engine install with tests/reference")
     sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
-    sp.add_argument("--reference", metavar="DIR", help="reference folder (default tests/reference)")
+    sp.add_argument("--reference", metavar="DIR", help="reference folder (default tests/reference/regression)")
+    sp.add_argument("--candidate", metavar="RUN_DIR", help="compare this ci run folder instead of running now")
+    sp.add_argument("--update", action="store_true", help="regenerate the references from a fresh run")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_lazy("regress", "cmd_regress"))
 
@@ -338,8 +340,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class _Parser(argparse.ArgumentParser):
-    pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -356,6 +356,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sinkdem: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a full disk, an unwritable folder: say which file, never a traceback
+        where = f" {exc.filename!s}" if getattr(exc, "filename", None) else ""
+        print(f"sinkdem: error: cannot write{where}: {exc.strerror or exc}; completed results are kept "
+              "(every result file is written atomically)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

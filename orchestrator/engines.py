@@ -108,7 +108,7 @@ class _Engine:
         log = cwd / log_name
         if log.exists():
             log.unlink()
-        cmd = self.command(Path(deck).name, log_name, np, threads)
+        cmd = with_parent_death_signal(self.command(Path(deck).name, log_name, np, threads))
         t0 = time.perf_counter()
         with open(cwd / f"{log_name}.stderr", "w") as err:
             proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
@@ -149,6 +149,18 @@ class _Engine:
             err_line = (f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else ""))
         return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log),
                             stderr_text[-2000:], cmd)
+
+
+@lru_cache(maxsize=1)
+def _setpriv() -> Optional[str]:
+    return shutil.which("setpriv")
+
+
+def with_parent_death_signal(cmd: list[str]) -> list[str]:
+    """Make the engine die with the orchestrator, even on SIGKILL (Linux PR_SET_PDEATHSIG via
+    util-linux setpriv), so a killed run never leaves an engine writing into its folder."""
+    sp = _setpriv()
+    return [sp, "--pdeathsig", "KILL", "--"] + cmd if sp else cmd
 
 
 def _kill(proc: subprocess.Popen) -> None:

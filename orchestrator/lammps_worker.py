@@ -21,7 +21,17 @@ def preload_mpi() -> None:
         ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
 
 
+def die_with_parent() -> None:
+    """PR_SET_PDEATHSIG: a rank dies when its parent (sinkdem or the MPI proxy) dies."""
+    import signal
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def main(argv: list[str]) -> int:
+    die_with_parent()
     deck, log = argv[0], argv[1]
     threads = int(argv[2]) if len(argv) > 2 else 1
     preload_mpi()

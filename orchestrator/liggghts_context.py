@@ -83,7 +83,7 @@ def restitution_of_hertz_damping(beta: float, steps: int = 20000) -> float:
     In units of the overlap scale and the contact time the normal contact is
     x'' = -x^(3/2) - sqrt(5) |beta| x^(1/4) x', x(0) = 0, x'(0) = 1 (2 sqrt(5/6) sqrt(3/2) = sqrt(5)),
     independent of E, R*, m* and the impact speed; the contact ends when x returns to 0
-    (limitForce off). Velocity Verlet with a step refined near the ends. Returns -x'(end).
+    (limitForce off). Classical RK4, fixed step (about 6400 steps per contact). Returns -x'(end).
     """
     c = math.sqrt(5.0) * abs(beta)
 

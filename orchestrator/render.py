@@ -48,7 +48,7 @@ def format_value(value: Any) -> str:
             raise RenderError(f"non-finite number {value!r} cannot be written to a deck")
         return repr(value)
     if isinstance(value, str):
-        if not SAFE_TOKEN.match(value):
+        if not SAFE_TOKEN.fullmatch(value):
             raise RenderError(f"string {value!r} is not a plain token and cannot be written to a deck "
                               "(allowed: letters, digits, '_', '.', '/', '+', '-')")
         return value

@@ -7,10 +7,12 @@ result.json exists.
 """
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
 import re
+import shutil
 import socket
 import sys
 import tempfile
@@ -26,6 +28,7 @@ import pandas as pd
 from . import __version__
 from . import spec as S
 from .beds import BedInfo, ensure_bed, link_bed, loop_stats
+from .capabilities import liggghts_ratios
 from .engines import engine_version, get_engine
 from .errors import EngineError, FitError, SinkdemError
 from .fit import fit_kappa
@@ -35,7 +38,27 @@ from .render import render_scene
 from .variables import TRAJ_FILE, contact_constants, deck_context
 
 RELEASE_RE = re.compile(r"^SINKDEM_RELEASE zc0 (\S+) t_release (\S+) energy_bound (\S+)", re.M)
-END_RE = re.compile(r"^SINKDEM_END step (\d+) t_rel (\S+) stop_code (\S+)", re.M)
+END_RE = re.compile(r"^SINKDEM_END step (\d+) t_rel (\S+)(?: stop_code (\S+))?", re.M)
+TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) hertz_fraction (\S+) "
+                         r"skin_fraction (\S+)$", re.M)
+HALT_RE = re.compile(r"^Fix halt condition for fix-id (\S+) met on step (\d+) with value (\S+)", re.M)
+
+
+BLOWUP_REASONS = {
+    "guard": "kinetic energy above the potential energy available at release (energy bound)",
+    "guard_overlap": "a bead-bead overlap above 0.1 bead radius",
+}
+RELEASE_CONTACT_TOLERANCE = 0.5  # |a(0) - g_eff| above this fraction of g_eff: released in contact
+
+
+def stop_code(log_text: str, end) -> tuple[int, str]:
+    """(code, fix id): 1 at rest, 2 floor, 4 blow-up, 0 time limit; from the engine's halt message
+    (LAMMPS fix halt) or the END line's stop_code (decks without fix halt)."""
+    halts = HALT_RE.findall(log_text)
+    if halts:
+        fix_id, _, value = halts[-1]
+        return (4 if fix_id.startswith("guard") else int(float(value))), fix_id
+    return (int(float(end.group(3))) if end is not None and end.group(3) else 0), ""
 TRAJ_COLUMNS = ["t_s", "z_m", "v_m_s", "a_m_s2"]
 STOP_REASONS = {0: "time limit", 1: "at rest", 2: "reached floor", 4: "blow-up"}
 
@@ -76,6 +99,23 @@ def _finite(x: Any) -> Any:
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
+
+
+def needed_bytes(scene: S.Scene, backend: str) -> int:
+    """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs, restarts."""
+    ctx = deck_context(scene, "sink", backend=backend)
+    rows = ctx["sink_max_steps"] // max(ctx["traj_every_steps"], 1)
+    restarts = 2 * ctx["bead_count"] * 400 if ctx["checkpoint_every_steps"] else 0
+    return 2 * ctx["bead_count"] * 120 + rows * 2 * 90 + restarts + 2_000_000
+
+
+def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
+    """Refuse to start a run the disk cannot hold (a clear error instead of a truncated run)."""
+    need = needed_bytes(scene, backend)
+    free = shutil.disk_usage(run_dir).free
+    if free < need:
+        raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
+                                    f"{scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))
 
 
 def default_run_dir(scene: S.Scene, backend: str) -> Path:
@@ -137,7 +177,11 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     for stale in ("result.json",):
         if (run_dir / stale).exists():
             (run_dir / stale).unlink()
+    check_free_space(scene, run_dir, backend)
     h = S.spec_hash(scene, backend)
+    resume = resume_point(run_dir, h)
+    if resume is not None:
+        return _resume(scene, run_dir, resume, opts)
     prov = provenance(scene, backend, opts.np_ranks, opts.threads)
     sink_deck = render_scene(scene, "sink", backend, opts.templates_dir)
     bed_deck = render_scene(scene, "bed", backend, opts.templates_dir)
@@ -154,14 +198,7 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend}",
                    sink=opts.progress_sink)
     t_start = time.perf_counter()
-    base = {"spec_hash": h, "backend": backend, "engine_version": prov["engine_version"],
-            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": S.intruder_mass_kg(scene),
-            "lambda_m": S.lambda_m(scene), "seed": scene.seed, "scene": scene.name,
-            "label": scene.label, "Pi": S.stiffness_number_Pi(scene),
-            "timestep_s": S.timestep_s(scene),
-            "timestep_rayleigh_fraction": S.timestep_s(scene) / S.rayleigh_time_s(scene),
-            "effective_contact": effective_contact(scene, backend), "np": opts.np_ranks,
-            "omp_threads": opts.threads}
+    base = _base_result(scene, h, prov["engine_version"], opts)
     # ---- bed
     try:
         bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
@@ -185,11 +222,98 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start)
 
 
-def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float) -> dict:
+def _base_result(scene: S.Scene, h: str, engine_version: str, opts: RunOptions) -> dict:
+    backend = opts.backend
+    return {"spec_hash": h, "backend": backend, "engine_version": engine_version,
+            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": S.intruder_mass_kg(scene),
+            "lambda_m": S.lambda_m(scene), "seed": scene.seed, "scene": scene.name,
+            "label": scene.label, "Pi": S.stiffness_number_Pi(scene),
+            "timestep_s": S.timestep_s(scene),
+            "timestep_rayleigh_fraction": S.timestep_s(scene) / S.rayleigh_time_s(scene),
+            "effective_contact": effective_contact(scene, backend), "np": opts.np_ranks,
+            "omp_threads": opts.threads}
+
+
+RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
+
+
+@dataclass
+class ResumePoint:
+    restart_files: list  # newest first: (step, path)
+    t_release_s: float
+    energy_bound_J: float
+    attempt: int
+
+
+def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
+    """A run folder to continue: same spec, no result, a release line and restart points on disk."""
+    spec_f, log = run_dir / "spec.json", run_dir / "log.sink"
+    if (run_dir / "result.json").exists() or not spec_f.exists() or not log.exists():
+        return None
+    try:
+        if json.loads(spec_f.read_text()).get("spec_hash") != spec_hash_:
+            return None
+    except (OSError, json.JSONDecodeError):
+        return None
+    rel = RELEASE_RE.search(log.read_text(errors="replace"))
+    files = sorted(((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
+                   reverse=True)
+    if rel is None or not files:
+        return None
+    attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
+    return ResumePoint(files, float(rel.group(2)), float(rel.group(3)), attempt)
+
+
+def _resume(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
+    """Continue a killed sink run from its newest readable restart point."""
+    backend = opts.backend
+    bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+                     threads=opts.threads, templates_dir=opts.templates_dir)
+    spec_doc = json.loads((run_dir / "spec.json").read_text())
+    t_start = time.perf_counter()
+    res = None
+    for step, path in rp.restart_files:
+        raw = run_dir / TRAJ_FILE
+        if raw.exists():  # drop rows written after the restart point: they are written again
+            lines = raw.read_text().splitlines(keepends=True)
+            keep = [ln for ln in lines if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)]
+            write_atomic(raw, "".join(keep))
+        deck = render_scene(scene, "sink", backend, opts.templates_dir, resume=True, resume_file=path.name,
+                            resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J)
+        name = f"sink.resume{rp.attempt}.in"
+        (run_dir / name).write_text(deck.text)
+        log_name = f"log.sink.resume{rp.attempt}"
+        bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
+                       sink=opts.progress_sink)
+        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=expected_t_sink_s(scene))
+        res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
+                                                        threads=opts.threads, on_log=watch.feed,
+                                                        timeout_s=opts.timeout_s)
+        bar.close()
+        if res.ok or "read_restart" not in (res.error_line or "") and "restart" not in (res.error_line or ""):
+            break
+        path.unlink()  # a restart file cut by the kill: fall back to the previous one
+    spec_doc.setdefault("resumed", []).append({"from_step": step, "restart_file": path.name, "deck": name,
+                                               "log": log_name, "utc": datetime.now(timezone.utc).isoformat(
+                                                   timespec="seconds")})
+    write_json_atomic(run_dir / "spec.json", spec_doc)
+    base = _base_result(scene, spec_doc["spec_hash"], spec_doc["provenance"]["engine_version"], opts)
+    base["resumed_from_step"] = step
+    return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
+
+
+def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float,
+                release_log: Optional[Path] = None) -> dict:
     """Turn the sink log and intruder output into trajectory.csv and result.json."""
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
     steps, loop_s, psteps = loop_stats(log_text)
     particles = bed.bead_count + 1
+    ts = TIMESTEP_RE.search(log_text)  # LIGGGHTS fix check/timestep/gran, when the deck has it
+    if ts:
+        base = {**base, "timestep_check": {"phase": ts.group(1), "step": int(ts.group(2)),
+                                           "rayleigh_fraction": float(ts.group(3)),
+                                           "hertz_fraction": float(ts.group(4)),
+                                           "skin_fraction": float(ts.group(5))}}
     common = {**base, "particles": particles, "bead_count": bed.bead_count, "steps": steps,
               "wall_s": res.wall_s, "total_wall_s": total_wall_s, "loop_s": loop_s,
               "particle_steps": psteps,
@@ -198,15 +322,19 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
               "packing_fraction": _finite(bed.packing_fraction), "bed_depth_m": bed.surface_height_m,
               "engine_version": res.version or base["engine_version"]}
     if not res.ok:
+        contact = _release_contact(scene, run_dir)
+        if contact:
+            return _finish(run_dir, {**common, "status": "failed", "stage": "release",
+                                     "error": f"{contact}; then the engine failed: {res.error_line}"})
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "error": res.error_line,
                                  "message": f"engine failed: {res.error_line} (log: {res.log_path})"})
     end = END_RE.search(log_text)
-    rel = RELEASE_RE.search(log_text)
+    rel = RELEASE_RE.search(release_log.read_text(errors="replace") if release_log else log_text)
     if end is None or rel is None:
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
                                  "error": "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
                                  "message": f"incomplete sink log {res.log_path}"})
-    code = int(float(end.group(3)))
+    code, halt_fix = stop_code(log_text, end)
     try:
         traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, S.intruder_mass_kg(scene))
     except (OSError, ValueError, EngineError) as exc:
@@ -218,10 +346,15 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
                                  "error": "non-finite values (NaN) in the intruder trajectory: numerical blow-up"})
     if code & 4:
+        why = BLOWUP_REASONS.get(halt_fix, "energy bound or overlap guard")
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "stop_reason": "blow-up",
-                                 "error": "numerical blow-up: kinetic energy above the energy available at "
-                                          "release, or a bead-bead overlap above "
-                                          f"{0.1:g} r; reduce the timestep"})
+                                 "blowup_guard": halt_fix or None,
+                                 "error": f"numerical blow-up: {why}; reduce the timestep "
+                                          f"(dt = {S.timestep_s(scene):.4g} s = "
+                                          f"{S.timestep_s(scene) / S.rayleigh_time_s(scene):.3g} T_R)"})
+    contact = _release_contact(scene, run_dir)
+    if contact:
+        return _finish(run_dir, {**common, "status": "failed", "stage": "release", "error": contact})
     kin = sink_kinematics(traj, scene.g_eff_m_s2)
     common.update({"v_max_m_s": kin.v_max_m_s, "a_peak_m_s2": kin.a_peak_m_s2,
                    "a_min_m_s2": kin.a_min_m_s2, "z_final_m": kin.z_final_m, "z_max_m": kin.z_max_m})
@@ -252,8 +385,26 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
     return _finish(run_dir, out)
 
 
+def _release_contact(scene: S.Scene, run_dir: Path) -> Optional[str]:
+    """A message if the intruder felt a contact force at release (a(0) far from g_eff), else None."""
+    try:
+        with open(run_dir / TRAJ_FILE) as fh:
+            first = next(ln for ln in fh if ln.strip() and not ln.startswith("#"))
+        a0 = -float(first.split()[4]) / S.intruder_mass_kg(scene)
+    except (OSError, StopIteration, IndexError, ValueError):
+        return None
+    g = scene.g_eff_m_s2
+    if abs(a0 - g) <= RELEASE_CONTACT_TOLERANCE * g:
+        return None
+    return (f"intruder released in contact with the bed: its acceleration at release is {a0:.4g} m/s2, "
+            f"not g_eff = {g:.4g} m/s2 (the release must be at rest, just touching, with no contact force)")
+
+
 def _finish(run_dir: Path, result: dict) -> dict:
     result = {k: _finite(v) for k, v in result.items()}
+    if result.get("status") in ("ok", "reached_floor"):  # restart points are only for unfinished runs
+        for p in Path(run_dir).glob("sink.restart.*"):
+            p.unlink()
     result.setdefault("z_sink_m", None)
     result.setdefault("t_sink_s", None)
     result.setdefault("kappa_N_m", None)
@@ -290,8 +441,8 @@ def effective_contact(scene: S.Scene, backend: str) -> dict:
                 "gammat_over_gamman": scene.material.gammat_over_gamman,
                 "restitution_speed_independent": False}
     # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
-    kt_over_kn = 3.0 * (1.0 - nu) / (2.0 - nu)
+    kt_over_kn, gt_over_gn = liggghts_ratios(nu)
     return {"model": "liggghts gran model hertz tangential history",
             "kn_Pa": c["kn_Pa"], "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c["kn_Pa"],
-            "gammat_over_gamman": math.sqrt(kt_over_kn), "restitution": scene.material.restitution,
+            "gammat_over_gamman": gt_over_gn, "restitution": scene.material.restitution,
             "restitution_speed_independent": True}

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
 from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field,
-                      ValidationError, model_validator)
+                      ValidationError, model_serializer, model_validator)
 
 from .errors import SpecError
 from .gravity import G_EARTH_M_S2, parse_g_eff
@@ -33,14 +33,14 @@ NAME_RULE = "1-64 characters: a letter, then letters, digits, '_', '.', '-'"
 
 def check_name(value: str, path: str = "name") -> str:
     """A name that may reach a file name or a deck comment: a strict identifier."""
-    if not isinstance(value, str) or not NAME_RE.match(value):
+    if not isinstance(value, str) or not NAME_RE.fullmatch(value):
         raise SpecError(f"{path} = {value!r}: not a valid name; valid: {NAME_RULE}",
                         path=path, value=value, valid=NAME_RULE)
     return value
 
 
 def _name(v: Any) -> str:
-    if not isinstance(v, str) or not NAME_RE.match(v):
+    if not isinstance(v, str) or not NAME_RE.fullmatch(v):
         raise ValueError(f"not a valid name; valid: {NAME_RULE}")
     return v
 
@@ -84,9 +84,9 @@ class Material(_Strict):
     poisson_ratio: float = Field(0.3, ge=0.0, lt=0.5, description="Poisson's ratio nu")
     restitution: float = Field(0.2, gt=0.0, le=1.0, description="normal coefficient of restitution e")
     friction: float = Field(0.5, ge=0.0, le=10.0, description="Coulomb friction coefficient mu")
-    kt_over_kn: float = Field(2.0 / 7.0, ge=0.0, le=1.0,
+    kt_over_kn: float = Field(2.0 / 7.0, ge=0.0, le=2.0,
                               description="tangential to normal stiffness ratio kt/kn")
-    gammat_over_gamman: float = Field(0.1, ge=0.0, le=1.0,
+    gammat_over_gamman: float = Field(0.1, ge=0.0, le=2.0,
                                       description="tangential to normal damping ratio gamma_t/gamma_n")
     rolling_friction: float = Field(0.0, ge=0.0, le=1.0,
                                     description="rolling-resistance coefficient (0 = off, opt-in)")
@@ -141,6 +141,27 @@ class Numerics(_Strict):
                                        "or the floor of Pi_floor (required)")
     pair_variant: Literal["granular", "gran_hertz_history"] = Field(
         "granular", description="LAMMPS pair style: granular (constant restitution) or the faster legacy gran/hertz/history")
+    neighbor_every_steps: int = Field(1, ge=1, le=100,
+                                      description="neighbour-list rebuild test every this many steps (LAMMPS neigh_modify "
+                                      "every; a list is rebuilt only when a bead moved more than half the skin)")
+    neighbor_delay_steps: int = Field(0, ge=0, le=1000,
+                                      description="no neighbour-list rebuild within this many steps of the last one "
+                                      "(LAMMPS neigh_modify delay)")
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Fields added after the first release are left out of dumps while at their defaults, so
+        spec_hash and bed_key (hashes of the dump) of scenes that do not use them do not change:
+        cached beds, run ids and committed decks stay valid."""
+        data = handler(self)
+        for name, default in _NUMERICS_ADDED_DEFAULTS.items():
+            if isinstance(data, dict) and data.get(name) == default:
+                data.pop(name)
+        return data
+
+
+_NUMERICS_ADDED_DEFAULTS = {"neighbor_every_steps": 1, "neighbor_delay_steps": 0}
+"""Numerics fields added after the first release, with the defaults that keep old hashes."""
 
 
 class Stop(_Strict):
@@ -467,7 +488,7 @@ def spec_error_from(exc: ValidationError, model: type[BaseModel]) -> SpecError:
         else:
             text = err["msg"].removeprefix("Value error, ")
             msg = f"{path} = {value!r}: {text.lower() if text[:1].isupper() and ' ' in text else text}"
-            if rng and "valid" not in msg:
+            if rng and "valid:" not in msg:
                 msg += f"; valid: {rng}"
         msgs.append(msg)
         if first is None:
@@ -525,10 +546,12 @@ def bed_key(s: Scene, backend: str = "lammps") -> str:
         "material": s.material.model_dump(mode="json"),
         "container": s.container.model_dump(mode="json"),
         "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"}),
-        "numerics": s.numerics.model_dump(mode="json"),
+        # the stiffness policy acts on the bed only through the E and dt it settles with
+        "numerics": s.numerics.model_dump(mode="json", exclude={"stiffness_policy", "Pi_target"}),
         "seed": s.seed,
         "backend": backend,
         "E_bed_Pa": youngs_modulus_used_Pa(s, settle_gravity_m_s2(s)),
+        "dt_bed_s": timestep_s(s, settle_gravity_m_s2(s)),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
     }
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]

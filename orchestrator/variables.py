@@ -66,6 +66,8 @@ VARIABLES: list[Var] = [
     _v("box_bottom_m", "m", "box bottom (below the floor at z = 0)", "bead"),
     _v("box_top_m", "m", "box top", "container, intruder"),
     _v("neighbor_skin_m", "m", "neighbour-list skin", "numerics.neighbor_skin_over_radius"),
+    _v("neighbor_every_steps", "steps", "neighbour-list rebuild test interval (neigh_modify every)", "numerics.neighbor_every_steps"),
+    _v("neighbor_delay_steps", "steps", "no neighbour-list rebuild within this many steps of the last (neigh_modify delay)", "numerics.neighbor_delay_steps"),
     _v("timestep_s", "s", "integration timestep dt", "numerics"),
     # insertion
     _v("lattice_spacing_m", "m", "spacing of the simple-cubic insertion lattice", "settle.insert_packing_fraction", "bed"),
@@ -96,6 +98,8 @@ VARIABLES: list[Var] = [
     _v("traj_file", "-", "raw intruder output file (step t_rel zc vz fz)", "fixed", "sink"),
     _v("thermo_every_steps", "steps", "thermo output interval", "output.thermo_interval_s", "sink,bed"),
     _v("rest_window_steps", "steps", "window of the at-rest test; also the stop-check interval", "stop.rest_window_factor", "sink"),
+    _v("guard_every_steps", "steps", "overlap blow-up guard interval", "stop.rest_window_factor", "sink"),
+    _v("energy_guard_every_steps", "steps", "energy-bound blow-up guard interval", "fixed", "sink"),
     _v("rest_sample_steps", "steps", "sampling interval of the speed inside the window", "stop", "sink"),
     _v("rest_speed_m_s", "m/s", "at rest below this window-mean speed: rest_speed_fraction sqrt(g_eff R)", "stop.rest_speed_fraction", "sink"),
     _v("floor_margin_m", "m", "reached_floor when the intruder's lowest point is this close to the floor", "stop.floor_margin_m", "sink"),
@@ -123,6 +127,7 @@ VAR_NAMES = {v.name for v in VARIABLES}
 BED_DATA_FILE = "bed.data"
 TRAJ_FILE = "traj.raw"
 MAX_OVERLAP_FRACTION = 0.1
+ENERGY_GUARD_EVERY_STEPS = 10
 BOLTZMANN_J_K = 1.380649e-23
 
 
@@ -240,6 +245,8 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> 
         "box_bottom_m": -4 * r,
         "box_top_m": fill.height_m + 2 * R + s.intruder.release_gap_m + 8 * r,
         "neighbor_skin_m": s.numerics.neighbor_skin_over_radius * r,
+        "neighbor_every_steps": s.numerics.neighbor_every_steps,
+        "neighbor_delay_steps": s.numerics.neighbor_delay_steps,
         "timestep_s": dt,
     }
     ctx.update(contact_constants(s, g_deck))
@@ -292,6 +299,7 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> 
             "traj_every_steps": _steps(traj_dt, dt), "traj_file": TRAJ_FILE,
             "thermo_every_steps": _steps(thermo_dt, dt),
             "rest_window_steps": window, "rest_sample_steps": sample,
+            "guard_every_steps": max(1, window // 20), "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
             "rest_speed_m_s": s.stop.rest_speed_fraction * math.sqrt(g * R),
             "floor_margin_m": s.stop.floor_margin_m if s.stop.floor_margin_m is not None else 2 * r,
             "sink_max_steps": _steps(t_max, dt, minimum=window),

@@ -4,14 +4,10 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
+from helpers import ROOT, SINKDEM, sinkdem  # noqa: F401  (re-exported for older imports)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -25,15 +21,6 @@ def bed_cache(tmp_path_factory):
         os.environ.pop("SINKDEM_CACHE", None)
     else:
         os.environ["SINKDEM_CACHE"] = old
-
-
-def sinkdem(*args, cwd=None, check=False, timeout=900) -> subprocess.CompletedProcess:
-    """Run the real CLI in a child process."""
-    proc = subprocess.run(SINKDEM + [str(a) for a in args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=os.environ.copy())
-    if check and proc.returncode != 0:
-        raise AssertionError(f"sinkdem {' '.join(map(str, args))} -> {proc.returncode}\n{proc.stderr}")
-    return proc
 
 
 _CI_RUNS: dict[str, dict] = {}

@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from orchestrator import spec as S
 from orchestrator.campaign import campaign_status, load_campaign
 from orchestrator.errors import SpecError
 
-from conftest import ROOT, SINKDEM, sinkdem
+from helpers import ROOT, SINKDEM, sinkdem
 
 # high gravities keep the real runs short (t_sink ~ g^-1/2)
 FAST = ["jupiter", "2g", "neptune"]

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from conftest import sinkdem
+from helpers import sinkdem
 
 
 def test_presets_lists_every_preset_with_its_cost():

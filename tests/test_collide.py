@@ -7,7 +7,7 @@ from orchestrator import spec as S
 from orchestrator.collide import run_collision
 from orchestrator.parse import parse_log
 
-from conftest import ROOT
+from helpers import ROOT
 
 pytestmark = pytest.mark.engine
 

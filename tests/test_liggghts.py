@@ -24,7 +24,7 @@ from orchestrator.liggghts_context import beta_of_restitution, restitution_of_he
 from orchestrator.render import list_templates, render_deck, render_scene
 from orchestrator.variables import VAR_NAMES, deck_context, lattice_fill
 
-from conftest import sinkdem
+from helpers import sinkdem
 
 TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) "
                          r"hertz_fraction (\S+) skin_fraction (\S+)$", re.M)
@@ -153,6 +153,24 @@ def test_check_timestep_gran_fractions_are_in_the_logs(ci_liggghts):
     assert "WARNING: time-step" not in text and "ERROR" not in text
 
 
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_blow_up_guard_stops_the_sink_within_one_piece(ci_liggghts, tmp_path):
+    """With an overlap limit no bed can meet, the guard (code 4) must stop the run after the
+    first piece of guard_every_steps, long before the rest window."""
+    import shutil
+
+    ctx = deck_context(S.load_scene("ci"), "sink", backend="liggghts")
+    ctx["max_overlap_fraction"] = 1e-9
+    shutil.copy(ci_liggghts["dir"] / "bed.data", tmp_path / "bed.data")
+    (tmp_path / "sink.in").write_text(render_deck("sink", ctx, "liggghts").text)
+    res = get_engine("liggghts").run(tmp_path / "sink.in", tmp_path, "log.sink", timeout_s=300)
+    assert res.ok, res.error_line
+    end = re.findall(r"^SINKDEM_END step (\d+) t_rel \S+ stop_code (\S+)$", res.log_path.read_text(), re.M)
+    assert end == [(str(ctx["guard_every_steps"]), "4")]
+    assert ctx["guard_every_steps"] < ctx["rest_window_steps"]
+
+
 # ---------------------------------------------------------------- no engine needed
 
 
@@ -198,8 +216,9 @@ def test_liggghts_decks_avoid_the_known_traps():
     bed = render_scene(s, "bed", "liggghts").text
     sink = render_scene(s, "sink", "liggghts").text
     for text in (bed, sink):
-        assert re.search(r"^neighbor\s+\S+ bin$", text, re.M) and " multi" not in text
         commands = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+        assert [ln.split()[-1] for ln in commands if ln.startswith("neighbor ")] == ["bin"]
+        assert not any("multi" in ln for ln in commands if ln.startswith(("neighbor", "comm")))
         assert not any(re.match(r"fix\s+\S+\s+\S+\s+halt\b", ln) for ln in commands)  # no fix halt in 3.8
         assert "soft_particles" not in text and "hard_particles" not in text  # E = 1e7 Pa
         assert "wall/gran model hertz tangential history primitive type 1 zcylinder 0.025 0 0" in text

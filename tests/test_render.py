@@ -11,7 +11,7 @@ from orchestrator.golden import golden_decks
 from orchestrator.render import format_value, render_deck, render_scene
 from orchestrator.variables import VAR_NAMES, deck_context
 
-from conftest import ROOT
+from helpers import ROOT
 
 
 def test_committed_decks_match_the_templates():
