@@ -108,7 +108,7 @@ def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str
     """The settled bed of `scene`: from the cache, or packed now (once, under a lock)."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
-    key = S.bed_key(scene, backend)
+    key = S.bed_key(scene, backend, templates_dir)
     final = cache / key
     meta = final / "bed.json"
     if meta.exists():
@@ -120,7 +120,7 @@ def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir()
-        deck = render_scene(scene, "bed", backend, templates_dir)
+        deck = render_scene(scene, "bed", backend, templates_dir)  # (templates_dir None: the scene's own)
         (tmp / "bed.in").write_text(deck.text)
         engine = get_engine(backend)
         res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)

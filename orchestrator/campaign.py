@@ -62,8 +62,8 @@ class Campaign:
                 "backend": self.backend, "templates": str(self.templates) if self.templates else None,
                 "set": self.sets, "sweep": {"mode": self.mode, **self.axes},
                 "executor": {"kind": self.executor, "jobs": self.jobs, "np": self.np_ranks},
-                "runs": [{"run_id": r.run_id, "sweep": r.sweep, "bed_key": S.bed_key(r.scene, self.backend)}
-                         for r in self.runs]}
+                "runs": [{"run_id": r.run_id, "sweep": r.sweep,
+                          "bed_key": S.bed_key(r.scene, self.backend, self.templates)} for r in self.runs]}
 
 
 def _err(path: str, value: Any, valid: str, what: str = "") -> SpecError:
@@ -185,7 +185,7 @@ def expand(c: Campaign) -> list[RunEntry]:
         except SpecError as exc:
             raise SpecError(f"run {i + 1} of the sweep ({_describe(sweep)}): {exc}", path=exc.path,
                             value=exc.value, valid=exc.valid) from None
-        rid = S.spec_hash(scene, c.backend)
+        rid = S.spec_hash(scene, c.backend, c.templates)
         if rid in seen:
             raise SpecError(f"sweep gives run {i + 1} ({_describe(sweep)}) identical to run {seen[rid] + 1}; "
                             "valid: distinct runs", path="sweep", value=_describe(sweep), valid="distinct runs")

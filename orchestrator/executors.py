@@ -57,7 +57,7 @@ def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: 
     """Pack every bed the pending runs need, once each; returns key -> error message for failures."""
     beds = {}
     for r in todo:
-        beds.setdefault(S.bed_key(r.scene, c.backend), r.scene)
+        beds.setdefault(S.bed_key(r.scene, c.backend, c.templates), r.scene)
     errors = {}
 
     def pack(key, scene):

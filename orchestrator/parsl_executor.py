@@ -83,7 +83,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         tdir = str(c.templates) if c.templates else None
         beds = {}
         for r in todo:
-            beds.setdefault(S.bed_key(r.scene, c.backend), r.scene)
+            beds.setdefault(S.bed_key(r.scene, c.backend, c.templates), r.scene)
         for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
                     for s in beds.values()]:
             fut.result()

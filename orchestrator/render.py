@@ -165,7 +165,9 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
 
 def render_scene(scene, kind: str, backend: str = "lammps", templates_dir=None, **extra) -> RenderedDeck:
     """Render a deck straight from a validated scene."""
-    return render_deck(kind, deck_context(scene, kind, backend=backend, **extra), backend, templates_dir)
+    templates_dir = scene.templates if templates_dir is None else templates_dir
+    return render_deck(kind, deck_context(scene, kind, backend=backend, templates_dir=templates_dir, **extra),
+                       backend, templates_dir)
 
 
 def list_templates(templates_dir: Path | str | None = None) -> list[dict]:

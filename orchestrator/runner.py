@@ -17,7 +17,7 @@ import socket
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -119,7 +119,7 @@ def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
 
 
 def default_run_dir(scene: S.Scene, backend: str) -> Path:
-    stamp = f"{scene.name}-{S.spec_hash(scene, backend)[:10]}"
+    stamp = f"{scene.name}-{S.spec_hash(scene, backend, scene.templates)[:10]}"
     return Path("runs") / stamp
 
 
@@ -171,6 +171,8 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
               on_event: Optional[Callable[[str, dict], None]] = None) -> dict:
     """Run one scene; returns result.json's content. Engine failures give status 'failed'."""
     opts = opts or RunOptions()
+    if opts.templates_dir is None and scene.templates is not None:
+        opts = replace(opts, templates_dir=Path(scene.templates))
     backend = opts.backend
     run_dir = Path(run_dir) if run_dir else default_run_dir(scene, backend)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -178,7 +180,7 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
         if (run_dir / stale).exists():
             (run_dir / stale).unlink()
     check_free_space(scene, run_dir, backend)
-    h = S.spec_hash(scene, backend)
+    h = S.spec_hash(scene, backend, opts.templates_dir)
     resume = resume_point(run_dir, h)
     if resume is not None:
         return _resume(scene, run_dir, resume, opts)
@@ -187,7 +189,7 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     bed_deck = render_scene(scene, "bed", backend, opts.templates_dir)
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
-        "spec_hash": h, "bed_key": S.bed_key(scene, backend), "seed": scene.seed,
+        "spec_hash": h, "bed_key": S.bed_key(scene, backend, opts.templates_dir), "seed": scene.seed,
         "scene": S.scene_dict(scene), "derived": derived(scene, backend), "provenance": prov,
         "templates": [vars(t) for t in sorted(templates.values(), key=lambda t: t.name)],
         "templates_mixed": len({t.origin for t in templates.values()}) > 1 or

@@ -22,6 +22,7 @@ from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fi
                       ValidationError, model_serializer, model_validator)
 
 from .errors import SpecError
+from .fingerprint import templates_fingerprint
 from .gravity import G_EARTH_M_S2, parse_g_eff
 
 MAX_STABLE_RAYLEIGH_FRACTION = 0.35
@@ -211,9 +212,14 @@ class Scene(_Strict):
     stop: Stop = Stop()
     output: Output = Output()
     fit: Fit = Fit()
+    templates: Optional[str] = Field(None, description="user template folder searched before the shipped "
+                                     "templates (relative to the scene file); --templates overrides it")
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "Scene":
+        if self.templates is not None and not Path(self.templates).is_dir():
+            raise ValueError(f"templates = {self.templates!r}: not a directory; valid: an existing folder "
+                             "of template overrides (see `sinkdem templates list`)")
         r, R = self.bead.radius_m, self.intruder.radius_m
         lam = self.container.radius_m
         if R < r:
@@ -366,6 +372,8 @@ def scene_data(source: str | Path | dict, _depth: int = 0) -> dict:
         data = _preset_data(source)
     elif isinstance(source, (str, Path)) and (str(source).endswith(".toml") or Path(source).exists()):
         data = _read_toml(source, "scene")
+        if isinstance(data.get("templates"), str) and not Path(data["templates"]).is_absolute():
+            data["templates"] = str(Path(source).resolve().parent / data["templates"])
     else:
         raise SpecError(f"scene {str(source)!r}: not a preset or a TOML file; valid: "
                         f"{', '.join(preset_names())} or a path to a .toml file",
@@ -530,15 +538,22 @@ def scene_dict(s: Scene) -> dict:
     return s.model_dump(mode="json")
 
 
-def spec_hash(s: Scene, backend: str = "lammps") -> str:
-    """Hash of everything that shapes the result: the resolved scene (minus free text) and the backend."""
+def templates_dir_of(s: Scene, templates_dir=None):
+    """The user template folder of a run: given explicitly, else the scene's `templates` entry."""
+    return templates_dir if templates_dir is not None else s.templates
+
+
+def spec_hash(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
+    """Hash of everything that shapes the result: the resolved scene (minus free text), the
+    backend, and the content of the templates the decks are rendered from."""
     d = scene_dict(s)
-    d.pop("description", None)
-    d.pop("label", None)
-    return hashlib.sha256(canonical_json({"scene": d, "backend": backend}).encode()).hexdigest()[:16]
+    for k in ("description", "label", "templates"):
+        d.pop(k, None)
+    fp = templates_fingerprint(backend, templates_dir_of(s, templates_dir))
+    return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
 
 
-def bed_key(s: Scene, backend: str = "lammps") -> str:
+def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
     """Hash of what shapes the bed: beads, material, container, settling, numerics, seed, and the
     stiffness the bed settles with; not g_eff unless the bed is settled at g_eff."""
     d = {
@@ -553,6 +568,7 @@ def bed_key(s: Scene, backend: str = "lammps") -> str:
         "E_bed_Pa": youngs_modulus_used_Pa(s, settle_gravity_m_s2(s)),
         "dt_bed_s": timestep_s(s, settle_gravity_m_s2(s)),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
+        "templates": templates_fingerprint(backend, templates_dir_of(s, templates_dir)),
     }
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]
 

@@ -224,7 +224,7 @@ def contact_constants(s: S.Scene, g_m_s2: float | None = None) -> dict:
             "legacy_gammat_1_ms": s.material.gammat_over_gamman * gamma_n}
 
 
-def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> dict:
+def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_dir=None, **extra) -> dict:
     """All variables of one deck, computed from a validated scene."""
     r = s.bead.radius_m
     R = s.intruder.radius_m
@@ -251,7 +251,8 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", **extra) -> 
     }
     ctx.update(contact_constants(s, g_deck))
     if kind in ("bed", "sink"):
-        ctx.update({"spec_hash": S.spec_hash(s, backend), "bed_key": S.bed_key(s, backend),
+        ctx.update({"spec_hash": S.spec_hash(s, backend, templates_dir),
+                    "bed_key": S.bed_key(s, backend, templates_dir),
                     "seed": s.seed, "bead_count": fill.count, "bed_data_file": BED_DATA_FILE,
                     **derived_seeds(s.seed)})
     t_expect = S.expected_sink_time_s(s)

@@ -23,17 +23,19 @@ def bed_cache(tmp_path_factory):
         os.environ["SINKDEM_CACHE"] = old
 
 
-_CI_RUNS: dict[str, dict] = {}
+_CI_RUNS: dict[tuple[str, str], dict] = {}
 
 
 @pytest.fixture(scope="session")
 def ci_run(tmp_path_factory):
-    """`sinkdem run ci --g-eff G --json` (real LAMMPS), run once per g per session."""
-    def get(g_eff: str) -> dict:
-        if g_eff not in _CI_RUNS:
-            out = tmp_path_factory.mktemp(f"ci-{g_eff}")
-            proc = sinkdem("run", "ci", "--g-eff", g_eff, "--json", "--no-progress", "-o", out / "run")
+    """`sinkdem run ci --g-eff G [--backend B] --json` (real engine), run once per (g, backend)."""
+    def get(g_eff: str, backend: str = "lammps") -> dict:
+        key = (g_eff, backend)
+        if key not in _CI_RUNS:
+            out = tmp_path_factory.mktemp(f"ci-{backend}-{g_eff}")
+            proc = sinkdem("run", "ci", "--g-eff", g_eff, "--backend", backend, "--json", "--no-progress",
+                           "-o", out / "run")
             assert proc.returncode == 0, proc.stderr + proc.stdout
-            _CI_RUNS[g_eff] = {"result": json.loads(proc.stdout), "dir": out / "run", "stderr": proc.stderr}
-        return _CI_RUNS[g_eff]
+            _CI_RUNS[key] = {"result": json.loads(proc.stdout), "dir": out / "run", "stderr": proc.stderr}
+        return _CI_RUNS[key]
     return get

@@ -49,13 +49,9 @@ def liggghts():
 
 
 @pytest.fixture(scope="module")
-def ci_liggghts(tmp_path_factory, liggghts):
-    """`sinkdem run ci --backend liggghts --g-eff earth --json` (real LIGGGHTS), once per module."""
-    out = tmp_path_factory.mktemp("ci-liggghts") / "run"
-    proc = sinkdem("run", "ci", "--backend", "liggghts", "--g-eff", "earth", "--json", "--no-progress",
-                   "-o", out)
-    assert proc.returncode == 0, proc.stderr + proc.stdout
-    return {"result": json.loads(proc.stdout), "dir": out, "stderr": proc.stderr}
+def ci_liggghts(liggghts, ci_run):
+    """`sinkdem run ci --backend liggghts --g-eff earth --json` (real LIGGGHTS), once per session."""
+    return ci_run("earth", backend="liggghts")
 
 
 # ---------------------------------------------------------------- real LIGGGHTS runs

@@ -69,8 +69,10 @@ def test_overriding_the_contact_block_changes_the_deck_there_and_nowhere_else(tm
                    if ln[:1] in "+-" and not ln.startswith(("+++", "---"))]
         assert changed, "the override had no effect"
         assert len(a) == len(b)
-        for ln in changed:  # only the lines that carry the contact model
-            assert ("pair_coeff" in ln or "wall/gran/region" in ln), ln
+        for ln in changed:  # only the lines that carry the contact model (and the header's hashes,
+            # which identify the templates a deck was made from)
+            assert ("pair_coeff" in ln or "wall/gran/region" in ln or ln[1:].startswith("# sinkdem")), ln
+        assert sum(1 for ln in changed if ln[1:].startswith("# sinkdem")) == 2
         assert any("hooke 1000.0 0.2" in ln for ln in changed if ln.startswith("+"))
 
 
@@ -99,3 +101,17 @@ def test_a_run_with_the_hooke_override_works_and_records_its_templates(tmp_path)
     assert origin["lammps/walls.j2"]["origin"] == "shipped"
     assert spec["templates_mixed"] is True
     assert "hooke 1000.0" in (tmp_path / "run" / "sink.in").read_text()
+
+
+def test_user_templates_change_run_ids_and_bed_keys(tmp_path):
+    """A bed packed with other templates is never reused, nor a finished run's id."""
+    scene = S.load_scene("ci")
+    tdir = _user_dir(tmp_path)
+    assert S.bed_key(scene, "lammps", tdir) != S.bed_key(scene, "lammps")
+    assert S.spec_hash(scene, "lammps", tdir) != S.spec_hash(scene, "lammps")
+    f = tmp_path / "scene.toml"
+    f.write_text('base = "ci"\nname = "hooke"\ntemplates = "tpl"\n')  # relative to the scene file
+    s2 = S.load_scene(f)
+    assert s2.templates == str(tdir.resolve())
+    assert S.bed_key(s2, "lammps") == S.bed_key(scene, "lammps", tdir)
+    assert "hooke 1000.0" in render_scene(s2, "sink").text
