@@ -37,6 +37,7 @@ def _templates_arg(args, data_templates=None):
 
 def cmd_presets(args) -> int:
     from .estimate import estimate_scene
+    from .progress import fmt_duration
     from .spec import load_scene, preset_names
     rows = []
     for name in preset_names():
@@ -50,18 +51,10 @@ def cmd_presets(args) -> int:
           f"{'predicted wall':>15s}  description")
     for r in rows:
         print(f"{r['preset']:10s} {r['particles']:8d} {r['timestep_s']:10.3g} {r['steps']:10d} "
-              f"{r['particle_steps']:15.3g} {_fmt_time(r['predicted_wall_s']):>15s}  {r['description']}")
+              f"{r['particle_steps']:15.3g} {fmt_duration(r['predicted_wall_s']):>15s}  {r['description']}")
     print(f"\npredicted on one core of this machine for --backend {args.backend}, bed packing included; "
           "basis in docs/scenes.md")
     return 0
-
-
-def _fmt_time(s: float) -> str:
-    if s < 120:
-        return f"{s:.0f} s"
-    if s < 7200:
-        return f"{s / 60:.1f} min"
-    return f"{s / 3600:.1f} h"
 
 
 def cmd_render(args) -> int:

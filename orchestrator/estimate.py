@@ -58,7 +58,8 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
 
 
 def cmd_estimate(args) -> int:
-    from .cli import _print_json, _scene, _fmt_time
+    from .cli import _print_json, _scene
+    from .progress import fmt_duration as _fmt_time
     scene = _scene(args, g_eff=args.g_eff)
     e = estimate_scene(scene, args.backend)
     if args.json:

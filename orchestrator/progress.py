@@ -18,7 +18,8 @@ def _bar(frac: float, width: int = 24) -> str:
     return "#" * filled + "." * (width - filled)
 
 
-def _fmt_s(s: float) -> str:
+def fmt_duration(s: float) -> str:
+    """Seconds as '42 s', '3.5 min' or '2.1 h'."""
     if s < 120:
         return f"{s:.0f} s"
     if s < 7200:
@@ -133,7 +134,7 @@ class Board:
         now = time.monotonic()
         eta = self.eta_s()
         head = (f"campaign [{_bar(self.done / max(self.total, 1))}] {self.done}/{self.total} runs"
-                f"{f' ({self.failed} failed)' if self.failed else ''}, ETA {_fmt_s(eta) if eta is not None else '?'}")
+                f"{f' ({self.failed} failed)' if self.failed else ''}, ETA {fmt_duration(eta) if eta is not None else '?'}")
         if self.tty:
             if self._lines:
                 self.stream.write(f"\x1b[{self._lines}F")
