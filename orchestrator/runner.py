@@ -163,12 +163,7 @@ class RunOptions:
     progress_sink: Optional[Callable[[str, str, float, str], None]] = None
 
 
-def expected_t_sink_s(scene: S.Scene) -> float:
-    return S.expected_sink_time_s(scene)
-
-
-def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None,
-              on_event: Optional[Callable[[str, dict], None]] = None) -> dict:
+def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
     """Run one scene; returns result.json's content. Engine failures give status 'failed'."""
     opts = opts or RunOptions()
     if opts.templates_dir is None and scene.templates is not None:
@@ -176,9 +171,8 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     backend = opts.backend
     run_dir = Path(run_dir) if run_dir else default_run_dir(scene, backend)
     run_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("result.json",):
-        if (run_dir / stale).exists():
-            (run_dir / stale).unlink()
+    if (run_dir / "result.json").exists():  # a rerun: the old result must not outlive the new run
+        (run_dir / "result.json").unlink()
     check_free_space(scene, run_dir, backend)
     h = S.spec_hash(scene, backend, opts.templates_dir)
     resume = resume_point(run_dir, h)
@@ -213,10 +207,8 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
                                  "error": getattr(exc, "error_line", None) or str(exc),
                                  "message": str(exc), "wall_s": time.perf_counter() - t_start})
     link_bed(bed, run_dir)
-    if on_event:
-        on_event("bed", {"reused": bed.reused, "key": bed.key})
     # ---- sink
-    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=expected_t_sink_s(scene))
+    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
     engine = get_engine(backend, opts.engine_mode)
     res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks, threads=opts.threads,
                      on_log=watch.feed, timeout_s=opts.timeout_s)
@@ -287,7 +279,7 @@ def _resume(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) ->
         log_name = f"log.sink.resume{rp.attempt}"
         bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
                        sink=opts.progress_sink)
-        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=expected_t_sink_s(scene))
+        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
         res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
                                                         threads=opts.threads, on_log=watch.feed,
                                                         timeout_s=opts.timeout_s)

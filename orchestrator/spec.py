@@ -318,7 +318,8 @@ def sink_time_scale_s(s: Scene) -> float:
 
 
 def expected_sink_time_s(s: Scene) -> float:
-    """A rough a-priori t_sink for progress bars and estimates: 2.6 sqrt(2 R / g_eff) ... """
+    """A-priori t_sink for progress bars and cost estimates: 5 sqrt(R / g_eff) (the presets' seed-1 runs
+    at 1 g measured 5.0-6.1 sqrt(R/g); docs/scenes.md)."""
     return 5.0 * sink_time_scale_s(s)
 
 
