@@ -234,6 +234,7 @@ def templates_digest(spec_json: Path) -> str:
 @dataclass
 class BenchConfig:
     out: Path
+    templates: Optional[Path] = None  # frozen copy of the templates every run of the ladder renders from
     jobs: int = 1
     only: Optional[tuple] = None     # rung ids to run (None: all)
     dry_run: bool = False
@@ -250,15 +251,56 @@ def run_dir_of(out: Path, rung: Rung, seed: int) -> Path:
     return Path(out) / "runs" / rung.id / f"s{seed}"
 
 
-def _done(run_dir: Path, scene: S.Scene) -> Optional[dict]:
-    f = run_dir / "result.json"
-    if not f.exists():
+def _scene_key(d: dict) -> dict:
+    d = dict(d)
+    for k in ("description", "label", "templates"):
+        d.pop(k, None)
+    return d
+
+
+def template_shas(tdir: Optional[Path], backend: str = "lammps") -> dict:
+    """name -> sha256 of every template a run rendering from `tdir` (over the shipped ones) loads."""
+    from .render import shipped_dir
+    out = {}
+    for base in (shipped_dir() / backend, Path(tdir) / backend if tdir else None):
+        if base is not None and base.is_dir():
+            for f in sorted(base.glob("*.j2")):
+                out[f"{backend}/{f.name}"] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return out
+
+
+def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optional[dict]:
+    """result.json of a finished run of this scene rendered from these templates, else None.
+
+    Compared by content (the scene's fields and the sha256 of every template spec.json lists), not by
+    spec_hash, so that a run stays valid when only the way hashes are formed changes."""
+    f, sf = run_dir / "result.json", run_dir / "spec.json"
+    if not (f.exists() and sf.exists()):
         return None
     try:
-        res = json.loads(f.read_text())
+        res, spec_doc = json.loads(f.read_text()), json.loads(sf.read_text())
     except (OSError, json.JSONDecodeError):
         return None
-    return res if res.get("spec_hash") == S.spec_hash(scene) else None
+    if _scene_key(spec_doc.get("scene", {})) != _scene_key(S.scene_dict(scene)):
+        return None
+    now = template_shas(tdir)
+    used = {x["name"]: x.get("sha256") for x in spec_doc.get("templates", [])}
+    if any(now.get(name) != sha for name, sha in used.items()):
+        return None
+    return res
+
+
+def snapshot_templates(out: Path) -> Path:
+    """OUT/templates: a copy of the shipped templates made when the ladder first runs; every run of
+    the ladder renders from it, so that edits to the shipped templates during a long benchmark do not
+    mix template versions (ladder.md names its fingerprint and the shipped one)."""
+    from .render import shipped_dir
+    dst = Path(out) / "templates"
+    if not dst.is_dir():
+        tmp = Path(out) / f".templates-{uuid.uuid4().hex[:8]}"
+        shutil.copytree(shipped_dir(), tmp, ignore=shutil.ignore_patterns("__pycache__", "*.py", "*.pyc"))
+        os.replace(tmp, dst)
+    return dst
 
 
 def _alias_bed(src_dir: Path, dst_cache: Path, key: str) -> None:
@@ -298,29 +340,45 @@ def _record_alias(out: Path, key: str, src_key: str) -> None:
         os.replace(tmp, f)
 
 
+def source_bed_dir(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> Path:
+    """The bed seed `seed` of rung `rung.bed` sank on (its result.json's bed_key in OUT/beds)."""
+    src = ladder.rung(rung.bed)
+    res = _done(run_dir_of(cfg.out, src, seed), src.scene(ladder.scene, seed), cfg.templates)
+    if res is None:
+        raise RuntimeError(f"rung {rung.id} seed {seed} sinks on the bed of rung {src.id}, which has not run")
+    d = Path(cfg.out) / "beds" / res["bed_key"]
+    if not (d / "bed.json").exists():
+        raise RuntimeError(f"bed {res['bed_key']} of rung {src.id} seed {seed} is not in {d.parent}")
+    return d
+
+
 def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> dict:
     """Run (or reuse) one seed of one rung; returns its record (the row of records.csv)."""
-    from .beds import ensure_bed
     from .runner import RunOptions, run_scene
     scene = rung.scene(ladder.scene, seed)
     rdir = run_dir_of(cfg.out, rung, seed)
-    res = _done(rdir, scene)
+    res = _done(rdir, scene, cfg.templates)
     t0 = time.time()
     load0 = os.getloadavg()[0]
     if res is None:
         if rung.bed == "own":
             cache = Path(cfg.out) / "beds"
         else:
-            src_rung = ladder.rung(rung.bed)
-            src = ensure_bed(src_rung.scene(ladder.scene, seed), cache_dir=Path(cfg.out) / "beds")
+            src = source_bed_dir(ladder, rung, seed, cfg)
             cache = Path(cfg.out) / "beds-paired"
-            key = S.bed_key(scene)
-            _alias_bed(Path(src.path), cache, key)
-            _record_alias(cfg.out, key, src.key)
+            key = S.bed_key(scene, "lammps", cfg.templates)
+            if (cache / key / "bed.json").exists():
+                old = json.loads(_aliases_file(cfg.out).read_text()).get(key) if _aliases_file(cfg.out).exists() else None
+                if old != src.name:   # an alias to another bed (a source run was redone): replace it
+                    shutil.rmtree(cache / key)
+            _alias_bed(src, cache, key)
+            _record_alias(cfg.out, key, src.name)
         _log(cfg, f"run {rung.id} seed {seed} (bed {rung.bed})")
-        rdir.mkdir(parents=True, exist_ok=True)
+        if rdir.exists():
+            shutil.rmtree(rdir)
+        rdir.mkdir(parents=True)
         opts = RunOptions(np_ranks=rung.np, threads=rung.threads, bed_cache=cache, progress=False,
-                          label=f"{rung.id} s{seed}")
+                          label=f"{rung.id} s{seed}", templates_dir=cfg.templates)
         res = run_scene(scene, rdir, opts)
         (rdir / "bench.json").write_text(json.dumps({"load1_start": load0, "load1_end": os.getloadavg()[0],
                                                       "started": t0, "elapsed_s": time.time() - t0}))
@@ -329,21 +387,26 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> dict:
     return record_of(ladder, rung, seed, cfg.out, res)
 
 
+def _bed_cost_record(rung: Rung, seed: int, bdir: Path) -> dict:
+    info = json.loads((bdir / "bed.json").read_text())
+    c = log_costs(bdir / "log.bed")
+    return {"rung": rung.id, "seed": seed, "bed_key": info["key"], "bed_wall_s": info["wall_s"],
+            "bed_loop_s": c.get("loop_s"), "bed_cpu_s": c.get("cpu_s"), "bed_steps": c.get("steps"),
+            "bed_particle_steps": c.get("particle_steps"), "bed_cpu_use": c.get("cpu_use"),
+            "packing_fraction": info["packing_fraction"], "bed_surface_m": info["surface_height_m"],
+            "settle_steps": info["settle_steps"]}
+
+
 def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) -> dict:
     """Pack (or reuse) seed `seed`'s bed at this rung's own setting: its cost and packing."""
     from .beds import ensure_bed
     scene = rung.scene(ladder.scene, seed)
     cache = Path(cfg.out) / "beds"
-    key = S.bed_key(scene)
+    key = S.bed_key(scene, "lammps", cfg.templates)
     if not (cache / key / "bed.json").exists():
         _log(cfg, f"pack the own bed of {rung.id} seed {seed}")
-    info = ensure_bed(scene, cache_dir=cache, np_ranks=1)
-    c = log_costs(Path(info.path) / "log.bed")
-    return {"rung": rung.id, "seed": seed, "bed_key": info.key, "bed_wall_s": info.wall_s,
-            "bed_loop_s": c.get("loop_s"), "bed_cpu_s": c.get("cpu_s"), "bed_steps": c.get("steps"),
-            "bed_particle_steps": c.get("particle_steps"), "bed_cpu_use": c.get("cpu_use"),
-            "packing_fraction": info.packing_fraction, "bed_surface_m": info.surface_height_m,
-            "settle_steps": info.settle_steps}
+    info = ensure_bed(scene, cache_dir=cache, np_ranks=1, templates_dir=cfg.templates)
+    return _bed_cost_record(rung, seed, Path(info.path))
 
 
 def record_of(ladder: Ladder, rung: Rung, seed: int, out: Path, res: dict) -> dict:
@@ -385,7 +448,8 @@ def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
     seeds = list(rung.seeds)
     for i in range(0, len(seeds), rung.concurrent):
         batch = seeds[i:i + rung.concurrent]
-        todo = [s for s in batch if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.scene, s)) is None]
+        todo = [s for s in batch
+                if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.scene, s), cfg.templates) is None]
         t0 = time.time()
         with cf.ThreadPoolExecutor(len(batch)) as ex:
             got = list(ex.map(lambda s: run_one(ladder, rung, s, cfg), batch))
@@ -414,8 +478,8 @@ def plan_of(ladder: Ladder, only: Optional[tuple] = None) -> list[Rung]:
 
 
 def run_ladder(ladder: Ladder, cfg: BenchConfig) -> tuple[list[dict], list[dict]]:
-    """Run every rung: own-bed rungs first (paired rungs sink on their beds), then the paired rungs,
-    then the own-bed cost of each paired rung (seed 1), concurrency rungs last and alone."""
+    """Run every rung: first the rungs whose beds others sink on, then the rest in ladder order, then
+    the own-bed cost of each paired rung (seed 1), concurrency rungs last and alone."""
     check_ladder(ladder)
     plan = plan_of(ladder, cfg.only)
     if cfg.dry_run:
@@ -425,8 +489,9 @@ def run_ladder(ladder: Ladder, cfg: BenchConfig) -> tuple[list[dict], list[dict]
         return [], []
     records, beds = [], []
     serial = [r for r in plan if r.concurrent == 1]
-    for batch in ([(r, s) for r in serial if r.bed == "own" for s in r.seeds],
-                  [(r, s) for r in serial if r.bed != "own" for s in r.seeds]):
+    sources = {r.bed for r in plan if r.bed != "own"}
+    for batch in ([(r, s) for r in serial if r.id in sources for s in r.seeds],     # beds others sink on
+                  [(r, s) for r in serial if r.id not in sources for s in r.seeds]):  # ladder order
         if cfg.jobs <= 1:
             records += [run_one(ladder, r, s, cfg) for r, s in batch]
         else:
@@ -490,7 +555,7 @@ def _vals(recs: list[dict], rung: str, key: str) -> dict:
             and r.get(key) is not None}
 
 
-def summarize(ladder: Ladder, records: list[dict], beds: list[dict]) -> list[dict]:
+def summarize(ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optional[Path] = None) -> list[dict]:
     """One row per rung: cost (means over seeds) and errors against its reference rung."""
     rows = []
     bed_cost: dict[str, dict] = {}      # bed key -> cost of packing it
@@ -519,7 +584,7 @@ def summarize(ladder: Ladder, records: list[dict], beds: list[dict]) -> list[dic
         if rung.bed == "own":
             own = [r for r in recs if r.get("bed_loop_s") is not None]
         else:
-            key = S.bed_key(rung.scene(ladder.scene, rung.seeds[0]))
+            key = S.bed_key(rung.scene(ladder.scene, rung.seeds[0]), "lammps", tdir)
             own = [bed_cost[key]] if key in bed_cost else []
             if own:
                 row["own_bed_packing_fraction"] = own[0].get("packing_fraction")
@@ -694,6 +759,20 @@ def machine_info() -> dict:
             "lammps": lammps, "date": dt.date.today().isoformat(), "load1": os.getloadavg()[0]}
 
 
+def templates_note(tdir: Optional[Path]) -> str:
+    """Which templates the ladder rendered from, against the shipped ones now."""
+    if tdir is None:
+        return "Runs rendered from the shipped templates."
+    from .fingerprint import templates_fingerprint
+    snap = template_shas(tdir)
+    shipped = template_shas(None)
+    differ = sorted(k for k in set(snap) | set(shipped) if snap.get(k) != shipped.get(k))
+    return (f"Runs rendered from the ladder's template snapshot `{tdir.name}/` (fingerprint "
+            f"{templates_fingerprint('lammps', tdir)}); the shipped templates now: "
+            f"{templates_fingerprint('lammps')}" + (f", differing in {', '.join(differ)}." if differ else
+                                                   ", identical."))
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     import pandas as pd
     pd.DataFrame(rows).to_csv(path, index=False)
@@ -745,7 +824,7 @@ def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot:
              "Errors: relative error of the seed mean against the rung named in `vs`, ± one standard "
              "error; `paired` = the same beds (seed by seed), the error is the mean per-seed difference; "
              "`*` = larger than two standard errors (the rest is consistent with noise). "
-             f"Template sets used: {len(engines)} ({', '.join(engines)}).", "",
+             f"Template sets used by the runs: {len(engines)} ({', '.join(engines)}). {info.get('templates', '')}", "",
              ladder_table(rows), "", "Seed means ± standard errors:", "", values_table(rows), "",
              savings_table(rows, "E1e6-0.3")]
     if plot:
@@ -771,14 +850,16 @@ def replace_block(doc: str, name: str, body: str, heading: str) -> str:
 
 
 def write_outputs(ladder: Ladder, records: list[dict], beds: list[dict], out: Path, command: str,
-                  doc: Optional[Path] = None, figure: Optional[Path] = None) -> list[dict]:
-    rows = summarize(ladder, records, beds)
+                  doc: Optional[Path] = None, figure: Optional[Path] = None,
+                  tdir: Optional[Path] = None) -> list[dict]:
+    rows = summarize(ladder, records, beds, tdir)
     out = Path(out)
     write_csv(out / "records.csv", records)
     if beds:
         write_csv(out / "beds.csv", beds)
     write_csv(out / "ladder.csv", rows)
     info = machine_info()
+    info["templates"] = templates_note(tdir)
     title = f"sinkdem bench ({ladder.name} ladder, scene {ladder.scene}), {info['date']}"
     png = pareto_plot(rows, figure or out / "pareto.png", title)
     rel = os.path.relpath(png, doc.parent) if doc else png.name
@@ -809,27 +890,20 @@ def main(argv: list[str] | None = None) -> int:
                      argv if argv is not None else sys.argv[1:]))
 
 
-def collect(ladder: Ladder, out: Path) -> tuple[list[dict], list[dict]]:
+def collect(ladder: Ladder, out: Path, tdir: Optional[Path]) -> tuple[list[dict], list[dict]]:
     """Records of the finished runs on disk (no engine runs)."""
     records, beds = [], []
     for rung in ladder.rungs:
         for seed in rung.seeds:
             rdir = run_dir_of(out, rung, seed)
-            res = _done(rdir, rung.scene(ladder.scene, seed))
+            res = _done(rdir, rung.scene(ladder.scene, seed), tdir)
             if res is not None:
                 records.append(record_of(ladder, rung, seed, out, res))
-        if rung.bed != "own":
+        if rung.bed != "own" and rung.np == 1 and rung.threads == 1 and rung.concurrent == 1:
             scene = rung.scene(ladder.scene, rung.seeds[0])
-            bdir = Path(out) / "beds" / S.bed_key(scene)
-            if (bdir / "bed.json").exists() and rung.np == 1 and rung.threads == 1 and rung.concurrent == 1:
-                info = json.loads((bdir / "bed.json").read_text())
-                c = log_costs(bdir / "log.bed")
-                beds.append({"rung": rung.id, "seed": rung.seeds[0], "bed_key": info["key"],
-                             "bed_wall_s": info["wall_s"], "bed_loop_s": c.get("loop_s"),
-                             "bed_cpu_s": c.get("cpu_s"), "bed_steps": c.get("steps"),
-                             "bed_particle_steps": c.get("particle_steps"), "bed_cpu_use": c.get("cpu_use"),
-                             "packing_fraction": info["packing_fraction"],
-                             "bed_surface_m": info["surface_height_m"], "settle_steps": info["settle_steps"]})
+            bdir = Path(out) / "beds" / S.bed_key(scene, "lammps", tdir)
+            if (bdir / "bed.json").exists():
+                beds.append(_bed_cost_record(rung, rung.seeds[0], bdir))
     return records, beds
 
 
@@ -838,7 +912,8 @@ def bench(quick: bool, out: Path, jobs: int = 1, *, only=None, dry_run=False, re
     ladder = quick_ladder() if quick else full_ladder()
     out = Path(out) / ladder.name
     out.mkdir(parents=True, exist_ok=True)
-    cfg = BenchConfig(out=out, jobs=max(1, jobs), only=only, dry_run=dry_run)
+    cfg = BenchConfig(out=out, templates=snapshot_templates(out), jobs=max(1, jobs), only=only,
+                      dry_run=dry_run)
     if jobs > 1:
         _log(cfg, f"jobs = {jobs}: runs share the cores, so the costs of this ladder are not one-core costs")
     t0 = time.time()
@@ -846,12 +921,13 @@ def bench(quick: bool, out: Path, jobs: int = 1, *, only=None, dry_run=False, re
         run_ladder(ladder, cfg)
         if dry_run:
             return 0
-    records, beds = collect(ladder, out)
+    records, beds = collect(ladder, out, cfg.templates)
     if not records:
         print("sinkdem bench: no finished runs", file=sys.stderr)
         return 1
     rows = write_outputs(ladder, records, beds, out, command or f"sinkdem bench {'--quick ' if quick else ''}"
-                         f"-o {out.parent} --jobs {jobs}", doc=doc, figure=figure)
+                         f"-o {out.parent} --jobs {jobs}", doc=doc, figure=figure,
+                         tdir=cfg.templates)
     print(ladder_table(rows))
     print(f"bench: {len(records)} runs, {time.time() - t0:.0f} s; tables in {out / 'ladder.md'}, "
           f"plot in {figure or out / 'pareto.png'}")

@@ -120,7 +120,7 @@ def test_summarize_costs_errors_and_table(tmp_path):
     lad = B.Ladder("t", "standard", (B.Rung("ref", "reference", "paper", B.PAPER),
                                      B.Rung("fast", "timestep", "fast", (("numerics.timestep_rayleigh_fraction", 0.3),),
                                             bed="ref")))
-    key = S.bed_key(lad.rung("fast").scene("standard", 1))
+    key = S.bed_key(lad.rung("fast").scene("standard", 1))  # no template snapshot in this test
     beds = [{"rung": "fast", "seed": 1, "bed_key": key, "bed_loop_s": 50.0, "bed_cpu_s": 50.0,
              "bed_steps": 3e4, "bed_particle_steps": 3e4 * 5824, "packing_fraction": 0.56}]
     rows = B.summarize(lad, _records(), beds)
