@@ -1,6 +1,6 @@
 """Benchmark of the dump reader (orchestrator.parse_dump): throughput and peak memory.
 
-    cd /work/main && .venv/bin/python bench/bench_dump.py [--size-mb 1000] [--gz] [--out docs/benchmarks-dump.md]
+    cd /work/main && .venv/bin/python bench/bench_dump.py [--size-mb 1000] [--gz] [--out docs/benchmarks.md]
 
 Writes a synthetic `dump custom` file in a temporary directory (10 000 atoms, columns
 id type x y z vx vy vz fx fy fz, "%g" numbers like LAMMPS, sorted by id, as
@@ -90,7 +90,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size-mb", type=float, default=1000)
     ap.add_argument("--gz", action="store_true", help="also time a gzip copy (slow to write)")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks-dump.md"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
     ap.add_argument("--child", nargs=2, metavar=("TASK", "PATH"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -124,7 +124,7 @@ def main() -> None:
                   f"MB/s RSS {r['rss_mb']:.0f} MB {r['check']}", file=sys.stderr)
     table = report(rows, nsnap, args)
     print(table)
-    Path(args.out).write_text(table)
+    write_block(Path(args.out), "dump", table)
 
 
 def report(rows, nsnap, args) -> str:
@@ -171,5 +171,15 @@ def report(rows, nsnap, args) -> str:
     return "\n".join(lines)
 
 
+def write_block(doc: Path, name: str, text: str) -> None:
+    """Put the section `text` (its first line the `## ` heading) into block `name` of `doc`."""
+    sys.path.insert(0, str(ROOT))
+    from orchestrator.bench import replace_block
+    heading, _, body = text.partition("\n")
+    body_doc = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
+    doc.write_text(replace_block(body_doc, name, body.strip("\n"), heading))
+
+
 if __name__ == "__main__":
     main()
+

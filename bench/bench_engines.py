@@ -8,7 +8,7 @@ and writes a markdown section (z_sink and t_sink mean +- standard error over see
 difference between engines against the combined error, particle-steps per second).
 
 Usage: python bench/bench_engines.py [--scene ci] [--g earth] [--seeds 5] [--jobs 1] [-o runs/bench-engines]
-       [--md docs/benchmarks-engines.md]
+       [--md docs/benchmarks.md]
 """
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("-o", "--output", default="runs/bench-engines")
-    ap.add_argument("--md", default=str(ROOT / "docs" / "benchmarks-engines.md"))
+    ap.add_argument("--md", default=str(ROOT / "docs" / "benchmarks.md"))
     a = ap.parse_args(argv)
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -104,10 +104,20 @@ def main(argv=None) -> int:
     L += ["", f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene (sink phase, "
           "from each engine's own loop time).", ""]
     text = "\n".join(L) + "\n"
-    Path(a.md).write_text(text)
+    write_block(Path(a.md), "engines", text)
     print(text)
     return 0
 
 
+def write_block(doc: Path, name: str, text: str) -> None:
+    """Put the section `text` (its first line the `## ` heading) into block `name` of `doc`."""
+    sys.path.insert(0, str(ROOT))
+    from orchestrator.bench import replace_block
+    heading, _, body = text.partition("\n")
+    body_doc = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
+    doc.write_text(replace_block(body_doc, name, body.strip("\n"), heading))
+
+
 if __name__ == "__main__":
     sys.exit(main())
+

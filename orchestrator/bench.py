@@ -67,7 +67,8 @@ class Rung:
     concurrent: int = 1              # runs started at once (the concurrency rung)
     note: str = ""
 
-    def scene(self, base: str, seed: int) -> S.Scene:
+    def scene(self, base: str | dict, seed: int) -> S.Scene:
+        """The rung's scene: `base` (preset name or raw scene dict) with the rung's sets, g_eff, seed."""
         sets = [f"{k}={_toml(v)}" for k, v in self.sets]
         return S.load_scene(base, sets=sets, g_eff=self.g_eff, seed=seed)
 
@@ -78,6 +79,11 @@ class Ladder:
     scene: str
     rungs: tuple
     description: str = ""
+    base: Optional[dict] = None      # frozen raw scene the rungs start from (None: the preset `scene`)
+
+    @property
+    def source(self) -> str | dict:
+        return self.base if self.base is not None else self.scene
 
     def rung(self, rid: str) -> Rung:
         for r in self.rungs:
@@ -95,6 +101,18 @@ def _toml(v: Any) -> str:
 
 
 PAPER = (("numerics.timestep_s", 1.0e-6),)           # the paper's dt at the paper's E = 1e7 Pa
+
+# The standard scene as the full ladder measured it, frozen here so that the ladder's runs stay valid
+# when the preset moves (the preset now carries the ladder's recommendation, E = 1e6 Pa and a Pi floor).
+STANDARD_AS_MEASURED = {
+    "name": "standard", "description": "standard scene as the ladder measured it (E = 1e7 Pa, fixed E)",
+    "bead": {"radius_m": 0.0025, "density_kg_m3": 14.0},
+    "intruder": {"radius_m": 0.015, "density_kg_m3": 140.0},
+    "container": {"radius_m": 0.05, "bed_depth_m": 0.08, "packing_fraction": 0.6},
+    "settle": {"ke_per_bead_threshold": 1e-4},
+    "material": {"youngs_modulus_Pa": 1.0e7},
+    "numerics": {"timestep_rayleigh_fraction": 0.3, "stiffness_policy": "fixed_E"},
+}
 
 
 def _knob_rungs(base: tuple, base_id: str, bed: str, ref: str, seeds=(1, 2, 3)) -> list[Rung]:
@@ -145,7 +163,8 @@ def full_ladder() -> Ladder:
     ]
     rungs += _knob_rungs(base, "E1e6-0.3", bed="ref", ref="E1e6-0.3")
     return Ladder("standard", "standard", tuple(rungs),
-                  "standard scene; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)")
+                  "standard scene with E = 1e7 Pa; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)",
+                  base=STANDARD_AS_MEASURED)
 
 
 def quick_ladder() -> Ladder:
@@ -343,7 +362,7 @@ def _record_alias(out: Path, key: str, src_key: str) -> None:
 def source_bed_dir(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> Path:
     """The bed seed `seed` of rung `rung.bed` sank on (its result.json's bed_key in OUT/beds)."""
     src = ladder.rung(rung.bed)
-    res = _done(run_dir_of(cfg.out, src, seed), src.scene(ladder.scene, seed), cfg.templates)
+    res = _done(run_dir_of(cfg.out, src, seed), src.scene(ladder.source, seed), cfg.templates)
     if res is None:
         raise RuntimeError(f"rung {rung.id} seed {seed} sinks on the bed of rung {src.id}, which has not run")
     d = Path(cfg.out) / "beds" / res["bed_key"]
@@ -352,10 +371,12 @@ def source_bed_dir(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> P
     return d
 
 
-def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> dict:
-    """Run (or reuse) one seed of one rung; returns its record (the row of records.csv)."""
+def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool = False) -> dict:
+    """Run (or reuse) one seed of one rung; returns its record (the row of records.csv).
+
+    alone: no other ladder run shares the machine with this one (recorded as jobs = 1)."""
     from .runner import RunOptions, run_scene
-    scene = rung.scene(ladder.scene, seed)
+    scene = rung.scene(ladder.source, seed)
     rdir = run_dir_of(cfg.out, rung, seed)
     res = _done(rdir, scene, cfg.templates)
     t0 = time.time()
@@ -381,7 +402,8 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> dict:
                           label=f"{rung.id} s{seed}", templates_dir=cfg.templates)
         res = run_scene(scene, rdir, opts)
         (rdir / "bench.json").write_text(json.dumps({"load1_start": load0, "load1_end": os.getloadavg()[0],
-                                                      "started": t0, "elapsed_s": time.time() - t0}))
+                                                      "started": t0, "elapsed_s": time.time() - t0,
+                                                      "jobs": 1 if alone else cfg.jobs}))
         _log(cfg, f"  -> {res.get('status')} z_sink {res.get('z_sink_m')} t_sink {res.get('t_sink_s')} "
                   f"loop {res.get('loop_s')}")
     return record_of(ladder, rung, seed, cfg.out, res)
@@ -400,7 +422,7 @@ def _bed_cost_record(rung: Rung, seed: int, bdir: Path) -> dict:
 def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) -> dict:
     """Pack (or reuse) seed `seed`'s bed at this rung's own setting: its cost and packing."""
     from .beds import ensure_bed
-    scene = rung.scene(ladder.scene, seed)
+    scene = rung.scene(ladder.source, seed)
     cache = Path(cfg.out) / "beds"
     key = S.bed_key(scene, "lammps", cfg.templates)
     if not (cache / key / "bed.json").exists():
@@ -434,6 +456,7 @@ def record_of(ladder: Ladder, rung: Rung, seed: int, out: Path, res: dict) -> di
            "templates": templates_digest(rdir / "spec.json"),
            "load1_start": bench.get("load1_start"), "load1_end": bench.get("load1_end"),
            "elapsed_s": bench.get("elapsed_s"), "batch_elapsed_s": bench.get("batch_elapsed_s"),
+           "jobs": bench.get("jobs", 1),
            "error": res.get("error")}
     if rung.bed == "own":   # the bed this run packed (or reused from an earlier run of the same key)
         bc = log_costs(rdir / "log.bed")
@@ -449,7 +472,7 @@ def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
     for i in range(0, len(seeds), rung.concurrent):
         batch = seeds[i:i + rung.concurrent]
         todo = [s for s in batch
-                if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.scene, s), cfg.templates) is None]
+                if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.source, s), cfg.templates) is None]
         t0 = time.time()
         with cf.ThreadPoolExecutor(len(batch)) as ex:
             got = list(ex.map(lambda s: run_one(ladder, rung, s, cfg), batch))
@@ -488,15 +511,18 @@ def run_ladder(ladder: Ladder, cfg: BenchConfig) -> tuple[list[dict], list[dict]
                   f"threads={r.threads} concurrent={r.concurrent} g_eff={r.g_eff} sets={dict(r.sets)}")
         return [], []
     records, beds = [], []
-    serial = [r for r in plan if r.concurrent == 1]
+    serial = [r for r in plan if r.concurrent == 1 and r.np == 1 and r.threads == 1]
     sources = {r.bed for r in plan if r.bed != "own"}
     for batch in ([(r, s) for r in serial if r.id in sources for s in r.seeds],     # beds others sink on
                   [(r, s) for r in serial if r.id not in sources for s in r.seeds]):  # ladder order
         if cfg.jobs <= 1:
-            records += [run_one(ladder, r, s, cfg) for r, s in batch]
+            records += [run_one(ladder, r, s, cfg, alone=True) for r, s in batch]
         else:
             with cf.ThreadPoolExecutor(cfg.jobs) as ex:
                 records += list(ex.map(lambda rs: run_one(ladder, rs[0], rs[1], cfg), batch))
+    for r in plan:      # MPI ranks and OpenMP threads use the cores themselves: one run at a time
+        if r.concurrent == 1 and (r.np > 1 or r.threads > 1):
+            records += [run_one(ladder, r, s, cfg, alone=True) for s in r.seeds]
     for r in plan:
         if r.bed != "own" and r.np == 1 and r.threads == 1 and r.concurrent == 1:
             beds.append(own_bed_cost(ladder, r, cfg, seed=r.seeds[0]))
@@ -571,7 +597,8 @@ def summarize(ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optio
         ok = [r for r in recs if r.get("status") == "ok"]
         row = {"rung": rung.id, "group": rung.group, "label": rung.label, "ref": rung.ref, "bed": rung.bed,
                "seeds": len(recs), "ok": len(ok), "np": rung.np, "threads": rung.threads,
-               "concurrent": rung.concurrent, "note": rung.note}
+               "concurrent": rung.concurrent, "note": rung.note,
+               "jobs": max(int(r.get("jobs") or 1) for r in recs)}
         for key in ("timestep_s", "Pi", "particles", "sink_loop_s", "sink_cpu_s", "sink_steps",
                     "sink_particle_steps", "sink_cpu_use", "dangerous_builds", "neighbor_builds",
                     "packing_fraction", "load1_start"):
@@ -584,7 +611,7 @@ def summarize(ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optio
         if rung.bed == "own":
             own = [r for r in recs if r.get("bed_loop_s") is not None]
         else:
-            key = S.bed_key(rung.scene(ladder.scene, rung.seeds[0]), "lammps", tdir)
+            key = S.bed_key(rung.scene(ladder.source, rung.seeds[0]), "lammps", tdir)
             own = [bed_cost[key]] if key in bed_cost else []
             if own:
                 row["own_bed_packing_fraction"] = own[0].get("packing_fraction")
@@ -666,7 +693,7 @@ def ladder_table(rows: list[dict]) -> str:
         sink = r.get("sink_loop_s_per_run", r["sink_loop_s"])
         vs = r["ref"] + (" (paired)" if r.get("paired") else "") if r["rung"] != r["ref"] else "-"
         lines.append("| " + " | ".join([
-            f"`{r['rung']}`", r["label"], vs, f"{r['ok']}/{r['seeds']}", _num(r["timestep_s"], ".3g"),
+            f"`{r['rung']}`", r["label"], vs, f"{r['ok']}/{r['seeds']}" + (" †" if r.get("jobs", 1) > 1 else ""), _num(r["timestep_s"], ".3g"),
             _num(r["Pi"], ".2g"), _num(sink, ".1f"), _num(r.get("bed_loop_s"), ".1f"),
             _num(r["particle_steps"], ".3g"), _num(r["sink_psps"], ".3g"), _num(r["speedup"], ".2f"),
             _pct(r["z_sink_m_err"], r["z_sink_m_err_se"], r["z_sink_m_sig"]) if r["rung"] != r["ref"] else "ref",
@@ -823,6 +850,8 @@ def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot:
              "(once per bed; campaigns reuse it); speed-up = cost of `ref` / cost of the rung (bed + sink). "
              "Errors: relative error of the seed mean against the rung named in `vs`, ± one standard "
              "error; `paired` = the same beds (seed by seed), the error is the mean per-seed difference; "
+             "`†` = measured two runs at a time on the two cores (`--jobs 2`): its cost carries the "
+             "concurrency penalty that rung `concurrent2` measures, so compare it with the other `†` rows; "
              "`*` = larger than two standard errors (the rest is consistent with noise). "
              f"Template sets used by the runs: {len(engines)} ({', '.join(engines)}). {info.get('templates', '')}", "",
              ladder_table(rows), "", "Seed means ± standard errors:", "", values_table(rows), "",
@@ -896,11 +925,11 @@ def collect(ladder: Ladder, out: Path, tdir: Optional[Path]) -> tuple[list[dict]
     for rung in ladder.rungs:
         for seed in rung.seeds:
             rdir = run_dir_of(out, rung, seed)
-            res = _done(rdir, rung.scene(ladder.scene, seed), tdir)
+            res = _done(rdir, rung.scene(ladder.source, seed), tdir)
             if res is not None:
                 records.append(record_of(ladder, rung, seed, out, res))
         if rung.bed != "own" and rung.np == 1 and rung.threads == 1 and rung.concurrent == 1:
-            scene = rung.scene(ladder.scene, rung.seeds[0])
+            scene = rung.scene(ladder.source, rung.seeds[0])
             bdir = Path(out) / "beds" / S.bed_key(scene, "lammps", tdir)
             if (bdir / "bed.json").exists():
                 beds.append(_bed_cost_record(rung, rung.seeds[0], bdir))

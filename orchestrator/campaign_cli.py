@@ -30,6 +30,14 @@ def cmd_campaign(args) -> int:
     print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
           f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
           f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
+    if executor == "local" and before["done"] < before["total"]:
+        from .campaign import run_state
+        from .estimate import estimate_campaign
+        from .progress import fmt_duration
+        todo = [r for r in c.runs if run_state(cdir, r.run_id) != "done"]
+        est = estimate_campaign(todo, c.backend, jobs, c.templates)
+        print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
+              f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
     outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress)
     df, summary = write_results(cdir)
     report = None if args.no_report else write_report(cdir, df, summary)

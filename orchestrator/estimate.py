@@ -57,9 +57,74 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
                     Pi=S.stiffness_number_Pi(scene))
 
 
+@dataclass
+class CampaignEstimate:
+    runs: int
+    beds: int                 # distinct beds the runs need (packed once each)
+    particle_steps: float
+    one_core_s: float         # every bed and sink one after another on one core
+    jobs: int
+    predicted_wall_s: float   # one_core_s spread over min(jobs, cores) cores (longest run as floor)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templates_dir=None,
+                      cores: int | None = None) -> CampaignEstimate:
+    """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
+    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores))."""
+    import os
+    cores = cores or os.cpu_count() or 1
+    beds: dict[str, float] = {}
+    sink_s, psteps, longest = 0.0, 0.0, 0.0
+    for r in runs:
+        scene = getattr(r, "scene", r)
+        e = estimate_scene(scene, backend)
+        key = S.bed_key(scene, backend, templates_dir)
+        if key not in beds:
+            beds[key] = e.bed_wall_s
+            psteps += e.particles * e.bed_steps
+        sink_s += e.sink_wall_s
+        psteps += e.particles * e.sink_steps
+        longest = max(longest, e.predicted_wall_s)
+    one_core = sum(beds.values()) + sink_s
+    par = max(1, min(jobs, cores))
+    return CampaignEstimate(runs=len(runs), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
+                            jobs=jobs, predicted_wall_s=max(longest, one_core / par))
+
+
+def _is_campaign_file(path: str) -> bool:
+    from pathlib import Path
+    if not str(path).endswith(".toml") or not Path(path).is_file():
+        return False
+    import tomllib
+    try:
+        return "sweep" in tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+
+
 def cmd_estimate(args) -> int:
     from .cli import _print_json, _scene
     from .progress import fmt_duration as _fmt_time
+    if _is_campaign_file(args.scene):
+        from .campaign import load_campaign
+        if args.set or args.g_eff is not None:
+            from .errors import SpecError
+            raise SpecError("--set/--g-eff apply to a scene, not to a campaign file; valid: edit the "
+                            "campaign's [set] table", path="--set", value=args.set or args.g_eff,
+                            valid="a scene")
+        c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
+        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates)
+        if args.json:
+            _print_json(ce.to_dict())
+            return 0
+        print(f"campaign         {c.name} ({c.backend}): {ce.runs} runs on {ce.beds} beds")
+        print(f"particle-steps   {ce.particle_steps:.4g}")
+        print(f"predicted wall   {_fmt_time(ce.predicted_wall_s)} with {ce.jobs} job(s) "
+              f"({_fmt_time(ce.one_core_s)} on one core)")
+        return 0
     scene = _scene(args, g_eff=args.g_eff)
     e = estimate_scene(scene, args.backend)
     if args.json:

@@ -19,7 +19,6 @@ from typing import Any, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from .errors import FitError, SpecError
 from .kinematics import (OFF_FRAC, ON_FRAC, Trajectory, jsonable, load_trajectory,
@@ -27,6 +26,12 @@ from .kinematics import (OFF_FRAC, ON_FRAC, Trajectory, jsonable, load_trajector
 from .solver import phi
 
 MIN_RUNS = 3
+
+
+def _t975(dof: float) -> float:
+    """Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (scipy loaded on first use)."""
+    from scipy import stats
+    return float(stats.t.ppf(0.975, dof))
 
 
 def _origin_lsq(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:
@@ -208,7 +213,7 @@ def fit_t_sink_power_law(g_eff_m_s2: Sequence[float], t_sink_s: Sequence[float])
     """Exponent b of t_sink [s] = A g_eff^b (Eq. 6: b = -1/2), CI from Student t with n-2 dof."""
     d, n, nd = _columns("t_sink power law", g_eff_m_s2=g_eff_m_s2, t_sink_s=t_sink_s)
     b, se, lnA, _, r2, dof = _line(np.log(d["g_eff_m_s2"]), np.log(d["t_sink_s"]))
-    q = float(stats.t.ppf(0.975, dof))
+    q = _t975(dof)
     return PowerLawFit(b, se, b - q * se, b + q * se, math.exp(lnA),
                        math.exp(lnA + b * math.log(9.80665)), r2, dof, n, nd)
 
@@ -243,7 +248,7 @@ def z_sink_stats(g_eff_m_s2: Sequence[float], z_sink_m: Sequence[float]) -> ZSin
     d, n, nd = _columns("z_sink trend", g_eff_m_s2=g_eff_m_s2, z_sink_m=z_sink_m)
     z = d["z_sink_m"]
     s, se, _, _, _, dof = _line(np.log10(d["g_eff_m_s2"]), z)
-    q = float(stats.t.ppf(0.975, dof))
+    q = _t975(dof)
     mean, std = float(z.mean()), float(z.std(ddof=1))
     return ZSinkStats(mean, std, std / mean if mean != 0 else math.nan, s, se, s - q * se,
                       s + q * se, n, nd)

@@ -16,6 +16,7 @@ import shutil
 import socket
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, replace
 from datetime import datetime, timezone
@@ -163,9 +164,18 @@ class RunOptions:
     progress_sink: Optional[Callable[[str, str, float, str], None]] = None
 
 
+def _warm_imports() -> None:
+    """Import what the analysis after the engine needs (scipy.stats, about 1 s) while the engine runs."""
+    try:
+        import scipy.stats  # noqa: F401
+    except Exception:       # the analysis imports it again and reports the error there
+        pass
+
+
 def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
     """Run one scene; returns result.json's content. Engine failures give status 'failed'."""
     opts = opts or RunOptions()
+    threading.Thread(target=_warm_imports, name="sinkdem-warm-imports", daemon=True).start()
     if opts.templates_dir is None and scene.templates is not None:
         opts = replace(opts, templates_dir=Path(scene.templates))
     backend = opts.backend

@@ -20,8 +20,6 @@ from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
-from scipy.integrate import quad, solve_ivp
-from scipy.optimize import brentq
 
 from .errors import FitError, SpecError
 
@@ -97,10 +95,12 @@ def solve_u_sink(c: float) -> float:
     if c >= 2.0:
         eps = 1.0 / c
         f: Callable[[float], float] = lambda u: float(phi(u)) / u - eps
+        from scipy.optimize import brentq  # scipy on first use: `sinkdem run` starts faster
         return brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
     inv_b = hi
     L = math.log(inv_b) - inv_b              # < -1
     g_s = lambda s: s - math.exp(s) - L      # increasing on s < 0, root in (L, min(L + 1, 0))
+    from scipy.optimize import brentq
     s = brentq(g_s, L, min(L + 1.0, 0.0), xtol=1e-300, rtol=4 * np.finfo(float).eps)
     return inv_b - math.exp(s)
 
@@ -192,6 +192,7 @@ def t_sink_quadrature(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
     ths = [math.asin(math.sqrt(10.0**k / u_s)) for k in range(int(math.log10(u_s / 2)) + 1)
            if 10.0**k < 0.5 * u_s]
     pts = sorted(ths + [0.5 * math.pi - th for th in ths]) or None
+    from scipy.integrate import quad
     val, _err = quad(integrand, 0.0, 0.5 * math.pi, epsabs=0.0, epsrel=1e-12,
                      limit=200 + 50 * len(ths), points=pts)
     return math.sqrt(2.0 * lam / g) * val
@@ -280,6 +281,7 @@ def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_ef
     ev_vmax.direction = -1.0  # type: ignore[attr-defined]
 
     atol = [1e-3 * rtol * z_scale, 1e-3 * rtol * math.sqrt(g * z_scale)]
+    from scipy.integrate import solve_ivp
     sol = solve_ivp(rhs, (0.0, t_max_s), [0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
                     events=[ev_stop, ev_vmax], dense_output=True,
                     first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s))

@@ -120,7 +120,7 @@ def test_summarize_costs_errors_and_table(tmp_path):
     lad = B.Ladder("t", "standard", (B.Rung("ref", "reference", "paper", B.PAPER),
                                      B.Rung("fast", "timestep", "fast", (("numerics.timestep_rayleigh_fraction", 0.3),),
                                             bed="ref")))
-    key = S.bed_key(lad.rung("fast").scene("standard", 1))  # no template snapshot in this test
+    key = S.bed_key(lad.rung("fast").scene(lad.source, 1))  # no template snapshot in this test
     beds = [{"rung": "fast", "seed": 1, "bed_key": key, "bed_loop_s": 50.0, "bed_cpu_s": 50.0,
              "bed_steps": 3e4, "bed_particle_steps": 3e4 * 5824, "packing_fraction": 0.56}]
     rows = B.summarize(lad, _records(), beds)
@@ -132,6 +132,10 @@ def test_summarize_costs_errors_and_table(tmp_path):
     assert fast["t_sink_s_err"] == pytest.approx(0.0, abs=1e-12)
     md = B.ladder_table(rows)
     assert "`fast`" in md and "+1.0 ± 0.0 *" in md and "| ref |" in md
+    assert "†" not in md          # every record ran alone
+    shared = [dict(r, jobs=2) if r["rung"] == "fast" else r for r in _records()]
+    md2 = B.ladder_table(B.summarize(lad, shared, beds))
+    assert "| 3/3 † |" in md2 and md2.count("†") == 1
     assert "`ref`" in B.values_table(rows)
     png = B.pareto_plot(rows, tmp_path / "p.png", "t")
     assert png.stat().st_size > 1000
@@ -144,3 +148,17 @@ def test_replace_block_keeps_other_sections():
     twice = B.replace_block(once + "\n## Later section\n\nmore\n", "ladder-x", "table 2", "## Ladder")
     assert "table 1" not in twice and "table 2" in twice and twice.endswith("more\n")
     assert twice.count("## Ladder") == 1
+
+
+def test_full_ladder_keeps_the_scene_it_measured():
+    """The standard preset carries the ladder's recommendation; the ladder's rungs still start from
+    the scene it measured (E = 1e7 Pa, fixed E), so its finished runs stay valid."""
+    lad = B.full_ladder()
+    ref = lad.rung("ref").scene(lad.source, 1)
+    assert ref.material.youngs_modulus_Pa == 1e7 and ref.numerics.stiffness_policy == "fixed_E"
+    assert ref.numerics.timestep_s == 1e-6
+    rec = lad.rung("E1e6-0.3").scene(lad.source, 1)
+    preset = S.load_scene("standard", seed=1)
+    assert preset.material.youngs_modulus_Pa == rec.material.youngs_modulus_Pa == 1e6
+    assert S.timestep_s(preset) == pytest.approx(S.timestep_s(rec))
+    assert preset.numerics.stiffness_policy == "Pi_floor"

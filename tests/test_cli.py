@@ -17,6 +17,27 @@ def test_presets_lists_every_preset_with_its_cost():
     assert rows["ci"]["predicted_wall_s"] < rows["quick"]["predicted_wall_s"] < rows["standard"]["predicted_wall_s"]
 
 
+def test_estimate_campaign_counts_each_bed_once(tmp_path):
+    """A campaign's estimate is the sum of its runs' sinks plus each distinct bed once, over the jobs."""
+    from orchestrator.campaign import load_campaign
+    from orchestrator.estimate import estimate_campaign, estimate_scene
+    f = tmp_path / "c.toml"
+    f.write_text('name = "c"\nscene = "ci"\n[sweep]\nmode = "product"\ng_eff = ["moon", "earth", "mars"]\n'
+                 'seed = [1, 2]\n[executor]\njobs = 2\n')
+    c = load_campaign(f)
+    one = [estimate_scene(r.scene) for r in c.runs]
+    beds = {r.scene.seed: e.bed_wall_s for r, e in zip(c.runs, one)}   # ci beds settle at 1 g: one per seed
+    want = sum(beds.values()) + sum(e.sink_wall_s for e in one)
+    est = estimate_campaign(c.runs, jobs=2, cores=2)
+    assert (est.runs, est.beds) == (6, 2)
+    assert est.one_core_s == pytest.approx(want)
+    assert est.predicted_wall_s == pytest.approx(want / 2)
+    assert estimate_campaign(c.runs, jobs=4, cores=2).predicted_wall_s == pytest.approx(want / 2)
+    p = sinkdem("estimate", str(f), "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["beds"] == 2
+
+
 def test_predict_paper_numbers():
     p = sinkdem("predict", "--alpha", "0.415", "--lambda", "0.15", "--mass", "0.023")
     assert p.returncode == 0
