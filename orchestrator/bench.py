@@ -814,13 +814,19 @@ SAVINGS = (   # (what, rung with the saving undone, how)
 )
 
 
-def savings_table(rows: list[dict], base: str) -> str:
-    """What each lean-deck default saves: the base rung's cost against the rung that undoes it."""
+def savings_table(rows: list[dict], base: str, shared_base: Optional[str] = None) -> str:
+    """What each lean-deck default saves: the base rung's cost against the rung that undoes it.
+
+    A rung measured two runs at a time (jobs > 1) is compared with `shared_base` (the same setting
+    as `base`, measured the same way) when that rung exists, else with `base`."""
     by = {r["rung"]: r for r in rows}
     b = by.get(base)
     if b is None:
         return ""
-    lines = [f"Savings of the lean decks, against `{base}` (the same beds, paired seeds):", "",
+    sb = by.get(shared_base) if shared_base else None
+    lines = [f"Savings of the lean decks, against `{base}` (the same beds, paired seeds)"
+             + (f"; `†` rows against `{shared_base}`, the same setting measured two at a time" if sb else "")
+             + ":", "",
              "| default | undone in rung | cost with it undone [s] | cost with it [s] | saving (ratio) |",
              "|---|---|---:|---:|---:|"]
     for what, undone, how in SAVINGS:
@@ -833,8 +839,10 @@ def savings_table(rows: list[dict], base: str) -> str:
         u = by.get(undone)
         if u is None:
             continue
-        lines.append(f"| {what} | `{undone}` | {u['sink_loop_s']:.1f} | {b['sink_loop_s']:.1f} | "
-                     f"{u['sink_loop_s'] / b['sink_loop_s']:.2f}x |")
+        against = sb if (sb is not None and u.get("jobs", 1) > 1) else b
+        mark = " †" if against is sb else ""
+        lines.append(f"| {what} | `{undone}`{mark} | {u['sink_loop_s']:.1f} | {against['sink_loop_s']:.1f} | "
+                     f"{u['sink_loop_s'] / against['sink_loop_s']:.2f}x |")
     return "\n".join(lines) + "\n"
 
 
@@ -851,11 +859,12 @@ def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot:
              "Errors: relative error of the seed mean against the rung named in `vs`, ± one standard "
              "error; `paired` = the same beds (seed by seed), the error is the mean per-seed difference; "
              "`†` = measured two runs at a time on the two cores (`--jobs 2`): its cost carries the "
-             "concurrency penalty that rung `concurrent2` measures, so compare it with the other `†` rows; "
+             "concurrency penalty that rung `concurrent2` (the same setting as `E1e6-0.3`, two runs at a time) "
+             "measures, so compare it with `concurrent2` and the other `†` rows; "
              "`*` = larger than two standard errors (the rest is consistent with noise). "
              f"Template sets used by the runs: {len(engines)} ({', '.join(engines)}). {info.get('templates', '')}", "",
              ladder_table(rows), "", "Seed means ± standard errors:", "", values_table(rows), "",
-             savings_table(rows, "E1e6-0.3")]
+             savings_table(rows, "E1e6-0.3", "concurrent2")]
     if plot:
         lines += ["", f"![cost against error]({plot})", ""]
     if rec:

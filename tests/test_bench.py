@@ -162,3 +162,14 @@ def test_full_ladder_keeps_the_scene_it_measured():
     assert preset.material.youngs_modulus_Pa == rec.material.youngs_modulus_Pa == 1e6
     assert S.timestep_s(preset) == pytest.approx(S.timestep_s(rec))
     assert preset.numerics.stiffness_policy == "Pi_floor"
+
+
+def test_savings_compare_shared_rows_with_the_shared_control():
+    rows = [{"rung": "base", "sink_loop_s": 50.0, "bed_loop_s": 40.0, "jobs": 1},
+            {"rung": "base-shared", "sink_loop_s": 60.0, "jobs": 2},
+            {"rung": "fixed-run", "sink_loop_s": 90.0, "jobs": 2},
+            {"rung": "dump-1e-3", "sink_loop_s": 75.0, "jobs": 1}]
+    md = B.savings_table(rows, "base", "base-shared")
+    assert "| `fixed-run` † | 90.0 | 60.0 | 1.50x |" in md      # against the control measured alike
+    assert "| `dump-1e-3` | 75.0 | 50.0 | 1.50x |" in md          # measured alone: against base
+    assert "| `fixed-run` | 90.0 | 50.0 | 1.80x |" in B.savings_table(rows, "base")
