@@ -18,7 +18,6 @@ predictions are re-evaluated with the new constants. Finished runs in OUT are re
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import os
 import subprocess
@@ -33,7 +32,7 @@ import numpy as np  # noqa: E402
 
 from orchestrator import spec as S  # noqa: E402
 from orchestrator.bench import log_costs, machine_info, replace_block  # noqa: E402
-from orchestrator.estimate import estimate_scene  # noqa: E402
+from orchestrator.estimate import estimate_scene, phase_walls  # noqa: E402
 from orchestrator.variables import deck_context  # noqa: E402
 
 TABLE = ROOT / "orchestrator" / "data" / "throughput.json"
@@ -88,19 +87,26 @@ def fit(points: list[tuple[float, float, float]]) -> tuple[float, float]:
     return float(a), float(b)
 
 
+def fit_per_particle(points: list[tuple[float, float, float]], per_step_s: float) -> float:
+    """per_particle_step_s of one phase with per_step_s held: least squares on relative error."""
+    y = np.array([s / st - per_step_s for st, _, s in points])
+    n = np.array([float(p[1]) for p in points])
+    w = 1.0 / np.array([s / st for st, _, s in points])
+    return float(np.sum(w * w * y * n) / np.sum((w * n) ** 2))
+
+
 def predict(tab: dict, scene: S.Scene) -> dict:
     """The estimate of orchestrator.estimate with the constants in `tab` (no cached table)."""
     e = estimate_scene(scene)
-    per_step = tab["per_step_s"] + tab["per_particle_step_s"] * e.particles
     bed_steps = int(tab["settle_factor"] * deck_context(scene, "bed")["settle_min_steps"])
-    return {"bed_steps": bed_steps, "sink_steps": e.sink_steps, "bed_wall_s": bed_steps * per_step,
-            "sink_wall_s": e.sink_steps * per_step, "wall_s": (bed_steps + e.sink_steps) * per_step,
-            "particles": e.particles}
+    bed_s, sink_s = phase_walls(tab, e.particles, bed_steps, e.sink_steps)
+    return {"bed_steps": bed_steps, "sink_steps": e.sink_steps, "bed_wall_s": bed_s,
+            "sink_wall_s": sink_s, "wall_s": bed_s + sink_s, "particles": e.particles}
 
 
 def table_md(rows: list[dict], label: str) -> str:
-    lines = [f"| preset | particles | bed steps pred / meas | sink steps pred / meas | bed [s] pred / meas "
-             f"| sink [s] pred / meas | total [s] pred / meas (command) | ratio pred/meas |",
+    lines = ["| preset | particles | bed steps pred / meas | sink steps pred / meas | bed [s] pred / meas "
+             "| sink [s] pred / meas | total [s] pred / meas (command) | ratio pred/meas |",
              "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         p, m = r[label], r["measured"]
@@ -131,14 +137,20 @@ def main(argv=None) -> int:
         rows.append({"preset": preset, "scene": scene, "old": before, "measured": m})
         print(f"{preset}: measured {m['command_wall_s']:.1f} s (bed {m['bed_loop_s']:.1f}, sink "
               f"{m['sink_loop_s']:.1f}); ratio {before['wall_s'] / m['command_wall_s']:.2f}", file=sys.stderr)
-    pts = []
-    for r in rows:
-        m = r["measured"]
-        pts.append((m["bed_steps"], m["particles"] - 1, m["bed_loop_s"]))   # the bed has no intruder
-        pts.append((m["sink_steps"], m["particles"], m["sink_loop_s"]))
+    bed_pts = [(r["measured"]["bed_steps"], r["measured"]["particles"] - 1, r["measured"]["bed_loop_s"])
+               for r in rows]                                               # the bed has no intruder
+    sink_pts = [(r["measured"]["sink_steps"], r["measured"]["particles"], r["measured"]["sink_loop_s"])
+                for r in rows]
+    pts = bed_pts + sink_pts
     a_s, b_s = fit(pts)
+    b_bed = fit_per_particle(bed_pts, a_s)
+    b_sink = fit_per_particle(sink_pts, a_s)
     settle = float(np.mean([r["measured"]["bed_steps"] / r["measured"]["settle_min_steps"] for r in rows]))
-    new = {"per_step_s": float(f"{a_s:.3g}"), "per_particle_step_s": float(f"{b_s:.3g}"),
+    # what a run costs outside the engines' loops (Python, decks, engine start, parsing), per phase
+    over = float(np.median([(r["measured"]["command_wall_s"] - r["measured"]["bed_loop_s"]
+                             - r["measured"]["sink_loop_s"]) / 2 for r in rows]))
+    new = {"per_step_s": float(f"{a_s:.3g}"), "per_particle_step_s": float(f"{b_bed:.3g}"),
+           "sink_per_particle_step_s": float(f"{b_sink:.3g}"), "run_overhead_s": float(f"{max(over, 0.0):.3g}"),
            "settle_factor": float(f"{settle:.3g}")}
     for r in rows:
         r["new"] = predict(new, r["scene"])
@@ -152,8 +164,10 @@ def main(argv=None) -> int:
           "measured total is the command's wall time with bed packing; bed and sink are the engine's "
           "`Loop time`. Predicted = `sinkdem estimate PRESET`.", "",
           f"With the table before this refit ({json.dumps(old['lammps'])}):", "", table_md(rows, "old"), "",
-          f"Refitted (wall = steps x (per_step_s + per_particle_step_s x particles), least squares over the "
-          f"{len(pts)} bed and sink phases; settle_factor = measured bed steps / free-fall steps): "
+          f"Refitted (wall = steps x (per_step_s + per_particle_step_s x particles) + run_overhead_s per phase; "
+          f"per_step_s by least squares over the {len(pts)} bed and sink phases, then one per-particle cost "
+          f"for the bed phases and one for the sink phases; run_overhead_s = half the median of command wall "
+          f"minus loop times; settle_factor = measured bed steps / free-fall steps): "
           f"`{json.dumps(new)}`", "", table_md(rows, "new")]
     text = "\n".join(md)
     print(text)

@@ -1,7 +1,8 @@
 """Cost estimate of a scene before anything runs: particles, steps, particle-steps, wall time.
 
-wall = steps * (per_step_s + per_particle_step_s * particles), with the two constants of
-each backend measured on this machine (``data/throughput.json``, refitted by
+wall = steps * (per_step_s + per_particle_step_s * particles) + run_overhead_s per phase, with
+the constants of each backend measured on this machine (the sink phase with its own per-particle
+cost) (``data/throughput.json``, refitted by
 bench/bench_estimate.py). Steps: bed settling = settle_factor x the column's free-fall
 steps; sink = re-equilibration + expected sink time + 1.5 rest windows.
 """
@@ -49,12 +50,24 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
     t_sink = S.expected_sink_time_s(scene)
     sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
     sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
-    per_step = tab["per_step_s"] + tab["per_particle_step_s"] * n
+    bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps)
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
-                    bed_wall_s=bed_steps * per_step, sink_wall_s=sink_steps * per_step,
-                    predicted_wall_s=(bed_steps + sink_steps) * per_step, expected_t_sink_s=t_sink,
+                    bed_wall_s=bed_wall, sink_wall_s=sink_wall,
+                    predicted_wall_s=bed_wall + sink_wall, expected_t_sink_s=t_sink,
                     Pi=S.stiffness_number_Pi(scene))
+
+
+def phase_walls(tab: dict, particles: int, bed_steps: int, sink_steps: int) -> tuple[float, float]:
+    """(bed, sink) wall seconds: steps x (per_step_s + per_particle_step_s x N) + run_overhead_s per phase.
+
+    The sink phase has its own per-particle cost when the table has one (sink_per_particle_step_s:
+    the settled bed has more contacts per bead than the settling one)."""
+    over = tab.get("run_overhead_s", 0.0)
+    bed = bed_steps * (tab["per_step_s"] + tab["per_particle_step_s"] * particles) + over
+    sink_b = tab.get("sink_per_particle_step_s", tab["per_particle_step_s"])
+    sink = sink_steps * (tab["per_step_s"] + sink_b * particles) + over
+    return bed, sink
 
 
 @dataclass

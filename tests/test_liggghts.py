@@ -24,7 +24,6 @@ from orchestrator.liggghts_context import beta_of_restitution, restitution_of_he
 from orchestrator.render import list_templates, render_deck, render_scene
 from orchestrator.variables import VAR_NAMES, deck_context, lattice_fill
 
-from helpers import sinkdem
 
 TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) "
                          r"hertz_fraction (\S+) skin_fraction (\S+)$", re.M)
