@@ -21,9 +21,11 @@ import io
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-import pandas as pd
+if TYPE_CHECKING:
+    import pandas as pd
+
 
 _BANNER = re.compile(r"^(LAMMPS|LIGGGHTS)\s+\((.*)\)\s*$")
 _MEMORY = re.compile(r"^\s*(Memory usage per processor|Per MPI rank memory allocation)")
@@ -447,6 +449,7 @@ class _Scanner:
 
 
 def _table(r: _Run) -> pd.DataFrame:
+    import pandas as pd     # on first use: `sinkdem run` follows the log without loading pandas
     cols = list(r.columns)
     for i, c in enumerate(cols):                  # `thermo_style custom step step` is legal
         if cols.index(c) != i:

@@ -10,7 +10,7 @@ import threading
 import time
 from typing import Callable, Optional
 
-from .parse import ThermoFollower
+from .parse_log import ThermoFollower
 
 
 def _bar(frac: float, width: int = 24) -> str:

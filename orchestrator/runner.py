@@ -21,10 +21,9 @@ import time
 from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional
 
 import numpy as np
-import pandas as pd
 
 from . import __version__
 from . import spec as S
@@ -32,11 +31,12 @@ from .beds import BedInfo, ensure_bed, link_bed, loop_stats
 from .capabilities import liggghts_ratios
 from .engines import engine_version, get_engine
 from .errors import EngineError, FitError, SinkdemError
-from .fit import fit_kappa
-from .kinematics import sink_kinematics
 from .progress import Progress, ThermoWatcher
 from .render import render_scene
 from .variables import TRAJ_FILE, contact_constants, deck_context
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 RELEASE_RE = re.compile(r"^SINKDEM_RELEASE zc0 (\S+) t_release (\S+) energy_bound (\S+)", re.M)
 END_RE = re.compile(r"^SINKDEM_END step (\d+) t_rel (\S+)(?: stop_code (\S+))?", re.M)
@@ -139,6 +139,7 @@ def raw_to_trajectory(raw_path: Path, mass_kg: float) -> tuple[pd.DataFrame, flo
     surface under it; v = -vz; a = -fz / m from the total force on the intruder (contacts +
     gravity), not from differencing positions.
     """
+    import pandas as pd
     raw = np.loadtxt(raw_path, comments="#", ndmin=2)
     if raw.size == 0:
         raise EngineError(f"{raw_path}: no intruder output")
@@ -165,10 +166,13 @@ class RunOptions:
 
 
 def _warm_imports() -> None:
-    """Import what the analysis after the engine needs (scipy.stats, about 1 s) while the engine runs."""
+    """Import what the analysis after the engine needs (pandas, scipy.stats: about 1 s) while the
+    engine runs, so that it is not added to the run's wall time (docs/benchmarks.md, overhead)."""
     try:
         import scipy.stats  # noqa: F401
-    except Exception:       # the analysis imports it again and reports the error there
+
+        from . import fit, kinematics  # noqa: F401
+    except Exception:       # the analysis imports them again and reports the error there
         pass
 
 
@@ -359,6 +363,8 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
     contact = _release_contact(scene, run_dir)
     if contact:
         return _finish(run_dir, {**common, "status": "failed", "stage": "release", "error": contact})
+    from .fit import fit_kappa
+    from .kinematics import sink_kinematics
     kin = sink_kinematics(traj, scene.g_eff_m_s2)
     common.update({"v_max_m_s": kin.v_max_m_s, "a_peak_m_s2": kin.a_peak_m_s2,
                    "a_min_m_s2": kin.a_min_m_s2, "z_final_m": kin.z_final_m, "z_max_m": kin.z_max_m})
