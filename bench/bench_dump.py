@@ -124,7 +124,9 @@ def main() -> None:
                   f"MB/s RSS {r['rss_mb']:.0f} MB {r['check']}", file=sys.stderr)
     table = report(rows, nsnap, args)
     print(table)
-    write_block(Path(args.out), "dump", table)
+    sys.path.insert(0, str(ROOT))
+    from orchestrator.bench import write_doc_section
+    write_doc_section(Path(args.out), "dump", table)
 
 
 def report(rows, nsnap, args) -> str:
@@ -169,15 +171,6 @@ def report(rows, nsnap, args) -> str:
               "bytes.find otherwise), so it runs at the speed of reading the file (of gunzip for "
               ".gz).", ""]
     return "\n".join(lines)
-
-
-def write_block(doc: Path, name: str, text: str) -> None:
-    """Put the section `text` (its first line the `## ` heading) into block `name` of `doc`."""
-    sys.path.insert(0, str(ROOT))
-    from orchestrator.bench import replace_block
-    heading, _, body = text.partition("\n")
-    body_doc = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-    doc.write_text(replace_block(body_doc, name, body.strip("\n"), heading))
 
 
 if __name__ == "__main__":

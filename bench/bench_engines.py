@@ -104,18 +104,10 @@ def main(argv=None) -> int:
     L += ["", f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene (sink phase, "
           "from each engine's own loop time).", ""]
     text = "\n".join(L) + "\n"
-    write_block(Path(a.md), "engines", text)
+    from orchestrator.bench import write_doc_section
+    write_doc_section(Path(a.md), "engines", text)
     print(text)
     return 0
-
-
-def write_block(doc: Path, name: str, text: str) -> None:
-    """Put the section `text` (its first line the `## ` heading) into block `name` of `doc`."""
-    sys.path.insert(0, str(ROOT))
-    from orchestrator.bench import replace_block
-    heading, _, body = text.partition("\n")
-    body_doc = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-    doc.write_text(replace_block(body_doc, name, body.strip("\n"), heading))
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from orchestrator import spec as S  # noqa: E402
-from orchestrator.bench import log_costs, machine_info, replace_block  # noqa: E402
+from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
 from orchestrator.estimate import estimate_scene, phase_walls  # noqa: E402
 from orchestrator.variables import deck_context  # noqa: E402
 
@@ -183,9 +183,7 @@ def main(argv=None) -> int:
         TABLE.write_text(json.dumps(tab, indent=2) + "\n")
         print(f"wrote {TABLE}", file=sys.stderr)
     if a.doc:
-        doc = Path(a.doc)
-        body = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-        doc.write_text(replace_block(body, "estimator", text, "## Cost estimator (`sinkdem estimate`)"))
+        write_doc_block(Path(a.doc), "estimator", text, "## Cost estimator (`sinkdem estimate`)")
     return 0
 
 

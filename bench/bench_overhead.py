@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.bench import log_costs, machine_info, replace_block  # noqa: E402
+from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
 from orchestrator.engines import child_env, liggghts_path  # noqa: E402
 
 SINKDEM = [str(Path(sys.executable).parent / "sinkdem")]
@@ -145,9 +145,7 @@ def main(argv=None) -> int:
     (out / "overhead.md").write_text(text)
     (out / "overhead.json").write_text(json.dumps(rows, indent=2))
     if a.doc:
-        doc = Path(a.doc)
-        body = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-        doc.write_text(replace_block(body, "overhead", text, "## Orchestration overhead"))
+        write_doc_block(Path(a.doc), "overhead", text, "## Orchestration overhead")
     return 0
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.bench import log_costs, machine_info, replace_block  # noqa: E402
+from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
 
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
 NLOCAL_RE = re.compile(r"^Nlocal:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", re.M)
@@ -75,9 +75,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "parallel.md").write_text(text)
     if a.doc:
-        doc = Path(a.doc)
-        body = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-        doc.write_text(replace_block(body, "parallel", text, "## MPI ranks on one run"))
+        write_doc_block(Path(a.doc), "parallel", text, "## MPI ranks on one run")
     return 0
 
 

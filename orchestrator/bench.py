@@ -887,6 +887,19 @@ def replace_block(doc: str, name: str, body: str, heading: str) -> str:
     return doc + sep + f"{heading}\n\n{block}\n"
 
 
+def write_doc_block(doc: Path, name: str, body: str, heading: str) -> None:
+    """Replace (or append, under `heading`) block `name` of the markdown file `doc`."""
+    doc = Path(doc)
+    text = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
+    doc.write_text(replace_block(text, name, body, heading))
+
+
+def write_doc_section(doc: Path, name: str, section: str) -> None:
+    """write_doc_block for a section whose first line is its `## ` heading."""
+    heading, _, body = section.partition("\n")
+    write_doc_block(doc, name, body.strip("\n"), heading)
+
+
 def write_outputs(ladder: Ladder, records: list[dict], beds: list[dict], out: Path, command: str,
                   doc: Optional[Path] = None, figure: Optional[Path] = None,
                   tdir: Optional[Path] = None) -> list[dict]:
@@ -904,9 +917,7 @@ def write_outputs(ladder: Ladder, records: list[dict], beds: list[dict], out: Pa
     md = ladder_markdown(ladder, rows, records, rel, command, info)
     (out / "ladder.md").write_text(md)
     if doc:
-        text = doc.read_text() if doc.exists() else "# Benchmarks\n\n"
-        heading = f"## Fidelity ladder ({ladder.name}: scene `{ladder.scene}`)"
-        doc.write_text(replace_block(text, f"ladder-{ladder.name}", md, heading))
+        write_doc_block(doc, f"ladder-{ladder.name}", md, f"## Fidelity ladder ({ladder.name}: scene `{ladder.scene}`)")
     return rows
 
 

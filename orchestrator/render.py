@@ -107,13 +107,34 @@ class _TrackingLoader(jinja2.BaseLoader):
         return sorted(names)
 
 
+class _MemoryBytecodeCache(jinja2.BytecodeCache):
+    """Compiled templates kept for the life of the process, keyed by template name and file and
+    checked against the source's checksum (an edited template is compiled again). Every render
+    still reads each template through the tracking loader, so provenance is complete; only the
+    compile (about 0.1 s per deck) is done once."""
+
+    def __init__(self) -> None:
+        self._store: dict[str, bytes] = {}
+
+    def load_bytecode(self, bucket) -> None:
+        data = self._store.get(bucket.key)
+        if data is not None:
+            bucket.bytecode_from_string(data)
+
+    def dump_bytecode(self, bucket) -> None:
+        self._store[bucket.key] = bucket.bytecode_to_string()
+
+
+_BYTECODE = _MemoryBytecodeCache()
+
+
 def environment(user_dir: Path | str | None = None) -> tuple[SandboxedEnvironment, _TrackingLoader]:
     if user_dir is not None and not Path(user_dir).is_dir():
         raise RenderError(f"templates directory {str(user_dir)!r} does not exist")
     loader = _TrackingLoader(Path(user_dir) if user_dir else None)
     env = SandboxedEnvironment(loader=loader, undefined=jinja2.StrictUndefined, trim_blocks=True,
                                lstrip_blocks=True, keep_trailing_newline=True, autoescape=False,
-                               finalize=format_value)
+                               finalize=format_value, bytecode_cache=_BYTECODE)
     env.globals["refuse"] = _refuse
     return env, loader
 

@@ -173,3 +173,13 @@ def test_savings_compare_shared_rows_with_the_shared_control():
     assert "| `fixed-run` † | 90.0 | 60.0 | 1.50x |" in md      # against the control measured alike
     assert "| `dump-1e-3` | 75.0 | 50.0 | 1.50x |" in md          # measured alone: against base
     assert "| `fixed-run` | 90.0 | 50.0 | 1.80x |" in B.savings_table(rows, "base")
+
+
+def test_write_doc_section_puts_a_generated_section_under_its_heading(tmp_path):
+    doc = tmp_path / "b.md"
+    B.write_doc_section(doc, "dump", "## Dump reader\n\n| a |\n|---|\n")
+    B.write_doc_block(doc, "x", "body x", "## X")
+    B.write_doc_section(doc, "dump", "## Dump reader\n\n| b |\n|---|\n")
+    text = doc.read_text()
+    assert text.startswith("# Benchmarks") and text.count("## Dump reader") == 1
+    assert "| b |" in text and "| a |" not in text and text.index("## Dump reader") < text.index("## X")

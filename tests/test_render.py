@@ -84,3 +84,23 @@ def test_every_variable_in_a_context_is_declared():
     s = S.load_scene("ci")
     for kind in ("bed", "sink"):
         assert set(deck_context(s, kind)) <= VAR_NAMES
+
+
+def test_an_edited_user_template_is_rendered_again_in_the_same_process(tmp_path):
+    """Compiled templates are cached per process; an edit to a template must still show, and the
+    provenance of a cached render must still name every template with the file's checksum."""
+    import hashlib
+    (tmp_path / "lammps").mkdir()
+    user = tmp_path / "lammps" / "contact.j2"
+    scene = S.load_scene("ci")
+    first = render_scene(scene, "sink", "lammps")
+    user.write_text("# contact override one\n")
+    one = render_scene(scene, "sink", "lammps", tmp_path)
+    user.write_text("# contact override two, longer\n")
+    two = render_scene(scene, "sink", "lammps", tmp_path)
+    assert "override one" in one.text and "override two" in two.text and "override one" not in two.text
+    used = {u.name: u for u in two.templates}
+    assert used["lammps/contact.j2"].origin == "user"
+    assert used["lammps/contact.j2"].sha256 == hashlib.sha256(user.read_bytes()).hexdigest()
+    again = render_scene(scene, "sink", "lammps")
+    assert again.text == first.text and [u.name for u in again.templates] == [u.name for u in first.templates]
