@@ -40,8 +40,8 @@ from typing import Any, Iterable, Optional
 
 from . import spec as S
 
-LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms\s*\n\s*\n?"
-                     r"(?:(\S+)% CPU use)?", re.M)
+LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
+                     r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)   # LIGGGHTS adds ", finish time ..."
 DANGEROUS_RE = re.compile(r"^Dangerous builds = (\d+)", re.M)
 BUILDS_RE = re.compile(r"^Neighbor list builds = (\d+)", re.M)
 METRICS = ("z_sink_m", "t_sink_s", "kappa_N_m")

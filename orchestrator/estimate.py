@@ -1,17 +1,20 @@
 """Cost estimate of a scene before anything runs: particles, steps, particle-steps, wall time.
 
 wall = steps * (per_step_s + per_particle_step_s * particles) + run_overhead_s per phase, with
-the constants of each backend measured on this machine (the sink phase with its own per-particle
-cost) (``data/throughput.json``, refitted by
-bench/bench_estimate.py). Steps: bed settling = settle_factor x the column's free-fall
-steps; sink = re-equilibration + expected sink time + 1.5 rest windows.
+the constants of each backend measured on this machine, the sink phase with its own per-particle
+cost (``data/throughput.json``, refitted by bench/bench_estimate.py). Steps: bed settling =
+settle_factor x the column's free-fall steps; sink = re-equilibration + expected sink time +
+1.5 rest windows.
 """
 from __future__ import annotations
 
 import json
+import os
+import tomllib
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 from . import spec as S
 from .variables import deck_context
@@ -87,7 +90,6 @@ def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templa
                       cores: int | None = None) -> CampaignEstimate:
     """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
     wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores))."""
-    import os
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
@@ -108,10 +110,9 @@ def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templa
 
 
 def _is_campaign_file(path: str) -> bool:
-    from pathlib import Path
+    """A TOML file with a [sweep] table (a campaign), not a scene."""
     if not str(path).endswith(".toml") or not Path(path).is_file():
         return False
-    import tomllib
     try:
         return "sweep" in tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError):

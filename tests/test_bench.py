@@ -183,3 +183,14 @@ def test_write_doc_section_puts_a_generated_section_under_its_heading(tmp_path):
     text = doc.read_text()
     assert text.startswith("# Benchmarks") and text.count("## Dump reader") == 1
     assert "| b |" in text and "| a |" not in text and text.index("## Dump reader") < text.index("## X")
+
+
+def test_loop_sections_of_both_engines():
+    lammps = ("Loop time of 46.5582 on 1 procs for 20300 steps with 5825 atoms\n\n"
+              "99.6% CPU use with 1 MPI tasks x 1 OpenMP threads\n")
+    liggghts = ("Loop time of 0.0794153 on 1 procs for 1449 steps with 748 atoms, finish time Sun Dec 13 "
+                "12:59:10 2026\n\nPair  time (%) = 0.05\n")
+    a, = B.loop_sections(lammps)
+    assert (a["loop_s"], a["procs"], a["steps"], a["atoms"], a["cpu_pct"]) == (46.5582, 1, 20300, 5825, 99.6)
+    b, = B.loop_sections(liggghts)
+    assert (b["loop_s"], b["steps"], b["atoms"], b["cpu_pct"]) == (0.0794153, 1449, 748, None)
