@@ -145,7 +145,7 @@ def full_ladder() -> Ladder:
     rungs = [
         Rung("ref", "reference", "paper: dt = 1e-6 s (0.062 T_R), E = 1e7 Pa", PAPER, bed="own", ref="ref"),
         Rung("dt-0.2", "timestep", "dt = 0.2 T_R, E = 1e7", ((F, 0.2),), bed="ref"),
-        Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (standard preset)", ((F, 0.3),), bed="ref"),
+        Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (the standard preset before this ladder)", ((F, 0.3),), bed="ref"),
         Rung("dt-0.35", "timestep", "dt = 0.35 T_R (stability limit), E = 1e7", ((F, 0.35),), bed="ref"),
         Rung("E3e6-0.3", "stiffness", "E = 3e6 (Pi = 8.7e6), dt = 0.3 T_R", ((E, 3.0e6), (F, 0.3)), bed="ref"),
         Rung("E1e6-0.2", "stiffness", "E = 1e6 (Pi = 2.9e6), dt = 0.2 T_R", ((E, 1.0e6), (F, 0.2)), bed="ref"),
@@ -862,7 +862,9 @@ def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot:
              "concurrency penalty that rung `concurrent2` (the same setting as `E1e6-0.3`, two runs at a time) "
              "measures, so compare it with `concurrent2` and the other `†` rows; "
              "`*` = larger than two standard errors (the rest is consistent with noise). "
-             f"Template sets used by the runs: {len(engines)} ({', '.join(engines)}). {info.get('templates', '')}", "",
+             f"Distinct template sets among the runs (by name and sha256): {len(engines)} ({', '.join(engines)}); "
+             "a rung with another pair style loads another contact template, and every template a run used "
+             f"matches the snapshot. {info.get('templates', '')}", "",
              ladder_table(rows), "", "Seed means ± standard errors:", "", values_table(rows), "",
              savings_table(rows, "E1e6-0.3", "concurrent2")]
     if plot:
