@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import statistics
 import subprocess
 import sys
@@ -21,10 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.bench import NLOCAL_RE, log_costs, machine_info, write_doc_block  # noqa: E402
 
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
-NLOCAL_RE = re.compile(r"^Nlocal:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", re.M)
 
 
 def run(scene: str, ranks: int, out: Path, beds: Path) -> dict:

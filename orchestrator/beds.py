@@ -29,7 +29,9 @@ from .render import render_scene
 from .variables import BED_DATA_FILE, lattice_fill
 
 SETTLE_RE = re.compile(r"^SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled (\S+)", re.M)
-LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.M)
+LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
+                     r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)
+"""A `Loop time` line (LIGGGHTS adds ", finish time ...") and LAMMPS's `% CPU use` line after it."""
 
 
 def default_cache_dir() -> Path:

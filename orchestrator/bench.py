@@ -39,9 +39,9 @@ from pathlib import Path
 from typing import Any, Iterable, Optional
 
 from . import spec as S
+from .beds import LOOP_RE  # one regex for every `Loop time` line, both engines
 
-LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
-                     r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)   # LIGGGHTS adds ", finish time ..."
+NLOCAL_RE = re.compile(r"^Nlocal:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", re.M)   # atoms per MPI rank
 DANGEROUS_RE = re.compile(r"^Dangerous builds = (\d+)", re.M)
 BUILDS_RE = re.compile(r"^Neighbor list builds = (\d+)", re.M)
 METRICS = ("z_sink_m", "t_sink_s", "kappa_N_m")
@@ -279,13 +279,8 @@ def _scene_key(d: dict) -> dict:
 
 def template_shas(tdir: Optional[Path], backend: str = "lammps") -> dict:
     """name -> sha256 of every template a run rendering from `tdir` (over the shipped ones) loads."""
-    from .render import shipped_dir
-    out = {}
-    for base in (shipped_dir() / backend, Path(tdir) / backend if tdir else None):
-        if base is not None and base.is_dir():
-            for f in sorted(base.glob("*.j2")):
-                out[f"{backend}/{f.name}"] = hashlib.sha256(f.read_bytes()).hexdigest()
-    return out
+    from .fingerprint import template_file_shas
+    return {f"{backend}/{name}": sha for name, sha in template_file_shas(backend, tdir).items()}
 
 
 def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optional[dict]:

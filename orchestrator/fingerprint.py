@@ -12,14 +12,20 @@ from importlib import resources
 from pathlib import Path
 
 
-@lru_cache(maxsize=64)
-def _fingerprint(backend: str, user_dir: str | None) -> str:
+def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict[str, str]:
+    """File name -> sha256 of every template of the backend, a user folder's files over the shipped ones."""
     files: dict[str, str] = {}
     shipped = Path(str(resources.files("orchestrator.templates"))) / backend
     for base in (shipped, Path(user_dir) / backend if user_dir else None):
         if base is not None and base.is_dir():
             for p in sorted(base.glob("*.j2")):
                 files[p.name] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return files
+
+
+@lru_cache(maxsize=64)
+def _fingerprint(backend: str, user_dir: str | None) -> str:
+    files = template_file_shas(backend, user_dir)
     return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]
 
 

@@ -62,13 +62,13 @@ def test_sink_time_falls_with_gravity_and_depth_does_not_depend_much_on_it(ci_ru
     assert 3.0 < t["0.1g"] / t["2.5g"] < 8.0
 
 
-NLOCAL_RE = r"^Nlocal:\s+(\S+) ave\s+(\S+) max\s+(\S+) min"
-
 
 def test_two_mpi_ranks_share_the_beads(ci_run, tmp_path):
     """`--np 2` runs two ranks, and both hold beads (the domain is split across the bed, not
     along z, where one rank would hold the whole bed and the run would gain nothing)."""
     import re
+
+    from orchestrator.bench import NLOCAL_RE
     ci_run("earth")                        # the bed of seed 1 is in the session cache
     from helpers import sinkdem
     p = sinkdem("run", "ci", "--np", "2", "--json", "--no-progress", "-o", tmp_path / "np2")
@@ -77,7 +77,7 @@ def test_two_mpi_ranks_share_the_beads(ci_run, tmp_path):
     assert r["status"] == "ok", r
     log = (tmp_path / "np2" / "log.sink").read_text()
     assert re.search(r"^Loop time of \S+ on 2 procs for [1-9]\d* steps", log, re.M)
-    nlocal = [tuple(map(float, m)) for m in re.findall(NLOCAL_RE, log, re.M)]
+    nlocal = [tuple(map(float, m)) for m in NLOCAL_RE.findall(log)]
     assert nlocal, "no Nlocal line in the log"
     for ave, mx, mn in nlocal:
         assert mn > 0.25 * ave, f"a rank holds {mn:g} of the {2 * ave:g} atoms"
