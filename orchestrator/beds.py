@@ -14,7 +14,7 @@ import math
 import os
 import re
 import shutil
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -24,7 +24,8 @@ from filelock import FileLock
 from . import spec as S
 from .datafile import read_atoms
 from .engines import get_engine
-from .errors import EngineError
+from .errors import EngineError, PackingError
+from .packing import Attempt, first_friction, next_step
 from .render import render_scene
 from .variables import BED_DATA_FILE, lattice_fill
 
@@ -55,6 +56,13 @@ class BedInfo:
     packing_fraction: float
     settle_gravity_m_s2: float
     reused: bool = False
+    # added with the target protocol; a bed.json of an earlier version loads with these defaults
+    protocol: str = "poured"
+    target_packing_fraction: Optional[float] = None
+    settle_friction: Optional[float] = None
+    youngs_modulus_bed_Pa: Optional[float] = None
+    attempts: list = field(default_factory=list)
+    particle_steps: Optional[float] = None
 
     @property
     def data_file(self) -> Path:
@@ -106,8 +114,14 @@ def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: floa
 
 def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str | None = None,
                np_ranks: int = 1, threads: int = 1, templates_dir=None,
-               on_log: Optional[Callable[[str], None]] = None) -> BedInfo:
-    """The settled bed of `scene`: from the cache, or packed now (once, under a lock)."""
+               on_log: Optional[Callable[[str], None]] = None,
+               on_attempt: Optional[Callable[[int, float], None]] = None) -> BedInfo:
+    """The settled bed of `scene`: from the cache, or packed now (once, under a lock).
+
+    Protocol `poured`: one settling at settle.friction (or the material's). Protocol `target`: beds
+    are packed with the settling friction of the search in packing.py until the core packing
+    fraction is container.packing_fraction within settle.target_tolerance; a target the search
+    shows unreachable raises PackingError (no bed is cached)."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     key = S.bed_key(scene, backend, templates_dir)
@@ -122,49 +136,140 @@ def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir()
-        deck = render_scene(scene, "bed", backend, templates_dir)  # (templates_dir None: the scene's own)
-        (tmp / "bed.in").write_text(deck.text)
-        engine = get_engine(backend)
-        res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
-        log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
-        if not res.ok:
-            keep = cache / f".{key}.failed"
-            shutil.rmtree(keep, ignore_errors=True)
-            tmp.rename(keep)
-            raise EngineError(f"bed packing failed: {res.error_line} (deck and log in {keep})",
-                              error_line=res.error_line, log_path=str(keep / "log.bed"))
-        m = SETTLE_RE.search(log_text)
-        if m is None or not (tmp / BED_DATA_FILE).exists():
-            raise EngineError(f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
-                              f"(log in {tmp / 'log.bed'})", log_path=str(tmp / "log.bed"))
-        settle_steps, ke, settled = int(m.group(1)), float(m.group(2)), m.group(3).startswith("1")
-        if not settled:
-            keep = cache / f".{key}.failed"
-            shutil.rmtree(keep, ignore_errors=True)
-            tmp.rename(keep)
-            threshold = scene.settle.ke_per_bead_threshold
-            raise EngineError(
-                f"bed did not settle: mean KE per bead {ke:.3g} J after {settle_steps} steps is above "
-                f"{threshold:g} m_b g r; raise settle.max_time_s or settle.ke_per_bead_threshold "
-                f"(log in {keep / 'log.bed'})", error_line="bed did not settle",
-                log_path=str(keep / "log.bed"))
-        steps, loop, psteps = loop_stats(log_text)
-        surface, phi = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
-        info = BedInfo(key=key, backend=backend, path=str(final), bead_count=lattice_fill(scene).count,
-                       settle_steps=settle_steps, ke_per_bead_J=ke, wall_s=res.wall_s,
-                       engine_version=res.version, particle_steps_per_s=psteps / loop if loop else 0.0,
-                       surface_height_m=surface, packing_fraction=phi,
-                       settle_gravity_m_s2=S.settle_gravity_m_s2(scene))
-        (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
-        tmp.rename(final)
+        try:
+            if scene.settle.protocol == "target":
+                info = _pack_to_target(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir,
+                                       on_log, on_attempt)
+            else:
+                packed = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log)
+                info = _bed_info(scene, key, backend, final, [packed], packed)
+            (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
+            tmp.rename(final)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
         return info
+
+
+@dataclass
+class _Packed:
+    """One settling of the bed deck: its friction, cost and the bed geometry it gave."""
+    friction: float
+    settle_steps: int
+    ke_per_bead_J: float
+    wall_s: float
+    version: str
+    loop_s: float
+    particle_steps: float
+    surface_height_m: float
+    packing_fraction: float
+
+
+def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int, threads: int,
+               templates_dir, on_log, friction: Optional[float] = None) -> _Packed:
+    """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
+    unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+    extra = {} if friction is None else {"friction": friction}
+    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir None: the scene's own)
+    (tmp / "bed.in").write_text(deck.text)
+    engine = get_engine(backend)
+    res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
+    log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
+    keep = cache / f".{key}.failed"
+    if not res.ok:
+        shutil.rmtree(keep, ignore_errors=True)
+        tmp.rename(keep)
+        raise EngineError(f"bed packing failed: {res.error_line} (deck and log in {keep})",
+                          error_line=res.error_line, log_path=str(keep / "log.bed"))
+    m = SETTLE_RE.search(log_text)
+    if m is None or not (tmp / BED_DATA_FILE).exists():
+        raise EngineError(f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
+                          f"(log in {tmp / 'log.bed'})", log_path=str(tmp / "log.bed"))
+    settle_steps, ke, settled = int(m.group(1)), float(m.group(2)), m.group(3).startswith("1")
+    if not settled:
+        shutil.rmtree(keep, ignore_errors=True)
+        tmp.rename(keep)
+        threshold = scene.settle.ke_per_bead_threshold
+        raise EngineError(
+            f"bed did not settle: mean KE per bead {ke:.3g} J after {settle_steps} steps is above "
+            f"{threshold:g} m_b g r; raise settle.max_time_s or settle.ke_per_bead_threshold "
+            f"(log in {keep / 'log.bed'})", error_line="bed did not settle",
+            log_path=str(keep / "log.bed"))
+    _, loop, psteps = loop_stats(log_text)
+    surface, phi = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
+    used = friction if friction is not None else (
+        scene.settle.friction if scene.settle.friction is not None else scene.material.friction)
+    return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, phi)
+
+
+def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int,
+                    threads: int, templates_dir, on_log, on_attempt) -> BedInfo:
+    """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
+    Each attempt's deck and log stay in the bed folder (attempt-N/); the accepted bed is the folder's."""
+    target = scene.container.packing_fraction
+    tol = scene.settle.target_tolerance
+    mu = first_friction(target, scene.settle.friction)
+    packed: list[_Packed] = []
+    attempts: list[Attempt] = []
+    while True:
+        if on_attempt is not None:
+            on_attempt(len(packed) + 1, mu)
+        p = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log, friction=mu)
+        packed.append(p)
+        attempts.append(Attempt(mu, p.packing_fraction))
+        adir = tmp / f"attempt-{len(packed)}"
+        adir.mkdir()
+        for name in ("bed.in", "log.bed"):
+            shutil.copy2(tmp / name, adir / name)
+        (adir / "attempt.json").write_text(json.dumps(asdict(p), indent=2))
+        verdict = next_step(target, tol, attempts, scene.settle.max_attempts)
+        if verdict.accepted is not None:
+            chosen = packed[attempts.index(verdict.accepted)]
+            if chosen is not p:  # an earlier attempt was closer: pack it again (deterministic)
+                chosen = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log,
+                                    friction=chosen.friction)
+                packed.append(chosen)
+            return _bed_info(scene, key, backend, cache / key, packed, chosen)
+        if verdict.done:
+            best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
+            reach = (verdict.reachable_min, verdict.reachable_max)
+            closest = min(max(target, reach[0] if reach[0] is not None else target),
+                          reach[1] if reach[1] is not None else target)
+            tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
+            raise PackingError(
+                f"container.packing_fraction = {target:g} not reached within {tol:g}: achieved "
+                f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
+                f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within "
+                f"{tol:g} of the range this scene packs to, about "
+                f"{verdict.reachable_min:.3f}-{verdict.reachable_max:.3f} where both ends were tried",
+                target=target, achieved=best.packing_fraction, reachable=reach)
+        mu = verdict.next_friction
+
+
+def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed) -> BedInfo:
+    wall = sum(p.wall_s for p in packed)
+    loop = sum(p.loop_s for p in packed)
+    psteps = sum(p.particle_steps for p in packed)
+    return BedInfo(key=key, backend=backend, path=str(final), bead_count=lattice_fill(scene).count,
+                   settle_steps=chosen.settle_steps, ke_per_bead_J=chosen.ke_per_bead_J, wall_s=wall,
+                   engine_version=chosen.version, particle_steps_per_s=psteps / loop if loop else 0.0,
+                   surface_height_m=chosen.surface_height_m, packing_fraction=chosen.packing_fraction,
+                   settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
+                   protocol=scene.settle.protocol,
+                   target_packing_fraction=(scene.container.packing_fraction
+                                            if scene.settle.protocol == "target" else None),
+                   settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
+                   attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
+                              "settle_steps": p.settle_steps, "wall_s": p.wall_s} for p in packed],
+                   particle_steps=psteps)
 
 
 def _load(meta: Path, reused: bool) -> BedInfo:
     d = json.loads(meta.read_text())
     d["reused"] = reused
     d["path"] = str(meta.parent)
-    return BedInfo(**d)
+    known = {f.name for f in fields(BedInfo)}
+    return BedInfo(**{k: v for k, v in d.items() if k in known})
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:

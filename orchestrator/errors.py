@@ -50,3 +50,18 @@ class FitError(SinkdemError, ValueError):
     """A fit could not be made (too few points, no penetration phase, no finite root)."""
 
     exit_code = 1
+
+
+class PackingError(SinkdemError):
+    """The bed cannot be packed to the scene's target packing fraction; names the achieved value
+    and the closest reachable one."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, *, target: float, achieved: float | None,
+                 reachable: tuple[float | None, float | None] = (None, None)):
+        self.target = target
+        self.achieved = achieved
+        self.reachable = reachable
+        self.error_line = message
+        super().__init__(message)

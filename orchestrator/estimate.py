@@ -17,12 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from . import spec as S
-from .variables import deck_context
-
-
-@lru_cache(maxsize=1)
-def throughput_table() -> dict:
-    return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
+from .variables import deck_context, throughput_table  # noqa: F401 (re-exported)
 
 
 @dataclass

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -23,12 +24,56 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
     return files
 
 
+INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
+ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")
+
+
+def _template_paths(backend: str, user_dir: str | None) -> dict[str, Path]:
+    paths: dict[str, Path] = {}
+    shipped = Path(str(resources.files("orchestrator.templates"))) / backend
+    for base in (shipped, Path(user_dir) / backend if user_dir else None):
+        if base is not None and base.is_dir():
+            for p in sorted(base.glob("*.j2")):
+                paths[p.name] = p
+    return paths
+
+
+def deck_template_names(backend: str, deck_file: str, user_dir: str | None = None) -> list[str] | None:
+    """The templates a deck reads: `deck_file` and everything it includes, followed statically;
+    None when an include is not a literal name (then every template counts)."""
+    paths = _template_paths(backend, user_dir)
+    seen: set[str] = set()
+    todo = [deck_file]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        p = paths.get(name)
+        if p is None:
+            continue
+        text = p.read_text(errors="replace")
+        literal = INCLUDE_RE.findall(text)
+        if len(literal) != len(ANY_TAG_RE.findall(text)):
+            return None
+        for _, _, ref in literal:
+            todo.append(ref.split("/", 1)[1] if ref.startswith(f"{backend}/") else ref)
+    return sorted(seen)
+
+
 @lru_cache(maxsize=64)
-def _fingerprint(backend: str, user_dir: str | None) -> str:
+def _fingerprint(backend: str, user_dir: str | None, deck_file: str | None) -> str:
     files = template_file_shas(backend, user_dir)
+    if deck_file is not None:
+        names = deck_template_names(backend, deck_file, user_dir)
+        if names is not None:
+            files = {k: v for k, v in files.items() if k in names}
+            return hashlib.sha256(json.dumps({"deck": deck_file, "files": sorted(files.items())}).encode()
+                                  ).hexdigest()[:16]
     return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]
 
 
-def templates_fingerprint(backend: str, user_dir: Path | str | None = None) -> str:
-    """sha256 over (file name, content hash) of every template the backend would load."""
-    return _fingerprint(backend, str(Path(user_dir).resolve()) if user_dir else None)
+def templates_fingerprint(backend: str, user_dir: Path | str | None = None, deck_file: str | None = None) -> str:
+    """sha256 over (file name, content hash) of every template the backend would load, or with
+    `deck_file` only of that deck's templates (the bed key: an edited sink template keeps beds)."""
+    return _fingerprint(backend, str(Path(user_dir).resolve()) if user_dir else None, deck_file)

@@ -1,7 +1,8 @@
 """Progress on stderr, fed by the engine's thermo output: one bar per run, one board per campaign.
 
-On a terminal bars redraw in place; otherwise (CI, files) a line is printed at most every 10 %
-or 30 s, so logs stay short.
+On a terminal bars redraw in place; otherwise (CI, files) a line is printed when a run has moved
+10 % or REFRESH_S seconds have passed, so logs stay short. The decks print thermo lines at least
+every few seconds of wall time at any bead count (variables.progress_cap_steps).
 """
 from __future__ import annotations
 
@@ -11,6 +12,9 @@ import time
 from typing import Callable, Optional
 
 from .parse_log import ThermoFollower
+
+REFRESH_S = 10.0
+"""Longest wall time between two progress lines when not on a terminal."""
 
 
 def _bar(frac: float, width: int = 24) -> str:
@@ -41,6 +45,8 @@ class Progress:
         self._last_frac = -1.0
         self._t0 = time.monotonic()
         self._drawn = False
+        self._phase = ""
+        self._phase_t0 = self._t0
 
     def update(self, phase: str, frac: float, text: str = "") -> None:
         if not self.enabled:
@@ -50,9 +56,13 @@ class Progress:
             return
         frac = min(max(frac, 0.0), 1.0)
         now = time.monotonic()
-        if not self.tty and frac - self._last_frac < 0.1 and now - self._last_print < 30 and frac < 1.0:
+        if phase != self._phase:   # a new phase (or bed attempt) starts its own clock for the ETA
+            self._phase, self._phase_t0 = phase, now
+        if not self.tty and frac - self._last_frac < 0.1 and now - self._last_print < REFRESH_S and frac < 1.0:
             return
-        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s)"
+        elapsed = now - self._phase_t0
+        eta = f", ETA {fmt_duration(elapsed * (1.0 - frac) / frac)}" if 0.005 < frac < 1.0 and elapsed > 1 else ""
+        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s{eta})"
         self.stream.write(("\r" + line[:160].ljust(100)) if self.tty else line + "\n")
         self.stream.flush()
         self._drawn = True
@@ -74,6 +84,11 @@ class ThermoWatcher:
         self.phase = phase
         self.x_column = x_column
         self.x_total = max(float(x_total), 1e-30)
+        self.follower = ThermoFollower()
+
+    def restart(self, phase: str) -> None:
+        """A new engine run under this bar (the next bed of a packing search)."""
+        self.phase = phase
         self.follower = ThermoFollower()
 
     def feed(self, text: str) -> None:
@@ -142,7 +157,7 @@ class Board:
             for ln in lines:
                 self.stream.write("\x1b[2K" + ln[:150] + "\n")
             self._lines = len(lines)
-        elif force or now - self._last > 30:
+        elif force or now - self._last > REFRESH_S:
             flight = "; ".join(f"{k} {v.split(']')[0]}]" for k, v in sorted(self.flight.items()))
             self.stream.write(head + (f" | {flight}" if flight else "") + "\n")
             self._last = now

@@ -211,10 +211,14 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     base = _base_result(scene, h, prov["engine_version"], opts)
     # ---- bed
     try:
-        bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
-                                  x_total=deck_context(scene, "bed", backend=backend)["settle_min_steps"])
+        bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(scene, backend))
+
+        def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
+            bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
+
         bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                         threads=opts.threads, templates_dir=opts.templates_dir, on_log=bed_watch.feed)
+                         threads=opts.threads, templates_dir=opts.templates_dir, on_log=bed_watch.feed,
+                         on_attempt=on_attempt)
     except SinkdemError as exc:
         bar.close()
         return _finish(run_dir, {**base, "status": "failed", "stage": "bed",
@@ -228,6 +232,13 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
                      on_log=watch.feed, timeout_s=opts.timeout_s)
     bar.close()
     return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start)
+
+
+def expected_bed_steps(scene: S.Scene, backend: str) -> int:
+    """Steps a bed is expected to settle in (the estimator's settle_factor x the free-fall steps)."""
+    from .variables import throughput_table
+    factor = throughput_table().get(backend, {}).get("settle_factor", 1.8)
+    return int(factor * deck_context(scene, "bed", backend=backend)["settle_min_steps"])
 
 
 def _base_result(scene: S.Scene, h: str, engine_version: str, opts: RunOptions) -> dict:

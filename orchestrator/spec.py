@@ -106,7 +106,8 @@ class Container(_Strict):
     radius_m: float = Field(0.15, gt=1e-4, le=5.0, description="container (cylinder) radius")
     bed_depth_m: float = Field(0.26, gt=1e-4, le=5.0, description="target settled bed depth")
     packing_fraction: float = Field(0.62, ge=0.3, le=0.74,
-                                    description="packing fraction used to size the bead count")
+                                    description="packing fraction used to size the bead count; with "
+                                    "settle.protocol = 'target' the core packing the bed is made to reach")
 
 
 class Settle(_Strict):
@@ -122,7 +123,34 @@ class Settle(_Strict):
     max_time_s: Optional[float] = Field(None, gt=0.0, le=1e3,
                                         description="settling time limit (None = 20 free-fall times of the insertion column)")
     equilibrate_time_s: Optional[float] = Field(None, ge=0.0, le=1e3,
-                                                description="re-equilibration at g_eff before release (None = 0.5 sqrt(depth/g_eff))")
+                                                description="re-equilibration at g_eff before release (None = 0.25 sqrt(depth/g_eff))")
+    protocol: Literal["poured", "target"] = Field(
+        "poured", description="poured: settle once with settle.friction and keep the packing it gives; "
+        "target: settle with a friction searched so that the core packing fraction is "
+        "container.packing_fraction within settle.target_tolerance (beds.py)")
+    target_tolerance: float = Field(0.02, gt=0.0, le=0.1,
+                                    description="target protocol: accepted |phi_core - container.packing_fraction|")
+    max_attempts: int = Field(5, ge=1, le=20, description="target protocol: beds packed at most in the friction search")
+    youngs_modulus_Pa: Optional[float] = Field(
+        None, ge=1e2, le=1e12, description="E while the bed packs (None = the sink's E at the settling gravity); "
+        "a softer bed packs in fewer steps and is re-equilibrated at the sink's E before release")
+    timestep_rayleigh_fraction: Optional[float] = Field(
+        None, gt=0.0, le=10.0, description="with settle.youngs_modulus_Pa: the bed's dt as a fraction of its "
+        "Rayleigh time (None = numerics.timestep_rayleigh_fraction); the bed then ignores numerics.timestep_s")
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Fields added after the first release are left out while at their defaults (see Numerics)."""
+        data = handler(self)
+        for name, default in _SETTLE_ADDED_DEFAULTS.items():
+            if isinstance(data, dict) and data.get(name) == default:
+                data.pop(name)
+        return data
+
+
+_SETTLE_ADDED_DEFAULTS = {"protocol": "poured", "target_tolerance": 0.02, "max_attempts": 5,
+                          "youngs_modulus_Pa": None, "timestep_rayleigh_fraction": None}
+"""Settle fields added after the first release, with the defaults that keep old hashes and bed keys."""
 
 
 class Numerics(_Strict):
@@ -190,6 +218,21 @@ class Output(_Strict):
                                                    description="restart-point interval in simulated time (None = no checkpoints)")
 
 
+class FarField(_Strict):
+    """Model only what the sink needs: beads far from the intruder's path are frozen at release
+    (not integrated, no pair forces among themselves; they still push on the beads that move)."""
+    frozen_outside_radius_m: Optional[float] = Field(
+        None, gt=0.0, le=5.0, description="beads whose centre is farther than this from the axis at release "
+        "are frozen (None = none)")
+    frozen_below_m: Optional[float] = Field(
+        None, gt=0.0, le=5.0, description="beads whose centre is below this height above the floor at release "
+        "are frozen (None = none)")
+
+    @property
+    def active(self) -> bool:
+        return self.frozen_outside_radius_m is not None or self.frozen_below_m is not None
+
+
 class Fit(_Strict):
     """Settings of the per-run fits."""
     lambda_m: Optional[float] = Field(None, gt=0.0, le=1e3,
@@ -212,8 +255,18 @@ class Scene(_Strict):
     stop: Stop = Stop()
     output: Output = Output()
     fit: Fit = Fit()
+    farfield: FarField = FarField()
     templates: Optional[str] = Field(None, description="user template folder searched before the shipped "
                                      "templates (relative to the scene file); --templates overrides it")
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Tables added after the first release are left out while at their defaults, so spec_hash
+        of scenes that do not use them does not change (see Numerics)."""
+        data = handler(self)
+        if isinstance(data, dict) and data.get("farfield") == _FARFIELD_DEFAULT:
+            data.pop("farfield")
+        return data
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "Scene":
@@ -232,6 +285,16 @@ class Scene(_Strict):
         if self.container.bed_depth_m < 4 * r:
             raise ValueError(f"container.bed_depth_m = {self.container.bed_depth_m!r} is under four bead radii; "
                              f"valid: container.bed_depth_m >= {4 * r:.6g} m")
+        ff = self.farfield
+        if ff.frozen_outside_radius_m is not None and ff.frozen_outside_radius_m < R + 4 * r:
+            raise ValueError(
+                f"farfield.frozen_outside_radius_m = {ff.frozen_outside_radius_m!r} leaves no room to move "
+                f"beside the intruder; valid: >= intruder.radius_m + 4 bead.radius_m = {R + 4 * r:.6g} m")
+        if ff.frozen_below_m is not None and ff.frozen_below_m >= self.container.bed_depth_m - 2 * R:
+            raise ValueError(
+                f"farfield.frozen_below_m = {ff.frozen_below_m!r} freezes the beads the intruder sinks into; "
+                f"valid: < container.bed_depth_m - 2 intruder.radius_m = "
+                f"{self.container.bed_depth_m - 2 * R:.6g} m")
         if self.numerics.stiffness_policy == "Pi_floor" and self.numerics.Pi_target is None:
             raise ValueError("numerics.Pi_target is required with numerics.stiffness_policy = 'Pi_floor'; "
                              "valid: a number > 1 (the Pi below which E is not lowered)")
@@ -241,6 +304,13 @@ class Scene(_Strict):
                              f"(change container.radius_m, container.bed_depth_m or bead.radius_m)")
         g_worst = max((self.g_eff_m_s2, settle_gravity_m_s2(self)),
                       key=lambda g: timestep_s(self, g) / rayleigh_time_s(self, g))
+        bed_frac = bed_timestep_s(self) / rayleigh_time_for_E_s(self, bed_youngs_modulus_Pa(self))
+        if bed_frac > MAX_STABLE_RAYLEIGH_FRACTION and not self.numerics.allow_unstable_timestep:
+            raise ValueError(
+                f"bed timestep {bed_timestep_s(self):.6g} s is {bed_frac:.3g} of the bed's Rayleigh time "
+                f"(settle.youngs_modulus_Pa = {bed_youngs_modulus_Pa(self):.6g} Pa); valid: <= "
+                f"{MAX_STABLE_RAYLEIGH_FRACTION} of it, a stiffer settle.youngs_modulus_Pa needs a smaller "
+                f"numerics.timestep_s, or set numerics.allow_unstable_timestep = true")
         frac = timestep_s(self, g_worst) / rayleigh_time_s(self, g_worst)
         if frac > MAX_STABLE_RAYLEIGH_FRACTION and not self.numerics.allow_unstable_timestep:
             raise ValueError(
@@ -249,6 +319,9 @@ class Scene(_Strict):
                 f"(<= {MAX_STABLE_RAYLEIGH_FRACTION * rayleigh_time_s(self, g_worst):.6g} s), "
                 f"or set numerics.allow_unstable_timestep = true")
         return self
+
+
+_FARFIELD_DEFAULT = {"frozen_outside_radius_m": None, "frozen_below_m": None}
 
 
 # ---------------------------------------------------------------- derived quantities
@@ -283,6 +356,36 @@ def youngs_modulus_used_Pa(s: Scene, g_m_s2: float | None = None) -> float:
     return pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m
 
 
+def bed_youngs_modulus_Pa(s: Scene) -> float:
+    """E the bed packs with: settle.youngs_modulus_Pa, else the sink's rule at the settling gravity."""
+    if s.settle.youngs_modulus_Pa is not None:
+        return s.settle.youngs_modulus_Pa
+    return youngs_modulus_used_Pa(s, settle_gravity_m_s2(s))
+
+
+def rayleigh_time_for_E_s(s: Scene, youngs_modulus_Pa: float) -> float:
+    """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu))."""
+    nu = s.material.poisson_ratio
+    shear_Pa = youngs_modulus_Pa / (2.0 * (1.0 + nu))
+    return math.pi * s.bead.radius_m * math.sqrt(s.bead.density_kg_m3 / shear_Pa) / (0.1631 * nu + 0.8766)
+
+
+def bed_has_own_numerics(s: Scene) -> bool:
+    """True when the bed packs with its own E (settle.youngs_modulus_Pa) and so its own dt rule."""
+    return s.settle.youngs_modulus_Pa is not None
+
+
+def bed_timestep_s(s: Scene) -> float:
+    """dt of the bed deck. With its own E: f T_R(E_bed), f = settle.timestep_rayleigh_fraction (or
+    numerics'); otherwise as the sink: numerics.timestep_s if given, else f T_R(E_bed)."""
+    if bed_has_own_numerics(s):
+        f = s.settle.timestep_rayleigh_fraction or s.numerics.timestep_rayleigh_fraction
+        return f * rayleigh_time_for_E_s(s, bed_youngs_modulus_Pa(s))
+    if s.numerics.timestep_s is not None:
+        return s.numerics.timestep_s
+    return s.numerics.timestep_rayleigh_fraction * rayleigh_time_for_E_s(s, bed_youngs_modulus_Pa(s))
+
+
 def stiffness_number_Pi(s: Scene, g_m_s2: float | None = None) -> float:
     """Pi = E / (rho g r): the only stiffness group with gravity and Hertz contacts."""
     g = s.g_eff_m_s2 if g_m_s2 is None else g_m_s2
@@ -291,9 +394,7 @@ def stiffness_number_Pi(s: Scene, g_m_s2: float | None = None) -> float:
 
 def rayleigh_time_s(s: Scene, g_m_s2: float | None = None) -> float:
     """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu)), E used at gravity g."""
-    nu = s.material.poisson_ratio
-    shear_Pa = youngs_modulus_used_Pa(s, g_m_s2) / (2.0 * (1.0 + nu))
-    return math.pi * s.bead.radius_m * math.sqrt(s.bead.density_kg_m3 / shear_Pa) / (0.1631 * nu + 0.8766)
+    return rayleigh_time_for_E_s(s, youngs_modulus_used_Pa(s, g_m_s2))
 
 
 def timestep_s(s: Scene, g_m_s2: float | None = None) -> float:
@@ -559,17 +660,23 @@ def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
     stiffness the bed settles with; not g_eff unless the bed is settled at g_eff."""
     d = {
         "bead": s.bead.model_dump(mode="json"),
-        "material": s.material.model_dump(mode="json"),
+        # with its own packing E the bed does not depend on the sink's E (only on E_bed_Pa below)
+        "material": s.material.model_dump(mode="json", exclude=(
+            {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else None)),
         "container": s.container.model_dump(mode="json"),
         "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"}),
         # the stiffness policy acts on the bed only through the E and dt it settles with
-        "numerics": s.numerics.model_dump(mode="json", exclude={"stiffness_policy", "Pi_target"}),
+        # (a bed with its own E and dt rule does not depend on the sink's timestep either)
+        "numerics": s.numerics.model_dump(mode="json", exclude={"stiffness_policy", "Pi_target"} | (
+            {"timestep_s", "timestep_rayleigh_fraction", "allow_unstable_timestep"}
+            if bed_has_own_numerics(s) else set())),
         "seed": s.seed,
         "backend": backend,
-        "E_bed_Pa": youngs_modulus_used_Pa(s, settle_gravity_m_s2(s)),
-        "dt_bed_s": timestep_s(s, settle_gravity_m_s2(s)),
+        "E_bed_Pa": bed_youngs_modulus_Pa(s),
+        "dt_bed_s": bed_timestep_s(s),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
-        "templates": templates_fingerprint(backend, templates_dir_of(s, templates_dir)),
+        # only the bed deck's templates: an edited sink template keeps the cached beds
+        "templates": templates_fingerprint(backend, templates_dir_of(s, templates_dir), deck_file="bed.in.j2"),
     }
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]
 

@@ -9,8 +9,11 @@ tokens of this module (file names, enum values), never free user text.
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
 
 from . import __version__
 from . import spec as S
@@ -108,6 +111,9 @@ VARIABLES: list[Var] = [
     _v("max_overlap_fraction", "-", "blow-up when a bead-bead overlap exceeds this fraction of r", "fixed", "sink"),
     _v("bed_dump_every_steps", "steps", "full-bed dump interval (0 = no dump)", "output.bed_dump_interval_s", "sink"),
     _v("checkpoint_every_steps", "steps", "restart-point interval (0 = none)", "output.checkpoint_interval_s", "sink"),
+    _v("farfield", "-", "true when beads far from the intruder's path are frozen at release", "farfield", "sink"),
+    _v("farfield_radius_m", "m", "beads farther than this from the axis at release are frozen", "farfield.frozen_outside_radius_m", "sink"),
+    _v("farfield_floor_m", "m", "beads below this height at release are frozen", "farfield.frozen_below_m", "sink"),
     _v("resume", "-", "true when the deck continues from a restart point", "runner", "sink"),
     _v("resume_file", "-", "restart file to continue from (empty unless resume)", "runner", "sink"),
     _v("resume_t_release_s", "s", "engine time of the release, carried over to a resumed run", "runner", "sink"),
@@ -196,14 +202,33 @@ def lattice_fill(s: S.Scene) -> LatticeFill:
     return LatticeFill(a, rho_ins, per_layer, layers)
 
 
+PROGRESS_WALL_S = 4.0
+"""Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
+
+
+@lru_cache(maxsize=1)
+def throughput_table() -> dict:
+    """Measured cost per particle-step of each backend on this machine (data/throughput.json)."""
+    return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
+
+
+def progress_cap_steps(particles: int, backend: str = "lammps") -> int:
+    """Most steps between two thermo lines so that progress refreshes every PROGRESS_WALL_S of wall
+    time on one core: PROGRESS_WALL_S / (per_step_s + per_particle_step_s N), at least 10.
+    Small scenes never reach the cap (their thermo interval is set by simulated time)."""
+    tab = throughput_table().get(backend, throughput_table()["lammps"])
+    per_step = tab["per_step_s"] + tab.get("sink_per_particle_step_s", tab["per_particle_step_s"]) * particles
+    return max(10, int(PROGRESS_WALL_S / max(per_step, 1e-12)))
+
+
 def _steps(t_s: float, dt: float, minimum: int = 1) -> int:
     return max(minimum, int(round(t_s / dt)))
 
 
-def contact_constants(s: S.Scene, g_m_s2: float | None = None) -> dict:
+def contact_constants(s: S.Scene, g_m_s2: float | None = None, youngs_modulus_Pa: float | None = None) -> dict:
     """Stiffness constants of the LAMMPS Hertz/Mindlin model and the legacy gran/hertz/history,
-    with the stiffness used at gravity g (default g_eff)."""
-    E = S.youngs_modulus_used_Pa(s, g_m_s2)
+    with the stiffness used at gravity g (default g_eff) unless E is given."""
+    E = S.youngs_modulus_used_Pa(s, g_m_s2) if youngs_modulus_Pa is None else youngs_modulus_Pa
     nu = s.material.poisson_ratio
     kn = 4.0 / 3.0 * E / (2.0 * (1.0 - nu * nu))
     kt = s.material.kt_over_kn * kn
@@ -230,13 +255,14 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
     R = s.intruder.radius_m
     g = s.g_eff_m_s2
     g_deck = S.settle_gravity_m_s2(s) if kind == "bed" else g  # the bed settles with its own stiffness
-    dt = S.timestep_s(s, g_deck)
+    E_deck = S.bed_youngs_modulus_Pa(s) if kind == "bed" else S.youngs_modulus_used_Pa(s, g_deck)
+    dt = S.bed_timestep_s(s) if kind == "bed" else S.timestep_s(s, g_deck)
     fill = lattice_fill(s)
     ctx = {
         "sinkdem_version": __version__, "deck": kind, "backend": backend, "scene_name": s.name,
         "bead_radius_m": r, "bead_diameter_m": 2 * r, "bead_density_kg_m3": s.bead.density_kg_m3,
         "bead_mass_kg": S.bead_mass_kg(s),
-        "youngs_modulus_Pa": S.youngs_modulus_used_Pa(s, g_deck), "poisson_ratio": s.material.poisson_ratio,
+        "youngs_modulus_Pa": E_deck, "poisson_ratio": s.material.poisson_ratio,
         "restitution": s.material.restitution, "friction": s.material.friction,
         "kt_over_kn": s.material.kt_over_kn, "gammat_over_gamman": s.material.gammat_over_gamman,
         "rolling_friction": s.material.rolling_friction, "pair_variant": s.numerics.pair_variant,
@@ -249,7 +275,7 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
         "neighbor_delay_steps": s.numerics.neighbor_delay_steps,
         "timestep_s": dt,
     }
-    ctx.update(contact_constants(s, g_deck))
+    ctx.update(contact_constants(s, g_deck, E_deck))
     if kind in ("bed", "sink"):
         ctx.update({"spec_hash": S.spec_hash(s, backend, templates_dir),
                     "bed_key": S.bed_key(s, backend, templates_dir),
@@ -274,7 +300,7 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
             "settle_max_steps": _steps(t_max, dt),
             "settle_check_steps": _steps(t_fall / 20.0, dt),
             "settle_ke_per_bead_J": s.settle.ke_per_bead_threshold * S.bead_mass_kg(s) * g_settle * r,
-            "thermo_every_steps": _steps(t_fall / 10.0, dt),
+            "thermo_every_steps": min(_steps(t_fall / 10.0, dt), progress_cap_steps(fill.count + 1, backend)),
         })
     elif kind == "sink":
         t_scale = S.sink_time_scale_s(s)
@@ -298,7 +324,8 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
             "intruder_density_kg_m3": s.intruder.density_kg_m3, "intruder_mass_kg": S.intruder_mass_kg(s),
             "release_gap_m": s.intruder.release_gap_m, "touch_reach_m": R + r,
             "traj_every_steps": _steps(traj_dt, dt), "traj_file": TRAJ_FILE,
-            "thermo_every_steps": _steps(thermo_dt, dt),
+            "thermo_every_steps": (_steps(thermo_dt, dt) if s.output.thermo_interval_s is not None
+                                   else min(_steps(thermo_dt, dt), progress_cap_steps(fill.count + 1, backend))),
             "rest_window_steps": window, "rest_sample_steps": sample,
             "guard_every_steps": max(1, window // 20), "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
             "rest_speed_m_s": s.stop.rest_speed_fraction * math.sqrt(g * R),
@@ -310,6 +337,10 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
                                      if s.output.bed_dump_interval_s else 0),
             "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
                                        if s.output.checkpoint_interval_s else 0),
+            "farfield": s.farfield.active,
+            "farfield_radius_m": (s.farfield.frozen_outside_radius_m if s.farfield.frozen_outside_radius_m
+                                  is not None else s.container.radius_m + 4 * r),
+            "farfield_floor_m": s.farfield.frozen_below_m if s.farfield.frozen_below_m is not None else -4 * r,
             "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0,
         })
         # the check interval must divide the checkpoint interval so a resumed run checks at the same steps

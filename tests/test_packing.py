@@ -1,0 +1,68 @@
+"""The friction search of the target packing protocol (orchestrator/packing.py), on a model bed.
+
+The model phi(mu) is not the prior: the search must find the target from measured points only.
+"""
+import math
+
+import pytest
+
+from orchestrator import packing as P
+
+
+def model_phi(mu, dense=0.628, loose=0.548, scale=0.2):
+    return loose + (dense - loose) * math.exp(-mu / scale)
+
+
+def search(target, tol=0.02, max_attempts=5, model=model_phi, first=None):
+    mu = P.first_friction(target, first)
+    attempts = []
+    while True:
+        attempts.append(P.Attempt(mu, model(mu)))
+        v = P.next_step(target, tol, attempts, max_attempts)
+        if v.done:
+            return v, attempts
+        mu = v.next_friction
+
+
+@pytest.mark.parametrize("target", [0.56, 0.58, 0.60, 0.62])
+def test_search_reaches_reachable_targets(target):
+    v, attempts = search(target, tol=0.005)
+    assert v.accepted is not None, attempts
+    assert abs(v.accepted.packing_fraction - target) <= 0.005
+    assert len(attempts) <= 5
+
+
+def test_prior_is_monotone_and_inverts():
+    mus = [0.0, 0.05, 0.1, 0.3, 0.6, 1.0]
+    phis = [P.phi_prior(m) for m in mus]
+    assert all(a > b for a, b in zip(phis, phis[1:]))
+    for m in (0.02, 0.1, 0.4):
+        assert P.mu_prior(P.phi_prior(m)) == pytest.approx(m, rel=1e-9)
+    assert P.mu_prior(0.70) == 0.0 and P.mu_prior(0.40) == P.MU_MAX
+
+
+def test_unreachable_dense_target_stops_at_zero_friction():
+    v, attempts = search(0.70)
+    assert v.done and v.accepted is None
+    assert attempts[-1].friction == 0.0
+    assert v.reachable_max == pytest.approx(model_phi(0.0))
+    assert "densest" in v.reason
+    assert len(attempts) <= 3
+
+
+def test_unreachable_loose_target_stops_at_highest_friction():
+    v, attempts = search(0.45)
+    assert v.done and v.accepted is None
+    assert attempts[-1].friction == P.MU_MAX
+    assert "loosest" in v.reason
+
+
+def test_attempt_budget_is_respected():
+    v, attempts = search(0.60, tol=1e-6, max_attempts=3)
+    assert v.done and v.accepted is None and len(attempts) == 3
+    assert "attempts" in v.reason
+
+
+def test_given_settle_friction_is_the_first_guess():
+    _, attempts = search(0.60, first=0.25)
+    assert attempts[0].friction == 0.25
