@@ -78,8 +78,18 @@ def cmd_report(args) -> int:
     campaign_status(cdir)  # validates the folder
     df, summary = write_results(cdir)
     path = write_report(cdir, df, summary)
+    paper = None
+    if getattr(args, "paper", None):
+        from .paper_report import write_paper_report
+        base = Path(args.paper).parent
+        paper = write_paper_report(cdir, args.paper, args.data or base / "data" / cdir.name,
+                                   args.figures or base / "figures" / cdir.name, gaps=args.gaps,
+                                   liggghts=args.liggghts, notes=args.notes)
     if args.json:
-        print(json.dumps({"report": str(path), "summary": summary}, indent=2))
+        print(json.dumps({"report": str(path), "paper_report": str(paper) if paper else None,
+                          "summary": summary}, indent=2))
     else:
         print(path)
+        if paper:
+            print(paper)
     return 0

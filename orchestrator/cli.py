@@ -99,11 +99,17 @@ def cmd_run(args) -> int:
     for w in engine_warnings(scene, args.backend):
         print(f"warning: {w}", file=sys.stderr)
     result = run_scene(scene, args.output, opts)
+    if result.get("warning"):
+        print(f"warning: {result['warning']}", file=sys.stderr)
     if args.json:
         _print_json(result)
     else:
         _print_result(result)
-    return 0 if result["status"] in ("ok", "reached_floor") else 1
+    ok = result["status"] in ("ok", "reached_floor")
+    if not ok:
+        print(f"error: {result.get('message') or result.get('error')} (run folder {result.get('run_dir')})",
+              file=sys.stderr)
+    return 0 if ok else 1
 
 
 def _print_result(r: dict) -> None:
@@ -269,6 +275,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("report", help="figures and report.md of a campaign folder")
     sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--paper", metavar="OUT.md", type=Path,
+                    help="also write the paper-against-this-tool document (docs/paper-reproduction.md)")
+    sp.add_argument("--data", metavar="DIR", type=Path,
+                    help="with --paper: where results.csv and summary.json are copied (default: OUT's folder/data/CAMPAIGN)")
+    sp.add_argument("--figures", metavar="DIR", type=Path,
+                    help="with --paper: where its figures go (default: OUT's folder/figures/CAMPAIGN)")
+    sp.add_argument("--gaps", metavar="DIR", type=Path, action="append",
+                    help="with --paper: a campaign of one-knob variants to put beside the baseline (repeatable)")
+    sp.add_argument("--liggghts", metavar="DIR", type=Path, help="with --paper: the same study on LIGGGHTS")
+    sp.add_argument("--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written")
     sp.set_defaults(func=_lazy("campaign_cli", "cmd_report"))
 
     sp = sub.add_parser("fit", help="kinematics and kappa of one trajectory.csv")

@@ -48,7 +48,8 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
     t_sink = S.expected_sink_time_s(scene)
     sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
     sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
-    bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps)
+    sink_n = sink_cost_particles(scene, n, tab)
+    bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
                     bed_wall_s=bed_wall, sink_wall_s=sink_wall,
@@ -56,7 +57,28 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
                     Pi=S.stiffness_number_Pi(scene))
 
 
-def phase_walls(tab: dict, particles: int, bed_steps: int, sink_steps: int) -> tuple[float, float]:
+def mobile_fraction(scene: S.Scene) -> float:
+    """Fraction of the beads the far field leaves integrated: (R_f / lambda)^2 (H - z_f) / H for a
+    bed of uniform packing (1 without a far field)."""
+    ff = scene.farfield
+    lam, depth = scene.container.radius_m, scene.container.bed_depth_m
+    radial = min(1.0, (ff.frozen_outside_radius_m / lam) ** 2) if ff.frozen_outside_radius_m else 1.0
+    vertical = max(0.0, (depth - ff.frozen_below_m) / depth) if ff.frozen_below_m else 1.0
+    return radial * vertical
+
+
+def sink_cost_particles(scene: S.Scene, particles: int, tab: dict) -> float:
+    """Particles the sink phase costs as: all of them, or with a far field the mobile ones plus
+    frozen_cost_fraction of the frozen ones (neighbour binning, walls and outputs still see them;
+    the fraction is measured by the far-field ladder, bench/paper_load.py)."""
+    if not scene.farfield.active:
+        return float(particles)
+    f = mobile_fraction(scene)
+    return particles * (f + tab.get("frozen_cost_fraction", 0.25) * (1.0 - f))
+
+
+def phase_walls(tab: dict, particles: int, bed_steps: int, sink_steps: int,
+                sink_particles: float | None = None) -> tuple[float, float]:
     """(bed, sink) wall seconds: steps x (per_step_s + per_particle_step_s x N) + run_overhead_s per phase.
 
     The sink phase has its own per-particle cost when the table has one (sink_per_particle_step_s:
@@ -64,7 +86,7 @@ def phase_walls(tab: dict, particles: int, bed_steps: int, sink_steps: int) -> t
     over = tab.get("run_overhead_s", 0.0)
     bed = bed_steps * (tab["per_step_s"] + tab["per_particle_step_s"] * particles) + over
     sink_b = tab.get("sink_per_particle_step_s", tab["per_particle_step_s"])
-    sink = sink_steps * (tab["per_step_s"] + sink_b * particles) + over
+    sink = sink_steps * (tab["per_step_s"] + sink_b * (particles if sink_particles is None else sink_particles)) + over
     return bed, sink
 
 

@@ -20,8 +20,8 @@ from .beds import ensure_bed
 from .campaign import Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state
 from .errors import SinkdemError
 from .estimate import estimate_scene
-from .progress import Board
-from .runner import RunOptions, run_scene
+from .progress import Board, Progress, ThermoWatcher
+from .runner import RunOptions, expected_bed_steps, run_scene
 
 
 def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int,
@@ -61,11 +61,17 @@ def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: 
     errors = {}
 
     def pack(key, scene):
+        label = f"bed {key[:8]}"
+        bar = Progress(enabled=board.enabled, label=label, sink=board.run_update)
+        watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(scene, c.backend))
         try:
             ensure_bed(scene, backend=c.backend, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
-                       templates_dir=c.templates)
+                       templates_dir=c.templates, on_log=watch.feed,
+                       on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1 else "bed"))
         except SinkdemError as exc:
             errors[key] = str(exc)
+        finally:
+            bar.close()
 
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         list(pool.map(lambda kv: pack(*kv), beds.items()))

@@ -13,8 +13,9 @@ from typing import Callable, Optional
 
 from .parse_log import ThermoFollower
 
-REFRESH_S = 10.0
-"""Longest wall time between two progress lines when not on a terminal."""
+REFRESH_S = 6.0
+"""Progress lines when not on a terminal: one once this much wall time passed (thermo lines come at
+least every variables.PROGRESS_WALL_S, so two lines are at most about 10 s apart)."""
 
 
 def _bar(frac: float, width: int = 24) -> str:

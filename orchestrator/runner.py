@@ -339,6 +339,9 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
               "particle_steps_per_s": psteps / loop_s if loop_s > 0 else None,
               "bed_key": bed.key, "bed_reused": bed.reused, "bed_wall_s": bed.wall_s,
               "packing_fraction": _finite(bed.packing_fraction), "bed_depth_m": bed.surface_height_m,
+              "packing_target": bed.target_packing_fraction, "packing_protocol": bed.protocol,
+              "settle_friction": bed.settle_friction, "packing_attempts": len(bed.attempts) or 1,
+              "warning": "; ".join(packing_warnings(scene, bed)) or None,
               "engine_version": res.version or base["engine_version"]}
     if not res.ok:
         contact = _release_contact(scene, run_dir)
@@ -404,6 +407,17 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
     except (FitError, ValueError) as exc:
         out.update({"kappa_N_m": None, "kappa_fit_error": str(exc)})
     return _finish(run_dir, out)
+
+
+def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
+    """A poured bed whose core packing is far from container.packing_fraction says so: that number
+    only sized the bead count (settle.protocol = "target" makes it a target)."""
+    phi = bed.packing_fraction
+    target = scene.container.packing_fraction
+    if bed.protocol == "target" or phi is None or not math.isfinite(phi) or abs(phi - target) <= 0.02:
+        return []
+    return [f"the poured bed packs to {phi:.3f} in its core, not container.packing_fraction = {target:g} "
+            "(which sized the bead count only); set settle.protocol = \"target\" to pack to it"]
 
 
 def _release_contact(scene: S.Scene, run_dir: Path) -> Optional[str]:

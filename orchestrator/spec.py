@@ -91,6 +91,27 @@ class Material(_Strict):
                                       description="tangential to normal damping ratio gamma_t/gamma_n")
     rolling_friction: float = Field(0.0, ge=0.0, le=1.0,
                                     description="rolling-resistance coefficient (0 = off, opt-in)")
+    wall_friction: Optional[float] = Field(
+        None, ge=0.0, le=10.0, description="friction of the container's wall and floor during the sink "
+        "(None = friction); the bed packs with the material friction (a sink-only knob, LAMMPS)")
+    tangential_model: Literal["mindlin", "linear_history"] = Field(
+        "mindlin", description="tangential spring during the sink: mindlin (k_t a, a the contact radius) or "
+        "linear_history (a constant k_t, the Mindlin value at the contact radius of a bead loaded by half the "
+        "bed's depth; variables.linear_tangential_N_m); the bed packs with mindlin (LAMMPS)")
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Fields added after the first release are left out while at their defaults (see Numerics)."""
+        data = handler(self)
+        for name, default in _MATERIAL_ADDED_DEFAULTS.items():
+            if isinstance(data, dict) and data.get(name) == default:
+                data.pop(name, None)
+        return data
+
+
+_MATERIAL_ADDED_DEFAULTS = {"wall_friction": None, "tangential_model": "mindlin"}
+SINK_ONLY_MATERIAL = ("wall_friction", "tangential_model")
+"""Material fields that act on the sink deck only: not part of the bed key."""
 
 
 class Intruder(_Strict):
@@ -144,7 +165,7 @@ class Settle(_Strict):
         data = handler(self)
         for name, default in _SETTLE_ADDED_DEFAULTS.items():
             if isinstance(data, dict) and data.get(name) == default:
-                data.pop(name)
+                data.pop(name, None)
         return data
 
 
@@ -185,7 +206,7 @@ class Numerics(_Strict):
         data = handler(self)
         for name, default in _NUMERICS_ADDED_DEFAULTS.items():
             if isinstance(data, dict) and data.get(name) == default:
-                data.pop(name)
+                data.pop(name, None)
         return data
 
 
@@ -661,8 +682,8 @@ def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
     d = {
         "bead": s.bead.model_dump(mode="json"),
         # with its own packing E the bed does not depend on the sink's E (only on E_bed_Pa below)
-        "material": s.material.model_dump(mode="json", exclude=(
-            {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else None)),
+        "material": s.material.model_dump(mode="json", exclude=set(SINK_ONLY_MATERIAL) | (
+            {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else set())),
         "container": s.container.model_dump(mode="json"),
         "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"}),
         # the stiffness policy acts on the bed only through the E and dt it settles with

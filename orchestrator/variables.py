@@ -111,6 +111,10 @@ VARIABLES: list[Var] = [
     _v("max_overlap_fraction", "-", "blow-up when a bead-bead overlap exceeds this fraction of r", "fixed", "sink"),
     _v("bed_dump_every_steps", "steps", "full-bed dump interval (0 = no dump)", "output.bed_dump_interval_s", "sink"),
     _v("checkpoint_every_steps", "steps", "restart-point interval (0 = none)", "output.checkpoint_interval_s", "sink"),
+    _v("wall_friction", "-", "friction of the container wall during the sink (material.wall_friction or friction)", "material", "sink"),
+    _v("wall_friction_override", "-", "true when the sink's wall friction differs from the bead friction", "material.wall_friction", "sink"),
+    _v("tangential_model", "-", "tangential spring of the sink: mindlin or linear_history", "material.tangential_model", "sink"),
+    _v("kt_linear_N_m", "N/m", "constant tangential stiffness of linear_history: kt_Pa sqrt(R_eff delta) at the overlap of a bead under half the bed's depth", "material", "sink"),
     _v("farfield", "-", "true when beads far from the intruder's path are frozen at release", "farfield", "sink"),
     _v("farfield_radius_m", "m", "beads farther than this from the axis at release are frozen", "farfield.frozen_outside_radius_m", "sink"),
     _v("farfield_floor_m", "m", "beads below this height at release are frozen", "farfield.frozen_below_m", "sink"),
@@ -249,6 +253,19 @@ def contact_constants(s: S.Scene, g_m_s2: float | None = None, youngs_modulus_Pa
             "legacy_gammat_1_ms": s.material.gammat_over_gamman * gamma_n}
 
 
+def linear_tangential_N_m(s: S.Scene) -> float:
+    """Constant k_t [N/m] equal to Mindlin's k_t a at a typical bead contact: a = sqrt(R_eff delta), with
+    delta the Hertz overlap (F = kn sqrt(R_eff) delta^3/2) under the weight of half the bed's depth
+    on one bead, F = rho phi g (H/2) (2 r)^2 (R_eff = r/2, kn and kt of contact_constants)."""
+    c = contact_constants(s)
+    r = s.bead.radius_m
+    r_eff = r / 2.0
+    force_N = s.bead.density_kg_m3 * s.container.packing_fraction * s.g_eff_m_s2 * 0.5 * \
+        s.container.bed_depth_m * (2 * r) ** 2
+    delta = (force_N / (c["kn_Pa"] * math.sqrt(r_eff))) ** (2.0 / 3.0)
+    return c["kt_Pa"] * math.sqrt(r_eff * delta)
+
+
 def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_dir=None, **extra) -> dict:
     """All variables of one deck, computed from a validated scene."""
     r = s.bead.radius_m
@@ -337,6 +354,11 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
                                      if s.output.bed_dump_interval_s else 0),
             "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
                                        if s.output.checkpoint_interval_s else 0),
+            "wall_friction": (s.material.wall_friction if s.material.wall_friction is not None
+                              else s.material.friction),
+            "wall_friction_override": s.material.wall_friction is not None,
+            "tangential_model": s.material.tangential_model,
+            "kt_linear_N_m": linear_tangential_N_m(s),
             "farfield": s.farfield.active,
             "farfield_radius_m": (s.farfield.frozen_outside_radius_m if s.farfield.frozen_outside_radius_m
                                   is not None else s.container.radius_m + 4 * r),

@@ -1,0 +1,89 @@
+"""Beds packed to a target packing fraction (settle.protocol = "target"), on tiny real LAMMPS beds.
+
+The tiny scene is the quick preset's container (radius 16 r) 16 r deep, about 1900 beads, packed
+soft (E = 1e5 Pa) so that an attempt takes seconds; its densest bed (settling friction 0) is about
+0.59 in the core (the wall layers of so narrow a container keep it below random close packing).
+"""
+import json
+
+import pytest
+
+from helpers import sinkdem
+from orchestrator import spec as S
+from orchestrator.beds import _load, ensure_bed
+from orchestrator.errors import PackingError
+
+pytestmark = pytest.mark.engine
+
+TINY = {"base": "quick", "name": "tiny-target",
+        "container": {"bed_depth_m": 0.04},
+        "settle": {"protocol": "target", "youngs_modulus_Pa": 1.0e5}}
+
+
+def tiny(target: float, **settle) -> S.Scene:
+    d = json.loads(json.dumps(TINY))
+    d["container"]["packing_fraction"] = target
+    d["settle"].update(settle)
+    return S.load_scene(d)
+
+
+@pytest.mark.parametrize("target", [0.58, 0.60])
+def test_target_packing_is_reached(target, tmp_path):
+    attempts = []
+    bed = ensure_bed(tiny(target), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
+    assert abs(bed.packing_fraction - target) <= 0.02, bed.attempts
+    assert bed.protocol == "target" and bed.target_packing_fraction == target
+    assert bed.settle_friction == bed.attempts[-1]["friction"]
+    assert [n for n, _ in attempts] == list(range(1, len(attempts) + 1))
+    meta = json.loads((tmp_path / bed.key / "bed.json").read_text())
+    assert meta["target_packing_fraction"] == target and meta["attempts"]
+    assert (tmp_path / bed.key / "attempt-1" / "log.bed").exists()
+    # the cached bed is reused, not packed again
+    assert ensure_bed(tiny(target), cache_dir=tmp_path).reused
+
+
+def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
+    with pytest.raises(PackingError) as exc:
+        ensure_bed(tiny(0.70), cache_dir=tmp_path)
+    msg = str(exc.value)
+    assert "container.packing_fraction = 0.7" in msg and "achieved" in msg and "closest reachable" in msg
+    assert exc.value.achieved is not None and exc.value.achieved < 0.66
+    assert not any(p.name.startswith(".") and "tmp" in p.name for p in tmp_path.iterdir())
+    assert not any((p / "bed.json").exists() for p in tmp_path.iterdir() if p.is_dir())
+
+
+def test_unreachable_target_exits_1_from_the_cli(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('base = "quick"\nname = "tiny-unreachable"\n[container]\nbed_depth_m = 0.04\n'
+                 'packing_fraction = 0.70\n[settle]\nprotocol = "target"\nyoungs_modulus_Pa = 1.0e5\n')
+    proc = sinkdem("run", f, "--no-progress", "--json", "-o", tmp_path / "run")
+    assert proc.returncode == 1, proc.stderr
+    res = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert res["status"] == "failed" and res["stage"] == "bed"
+    assert "closest reachable" in res["message"] and "achieved" in res["message"]
+
+
+def test_bed_key_carries_target_and_protocol():
+    a = tiny(0.58)
+    assert S.bed_key(a) != S.bed_key(tiny(0.60))                       # another target
+    poured = S.load_scene({**json.loads(json.dumps(TINY)), "settle": {"youngs_modulus_Pa": 1.0e5}},
+                          sets=["container.packing_fraction=0.58"])
+    assert S.bed_key(a) != S.bed_key(poured)                           # another protocol
+    assert S.bed_key(a) != S.bed_key(tiny(0.58, target_tolerance=0.01))
+    # the bed's own E: the sink's E and dt do not shape it
+    assert S.bed_key(a) == S.bed_key(S.load_scene(a.model_dump(mode="json"),
+                                                  sets=["material.youngs_modulus_Pa=3e6",
+                                                        "numerics.timestep_s=1e-6"]))
+    own = tiny(0.58, timestep_rayleigh_fraction=0.3)
+    assert S.bed_key(own) == S.bed_key(S.load_scene(own.model_dump(mode="json"),
+                                                    sets=["numerics.timestep_rayleigh_fraction=0.2"]))
+    assert S.bed_key(a) != S.bed_key(tiny(0.58, youngs_modulus_Pa=3e5))
+
+
+def test_bed_json_of_an_earlier_version_loads(tmp_path):
+    old = {"key": "k", "backend": "lammps", "path": "x", "bead_count": 10, "settle_steps": 5,
+           "ke_per_bead_J": 1e-12, "wall_s": 1.0, "engine_version": "v", "particle_steps_per_s": 1.0,
+           "surface_height_m": 0.01, "packing_fraction": 0.55, "settle_gravity_m_s2": 9.8}
+    (tmp_path / "bed.json").write_text(json.dumps(old))
+    info = _load(tmp_path / "bed.json", reused=True)
+    assert info.protocol == "poured" and info.target_packing_fraction is None and info.attempts == []

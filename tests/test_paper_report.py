@@ -1,0 +1,55 @@
+"""`sinkdem report DIR --paper OUT.md`: the paper-against-this-tool document of a campaign."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from helpers import sinkdem
+from orchestrator.fit import fit_campaign
+from orchestrator.paper_report import PAPER, comparison_rows, verdict
+
+pytestmark = pytest.mark.engine
+
+
+def test_verdict_uses_the_combined_error_bar():
+    assert verdict(0.145, 0.002, 0.140, 0.006) == "agrees"          # 5 mm apart, bar 6.3 mm
+    assert verdict(0.150, 0.002, 0.140, 0.006).startswith("gap")    # 10 mm apart
+    assert verdict(0.412, None, 0.415, 0.004) == "agrees"
+    assert verdict(0.410, None, 0.415, 0.004).startswith("gap")
+    assert verdict(None, None, 0.415, 0.004) == "no value"
+    assert verdict(-0.504, None, -0.5, 0.0) == "agrees"             # a bare number: 1 % of it
+    assert verdict(-0.51, None, -0.5, 0.0).startswith("gap")
+
+
+def test_paper_report_of_a_small_campaign(tmp_path):
+    camp = tmp_path / "c.toml"
+    camp.write_text('name = "p"\nscene = "ci"\n[sweep]\ng_eff = ["jupiter", "2g", "neptune"]\nseed = [1]\n')
+    out = tmp_path / "camp"
+    p = sinkdem("campaign", camp, "-o", out, "--jobs", "2", "--no-progress", "--no-report", timeout=900)
+    assert p.returncode == 0, p.stderr + p.stdout
+    doc = tmp_path / "docs" / "paper-reproduction.md"
+    notes = tmp_path / "notes.md"
+    notes.write_text("## Notes\n\nhand-written explanation\n")
+    r = sinkdem("report", out, "--paper", doc, "--gaps", out, "--liggghts", out, "--notes", notes)
+    assert r.returncode == 0, r.stderr
+    text = doc.read_text()
+    for fragment in ("## Paper against this tool", "z_sink at jupiter", "alpha [N s2/m2]", "t_sink ~ g_eff^b",
+                     "Eq. 7 with the fitted alpha", "v_max ~ g_eff^s", "## Provenance", "particle-steps",
+                     "## LIGGGHTS 3.8 beside LAMMPS", "## Where the numbers differ", "hand-written explanation",
+                     "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png"):
+        assert fragment in text, fragment
+    data = doc.parent / "data" / "camp"
+    assert (doc.parent / "figures" / "camp" / "fig_scaling.png").stat().st_size > 10_000
+    # summary.json's alpha and exponent are what results.csv gives when refitted
+    df = pd.read_csv(data / "results.csv")
+    summary = json.loads((data / "summary.json").read_text())
+    refit = fit_campaign(df[df["status"] == "ok"], strict=False).to_dict()
+    assert np.isclose(refit["alpha"]["alpha_N_s2_m2"], summary["fit"]["alpha"]["alpha_N_s2_m2"], rtol=1e-9)
+    assert np.isclose(refit["t_sink"]["exponent"], summary["fit"]["t_sink"]["exponent"], rtol=1e-9)
+    # every row of the table names a verdict, and the paper's alpha is the one quoted
+    rows = comparison_rows(df, summary)
+    assert all(row["verdict"] for row in rows)
+    assert any(str(PAPER["alpha_N_s2_m2"][0]) in row["paper"] for row in rows)

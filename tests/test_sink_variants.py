@@ -1,0 +1,56 @@
+"""Sink-only contact variants (material.wall_friction, material.tangential_model): the bed is the
+same bed, the sink deck changes, and the engine accepts it."""
+import json
+
+import pytest
+
+from helpers import sinkdem
+from orchestrator import spec as S
+from orchestrator.errors import RenderError
+from orchestrator.render import render_scene
+from orchestrator.variables import deck_context, linear_tangential_N_m
+
+VARIANTS = ["material.wall_friction=0", "material.tangential_model=linear_history"]
+
+
+def test_variants_keep_the_bed_and_change_the_sink_deck():
+    base = S.load_scene("ci")
+    for v in VARIANTS:
+        s = S.load_scene("ci", sets=[v])
+        assert S.bed_key(s) == S.bed_key(base)
+        assert S.spec_hash(s) != S.spec_hash(base)
+        assert render_scene(s, "bed").text == render_scene(base, "bed").text
+    wall = render_scene(S.load_scene("ci", sets=VARIANTS[:1]), "sink").text
+    assert "region container" in wall.split("unfix           walls", 1)[1] and " 0.0 damping" in wall
+    lin = render_scene(S.load_scene("ci", sets=VARIANTS[1:]), "sink").text
+    assert "tangential linear_history" in lin and "tangential mindlin" in lin  # bed-deck walls, then replaced
+    assert "sink only" not in render_scene(base, "sink").text
+    assert "wall_friction" not in json.dumps(S.scene_dict(base))            # hash-stable dump
+
+
+def test_linear_tangential_stiffness_is_mindlin_at_a_typical_contact():
+    s = S.load_scene("paper-fast")
+    ctx = deck_context(s, "sink")
+    k = linear_tangential_N_m(s)
+    # F = kn sqrt(R/2) delta^1.5 under rho phi g (H/2) (2r)^2; k = kt sqrt(R/2 delta)
+    r = 0.0025
+    f = 14.0 * 0.62 * 9.80665 * 0.13 * (2 * r) ** 2
+    delta = (f / (ctx["kn_Pa"] * (r / 2) ** 0.5)) ** (2 / 3)
+    assert k == pytest.approx(ctx["kt_Pa"] * (r / 2 * delta) ** 0.5, rel=1e-12)
+    assert 1.0 < k < 100.0
+
+
+def test_variants_refused_on_liggghts():
+    for v in VARIANTS:
+        with pytest.raises(RenderError, match="lammps backend only"):
+            render_scene(S.load_scene("ci", sets=[v]), "sink", "liggghts")
+
+
+@pytest.mark.engine
+def test_variant_run_ends_ok(tmp_path):
+    p = sinkdem("run", "ci", "--g-eff", "jupiter", *[a for v in VARIANTS for a in ("--set", v)],
+                "--json", "--no-progress", "-o", tmp_path / "run")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    assert res["status"] == "ok" and res["z_sink_m"] > 0
+    assert "tangential linear_history" in (tmp_path / "run" / "sink.in").read_text()
