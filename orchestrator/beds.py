@@ -25,7 +25,7 @@ from . import spec as S
 from .datafile import read_atoms
 from .engines import get_engine
 from .errors import EngineError, PackingError
-from .packing import Attempt, first_friction, next_step
+from .packing import MU_MAX, Attempt, first_friction, next_step
 from .render import render_scene
 from .variables import BED_DATA_FILE, lattice_fill
 
@@ -236,12 +236,17 @@ def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: s
             closest = min(max(target, reach[0] if reach[0] is not None else target),
                           reach[1] if reach[1] is not None else target)
             tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
+            lo_end = min(a.friction for a in attempts) <= 0.0
+            hi_end = max(a.friction for a in attempts) >= MU_MAX
+            rng = (f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f}" if lo_end and hi_end else
+                   f"at most {verdict.reachable_max:.3f}" if lo_end else
+                   f"at least {verdict.reachable_min:.3f}" if hi_end else
+                   f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
             raise PackingError(
                 f"container.packing_fraction = {target:g} not reached within {tol:g}: achieved "
                 f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
-                f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within "
-                f"{tol:g} of the range this scene packs to, about "
-                f"{verdict.reachable_min:.3f}-{verdict.reachable_max:.3f} where both ends were tried",
+                f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
+                f"what this scene packs to ({rng})",
                 target=target, achieved=best.packing_fraction, reachable=reach)
         mu = verdict.next_friction
 

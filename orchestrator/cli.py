@@ -330,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("estimate", help="particles, steps and predicted wall time of a scene")
     common(sp)
+    sp.set_defaults(backend=None)  # a campaign file's own backend unless --backend is given
     sp.add_argument("--g-eff", dest="g_eff")
     sp.set_defaults(func=_lazy("estimate", "cmd_estimate"))
 

@@ -103,10 +103,20 @@ class CampaignEstimate:
         return asdict(self)
 
 
+def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
+    """Measured speed-up of one run on np MPI ranks (data/throughput.json `mpi_speedup`; ranks not
+    measured: 85 % of linear from the largest measured count)."""
+    tab = throughput_table().get(backend, {}).get("mpi_speedup", {"1": 1.0})
+    if str(np_ranks) in tab:
+        return float(tab[str(np_ranks)])
+    top = max(int(k) for k in tab)
+    return float(tab[str(top)]) * (1.0 + 0.85 * (np_ranks - top) / top) if np_ranks > top else 1.0
+
+
 def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templates_dir=None,
-                      cores: int | None = None) -> CampaignEstimate:
+                      cores: int | None = None, np_ranks: int = 1) -> CampaignEstimate:
     """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
-    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores))."""
+    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
@@ -121,9 +131,10 @@ def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templa
         psteps += e.particles * e.sink_steps
         longest = max(longest, e.predicted_wall_s)
     one_core = sum(beds.values()) + sink_s
-    par = max(1, min(jobs, cores))
+    par = max(1, min(jobs, cores // max(1, np_ranks)))
+    sp = mpi_speedup(np_ranks, backend)
     return CampaignEstimate(runs=len(runs), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
-                            jobs=jobs, predicted_wall_s=max(longest, one_core / par))
+                            jobs=jobs, predicted_wall_s=max(longest, one_core / par) / sp)
 
 
 def _is_campaign_file(path: str) -> bool:
@@ -146,17 +157,19 @@ def cmd_estimate(args) -> int:
             raise SpecError("--set/--g-eff apply to a scene, not to a campaign file; valid: edit the "
                             "campaign's [set] table", path="--set", value=args.set or args.g_eff,
                             valid="a scene")
+        # --backend given on the command line wins; else the campaign file's own backend
         c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
-        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates)
+        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates, np_ranks=c.np_ranks)
         if args.json:
             _print_json(ce.to_dict())
             return 0
         print(f"campaign         {c.name} ({c.backend}): {ce.runs} runs on {ce.beds} beds")
         print(f"particle-steps   {ce.particle_steps:.4g}")
-        print(f"predicted wall   {_fmt_time(ce.predicted_wall_s)} with {ce.jobs} job(s) "
+        print(f"predicted wall   {_fmt_time(ce.predicted_wall_s)} with {ce.jobs} job(s) x {c.np_ranks} rank(s) "
               f"({_fmt_time(ce.one_core_s)} on one core)")
         return 0
     scene = _scene(args, g_eff=args.g_eff)
+    args.backend = args.backend or "lammps"
     e = estimate_scene(scene, args.backend)
     if args.json:
         _print_json(e.to_dict())

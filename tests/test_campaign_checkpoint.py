@@ -12,6 +12,7 @@ import time
 import pytest
 
 from helpers import ROOT, SINKDEM, sinkdem
+from orchestrator import spec as S
 from orchestrator.campaign import load_campaign
 
 pytestmark = pytest.mark.engine
@@ -22,7 +23,7 @@ def test_paper_full_example_is_the_full_scale_study():
     assert len(c.runs) >= 6 and len({r.scene.g_eff_m_s2 for r in c.runs}) >= 6
     gs = sorted(r.scene.g_eff_m_s2 for r in c.runs)
     assert gs[0] <= 1.62 and gs[-1] >= 24.79                      # the Moon or lower to Jupiter
-    assert len({r.bed_key for r in c.runs}) == 1                    # one bed, packed once
+    assert len({S.bed_key(r.scene, c.backend) for r in c.runs}) == 1   # one bed, packed once
     s = c.runs[0].scene
     assert s.container.radius_m == 0.15 and s.intruder.radius_m == 8 * s.bead.radius_m
     assert s.intruder.density_kg_m3 == 50 * s.bead.density_kg_m3
