@@ -38,7 +38,8 @@ from .variables import TRAJ_FILE, contact_constants, deck_context
 if TYPE_CHECKING:
     import pandas as pd
 
-RELEASE_RE = re.compile(r"^SINKDEM_RELEASE zc0 (\S+) t_release (\S+) energy_bound (\S+)", re.M)
+RELEASE_RE = re.compile(r"^SINKDEM_RELEASE zc0 (\S+) t_release (\S+) energy_bound (\S+)"
+                        r"(?: ke_bed_before_release (\S+))?", re.M)
 END_RE = re.compile(r"^SINKDEM_END step (\d+) t_rel (\S+)(?: stop_code (\S+))?", re.M)
 TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) hertz_fraction (\S+) "
                          r"skin_fraction (\S+)$", re.M)
@@ -362,6 +363,8 @@ def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, to
     except (OSError, ValueError, EngineError) as exc:
         return _finish(run_dir, {**common, "status": "failed", "stage": "trajectory", "error": str(exc)})
     write_atomic(run_dir / "trajectory.csv", traj.to_csv(index=False, float_format="%.10g"))
+    if rel.group(4) is not None:  # a bed packed at another E: how still it was when the intruder was released
+        common["bed_ke_per_bead_at_release_J"] = float(rel.group(4)) / max(bed.bead_count, 1)
     common.update({"release_height_m": zc0, "stop_code": code,
                    "floor_gap_m": zc0 - scene.intruder.radius_m - float(traj["z_m"].max())})
     if not np.isfinite(traj.to_numpy()).all():
