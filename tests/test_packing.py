@@ -66,3 +66,13 @@ def test_attempt_budget_is_respected():
 def test_given_settle_friction_is_the_first_guess():
     _, attempts = search(0.60, first=0.25)
     assert attempts[0].friction == 0.25
+
+
+def test_estimator_prices_the_target_protocol_and_paper_fast():
+    from orchestrator import spec as S
+    from orchestrator.estimate import estimate_scene
+    poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"']))
+    target = estimate_scene(S.load_scene("paper-fast"))
+    assert target.bed_steps > 1.5 * poured.bed_steps           # the friction search packs ~1.75 beds
+    paper = estimate_scene(S.load_scene("paper"))
+    assert paper.predicted_wall_s / target.predicted_wall_s > 20  # docs/scenes.md: 28x

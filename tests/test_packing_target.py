@@ -12,6 +12,7 @@ from helpers import sinkdem
 from orchestrator import spec as S
 from orchestrator.beds import _load, ensure_bed
 from orchestrator.errors import PackingError
+from orchestrator.runner import RunOptions, run_scene
 
 pytestmark = pytest.mark.engine
 
@@ -27,8 +28,14 @@ def tiny(target: float, **settle) -> S.Scene:
     return S.load_scene(d)
 
 
+@pytest.fixture(scope="module")
+def module_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("target-beds")
+
+
 @pytest.mark.parametrize("target", [0.58, 0.60])
-def test_target_packing_is_reached(target, tmp_path):
+def test_target_packing_is_reached(target, module_cache):
+    tmp_path = module_cache
     attempts = []
     bed = ensure_bed(tiny(target), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
     assert abs(bed.packing_fraction - target) <= 0.02, bed.attempts
@@ -40,6 +47,18 @@ def test_target_packing_is_reached(target, tmp_path):
     assert (tmp_path / bed.key / "attempt-1" / "log.bed").exists()
     # the cached bed is reused, not packed again
     assert ensure_bed(tiny(target), cache_dir=tmp_path).reused
+
+
+def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path):
+    """The bed packed at E = 1e5 Pa is stiffened to the sink's 1e6 Pa: without the damped
+    re-equilibration it is released agitated (about 300x the settled kinetic energy)."""
+    scene = S.load_scene(tiny(0.58).model_dump(mode="json"), sets=["g_eff=jupiter"])
+    res = run_scene(scene, tmp_path / "run", RunOptions(bed_cache=module_cache, progress=False))
+    assert res["bed_reused"] and res["status"] == "ok", res.get("error")
+    threshold = scene.settle.ke_per_bead_threshold * S.bead_mass_kg(scene) * scene.g_eff_m_s2 * scene.bead.radius_m
+    assert res["bed_ke_per_bead_at_release_J"] < threshold
+    assert "fix             quench all viscous" in (tmp_path / "run" / "sink.in").read_text()
+    assert res["packing_target"] == 0.58 and res["packing_protocol"] == "target"
 
 
 def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
