@@ -41,12 +41,17 @@ _WALL = re.compile(r"^Total wall time:\s*(\d+):(\d+):(\d+)")
 _WARN = re.compile(r"^WARNING( on proc \d+)?:")
 _ERROR = re.compile(r"^ERROR( on proc \d+)?:")
 _CONTINUATION = ("For more information see", "Last input line:", "Last command:")
+# the source reference a message can end with on a line of its own: " (src/src/fix_halt.cpp:313)"
+# (LAMMPS 2025, a message ending in a newline), " <garbage> (./src/input.cpp:259)" (LIGGGHTS 3.8)
+_SOURCE_REF = re.compile(r"^\S{0,16}\s*\(\S+\.(?:cpp|h):\d+\)$")
 _GRID = re.compile(r"^\s*(\d+) by (\d+) by (\d+) (?:MPI )?processor grid")
 _THREADS = re.compile(r"^\s*using (\d+) OpenMP thread\(s\) per MPI task")
 _COMMAND = re.compile(r"^\s*(run|minimize|rerun)\s+\S")
 _KEYWORD = re.compile(r"^[A-Za-z_][\w\[\]/.+-]*$")
 _NUM = r"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|(?i:nan|inf|infinity))"
+_NUMBERS = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM})*\s*$")
 _ROW_RES: dict[int, re.Pattern] = {}
+_SMALL_TABLE = 200         # rows; larger tables go to pandas' C reader
 # thermo keywords that count things; every other column is float64 even if all its values print as
 # integers (an all-zero E_mol, a KinEng of "-0" once every atom is lost)
 _INT_KEYWORDS = {"Step", "Elapsed", "Elaplong", "Atoms", "Nbuild", "Ndanger", "Bonds", "Angles",
@@ -139,16 +144,27 @@ class LogFile:
     wall_time_s: float | None       # "Total wall time" (not printed by LIGGGHTS or old LAMMPS)
     lines: int
     cut_line: int | None            # line number of a final line without newline (dropped)
+    # sections the reader could not make sense of: (1-based line number, why), e.g. a "Loop time"
+    # line with no thermo table before it, or lines of numbers none of which fits the header
+    unparsed: list[tuple[int, str]] = field(default_factory=list)
+    setup_line: int | None = None   # a run's memory line with no thermo header after it (log cut there)
 
     @property
     def status(self) -> str:
+        """"failed" (an ERROR), else "unparsed" (see `unparsed`), else "truncated" (a run without
+        its Loop time, or a log cut between a run's setup and its header), else "complete"."""
         if self.errors:
             return "failed"
-        return "truncated" if any(r.status != "complete" for r in self.runs) else "complete"
+        if self.unparsed:
+            return "unparsed"
+        if self.setup_line is not None or any(r.status != "complete" for r in self.runs):
+            return "truncated"
+        return "complete"
 
     def to_dict(self, tables: bool = True) -> dict:
         d = {k: getattr(self, k) for k in ("path", "engine", "version", "release", "warnings",
-                                           "errors", "wall_time_s", "lines", "cut_line")}
+                                           "errors", "wall_time_s", "lines", "cut_line", "unparsed",
+                                           "setup_line")}
         d["status"] = self.status
         d["runs"] = [r.to_dict(table=tables) for r in self.runs]
         return _jsonable(d)
@@ -176,6 +192,7 @@ class _Run:
         self.style, self.columns, self.rows, self.records = "columns", [], [], []
         self.record: dict | None = None
         self.record_cut = False
+        self.misfit: tuple[int, int] | None = None   # first line of numbers that is not a row, count
         self.status = "open"
         self.info: dict = {"performance": {}, "timing": {}, "timing_threads": {}, "warnings": [],
                            "errors": [], "notes": []}
@@ -191,7 +208,7 @@ class _Scanner:
         self.runs: list[_Run] = []
         self.cur: _Run | None = None       # run whose thermo rows are being read
         self.last: _Run | None = None      # most recent run, receiving its post-run summary
-        self.state = "out"                 # out | header | columns | multi | yaml
+        self.state = "out"                 # out | header | skip | columns | multi | yaml
         self.table_target: str | None = None
         self.warnings, self.errors = [], []
         self.msg: tuple[list, int] | None = None
@@ -200,6 +217,9 @@ class _Scanner:
         self.wall = None
         self.lines = 0
         self.cut_line = None
+        self.unparsed: list[tuple[int, str]] = []
+        self.setup_line: int | None = None     # memory line of a run whose header is still to come
+        self.saw_command = False
 
     # ---- line dispatch -------------------------------------------------------------------------
     def feed(self, lineno: int, line: str, eol: bool = True) -> None:
@@ -211,7 +231,7 @@ class _Scanner:
             return
         s = line.rstrip("\r\n")
         st = s.strip()
-        if self.msg is not None and st.startswith(_CONTINUATION):
+        if self.msg is not None and (st.startswith(_CONTINUATION) or _SOURCE_REF.match(st)):
             target, i = self.msg
             for lst in target:
                 lst[i] = (lst[i][0], lst[i][1] + " " + st)
@@ -235,8 +255,9 @@ class _Scanner:
         if _MEMORY.match(s):
             self._close("truncated")
             self.state = "header"
+            self.setup_line = lineno
             return
-        if self.state in ("out", "header") and self._header(lineno, s, st, strict=True):
+        if self.state == "out" and self._header(lineno, s, st, strict=True):
             return
         if self.cur is not None:
             self.cur.info["notes"].append((lineno, st))
@@ -258,6 +279,7 @@ class _Scanner:
         self._close("truncated")
         run = _Run(len(self.runs), lineno, self.command)
         self.command = None
+        self.setup_line = None
         run.style, run.columns = style, columns
         run.ctx = (self.grid, self.ctx_threads)
         self.runs.append(run)
@@ -267,8 +289,16 @@ class _Scanner:
         return run
 
     def _header(self, lineno, s, st, strict=False) -> bool:
+        """Start a run section at a thermo header. Not strict (state "header", right after the
+        memory line, where both engines print the header): the first line that is not blank and
+        not a message is the header, whatever its names (LIGGGHTS names a compute's column by its
+        id, e.g. `1`; `thermo_modify colname` allows any name). Strict (between runs, for the bare
+        header `run N pre no` prints): only after an echoed run command, and only a `Step ...` line
+        of keyword-like names, so that no command line or printed text is taken for a header."""
         if not st:
             return not strict
+        if strict and self.command is None and self.saw_command:
+            return False
         m = _MULTI_HEAD.match(st)
         if m:
             run = self._start(lineno, "multi", [])
@@ -281,14 +311,24 @@ class _Scanner:
         if st == "---" and not strict:
             return True
         toks = st.split()
-        if all(_KEYWORD.match(t) for t in toks) and (not strict or toks[0] == "Step"):
-            self._start(lineno, "columns", toks)
+        if strict:
+            if toks[0] != "Step" or not all(_KEYWORD.match(t) for t in toks):
+                return False
+        elif toks[0].endswith(":"):            # INFO: ..., a message before the header
+            return False
+        elif _NUMBERS.match(st):
+            self.unparsed.append((lineno, f"a line of {len(toks)} numbers where the thermo header "
+                                          "was expected (after the memory line)"))
+            self.state = "skip"
             return True
-        return False
+        self._start(lineno, "columns", toks)
+        return True
 
     def _row(self, lineno, s) -> bool:
         run = self.cur
         if not _row_re(len(run.columns)).match(s):
+            if run.misfit is None and _NUMBERS.match(s):
+                run.misfit = (lineno, len(s.split()))
             return False
         run.rows.append(s)
         run.last_line = lineno
@@ -304,7 +344,8 @@ class _Scanner:
         rec, run.record = run.record, None
         if rec is None:
             return
-        if closing and (run.record_cut or (run.records and len(rec) < len(run.records[0]))):
+        if closing and (run.record_cut or (run.records and len(rec) < len(run.records[0]))
+                        or len(rec) <= 2):
             return                          # the last record of a cut log is incomplete
         run.records.append(rec)
         if not run.columns:
@@ -342,8 +383,15 @@ class _Scanner:
         return st in ("data:", "...", "---")
 
     def _loop(self, lineno, m):
+        if self.state == "skip":                # already reported where its table should be
+            self.state, self.setup_line = "out", None
+            return
         run = self.cur if self.cur is not None else self.last
         if run is None or run.status not in ("open", "failed"):
+            self.unparsed.append((lineno, "a Loop time line with no thermo table before it" + (
+                f" (the run set up at line {self.setup_line})" if self.setup_line else "")))
+            self.setup_line = None
+            self.state = "out"
             return
         loop, nprocs, mpi, omp, steps, atoms = m.groups()
         run.info.update(loop_time_s=float(loop), steps=int(steps), atoms=int(float(atoms)),
@@ -362,6 +410,11 @@ class _Scanner:
             self._flush_record(run, closing=status != "complete")
         if run.status == "open":
             run.status = status
+        if run.misfit is not None and not run.rows:
+            ln, n = run.misfit
+            self.unparsed.append((ln, f"lines of {n} numbers under the thermo header of line "
+                                      f"{run.first_line}, which has {len(run.columns)} columns: "
+                                      "no row of that table could be read"))
 
     # ---- everything outside thermo blocks ------------------------------------------------------
     def _context(self, lineno, s, st) -> None:
@@ -371,6 +424,7 @@ class _Scanner:
             return
         if _COMMAND.match(s):
             self.command = " ".join(st.split())
+            self.saw_command = True
             return
         m = _GRID.match(s)
         if m:
@@ -422,6 +476,7 @@ class _Scanner:
     def finish(self, path: str | None = None) -> LogFile:
         if self.cur is not None:
             self._close("failed" if self.cur.status == "failed" else "truncated")
+        setup_line = self.setup_line if self.state == "header" else None
         runs = [self._section(r) for r in self.runs]
         release = None
         if self.engine == "LIGGGHTS" and self.version:
@@ -432,7 +487,7 @@ class _Scanner:
             if m and m.group(2) in _MONTHS:
                 release = f"{m.group(3)}-{_MONTHS[m.group(2)]:02d}-{int(m.group(1)):02d}"
         return LogFile(path, self.engine, self.version, release, runs, self.warnings, self.errors,
-                       self.wall, self.lines, self.cut_line)
+                       self.wall, self.lines, self.cut_line, sorted(self.unparsed), setup_line)
 
     def _section(self, r: _Run) -> RunSection:
         info = dict(r.info)
@@ -456,14 +511,27 @@ def _table(r: _Run) -> pd.DataFrame:
             cols[i] = f"{c}.{i}"
     if r.style == "multi":
         df = pd.DataFrame.from_records(r.records, columns=cols or None)
+        for c in df.columns:
+            if c in _INT_KEYWORDS and len(df) and df[c].notna().all() and (df[c] % 1 == 0).all():
+                df[c] = df[c].astype("int64")
     elif not r.rows:
         df = pd.DataFrame({c: pd.Series(dtype="float64") for c in cols})
     else:
-        df = pd.read_csv(io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None, names=cols,
-                         engine="c", dtype="float64")
-    for c in df.columns:
-        if c in _INT_KEYWORDS and len(df) and df[c].notna().all() and (df[c] % 1 == 0).all():
-            df[c] = df[c].astype("int64")
+        import numpy as np
+        if len(r.rows) <= _SMALL_TABLE:
+            # a few rows (most run sections): float() per cell is quicker than a read_csv call,
+            # whose fixed cost dominates logs of many short runs
+            arr = np.array([row.split() for row in r.rows], dtype="float64")
+        else:
+            arr = pd.read_csv(io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None,
+                              engine="c", dtype="float64").to_numpy()
+        data = {}
+        for i, c in enumerate(cols):
+            v = arr[:, i]
+            if c in _INT_KEYWORDS and np.isfinite(v).all() and (v % 1 == 0).all():
+                v = v.astype("int64")
+            data[c] = v
+        df = pd.DataFrame(data, copy=False)
     return df
 
 
