@@ -3,8 +3,11 @@
 Pure I/O, no physics. One line-driven state machine (`_Scanner`) serves both the whole-file reader
 (`parse_log`) and the incremental reader (`ThermoFollower`) that follows a log as it is written.
 
-A run section starts at a thermo header (after the "Memory usage per processor" /
-"Per MPI rank memory allocation" line) and ends at its "Loop time of" line. Recognised thermo
+A run section starts at a thermo header (the first line after the "Memory usage per processor" /
+"Per MPI rank memory allocation" line, whatever its column names: LIGGGHTS names a compute's column
+by its id, `1`; between runs only a bare `Step ...` header right after an echoed run command, never
+a command line) and ends at its "Loop time of" line. What cannot be read is listed in
+`LogFile.unparsed` with its line number and why, never dropped silently. Recognised thermo
 layouts: column rows (`thermo_style custom`, `one`, old `granular`), `multi` (a
 "---- Step N ----- CPU = t (sec) ----" line followed by "Name = value" triples) and YAML
 (`thermo_style yaml` / `thermo_modify line yaml`). Lines between thermo rows that are not rows

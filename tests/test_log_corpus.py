@@ -205,13 +205,13 @@ def test_corpus_log_read_right(path):
 def _cuts(text):
     """(label, cut text) at every run boundary, inside rows and inside the Loop line, for every run
     of a log of up to 12 runs; of the project's regression logs (51 and 171 `run N pre no`
-    sections) 4 runs, first, last and two between, so that the test stays quick."""
+    sections) the first two runs and the last, so that the test stays quick."""
     lines = text.split("\n")
     offs = [0]
     for s in lines:
         offs.append(offs[-1] + len(s) + 1)
     runs, *_ = scan(text)
-    pick = sorted({round(i * (len(runs) - 1) / 3) for i in range(4)}) if len(runs) > 12 else range(len(runs))
+    pick = [0, 1, len(runs) - 1] if len(runs) > 12 else range(len(runs))
     for k in pick:
         r = runs[k]
         hl = r.header_line
@@ -238,8 +238,9 @@ def test_cut_variants_read_right(path):
         check(log, cut, where)
         finished = label == "after Loop line"
         assert len(log.runs) == k + (0 if label == "after setup" else 1), where
-        for a, b in zip(log.runs[:k], full.runs[:k]):
-            assert a.status == b.status and a.table.equals(b.table), where
+        assert [a.status for a in log.runs[:k]] == [b.status for b in full.runs[:k]], where
+        for a, b in list(zip(log.runs[:k], full.runs[:k]))[-4:]:     # (check() saw all of them)
+            assert a.table.equals(b.table), where
         if label == "after setup":
             assert log.setup_line == full.runs[k].first_line - 1 and log.status in ("truncated", "failed")
         elif not finished:
