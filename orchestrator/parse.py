@@ -69,8 +69,10 @@ def parse_log_command(path, run: int | None, fmt: str) -> str:
             d["runs"] = [d["runs"][run - 1]]
         return json.dumps(d, allow_nan=False) + "\n"
     if not runs:
+        why = (f": {log.errors[0][1]}" if log.errors else
+               f": line {log.unparsed[0][0]}: {log.unparsed[0][1]}" if log.unparsed else "")
         raise ParseError(f"{os.fspath(path)}: no thermo output to write as CSV (status "
-                         f"{log.status}{': ' + log.errors[0][1] if log.errors else ''})")
+                         f"{log.status}{why})")
     if run is not None:
         return runs[0].table.to_csv(index=False, lineterminator="\n")
     columns = ["run"] + list(dict.fromkeys(c for r in runs for c in r.table.columns))

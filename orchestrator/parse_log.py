@@ -317,7 +317,7 @@ class _Scanner:
         if strict:
             if toks[0] != "Step" or not all(_KEYWORD.match(t) for t in toks):
                 return False
-        elif toks[0].endswith(":"):            # INFO: ..., a message before the header
+        elif toks[0].endswith(":") or toks[0] == "-":   # "INFO: ...", " - a total of ...": messages
             return False
         elif _NUMBERS.match(st):
             self.unparsed.append((lineno, f"a line of {len(toks)} numbers where the thermo header "
@@ -584,3 +584,8 @@ class ThermoFollower:
     @property
     def errors(self) -> list[tuple[int, str]]:
         return list(self._sc.errors)
+
+    @property
+    def unparsed(self) -> list[tuple[int, str]]:
+        """Sections met so far that the reader could not make sense of: (line number, why)."""
+        return sorted(self._sc.unparsed)

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.parse import ThermoFollower, parse_log
+from orchestrator.errors import ParseError
+from orchestrator.parse import ThermoFollower, parse_log, parse_log_command
 
 TESTS = Path(__file__).parent
 CORPUS = TESTS / "logs_corpus"
@@ -192,12 +193,16 @@ def check(log, text, where):
 @pytest.mark.parametrize("path", LOGS, ids=lambda p: ID[p])
 def test_corpus_log_read_right(path):
     text = path.read_text(errors="replace")
-    runs = check(parse_log(path), text, ID[path])
-    for r, lines in ((r, text.split("\n")) for r in parse_log(path).runs):
-        # never a command line: the header is the line the engine printed after the setup
-        assert lines[r.first_line - 1].split()[0] in ("Step", "keywords:") or \
-            lines[r.first_line - 1].startswith("-----") or lines[r.first_line - 2].lstrip().startswith(MEMORY)
-    assert runs or "Loop time" not in text
+    log = parse_log(path)
+    check(log, text, ID[path])
+    lines = text.split("\n")
+    for r in log.runs:
+        # never a command line: a header follows the memory line (YAML: its "---"), or, for
+        # `run N pre no`, the echoed run command
+        before = [s for s in lines[:r.first_line - 1] if s.strip() and s != "---"][-1]
+        assert before.lstrip().startswith(MEMORY) or before.split()[0] in ("run", "minimize"), \
+            (ID[path], r.first_line)
+    assert log.runs or "Loop time" not in text
 
 
 # ---- cut variants ---------------------------------------------------------------------------------
@@ -343,3 +348,17 @@ def test_renamed_and_numbered_columns_lammps():
     multi = log.runs[3]          # `thermo_modify line multi`: "----- Step 80 ---" + "Step = 80 Temp = ..."
     assert multi.style == "multi" and multi.columns == ["Step", "CPU", "Temp", "TotEng"]
     assert multi.table["Step"].tolist() == [80, 90, 100]
+
+
+def test_unparsed_reaches_json_cli_and_follower(tmp_path):
+    lines = PACKING.read_text().split("\n")
+    text = "\n".join(s for s in lines if not s.startswith("Memory usage")) + "\n"
+    first_loop = next(i for i, s in enumerate(text.split("\n"), 1) if s.startswith("Loop time"))
+    d = parse_log(text).to_dict()
+    assert d["status"] == "unparsed" and d["unparsed"][0][0] == first_loop and d["setup_line"] is None
+    (tmp_path / "log.broken").write_text(text)
+    with pytest.raises(ParseError, match=rf"status unparsed: line {first_loop}: a Loop time line"):
+        parse_log_command(tmp_path / "log.broken", None, "csv")
+    fol = ThermoFollower()
+    fol.feed(text)
+    assert [u[0] for u in fol.unparsed] == [u[0] for u in d["unparsed"]]
