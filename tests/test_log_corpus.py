@@ -210,13 +210,14 @@ def test_corpus_log_read_right(path):
 def _cuts(text):
     """(label, cut text) at every run boundary, inside rows and inside the Loop line, for every run
     of a log of up to 12 runs; of the project's regression logs (51 and 171 `run N pre no`
-    sections) the first two runs and the last, so that the test stays quick."""
+    sections) the first three runs (the first after a memory line, the next two `run N pre no`):
+    cutting near the end of those would parse most of a long log once per cut."""
     lines = text.split("\n")
     offs = [0]
     for s in lines:
         offs.append(offs[-1] + len(s) + 1)
     runs, *_ = scan(text)
-    pick = [0, 1, len(runs) - 1] if len(runs) > 12 else range(len(runs))
+    pick = [0, 1, 2] if len(runs) > 12 else range(len(runs))
     for k in pick:
         r = runs[k]
         hl = r.header_line
