@@ -9,11 +9,13 @@ concurrent runs never pack the same bed twice and never see half a bed.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 import re
 import shutil
+import threading
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Optional
@@ -104,6 +106,34 @@ def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: floa
     return surface, float(phi)
 
 
+_SCRATCH = threading.local()
+
+
+def _scratch(path: Path) -> Path:
+    """A fresh temporary folder, removed when the call that made it ends (`_removes_scratch`)."""
+    shutil.rmtree(path, ignore_errors=True)
+    path.mkdir()
+    _SCRATCH.dirs = getattr(_SCRATCH, "dirs", []) + [path]
+    return path
+
+
+def _removes_scratch(fn):
+    """However `fn` ends (a result, an error, Interrupted by SIGTERM), its `_scratch` folders are
+    gone after it: renamed into place or kept as .failed already, else removed here."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        mark = len(getattr(_SCRATCH, "dirs", []))
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            dirs = getattr(_SCRATCH, "dirs", [])
+            for d in dirs[mark:]:
+                shutil.rmtree(d, ignore_errors=True)
+            _SCRATCH.dirs = dirs[:mark]
+    return wrapper
+
+
+@_removes_scratch
 def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str | None = None,
                np_ranks: int = 1, threads: int = 1, templates_dir=None,
                on_log: Optional[Callable[[str], None]] = None) -> BedInfo:
@@ -119,9 +149,7 @@ def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str
         if meta.exists():
             return _load(meta, reused=True)
         tmp = cache / f".{key}.tmp-{os.getpid()}"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir()
+        _scratch(tmp)
         deck = render_scene(scene, "bed", backend, templates_dir)  # (templates_dir None: the scene's own)
         (tmp / "bed.in").write_text(deck.text)
         engine = get_engine(backend)

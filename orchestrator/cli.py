@@ -1,7 +1,9 @@
 """sinkdem command line: parses arguments, calls the stages, prints, sets the exit code.
 
 Exit codes (DESIGN.md): 0 ok, 1 the simulation or fit failed, 2 invalid input
-(the message names the field, the value and the valid range; nothing is written).
+(the message names the field, the value and the valid range; nothing is written), 3 interrupted
+by SIGTERM or SIGINT (result.json: status "interrupted", the stage and the resume point; the same
+command again continues).
 """
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .errors import SinkdemError, SpecError
+from .errors import EXIT_INTERRUPTED, SinkdemError, SpecError
 
 
 def _print_json(obj) -> None:
@@ -103,11 +105,16 @@ def cmd_run(args) -> int:
         _print_json(result)
     else:
         _print_result(result)
+    if result["status"] == "interrupted":
+        print(f"sinkdem: {result['message']}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0 if result["status"] in ("ok", "reached_floor") else 1
 
 
 def _print_result(r: dict) -> None:
     print(f"status        {r['status']}" + (f"  ({r.get('stop_reason')})" if r.get("stop_reason") else ""))
+    if r.get("resume"):
+        print(f"stage         {r.get('stage')}; resume: {r['resume']['from']}")
     if r.get("error"):
         print(f"error         {r['error']}")
     for key, unit in (("z_sink_m", "m"), ("t_sink_s", "s"), ("v_max_m_s", "m/s"), ("a_peak_m_s2", "m/s2"),
@@ -341,6 +348,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 on usage errors, 0 on --help
         return int(exc.code or 0)
+    if args.command in ("run", "campaign"):  # SIGTERM/SIGINT: stop the engines, record "interrupted"
+        from .engines import install_stop_handlers
+        install_stop_handlers()
     try:
         return int(args.func(args) or 0)
     except SinkdemError as exc:

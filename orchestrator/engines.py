@@ -6,6 +6,18 @@ orchestrator down; ``np > 1`` runs the child under ``mpiexec``. The LAMMPS
 wheel links ``libmpi.so.12`` from the ``mpich`` wheel: this module finds it
 and makes it loadable (preload in the worker, LD_LIBRARY_PATH for children),
 so no user ever sets LD_LIBRARY_PATH.
+
+Inside a Slurm allocation (a batch script or an salloc shell: ``SLURM_JOB_ID`` set, no
+``SLURM_STEP_ID``) every engine run is a Slurm job step: ``srun -n NP --mpi=pmi2`` instead of
+``mpiexec`` (``SINKDEM_LAUNCHER=mpiexec`` turns this off, ``=srun`` forces it; extra srun options
+in ``SINKDEM_SRUN_ARGS``). The step is named ``sinkdem-<folder>-<log>``, so ``squeue -s`` shows
+which run it is.
+
+Signals: ``install_stop_handlers()`` makes SIGTERM (what Slurm sends at walltime and on
+``scancel``) and SIGINT set ``STOP``; every engine of the process is then stopped (SIGTERM to its
+process group, SIGKILL after ``STOP_GRACE_S``) and ``run`` raises ``Interrupted``, which the
+runner records as status "interrupted". An engine whose Slurm step was cancelled, or that was
+itself sent SIGTERM, is ``Interrupted`` too; one killed otherwise is a failed run.
 """
 from __future__ import annotations
 
@@ -15,6 +27,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -22,7 +35,60 @@ from importlib import metadata
 from pathlib import Path
 from typing import Callable, Optional
 
-from .errors import EngineError
+from .errors import EngineError, Interrupted
+
+STOP = threading.Event()
+"""Set by SIGTERM/SIGINT (``install_stop_handlers``): every engine of this process stops."""
+STOP_GRACE_S = 10.0
+_STOP_SIGNAL = ["SIGTERM"]
+CANCELLED_RE = re.compile(r"^.*\*\*\* (?:STEP|JOB) \S+ ON \S+ CANCELLED AT .*$", re.M)
+
+
+def request_stop(signum: int = signal.SIGTERM, frame=None) -> None:
+    """Signal handler: stop every engine of this process (a second SIGINT interrupts at once)."""
+    name = signal.Signals(signum).name
+    if STOP.is_set() and signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    _STOP_SIGNAL[0] = name
+    STOP.set()
+
+
+def stop_signal() -> Optional[str]:
+    """The signal that asked this process to stop, or None."""
+    return _STOP_SIGNAL[0] if STOP.is_set() else None
+
+
+def install_stop_handlers() -> bool:
+    """SIGTERM and SIGINT -> ``request_stop`` (only possible in the main thread; False otherwise)."""
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    for s in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(s, request_stop)
+    return True
+
+
+def slurm_launcher() -> Optional[str]:
+    """srun, when engines are to run as Slurm job steps (see the module docstring), else None."""
+    mode = os.environ.get("SINKDEM_LAUNCHER", "auto")
+    if mode not in ("auto", "srun", "mpiexec"):
+        raise EngineError(f"SINKDEM_LAUNCHER = {mode!r}: valid: auto, srun, mpiexec")
+    if mode == "mpiexec":
+        return None
+    srun = shutil.which("srun")
+    if mode == "srun":
+        if srun is None:
+            raise EngineError("SINKDEM_LAUNCHER = srun but there is no srun on PATH")
+        return srun
+    in_allocation = bool(os.environ.get("SLURM_JOB_ID")) and not os.environ.get("SLURM_STEP_ID")
+    return srun if srun and in_allocation else None
+
+
+def srun_prefix(srun: str, np: int, threads: int, name: str) -> list[str]:
+    """A job step of NP tasks (MPI ranks through Slurm's PMI-2: the mpich wheel speaks it)."""
+    extra = os.environ.get("SINKDEM_SRUN_ARGS", "").split()
+    return [srun, f"--ntasks={np}", f"--cpus-per-task={threads}", "--mpi=pmi2", "--kill-on-bad-exit=1",
+            f"--job-name={name}", *extra]
+
 
 ERROR_RE = re.compile(r"^(ERROR(?: on proc \d+)?:.*)$", re.M)
 LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
@@ -95,6 +161,8 @@ def _version_from_log(log: Path) -> str:
 class _Engine:
     backend = ""
 
+    step_name = "sinkdem"
+
     def command(self, deck: str, log: str, np: int, threads: int) -> list[str]:
         raise NotImplementedError
 
@@ -105,9 +173,12 @@ class _Engine:
         if np < 1 or threads < 1:
             raise EngineError(f"np = {np}, threads = {threads}: valid: integers >= 1")
         cwd = Path(cwd)
+        if STOP.is_set():
+            raise Interrupted(f"stopped by {stop_signal()} before {log_name} started", signal_name=stop_signal())
         log = cwd / log_name
         if log.exists():
             log.unlink()
+        self.step_name = f"sinkdem-{cwd.name.lstrip('.')[:24]}-{log_name}"
         cmd = with_parent_death_signal(self.command(Path(deck).name, log_name, np, threads))
         t0 = time.perf_counter()
         with open(cwd / f"{log_name}.stderr", "w") as err:
@@ -130,6 +201,10 @@ class _Engine:
                             on_log(chunk)
                     if done:
                         break
+                    if STOP.is_set():
+                        _stop(proc)
+                        raise Interrupted(f"stopped by {stop_signal()} during {log_name} "
+                                          f"({time.perf_counter() - t0:.0f} s into it)", signal_name=stop_signal())
                     if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
                         _kill(proc)
                         break
@@ -141,6 +216,10 @@ class _Engine:
         log_text = log.read_text(errors="replace") if log.exists() else ""
         err_line = first_error_line(log_text) or first_error_line(stderr_text)
         rc = proc.returncode if proc.returncode is not None else -9
+        cancelled = CANCELLED_RE.search(stderr_text)
+        if rc != 0 and (cancelled or rc == -signal.SIGTERM):
+            why = cancelled.group(0).strip() if cancelled else "the engine was sent SIGTERM"
+            raise Interrupted(f"{log_name} stopped: {why}", signal_name="SIGTERM", detail=why)
         if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:
             err_line = f"timeout: killed after {timeout_s:g} s wall time"
         ok = rc == 0 and err_line is None
@@ -163,6 +242,20 @@ def with_parent_death_signal(cmd: list[str]) -> list[str]:
     return [sp, "--pdeathsig", "KILL", "--"] + cmd if sp else cmd
 
 
+def _stop(proc: subprocess.Popen, grace_s: float | None = None) -> None:
+    """SIGTERM to the engine's process group (srun forwards it to its step, mpiexec to its ranks),
+    SIGKILL after the grace period."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.wait(timeout=STOP_GRACE_S if grace_s is None else grace_s)
+    except subprocess.TimeoutExpired:
+        pass
+    _kill(proc)
+
+
 def _kill(proc: subprocess.Popen) -> None:
     try:
         os.killpg(proc.pid, signal.SIGKILL)
@@ -177,6 +270,9 @@ class LammpsModule(_Engine):
 
     def command(self, deck, log, np, threads):
         worker = [sys.executable, "-m", "orchestrator.lammps_worker", deck, log, str(threads)]
+        srun = slurm_launcher()
+        if srun:
+            return srun_prefix(srun, np, threads, self.step_name) + worker
         if np == 1:
             return worker
         mpiexec = mpiexec_path()
@@ -200,6 +296,9 @@ class LammpsBinary(_Engine):
     def command(self, deck, log, np, threads):
         lmp = shutil.which("lmp") or str(Path(sys.executable).parent / "lmp")
         base = [lmp, "-in", deck, "-log", log, "-screen", "none"]
+        srun = slurm_launcher()
+        if srun:
+            return srun_prefix(srun, np, threads, self.step_name) + base
         if np == 1:
             return base
         return [mpiexec_path() or "mpiexec", "-n", str(np)] + base
@@ -225,8 +324,9 @@ class Liggghts(_Engine):
         # `-screen none` segfaults in 3.8.0: fix insert/pack's Region::reset_random prints to the
         # (NULL) screen; send the screen to the null device instead
         base = [liggghts_path(), "-in", deck, "-log", log, "-screen", os.devnull]
+        srun = slurm_launcher()
         if np == 1:
-            return base
+            return srun_prefix(srun, 1, threads, self.step_name) + base if srun else base
         mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
         if mpirun is None:
             raise EngineError("np > 1 with LIGGGHTS needs Open MPI's mpirun (apt-get install -y openmpi-bin)")

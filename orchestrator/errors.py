@@ -1,6 +1,8 @@
 """Typed errors of sinkdem; the CLI maps them to exit codes.
 
-Exit codes (DESIGN.md): 0 ok, 1 the simulation or fit failed, 2 invalid input.
+Exit codes (DESIGN.md): 0 ok, 1 the simulation or fit failed, 2 invalid input, 3 interrupted
+(SIGTERM or SIGINT: result.json says status "interrupted", the stage and the resume point; the same
+command started again continues).
 """
 from __future__ import annotations
 
@@ -50,3 +52,18 @@ class FitError(SinkdemError, ValueError):
     """A fit could not be made (too few points, no penetration phase, no finite root)."""
 
     exit_code = 1
+
+
+EXIT_INTERRUPTED = 3
+
+
+class Interrupted(SinkdemError):
+    """The run was stopped by a signal (SIGTERM from a scheduler, SIGINT) or its Slurm step was
+    cancelled; it can be continued by running it again."""
+
+    exit_code = EXIT_INTERRUPTED
+
+    def __init__(self, message: str, *, signal_name: str = "SIGTERM", detail: str | None = None):
+        self.signal_name = signal_name
+        self.detail = detail
+        super().__init__(message)

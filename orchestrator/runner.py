@@ -30,7 +30,7 @@ from . import spec as S
 from .beds import BedInfo, ensure_bed, link_bed, loop_stats
 from .capabilities import liggghts_ratios
 from .engines import engine_version, get_engine
-from .errors import EngineError, FitError, SinkdemError
+from .errors import EngineError, FitError, Interrupted, SinkdemError
 from .progress import Progress, ThermoWatcher
 from .render import render_scene
 from .variables import TRAJ_FILE, contact_constants, deck_context
@@ -215,6 +215,9 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
                                   x_total=deck_context(scene, "bed", backend=backend)["settle_min_steps"])
         bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
                          threads=opts.threads, templates_dir=opts.templates_dir, on_log=bed_watch.feed)
+    except Interrupted as exc:
+        bar.close()
+        return _interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
     except SinkdemError as exc:
         bar.close()
         return _finish(run_dir, {**base, "status": "failed", "stage": "bed",
@@ -224,9 +227,13 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     # ---- sink
     watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
     engine = get_engine(backend, opts.engine_mode)
-    res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks, threads=opts.threads,
-                     on_log=watch.feed, timeout_s=opts.timeout_s)
-    bar.close()
+    try:
+        res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks, threads=opts.threads,
+                         on_log=watch.feed, timeout_s=opts.timeout_s)
+    except Interrupted as exc:
+        return _interrupted(run_dir, base, "sink", exc, time.perf_counter() - t_start)
+    finally:
+        bar.close()
     return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start)
 
 
@@ -275,10 +282,14 @@ def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
 def _resume(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
     """Continue a killed sink run from its newest readable restart point."""
     backend = opts.backend
-    bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                     threads=opts.threads, templates_dir=opts.templates_dir)
     spec_doc = json.loads((run_dir / "spec.json").read_text())
+    base = _base_result(scene, spec_doc["spec_hash"], spec_doc["provenance"]["engine_version"], opts)
     t_start = time.perf_counter()
+    try:
+        bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+                         threads=opts.threads, templates_dir=opts.templates_dir)
+    except Interrupted as exc:
+        return _interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
     res = None
     for step, path in rp.restart_files:
         raw = run_dir / TRAJ_FILE
@@ -294,10 +305,15 @@ def _resume(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) ->
         bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
                        sink=opts.progress_sink)
         watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
-        res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
-                                                        threads=opts.threads, on_log=watch.feed,
-                                                        timeout_s=opts.timeout_s)
-        bar.close()
+        try:
+            res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
+                                                            threads=opts.threads, on_log=watch.feed,
+                                                            timeout_s=opts.timeout_s)
+        except Interrupted as exc:
+            return _interrupted(run_dir, {**base, "resumed_from_step": step}, "sink", exc,
+                                time.perf_counter() - t_start)
+        finally:
+            bar.close()
         if res.ok or "read_restart" not in (res.error_line or "") and "restart" not in (res.error_line or ""):
             break
         path.unlink()  # a restart file cut by the kill: fall back to the previous one
@@ -305,7 +321,6 @@ def _resume(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) ->
                                                "log": log_name, "utc": datetime.now(timezone.utc).isoformat(
                                                    timespec="seconds")})
     write_json_atomic(run_dir / "spec.json", spec_doc)
-    base = _base_result(scene, spec_doc["spec_hash"], spec_doc["provenance"]["engine_version"], opts)
     base["resumed_from_step"] = step
     return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
 
@@ -408,6 +423,26 @@ def _release_contact(scene: S.Scene, run_dir: Path) -> Optional[str]:
         return None
     return (f"intruder released in contact with the bed: its acceleration at release is {a0:.4g} m/s2, "
             f"not g_eff = {g:.4g} m/s2 (the release must be at rest, just touching, with no contact force)")
+
+
+def _interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:
+    """result.json of a run stopped by a signal or a cancelled Slurm step: where it stopped and
+    where running it again continues (the newest restart point of the sink, else the stage's start)."""
+    rp = resume_point(run_dir, base["spec_hash"]) if stage == "sink" else None
+    if stage == "bed":
+        resume = {"stage": "bed", "from_step": 0, "restart_file": None,
+                  "from": "bed packing starts again (a bed has no restart points)"}
+    elif rp is not None:
+        step, path = rp.restart_files[0]
+        resume = {"stage": "sink", "from_step": step, "restart_file": path.name,
+                  "from": f"the sink continues from its restart point at step {step}"}
+    else:
+        resume = {"stage": "sink", "from_step": 0, "restart_file": None,
+                  "from": "the sink starts again on the cached bed (no restart point yet: "
+                          "output.checkpoint_interval_s sets their interval)"}
+    return _finish(run_dir, {**base, "status": "interrupted", "stage": stage, "signal": exc.signal_name,
+                             "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
+                             "resume": resume, "wall_s": wall_s})
 
 
 def _finish(run_dir: Path, result: dict) -> dict:

@@ -1,0 +1,89 @@
+"""The scheduler's signals: SIGTERM (what Slurm sends at walltime and on scancel, what `timeout`
+sends) during the bed packing and again during the sink leaves result.json with status
+"interrupted", the stage and the resume point, exit code 3, no temporary folder in the bed cache
+and no engine; the same command again continues from there and ends ok."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from helpers import SINKDEM
+
+pytestmark = pytest.mark.engine
+
+ARGS = ["run", "ci", "--g-eff", "jupiter", "--set", "output.checkpoint_interval_s=0.02", "--no-progress"]
+
+
+def _start(out: Path, env: dict) -> subprocess.Popen:
+    return subprocess.Popen(SINKDEM + ARGS + ["-o", str(out)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(cond, what: str, timeout: float = 300):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        got = cond()
+        if got:
+            return got
+        time.sleep(0.1)
+    pytest.fail(f"never reached: {what}")
+
+
+def _engine_pids(marker: str) -> list[int]:
+    """Engines (lammps_worker children) still running in the folder named by `marker`."""
+    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
+    return [int(ln.split()[0]) for ln in out.splitlines()[1:]
+            if "orchestrator.lammps_worker" in ln and marker in ln]
+
+
+def _term(proc: subprocess.Popen) -> tuple[int, str]:
+    proc.send_signal(signal.SIGTERM)  # to sinkdem only, as `timeout` does
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err
+
+
+def test_sigterm_in_bed_then_in_sink_then_resume(tmp_path):
+    env = {**os.environ, "SINKDEM_CACHE": str(tmp_path / "cache")}  # a fresh cache: the bed is packed here
+    beds = tmp_path / "cache" / "beds"
+    out = tmp_path / "run"
+    # ---- 1: SIGTERM while the bed is being packed
+    proc = _start(out, env)
+    _wait_for(lambda: any((d / "log.bed").exists() and (d / "log.bed").stat().st_size > 2000
+                          for d in beds.glob(".*.tmp-*")), "bed packing under way")
+    rc, err = _term(proc)
+    assert rc == 3, err
+    res = json.loads((out / "result.json").read_text())
+    assert res["status"] == "interrupted" and res["stage"] == "bed" and res["signal"] == "SIGTERM"
+    assert res["resume"]["stage"] == "bed" and "packing starts again" in res["resume"]["from"]
+    assert "interrupted" in err and "run it again" in err
+    assert not list(beds.glob(".*.tmp-*")), "the bed's temporary folder was left in the cache"
+    assert not list(beds.glob("*/bed.json")), "an interrupted bed must not be in the cache"
+    assert not _engine_pids(".tmp-"), "an engine outlived sinkdem"
+    # ---- 2: again: the bed is packed, then SIGTERM during the sink, after a restart point
+    proc = _start(out, env)
+    _wait_for(lambda: list(out.glob("sink.restart.*")), "a restart point of the sink")
+    rc, err = _term(proc)
+    assert rc == 3, err
+    res = json.loads((out / "result.json").read_text())
+    assert res["status"] == "interrupted" and res["stage"] == "sink"
+    restarts = sorted(int(p.name.rsplit(".", 1)[1]) for p in out.glob("sink.restart.*"))
+    assert res["resume"]["from_step"] == restarts[-1] > 0
+    assert res["resume"]["restart_file"] == f"sink.restart.{restarts[-1]}"
+    assert len(list(beds.glob("*/bed.json"))) == 1 and not list(beds.glob(".*.tmp-*"))
+    size = (out / "traj.raw").stat().st_size
+    time.sleep(1.0)
+    assert (out / "traj.raw").stat().st_size == size, "the engine still writes after sinkdem exited"
+    # ---- 3: the same command continues from the restart point and ends ok
+    again = subprocess.run(SINKDEM + ARGS + ["-o", str(out), "--json"], env=env, capture_output=True,
+                           text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    final = json.loads(again.stdout)
+    assert final["status"] == "ok" and final["resumed_from_step"] == restarts[-1]
+    assert final["bed_reused"] is True
+    assert json.loads((out / "result.json").read_text())["status"] == "ok"
