@@ -8,15 +8,24 @@ zipped. Each run's id is the hash of its resolved spec. The campaign folder hold
     beds/                 beds packed once per campaign, keyed by what shapes them
     runs/<id>/            one run folder each (runner.py's contract); complete when result.json exists
     runs/<id>.lock        held while a process runs it: two campaigns never run the same run
+    runs/<id>.queued      submitted to an executor (Parsl, Slurm), not started yet
+    runs/<id>/running.json  where it runs: host, pid, Slurm job id (while it runs)
+    campaign.lock         read-locked by every campaign process working on the folder
     results.csv/.parquet  one row per finished run; summary.json with the campaign fits
 
 Status is derived from disk only, so running the campaign again runs only what is not done.
 """
 from __future__ import annotations
 
+import fcntl
 import itertools
 import json
 import os
+import shutil
+import socket
+import subprocess
+import time
+from contextlib import contextmanager
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -216,24 +225,101 @@ def run_lock(cdir: Path, run_id: str) -> FileLock:
     return FileLock(str(Path(cdir) / "runs" / f"{run_id}.lock"))
 
 
+STATES = ("done", "running", "queued", "interrupted", "failed", "pending")
+
+
 def run_state(cdir: Path, run_id: str) -> str:
-    """done | failed | running | pending, from the files alone."""
+    """done | failed | interrupted | running | queued | pending, from the files alone.
+
+    A result.json says done (ok, reached_floor), interrupted (a signal or a cancelled Slurm step:
+    the campaign started again continues it) or failed; without one a run is running while a
+    process holds its lock, queued while it is submitted and a campaign process is alive, else
+    pending."""
     res = run_dir(cdir, run_id) / "result.json"
     if res.exists():
         try:
             status = json.loads(res.read_text()).get("status")
         except (OSError, json.JSONDecodeError):
             status = None
-        return "done" if status in ("ok", "reached_floor") else "failed"
-    if not (Path(cdir) / "runs" / f"{run_id}.lock").exists():
-        return "pending"
-    lock = run_lock(cdir, run_id)
-    try:
-        lock.acquire(timeout=0)
-    except Timeout:
-        return "running"
-    lock.release()
+        return ("done" if status in ("ok", "reached_floor") else
+                "interrupted" if status == "interrupted" else "failed")
+    if (Path(cdir) / "runs" / f"{run_id}.lock").exists():
+        lock = run_lock(cdir, run_id)
+        try:
+            lock.acquire(timeout=0)
+        except Timeout:
+            return "running"
+        lock.release()
+    if queued_marker(cdir, run_id).exists() and campaign_alive(cdir):
+        return "queued"
     return "pending"
+
+
+def queued_marker(cdir: Path, run_id: str) -> Path:
+    return Path(cdir) / "runs" / f"{run_id}.queued"
+
+
+def mark_queued(cdir: Path, run_id: str, executor: str) -> None:
+    from .runner import write_json_atomic
+    (Path(cdir) / "runs").mkdir(parents=True, exist_ok=True)
+    write_json_atomic(queued_marker(cdir, run_id), {"executor": executor, "submitted": time.time()})
+
+
+def unmark_queued(cdir: Path, run_id: str) -> None:
+    try:
+        queued_marker(cdir, run_id).unlink()
+    except FileNotFoundError:
+        pass
+
+
+@contextmanager
+def campaign_presence(cdir: Path):
+    """Held by a campaign process while it works on the folder (a shared POSIX lock: several
+    processes at once; `campaign_alive` tests it from any process, on any node)."""
+    Path(cdir).mkdir(parents=True, exist_ok=True)
+    fh = open(Path(cdir) / "campaign.lock", "a+")
+    try:
+        fcntl.lockf(fh, fcntl.LOCK_SH)
+        yield
+    finally:
+        fh.close()
+
+
+def campaign_alive(cdir: Path) -> bool:
+    p = Path(cdir) / "campaign.lock"
+    if not p.exists():
+        return False
+    with open(p, "a+") as fh:
+        try:
+            fcntl.lockf(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return True
+        fcntl.lockf(fh, fcntl.LOCK_UN)
+        return False
+
+
+def running_info() -> dict:
+    """Where this process runs: host, pid and the Slurm job it is part of (empty outside Slurm)."""
+    env = os.environ
+    info = {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
+    if env.get("SLURM_JOB_ID"):
+        info.update({"slurm_job_id": env["SLURM_JOB_ID"], "slurm_job_name": env.get("SLURM_JOB_NAME"),
+                     "slurm_nodelist": env.get("SLURM_JOB_NODELIST") or env.get("SLURM_NODELIST")})
+    return info
+
+
+def slurm_steps() -> dict:
+    """Slurm job steps of this cluster by name (sinkdem names an engine step sinkdem-<run id>-...):
+    {name: step id}; empty when squeue is absent or fails."""
+    squeue = shutil.which("squeue")
+    if squeue is None:
+        return {}
+    try:
+        out = subprocess.run([squeue, "-h", "-s", "-o", "%i %j"], capture_output=True, text=True,
+                             timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    return {ln.split()[1]: ln.split()[0] for ln in out.splitlines() if len(ln.split()) == 2}
 
 
 def campaign_status(cdir: Path) -> dict:
@@ -243,12 +329,30 @@ def campaign_status(cdir: Path) -> dict:
         raise SpecError(f"{cdir}: not a campaign folder (no campaign.json); valid: a folder written by "
                         "`sinkdem campaign`", path="CAMPAIGN_DIR", value=str(cdir), valid="campaign folder")
     doc = json.loads(meta.read_text())
-    counts = {"done": 0, "running": 0, "failed": 0, "pending": 0}
+    counts = {k: 0 for k in STATES}
     per_run = []
+    steps = None
     for r in doc["runs"]:
         st = run_state(cdir, r["run_id"])
         counts[st] += 1
-        per_run.append({"run_id": r["run_id"], "state": st, **{f"sweep.{k}": v for k, v in r["sweep"].items()}})
+        row = {"run_id": r["run_id"], "state": st, **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
+        if st == "running":
+            try:
+                info = json.loads((run_dir(cdir, r["run_id"]) / "running.json").read_text())
+            except (OSError, json.JSONDecodeError):
+                info = {}
+            row.update({k: info.get(k) for k in ("host", "pid", "slurm_job_id")})
+            if info.get("slurm_job_id"):
+                steps = slurm_steps() if steps is None else steps
+                row["slurm_step_id"] = next((sid for name, sid in steps.items()
+                                             if name.startswith(f"sinkdem-{r['run_id'][:24]}-")), None)
+        elif st in ("failed", "interrupted"):
+            try:
+                res = json.loads((run_dir(cdir, r["run_id"]) / "result.json").read_text())
+            except (OSError, json.JSONDecodeError):
+                res = {}
+            row.update({"stage": res.get("stage"), "error": res.get("error") or res.get("message")})
+        per_run.append(row)
     return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run}
 
 

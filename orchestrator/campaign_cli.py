@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from .campaign import campaign_status, load_campaign, write_campaign_json
-from .errors import SpecError
+from .errors import EXIT_INTERRUPTED, SpecError
 
 
 def cmd_campaign(args) -> int:
@@ -48,17 +48,25 @@ def cmd_campaign(args) -> int:
                           ("total", "done", "failed", "running", "pending")}, "wall_s": wall,
                           "summary": summary, "report": str(report) if report else None}, indent=2))
     else:
-        print(f"{after['done']}/{after['total']} done, {after['failed']} failed, {after['pending']} pending, "
-              f"{after['running']} running elsewhere; {wall:.0f} s")
+        print(f"{after['done']}/{after['total']} done, {after['failed']} failed, {after['interrupted']} "
+              f"interrupted, {after['pending'] + after['queued']} pending, {after['running']} running elsewhere; "
+              f"{wall:.0f} s")
         for o in outs:
             if o.get("status") == "failed":
                 print(f"  failed {o['run_id']}: {o.get('error')}")
+            elif o.get("status") == "interrupted":
+                print(f"  interrupted {o['run_id']}: {o.get('message')}")
         ts = ((summary.get("fit") or {}).get("t_sink") or {})
         if ts:
             print(f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]")
         if report:
             print(f"report: {report}")
-    return 0 if after["failed"] == 0 and after["pending"] == 0 and after["running"] == 0 else 1
+    from .engines import stop_signal
+    if stop_signal():
+        print(f"sinkdem: campaign stopped by {stop_signal()}: run it again to continue", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"] + after["running"]
+    return 0 if unfinished == 0 else 1
 
 
 def cmd_status(args) -> int:
@@ -67,7 +75,20 @@ def cmd_status(args) -> int:
         print(json.dumps(st, indent=2))
     else:
         print(f"{st['campaign']}: {st['total']} runs: {st['done']} done, {st['running']} running, "
-              f"{st['failed']} failed, {st['pending']} pending")
+              f"{st['queued']} queued, {st['interrupted']} interrupted, {st['failed']} failed, "
+              f"{st['pending']} pending")
+        for r in st["runs"]:
+            sweep = " ".join(f"{k.split('.')[-1]}={v}" for k, v in r.items() if k.startswith("sweep."))
+            where = ""
+            if r["state"] == "running":
+                where = f"  on {r.get('host')} pid {r.get('pid')}"
+                if r.get("slurm_job_id"):
+                    where += f", slurm job {r['slurm_job_id']}"
+                    if r.get("slurm_step_id"):
+                        where += f" step {r['slurm_step_id']}"
+            elif r["state"] in ("failed", "interrupted"):
+                where = f"  ({r.get('stage')}): {r.get('error')}"
+            print(f"  {r['run_id'][:12]}  {r['state']:11s}  {sweep}{where}")
     return 0
 
 

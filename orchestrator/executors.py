@@ -4,6 +4,11 @@ Beds are packed first (each unique bed once, in parallel), then the runs. A run 
 taking its lock file without waiting; a run another process holds is skipped, a run with a
 result is skipped, so two campaign processes on one folder never run the same run twice.
 One failing run never stops the others: its result.json records the failure.
+
+SIGTERM or SIGINT to the campaign process (``engines.STOP``) stops the runs in flight (each
+records status "interrupted" with its resume point) and starts no new one; the campaign started
+again continues them. A run records where it runs (host, pid, Slurm job id) in running.json
+while it runs; `sinkdem status` shows it.
 """
 from __future__ import annotations
 
@@ -17,8 +22,10 @@ from filelock import Timeout
 
 from . import spec as S
 from .beds import ensure_bed
-from .campaign import Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state
-from .errors import SinkdemError
+from .campaign import (Campaign, RunEntry, bed_cache_dir, campaign_presence, run_dir, run_lock, run_state,
+                       running_info, unmark_queued)
+from .engines import STOP
+from .errors import Interrupted, SinkdemError
 from .estimate import estimate_scene
 from .progress import Board
 from .runner import RunOptions, run_scene
@@ -34,21 +41,32 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
     except Timeout:
         return {"run_id": run_id, "skipped": "running in another process"}
     try:
+        unmark_queued(cdir_p, run_id)
         if run_state(cdir_p, run_id) == "done":
             return {"run_id": run_id, "skipped": "done"}
+        if STOP.is_set():  # the campaign is being stopped: start nothing new
+            return {"run_id": run_id, "skipped": "interrupted before it started"}
         scene = S.validate_scene(scene_data)
         rdir = run_dir(cdir_p, run_id)
         rdir.mkdir(parents=True, exist_ok=True)
+        where = running_info()
         with open(rdir / "attempts.log", "a") as fh:  # one line per start: audits "never run twice"
-            fh.write(f"{time.time():.3f} pid {os.getpid()} start\n")
+            slurm = f" slurm job {where['slurm_job_id']}" if where.get("slurm_job_id") else ""
+            fh.write(f"{time.time():.3f} pid {os.getpid()} start{slurm}\n")
+        from .runner import write_json_atomic
+        write_json_atomic(rdir / "running.json", where)
         opts = RunOptions(backend=backend, np_ranks=np_ranks, templates_dir=Path(templates) if templates else None,
                           bed_cache=bed_cache_dir(cdir_p), progress=progress_sink is not None, label=label,
                           progress_sink=progress_sink)
         old = rdir / "result.json"
         if old.exists():  # a failed result from an earlier attempt: keep it beside the retry
             old.replace(rdir / "result.previous.json")
-        result = run_scene(scene, rdir, opts)
-        return {"run_id": run_id, "status": result["status"], "error": result.get("error")}
+        try:
+            result = run_scene(scene, rdir, opts)
+        finally:
+            (rdir / "running.json").unlink(missing_ok=True)
+        return {"run_id": run_id, "status": result["status"], "error": result.get("error"),
+                "message": result.get("message")}
     finally:
         lock.release()
 
@@ -64,6 +82,8 @@ def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: 
         try:
             ensure_bed(scene, backend=c.backend, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
                        templates_dir=c.templates)
+        except Interrupted as exc:  # each of its runs records "interrupted" (its bed stage stops at once)
+            errors[key] = str(exc)
         except SinkdemError as exc:
             errors[key] = str(exc)
 
@@ -99,12 +119,13 @@ def _label(r: RunEntry) -> str:
 
 
 def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool) -> list[dict]:
-    todo = [r for r in c.runs if run_state(cdir, r.run_id) in ("pending", "failed")]
+    todo = [r for r in c.runs if run_state(cdir, r.run_id) in ("pending", "failed", "interrupted", "queued")]
     est = sum(estimate_scene(r.scene, c.backend).sink_wall_s for r in todo)
     board = Board(len(todo), est, jobs, enabled=progress)
     if not todo:
         return []
-    if executor == "parsl":
-        from .parsl_executor import run_parsl
-        return run_parsl(c, cdir, todo, jobs, board)
-    return run_local(c, cdir, todo, jobs, board)
+    with campaign_presence(cdir):
+        if executor == "parsl":
+            from .parsl_executor import run_parsl
+            return run_parsl(c, cdir, todo, jobs, board)
+        return run_local(c, cdir, todo, jobs, board)

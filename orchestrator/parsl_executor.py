@@ -2,18 +2,22 @@
 
 Default configuration: a LocalProvider on loopback (what the tests use). A campaign may name
 its own configuration file in ``[parsl] config = "cluster.py"``: a Python file defining
-``make_config(run_dir: str, jobs: int) -> parsl.config.Config`` (docs/cluster.md has a Slurm
-one with MPI ranks per run). Beds are packed first, in parallel apps, then the runs.
+``make_config(run_dir: str, jobs: int[, np: int]) -> parsl.config.Config`` (examples/slurm.py,
+shown and explained in docs/cluster.md, is the tested Slurm one). Beds are packed first, in
+parallel apps, then the runs. Every run is marked queued (runs/<id>.queued) when it is submitted;
+inside a Slurm allocation its engines are job steps (engines.py). An app that dies with its worker
+(a node lost, a block cancelled) leaves a failed result.json with Parsl's message.
 """
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import os
 import sys
 from pathlib import Path
 
 from . import spec as S
-from .campaign import Campaign, RunEntry, bed_cache_dir
+from .campaign import Campaign, RunEntry, bed_cache_dir, mark_queued, run_dir, unmark_queued
 from .errors import SpecError
 
 
@@ -45,6 +49,9 @@ def load_config(c: Campaign, run_dir: str, jobs: int):
     if not hasattr(mod, "make_config"):
         raise SpecError(f"{p}: defines no make_config(run_dir, jobs)", path="parsl.config", value=str(p),
                         valid="make_config(run_dir, jobs)")
+    params = inspect.signature(mod.make_config).parameters
+    if "np" in params:  # MPI ranks per run: the configuration sizes its workers and its Slurm request
+        return mod.make_config(run_dir, jobs, np=c.np_ranks)
     return mod.make_config(run_dir, jobs)
 
 
@@ -53,7 +60,9 @@ def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, tem
 
     from orchestrator import spec as _S
     from orchestrator.beds import ensure_bed
+    from orchestrator.engines import install_stop_handlers
     from orchestrator.errors import SinkdemError
+    install_stop_handlers()  # SIGTERM to the worker (walltime): the bed's engine stops, its scratch goes
     try:
         ensure_bed(_S.validate_scene(scene_data), backend=backend, cache_dir=_P(cache), np_ranks=np_ranks,
                    templates_dir=_P(templates) if templates else None)
@@ -63,7 +72,9 @@ def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, tem
 
 
 def _run_app_body(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int, templates, label: str):
+    from orchestrator.engines import install_stop_handlers
     from orchestrator.executors import execute_run
+    install_stop_handlers()  # SIGTERM to the worker (walltime, scancel of the block): "interrupted"
     return execute_run(scene_data, cdir, run_id, backend, np_ranks, templates, label, None)
 
 
@@ -86,9 +97,15 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
             beds.setdefault(S.bed_key(r.scene, c.backend, c.templates), r.scene)
         for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
                     for s in beds.values()]:
-            fut.result()
-        futs = [(r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend, c.np_ranks,
-                            tdir, r.run_id[:8])) for r in todo]
+            try:
+                fut.result()
+            except Exception:  # a bed app lost with its worker: each run packs (or waits for) its bed
+                pass
+        futs = []
+        for r in todo:
+            mark_queued(cdir, r.run_id, "parsl")
+            futs.append((r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend,
+                                    c.np_ranks, tdir, r.run_id[:8])))
         outs = []
         from .estimate import estimate_scene
         for r, fut in futs:
@@ -96,10 +113,26 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
                 out = fut.result()
             except Exception as exc:  # a worker lost or an app error: recorded, the others go on
                 out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                _record_lost(cdir, r, c, out["error"])
+            unmark_queued(cdir, r.run_id)
             outs.append(out)
             board.finished(r.run_id[:8], out.get("status") in ("ok", "reached_floor") or "skipped" in out,
                            estimate_scene(r.scene, c.backend).sink_wall_s)
         return outs
     finally:
+        for r in todo:
+            unmark_queued(cdir, r.run_id)
         dfk.cleanup()
         parsl.clear()
+
+
+def _record_lost(cdir: Path, r: RunEntry, c: Campaign, error: str) -> None:
+    """A run whose app died without writing its result (its worker or node lost): a failed result
+    with Parsl's message, so `sinkdem status` shows it and the campaign started again retries it."""
+    from .runner import _finish
+    rdir = run_dir(cdir, r.run_id)
+    if (rdir / "result.json").exists():
+        return
+    rdir.mkdir(parents=True, exist_ok=True)
+    _finish(rdir, {"spec_hash": r.run_id, "backend": c.backend, "status": "failed", "stage": "worker",
+                   "error": f"the run's Parsl worker was lost: {error}"})
