@@ -39,7 +39,7 @@ from .errors import EngineError, Interrupted
 
 STOP = threading.Event()
 """Set by SIGTERM/SIGINT (``install_stop_handlers``): every engine of this process stops."""
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 5.0  # within Slurm's KillWait (30 s by default) between SIGTERM and SIGKILL
 _STOP_SIGNAL = ["SIGTERM"]
 CANCELLED_RE = re.compile(r"^.*\*\*\* (?:STEP|JOB) \S+ ON \S+ CANCELLED AT .*$", re.M)
 

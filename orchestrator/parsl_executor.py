@@ -110,7 +110,10 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         from .estimate import estimate_scene
         for r, fut in futs:
             try:
-                out = fut.result()
+                out = _result_unless_stopped(fut)
+            except _Stopped:  # SIGTERM/SIGINT to the campaign: stop waiting; cleanup() cancels the
+                outs.append({"run_id": r.run_id, "skipped": "campaign interrupted"})  # blocks (Slurm
+                continue  # then sends SIGTERM to the workers: runs in flight record "interrupted")
             except Exception as exc:  # a worker lost or an app error: recorded, the others go on
                 out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
                 _record_lost(cdir, r, c, out["error"])
@@ -124,6 +127,23 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
             unmark_queued(cdir, r.run_id)
         dfk.cleanup()
         parsl.clear()
+
+
+class _Stopped(Exception):
+    pass
+
+
+def _result_unless_stopped(fut, poll_s: float = 1.0):
+    from concurrent.futures import TimeoutError as _Timeout
+
+    from .engines import STOP
+    while True:
+        if STOP.is_set() and not fut.done():
+            raise _Stopped
+        try:
+            return fut.result(timeout=poll_s)
+        except _Timeout:
+            continue
 
 
 def _record_lost(cdir: Path, r: RunEntry, c: Campaign, error: str) -> None:

@@ -10,10 +10,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
 
 
-def sinkdem(*args, cwd=None, check=False, timeout=900) -> subprocess.CompletedProcess:
-    """Run the real CLI in a child process."""
+def sinkdem(*args, cwd=None, check=False, timeout=900, env=None) -> subprocess.CompletedProcess:
+    """Run the real CLI in a child process (in this environment, or `env`)."""
     proc = subprocess.run(SINKDEM + [str(a) for a in args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=os.environ.copy())
+                          timeout=timeout, env=env if env is not None else os.environ.copy())
     if check and proc.returncode != 0:
         raise AssertionError(f"sinkdem {' '.join(map(str, args))} -> {proc.returncode}\n{proc.stderr}")
     return proc

@@ -109,7 +109,7 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
         return running if len(running) == 2 and seen["queued"] else None
 
     running = _wait(two_running_one_queued, "two runs running as Slurm steps while the third is queued", proc)
-    text = sinkdem("status", out).stdout
+    text = sinkdem("status", out, env=slurm).stdout
     assert re.search(r"running .* slurm job \d+ step \d+\.\d+", text) and " queued " in text, text
     cancel, kill = running[0], running[1]
     cdir, kdir = out / "runs" / cancel["run_id"], out / "runs" / kill["run_id"]
@@ -132,7 +132,7 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
     assert third in seen["queued"] and third not in (cancel["run_id"], kill["run_id"])
     beds = list(Path(slurm["SINKDEM_CACHE"], "beds").glob("*/bed.json"))
     assert len(beds) == 1, "the three runs share one bed, packed once"
-    text = sinkdem("status", out).stdout
+    text = sinkdem("status", out, env=slurm).stdout
     assert "interrupted" in text and "failed" in text and "Killed" in text, text
     # ---- the same campaign again: the interrupted run continues from its restart point
     again = subprocess.run(cmd, env=slurm, capture_output=True, text=True, timeout=400)
@@ -146,3 +146,60 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
     assert all(" slurm job " in ln for d in out.glob("runs/*/") for ln in (d / "attempts.log").read_text().splitlines())
     assert len(list(Path(slurm["SINKDEM_CACHE"], "beds").glob("*/bed.json"))) == 1
     assert not list(Path(slurm["SINKDEM_CACHE"], "beds").glob(".*.tmp-*"))
+
+
+def test_campaign_run_with_two_mpi_ranks_through_the_allocation(slurm, tmp_path):
+    """np = 2: the block asks Slurm for 2 tasks and the run's engine is one job step of 2 ranks
+    (srun --mpi=pmi2 in the allocation, not mpiexec)."""
+    camp = _campaign(tmp_path, ["jupiter"], jobs=1, np_ranks=2)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--executor", "parsl",
+                                       "--no-progress", "--no-report"],
+                            env=slurm, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def sink_step():
+        out_ = subprocess.run(["squeue", "-h", "-s", "-o", "%i %j"], capture_output=True, text=True).stdout
+        sid = next((ln.split()[0] for ln in out_.splitlines() if ln.endswith("-log.sink")), None)
+        if sid is None:
+            return None
+        return subprocess.run(["scontrol", "show", "step", sid], capture_output=True, text=True).stdout or None
+
+    shown = _wait(sink_step, "the sink's job step", proc)
+    assert re.search(r"\bTasks=2\b", shown), shown
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    (rdir,) = [d for d in (out / "runs").iterdir() if d.is_dir()]
+    res = json.loads((rdir / "result.json").read_text())
+    assert res["status"] == "ok" and res["np"] == 2
+    assert re.search(r"^Loop time of \S+ on 2 procs", (rdir / "log.sink").read_text(), re.M)
+    assert "slurm job" in (rdir / "attempts.log").read_text()
+
+
+def test_sinkdem_run_in_a_batch_job_cancelled_like_at_walltime(slurm, tmp_path):
+    """`scancel JOB` does what the walltime does (SIGTERM to every process of the job, SIGKILL after
+    KillWait): the run records "interrupted" at its restart point and exits 3; run again, it ends ok."""
+    out = tmp_path / "run"
+    args = ["run", "ci", "--g-eff", "jupiter", "--set", "output.checkpoint_interval_s=0.02", "--no-progress",
+            "-o", str(out)]
+    line = " ".join(SINKDEM + args)
+    script = f"trap 'true' TERM\n{line}\necho $? > {tmp_path / 'rc'}\n"
+    job = subprocess.run(["sbatch", "--parsable", "-n", "1", "-o", str(tmp_path / "job.out"), "--wrap", script],
+                         env=slurm, capture_output=True, text=True, check=True).stdout.strip()
+    _wait(lambda: list(out.glob("sink.restart.*")), "a restart point of the batch job's run")
+    subprocess.run(["scancel", job], check=True)
+    _wait(lambda: job not in _squeue_ids() and (tmp_path / "rc").exists(), "the cancelled job's end", timeout=90)
+    assert (tmp_path / "rc").read_text().strip() == "3", (tmp_path / "job.out").read_text()
+    res = json.loads((out / "result.json").read_text())
+    assert res["status"] == "interrupted" and res["stage"] == "sink", res
+    assert res["resume"]["from_step"] > 0
+    assert not list(Path(slurm["SINKDEM_CACHE"], "beds").glob(".*.tmp-*"))
+    again = sinkdem(*args, "--json", env=slurm, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["resumed_from_step"] == res["resume"]["from_step"]
+
+
+def test_docs_show_the_tested_slurm_config():
+    """docs/cluster.md shows examples/slurm.py verbatim: the configuration the tests above run."""
+    doc = (ROOT / "docs" / "cluster.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", doc, re.S)
+    assert CONFIG.read_text() in blocks, "docs/cluster.md's Slurm configuration differs from examples/slurm.py"
