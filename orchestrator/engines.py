@@ -169,7 +169,8 @@ class _Engine:
     def run(self, deck: Path | str, cwd: Path | str, log_name: str, *, np: int = 1, threads: int = 1,
             on_log: Callable[[str], None] | None = None, timeout_s: float | None = None,
             poll_s: float = 0.5) -> EngineResult:
-        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure."""
+        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure, raises
+        `Interrupted` when STOP is set (the engine stopped first) or its Slurm step was cancelled."""
         if np < 1 or threads < 1:
             raise EngineError(f"np = {np}, threads = {threads}: valid: integers >= 1")
         cwd = Path(cwd)

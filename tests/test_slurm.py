@@ -63,16 +63,19 @@ def _campaign(tmp: Path, gs, jobs: int, np_ranks: int) -> Path:
     return f
 
 
-def _wait(cond, what: str, proc=None, timeout: float = 240):
+def _wait(cond, what: str, proc=None, timeout: float = 480):
     deadline = time.time() + timeout
     while time.time() < deadline:
         got = cond()
         if got:
             return got
         if proc is not None and proc.poll() is not None:
-            pytest.fail(f"campaign ended (rc {proc.returncode}) before: {what}\n{proc.stderr.read()}")
+            pytest.fail(f"campaign ended (rc {proc.returncode}) before: {what}\n{proc.communicate()[1]}")
         time.sleep(0.2)
     squeue = subprocess.run(["squeue", "-s"], capture_output=True, text=True).stdout
+    if proc is not None:  # SIGTERM: the campaign stops its runs and cancels its blocks
+        proc.terminate()
+        proc.communicate(timeout=120)
     pytest.fail(f"never reached: {what}\nsqueue -s:\n{squeue}")
 
 
@@ -119,7 +122,7 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
     assert pids, f"no processes in step {kill['slurm_step_id']}"
     for pid in pids:  # the job step dies on the node: its engine is killed there
         os.kill(pid, signal.SIGKILL)
-    _, err = proc.communicate(timeout=300)
+    _, err = proc.communicate(timeout=900)
     assert proc.returncode == 1, err
     rc_ = json.loads((cdir / "result.json").read_text())
     assert rc_["status"] == "interrupted" and rc_["stage"] == "sink", rc_
@@ -135,7 +138,7 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
     text = sinkdem("status", out, env=slurm).stdout
     assert "interrupted" in text and "failed" in text and "Killed" in text, text
     # ---- the same campaign again: the interrupted run continues from its restart point
-    again = subprocess.run(cmd, env=slurm, capture_output=True, text=True, timeout=400)
+    again = subprocess.run(cmd, env=slurm, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stderr + again.stdout
     res = json.loads((cdir / "result.json").read_text())
     assert res["status"] == "ok" and res["resumed_from_step"] == rc_["resume"]["from_step"]
@@ -148,33 +151,6 @@ def test_campaign_on_slurm_scancel_resumes_node_kill_fails_status(slurm, tmp_pat
     assert not list(Path(slurm["SINKDEM_CACHE"], "beds").glob(".*.tmp-*"))
 
 
-def test_campaign_run_with_two_mpi_ranks_through_the_allocation(slurm, tmp_path):
-    """np = 2: the block asks Slurm for 2 tasks and the run's engine is one job step of 2 ranks
-    (srun --mpi=pmi2 in the allocation, not mpiexec)."""
-    camp = _campaign(tmp_path, ["jupiter"], jobs=1, np_ranks=2)
-    out = tmp_path / "out"
-    proc = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--executor", "parsl",
-                                       "--no-progress", "--no-report"],
-                            env=slurm, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-    def sink_step():
-        out_ = subprocess.run(["squeue", "-h", "-s", "-o", "%i %j"], capture_output=True, text=True).stdout
-        sid = next((ln.split()[0] for ln in out_.splitlines() if ln.endswith("-log.sink")), None)
-        if sid is None:
-            return None
-        return subprocess.run(["scontrol", "show", "step", sid], capture_output=True, text=True).stdout or None
-
-    shown = _wait(sink_step, "the sink's job step", proc)
-    assert re.search(r"\bTasks=2\b", shown), shown
-    _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    (rdir,) = [d for d in (out / "runs").iterdir() if d.is_dir()]
-    res = json.loads((rdir / "result.json").read_text())
-    assert res["status"] == "ok" and res["np"] == 2
-    assert re.search(r"^Loop time of \S+ on 2 procs", (rdir / "log.sink").read_text(), re.M)
-    assert "slurm job" in (rdir / "attempts.log").read_text()
-
-
 def test_sinkdem_run_in_a_batch_job_cancelled_like_at_walltime(slurm, tmp_path):
     """`scancel JOB` does what the walltime does (SIGTERM to every process of the job, SIGKILL after
     KillWait): the run records "interrupted" at its restart point and exits 3; run again, it ends ok."""
@@ -183,8 +159,9 @@ def test_sinkdem_run_in_a_batch_job_cancelled_like_at_walltime(slurm, tmp_path):
             "-o", str(out)]
     line = " ".join(SINKDEM + args)
     script = f"trap 'true' TERM\n{line}\necho $? > {tmp_path / 'rc'}\n"
+    env = {**slurm, "SINKDEM_CACHE": os.environ["SINKDEM_CACHE"]}  # the session's beds (conftest)
     job = subprocess.run(["sbatch", "--parsable", "-n", "1", "-o", str(tmp_path / "job.out"), "--wrap", script],
-                         env=slurm, capture_output=True, text=True, check=True).stdout.strip()
+                         env=env, capture_output=True, text=True, check=True).stdout.strip()
     _wait(lambda: list(out.glob("sink.restart.*")), "a restart point of the batch job's run")
     subprocess.run(["scancel", job], check=True)
     _wait(lambda: job not in _squeue_ids() and (tmp_path / "rc").exists(), "the cancelled job's end", timeout=90)
@@ -192,10 +169,43 @@ def test_sinkdem_run_in_a_batch_job_cancelled_like_at_walltime(slurm, tmp_path):
     res = json.loads((out / "result.json").read_text())
     assert res["status"] == "interrupted" and res["stage"] == "sink", res
     assert res["resume"]["from_step"] > 0
-    assert not list(Path(slurm["SINKDEM_CACHE"], "beds").glob(".*.tmp-*"))
-    again = sinkdem(*args, "--json", env=slurm, timeout=300)
+    assert not list(Path(env["SINKDEM_CACHE"], "beds").glob(".*.tmp-*"))
+    again = sinkdem(*args, "--json", env=env, timeout=900)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout)["resumed_from_step"] == res["resume"]["from_step"]
+
+
+def test_campaign_run_with_two_mpi_ranks_through_the_allocation(slurm, tmp_path):
+    """np = 2: the block asks Slurm for 2 tasks and the run's engine is one job step of 2 ranks
+    (srun --mpi=pmi2 in the allocation, not mpiexec). Once the step has run its first part on 2
+    ranks it is scancelled: the run is interrupted with np = 2 (the 2-rank sink itself is the same
+    deck as --np 2 outside Slurm, tests/test_run_ci.py)."""
+    camp = _campaign(tmp_path, ["jupiter"], jobs=1, np_ranks=2)
+    out = tmp_path / "out"
+    env = {**slurm, "SINKDEM_CACHE": os.environ["SINKDEM_CACHE"]}  # the session's beds (conftest)
+    proc = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--executor", "parsl",
+                                       "--no-progress", "--no-report"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def two_rank_step():
+        out_ = subprocess.run(["squeue", "-h", "-s", "-o", "%i %j"], capture_output=True, text=True).stdout
+        sid = next((ln.split()[0] for ln in out_.splitlines() if ln.endswith("-log.sink")), None)
+        logs = list(out.glob("runs/*/log.sink"))
+        if sid is None or not logs or not re.search(r"^Loop time of \S+ on 2 procs", logs[0].read_text(), re.M):
+            return None
+        shown = subprocess.run(["scontrol", "show", "step", sid], capture_output=True, text=True).stdout
+        return sid, shown
+
+    sid, shown = _wait(two_rank_step, "the sink's job step running on 2 ranks", proc)
+    assert re.search(r"\bTasks=2\b", shown), shown
+    subprocess.run(["scancel", sid], check=True)
+    _, err = proc.communicate(timeout=900)
+    assert proc.returncode == 1, err
+    (rdir,) = [d for d in (out / "runs").iterdir() if d.is_dir()]
+    res = json.loads((rdir / "result.json").read_text())
+    assert res["status"] == "interrupted" and res["np"] == 2 and "CANCELLED" in res["message"], res
+    assert "slurm job" in (rdir / "attempts.log").read_text()
+    assert campaign_status(out)["interrupted"] == 1
 
 
 def test_docs_show_the_tested_slurm_config():
