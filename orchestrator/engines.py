@@ -218,9 +218,13 @@ class _Engine:
         err_line = first_error_line(log_text) or first_error_line(stderr_text)
         rc = proc.returncode if proc.returncode is not None else -9
         cancelled = CANCELLED_RE.search(stderr_text)
-        if rc != 0 and (cancelled or rc == -signal.SIGTERM):
-            why = cancelled.group(0).strip() if cancelled else "the engine was sent SIGTERM"
-            raise Interrupted(f"{log_name} stopped: {why}", signal_name="SIGTERM", detail=why)
+        # stopped, not failed: its Slurm step cancelled, SIGTERM to the engine (srun reports a task
+        # "Terminated" with 143), or the engine ended while this process was being stopped (a job
+        # cancelled at walltime signals sinkdem and its engine step at once)
+        if rc != 0 and (cancelled or rc in (-signal.SIGTERM, 128 + signal.SIGTERM) or STOP.is_set()):
+            why = (cancelled.group(0).strip() if cancelled else f"stopped by {stop_signal()}" if STOP.is_set()
+                   else "the engine was sent SIGTERM")
+            raise Interrupted(f"{log_name} stopped: {why}", signal_name=stop_signal() or "SIGTERM", detail=why)
         if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:
             err_line = f"timeout: killed after {timeout_s:g} s wall time"
         ok = rc == 0 and err_line is None

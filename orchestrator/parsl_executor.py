@@ -18,6 +18,7 @@ from pathlib import Path
 
 from . import spec as S
 from .campaign import Campaign, RunEntry, bed_cache_dir, mark_queued, run_dir, unmark_queued
+from .engines import STOP
 from .errors import SpecError
 
 
@@ -98,11 +99,13 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
                     for s in beds.values()]:
             try:
-                fut.result()
+                _result_unless_stopped(fut)
+            except _Stopped:
+                break
             except Exception:  # a bed app lost with its worker: each run packs (or waits for) its bed
                 pass
         futs = []
-        for r in todo:
+        for r in ([] if STOP.is_set() else todo):  # stopped while the beds were packed: submit nothing
             mark_queued(cdir, r.run_id, "parsl")
             futs.append((r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend,
                                     c.np_ranks, tdir, r.run_id[:8])))
@@ -135,8 +138,6 @@ class _Stopped(Exception):
 
 def _result_unless_stopped(fut, poll_s: float = 1.0):
     from concurrent.futures import TimeoutError as _Timeout
-
-    from .engines import STOP
     while True:
         if STOP.is_set() and not fut.done():
             raise _Stopped

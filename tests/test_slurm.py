@@ -159,7 +159,7 @@ def test_sinkdem_run_in_a_batch_job_cancelled_like_at_walltime(slurm, tmp_path):
             "-o", str(out)]
     line = " ".join(SINKDEM + args)
     script = f"trap 'true' TERM\n{line}\necho $? > {tmp_path / 'rc'}\n"
-    env = {**slurm, "SINKDEM_CACHE": os.environ["SINKDEM_CACHE"]}  # the session's beds (conftest)
+    env = slurm  # the module's bed cache: the ci bed of the first test (one bed, not np-dependent)
     job = subprocess.run(["sbatch", "--parsable", "-n", "1", "-o", str(tmp_path / "job.out"), "--wrap", script],
                          env=env, capture_output=True, text=True, check=True).stdout.strip()
     _wait(lambda: list(out.glob("sink.restart.*")), "a restart point of the batch job's run")
@@ -182,7 +182,7 @@ def test_campaign_run_with_two_mpi_ranks_through_the_allocation(slurm, tmp_path)
     deck as --np 2 outside Slurm, tests/test_run_ci.py)."""
     camp = _campaign(tmp_path, ["jupiter"], jobs=1, np_ranks=2)
     out = tmp_path / "out"
-    env = {**slurm, "SINKDEM_CACHE": os.environ["SINKDEM_CACHE"]}  # the session's beds (conftest)
+    env = slurm  # the module's bed cache: the ci bed of the first test (one bed, not np-dependent)
     proc = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(out), "--executor", "parsl",
                                        "--no-progress", "--no-report"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
