@@ -121,16 +121,28 @@ def _print_result(r: dict) -> None:
 
 
 def cmd_fit(args) -> int:
-    from .fit import fit_kappa
+    """Kinematics, kappa (Eq. 2, Eq. 4) and kappa with eta (Eq. 1) of one trajectory.csv.
+
+    Exit 1 with the reason on stderr when the trajectory does not come to rest (no t_sink or
+    z_sink) or a fit cannot be made; the fits that could be made are still printed."""
+    from .errors import FitError
+    from .fit import fit_kappa, fit_kappa_eta
     from .gravity import parse_g_eff
-    from .kinematics import sink_kinematics
+    from .kinematics import load_trajectory, sink_kinematics
     if not Path(args.trajectory).is_file():
         raise SpecError(f"TRAJECTORY {args.trajectory!r}: no such file", path="TRAJECTORY",
                         value=args.trajectory, valid="an existing trajectory.csv")
     g = parse_g_eff(args.g_eff, path="--g-eff")
-    kin = sink_kinematics(args.trajectory, g)
-    kf = fit_kappa(args.trajectory, g, args.mass, args.lambda_m)
-    out = {"kinematics": kin.to_dict(), "kappa": kf.to_dict()}
+    traj = load_trajectory(args.trajectory)
+    kin = sink_kinematics(traj, g)
+    kf = fit_kappa(traj, g, args.mass, args.lambda_m)
+    try:
+        ke = fit_kappa_eta(traj, g, args.mass, args.lambda_m)
+        eq1_error = None
+    except FitError as exc:
+        ke, eq1_error = None, str(exc)
+    out = {"kinematics": kin.to_dict(), "kappa": kf.to_dict(),
+           "eq1": ke.to_dict() if ke is not None else None}
     if args.json:
         _print_json(out)
     else:
@@ -142,7 +154,23 @@ def cmd_fit(args) -> int:
         print(f"kappa (a(z))     {kf.kappa_az_N_m:.6g} +- {kf.kappa_az_se_N_m:.2g} N/m")
         print(f"kappa (energy)   {kf.kappa_energy_N_m:.6g} +- {kf.kappa_energy_se_N_m:.2g} N/m")
         print(f"alpha (a(z))     {kf.alpha_az_N_s2_m2:.6g} N s2/m2   c = {kf.c_az:.4g}")
-    return 0 if kin.at_rest else 1
+        if ke is not None:
+            print(f"Eq. 1 kappa      {ke.kappa_N_m:.6g} +- {ke.kappa_se_N_m:.2g} N/m")
+            print(f"Eq. 1 eta        {ke.eta_kg_m:.6g} +- {ke.eta_se_kg_m:.2g} kg/m")
+            for key, label, unit in (("z_sink_eq1_m", "z_sink Eq. 1", "m"), ("z_sink_eq7_m", "z_sink Eq. 7", "m"),
+                                     ("t_sink_eq1_s", "t_sink Eq. 1", "s"), ("t_sink_eq6_s", "t_sink Eq. 6", "s")):
+                val = getattr(ke, key)
+                print(f"{label:16s} {val:.6g} {unit}" if val is not None else f"{label:16s} -")
+    if eq1_error:
+        print(f"sinkdem fit: warning: Eq. 1 fit (kappa with eta) not made: {eq1_error}", file=sys.stderr)
+    if not kin.at_rest:
+        print(f"sinkdem fit: error: {args.trajectory}: the intruder does not come to rest: |v| <= "
+              f"{kin.v_threshold_m_s:.3g} m/s never holds for {kin.t_hold_s:.3g} s after the peak speed "
+              f"(record ends at t = {float(traj['t_s'].iloc[-1]):.6g} s, "
+              f"v_max {kin.v_max_m_s:.3g} m/s); no t_sink or z_sink. Run longer (stop.max_time_s) or "
+              f"check the stop rule (docs/physics.md).", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_predict(args) -> int:

@@ -292,3 +292,33 @@ def a_over_g_vs_z(traj: Trajectory, g_eff_m_s2: float, *, on_frac: float = ON_FR
         pass                                          # no usable window: all False
     return pd.DataFrame({"t_s": df["t_s"], "z_m": df["z_m"], "a_over_g": df["a_m_s2"] / g,
                          "in_window": inside})
+
+
+ACCEL_MODES = ("sampled", "interval_mean")
+
+
+def interval_mean_acceleration(traj: Trajectory) -> pd.DataFrame:
+    """The acceleration averaged over each output interval, without aliasing.
+
+    a_mean_i = (v_{i+1} - v_i) / (t_{i+1} - t_i) [m/s^2] is exactly the time average of the
+    force / m over [t_i, t_{i+1}] (velocity Verlet: the trapezoid sum of the force over every
+    engine step in the interval), whereas the `a_m_s2` column samples the force at one step per
+    interval and so aliases contact noise above the Nyquist frequency into a(z). The table has one
+    row per interval at its midpoint: t_s, z_m, v_m_s (means of the two ends, O(dt^2) accurate)
+    and a_m_s2 = a_mean. Same columns as a trajectory, one row fewer.
+    """
+    df = load_trajectory(traj)
+    t, z, v = (df[c].to_numpy() for c in COLUMNS[:3])
+    return pd.DataFrame({"t_s": 0.5 * (t[1:] + t[:-1]), "z_m": 0.5 * (z[1:] + z[:-1]),
+                         "v_m_s": 0.5 * (v[1:] + v[:-1]), "a_m_s2": np.diff(v) / np.diff(t)})
+
+
+def acceleration_table(traj: Trajectory, accel: str = "sampled") -> pd.DataFrame:
+    """The trajectory with a_m_s2 as sampled ('sampled') or averaged over each output interval
+    ('interval_mean', see interval_mean_acceleration). SpecError for another mode."""
+    if accel == "sampled":
+        return load_trajectory(traj)
+    if accel == "interval_mean":
+        return interval_mean_acceleration(traj)
+    raise SpecError(f"accel = {accel!r} is not a known acceleration mode", path="accel", value=accel,
+                    valid=" | ".join(ACCEL_MODES))

@@ -314,12 +314,18 @@ def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_ef
 def synthetic_trajectory(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
                          g_eff_m_s2: float, *, eta_kg_m: float = 0.0, rate_hz: float = 1e4,
                          noise_a_frac: float = 0.1, seed: int = 0,
-                         t_after_s: float | None = None) -> pd.DataFrame:
+                         t_after_s: float | None = None, noise_substeps: int = 0,
+                         noise_corr_time_s: float = 0.0) -> pd.DataFrame:
     """Trajectory table (t_s, z_m, v_m_s, a_m_s2) from Eq. 1 (Eq. 2 if eta = 0) with arrest.
 
     Sampled at rate_hz [Hz] from t = 0 to t_sink + t_after_s (default t_after_s = t_sink). After
-    the stop the intruder stays (z = z_sink, v = 0, a = 0). Gaussian noise of standard deviation
-    noise_a_frac * g [m/s^2] (seeded) is added to a only, like DEM contact-force fluctuations.
+    the stop the intruder stays (z = z_sink, v = 0, a = 0). Noise of standard deviation
+    noise_a_frac * g [m/s^2] (seeded):
+      noise_substeps = 0: white noise added to the a column only (v, z exact);
+      noise_substeps = k > 0: a noisy force, as in a DEM run: the noise lives on an engine step of
+        1/(k rate_hz) s (an AR(1) with correlation time noise_corr_time_s [s], white if 0); v and z
+        carry its integrals (trapezoid, like velocity Verlet) up to the stop, and the a column
+        samples it at one engine step per output interval (so it aliases, as the deck's a does).
     """
     res = integrate_motion(alpha_N_s2_m2, lambda_m, mass_kg, g_eff_m_s2, eta_kg_m=eta_kg_m)
     if res.status != "stopped":
@@ -330,8 +336,41 @@ def synthetic_trajectory(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
     g, lam = res.g_eff_m_s2, float(lambda_m)
     a = g + res.c * g * np.expm1(-z / lam) - (float(eta_kg_m) / float(mass_kg)) * v * v
     a[t >= res.t_sink_s] = 0.0
-    a = a + np.random.default_rng(seed).normal(0.0, noise_a_frac * g, t.size)
-    return pd.DataFrame({"t_s": t, "z_m": z, "v_m_s": v, "a_m_s2": a})
+    rng = np.random.default_rng(seed)
+    sigma = noise_a_frac * g
+    k = int(noise_substeps)
+    if k <= 0:
+        a = a + rng.normal(0.0, sigma, t.size)
+        return pd.DataFrame({"t_s": t, "z_m": z, "v_m_s": v, "a_m_s2": a})
+    dt_f = 1.0 / (float(rate_hz) * k)
+    n_f = t.size * k
+    white = rng.normal(0.0, sigma, n_f + 1)
+    if noise_corr_time_s > 0:
+        rho = math.exp(-dt_f / float(noise_corr_time_s))
+        from scipy.signal import lfilter
+        e = lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], white)
+    else:
+        e = white
+    c_g, em = res.c * g, float(eta_kg_m) / float(mass_kg)
+    zs, vs, acs = np.zeros(t.size), np.zeros(t.size), np.zeros(t.size)
+    zf = vf = 0.0
+    af = g + e[0]
+    z_half = 0.5 * res.z_sink_m
+    stopped = False
+    ef = e.tolist()
+    for j in range(n_f):           # velocity Verlet with the noisy force, as in the engine
+        if j % k == 0:
+            q = j // k
+            zs[q], vs[q], acs[q] = zf, vf, (0.0 if stopped else af)
+        if stopped:
+            continue
+        vh = vf + 0.5 * dt_f * af
+        zf += dt_f * vh
+        af = g + c_g * math.expm1(min(-zf / lam, 50.0)) - em * vh * vh + ef[j + 1]
+        vf = vh + 0.5 * dt_f * af
+        if vf <= 0.0 and zf > z_half:
+            stopped, vf, af = True, 0.0, 0.0
+    return pd.DataFrame({"t_s": t, "z_m": zs, "v_m_s": vs, "a_m_s2": acs})
 
 
 @dataclass(frozen=True)
@@ -385,3 +424,61 @@ def predict(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, *, eta_kg_m: 
             msg = mr.message
     return Prediction(zr.status, msg, c, float(alpha_N_s2_m2), lam, m, eta, g, zr.z_sink_m, t6,
                       vmax, z_ode, t_ode, term)
+
+
+def _h(x: float, u: float) -> float:
+    """(1 - exp(-x u)) / x [1], = u at x = 0, without cancellation (expm1)."""
+    return u if x == 0.0 else -math.expm1(-x * u) / x
+
+
+def drag_energy(u: float, c: float, beta: float) -> float:
+    """w / (2 g lambda) [1] of Eq. 1 from rest, w = v^2, K = 2 beta, any real beta:
+
+        w/(2 g lambda) = (1 - c) (1 - e^{-K u})/K + c e^{-u} (1 - e^{-(K-1) u})/(K - 1)
+
+    (the solution of w' + (2 eta/m) w = 2 g [1 - c + c e^{-z/lambda}], docs/physics.md; the
+    K -> 0 and K -> 1 limits are continuous through _h)."""
+    K = 2.0 * beta
+    # c (e^{-u} - e^{-K u})/(K - 1) = c e^{-min(1, K) u} h(|K - 1|, u): no overflow for K < 1
+    return (1.0 - c) * _h(K, u) + c * math.exp(-min(1.0, K) * u) * _h(abs(K - 1.0), u)
+
+
+def solve_u_sink_drag(c: float, beta: float) -> float:
+    """Smallest root u > 0 of drag_energy (the stop of Eq. 1); inf if the intruder never stops.
+
+    beta = eta lambda / m may be negative (a fitted eta can be): the root is bracketed by a
+    geometric scan from u = 1e-12 (where w > 0) and refined by brentq."""
+    c, beta = float(c), float(beta)
+    if not (math.isfinite(c) and c >= 0 and math.isfinite(beta)):
+        raise SpecError(f"c = {c!r}, beta = {beta!r} must be finite (c >= 0)", path="c",
+                        value=c, valid="c >= 0, beta finite")
+    f = lambda u: drag_energy(u, c, beta)
+    u_prev, u = 1e-12, 1e-9
+    while u < 1e9:
+        try:
+            fu = f(u)
+        except OverflowError:      # exponentials beyond 1e308 at u > 700/|K|: no stop there
+            return math.inf
+        if fu <= 0:
+            from scipy.optimize import brentq
+            return brentq(f, u_prev, u, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=300)
+        u_prev, u = u, u * 1.05
+    return math.inf
+
+
+def solve_z_sink_drag(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
+                      eta_kg_m: float) -> float:
+    """z_sink [m] of Eq. 1 (with drag eta [kg/m], any sign) from the closed form: u lambda, with
+    u the first root of drag_energy; c = alpha lambda/m, beta = eta lambda/m. inf if no stop.
+    Independent of g, like Eq. 7 (to which it reduces at eta = 0)."""
+    lam = _check("lambda_m", lambda_m)
+    m = _check("mass_kg", mass_kg)
+    c = c_parameter(alpha_N_s2_m2, lam, m)
+    try:
+        eta = float(eta_kg_m)
+    except (TypeError, ValueError):
+        eta = math.nan
+    if not math.isfinite(eta):
+        raise SpecError(f"eta_kg_m = {eta_kg_m!r} must be finite", path="eta_kg_m", value=eta_kg_m,
+                        valid="finite")
+    return solve_u_sink_drag(c, eta * lam / m) * lam
