@@ -170,6 +170,10 @@ def fig_eq1(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     for a in ax:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
+    for a in ax[1:]:
+        a.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        a.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -170,21 +170,25 @@ def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SE
     rng = np.random.default_rng(seed)
     boots = rng.integers(0, len(d), size=(n_boot, len(d)))
     groups = []
+    zall = d["z_sink_m"].to_numpy(float)
     for (m, lam), grp in d.groupby(["intruder_mass_kg", "lambda_m"]):
         m, lam = float(m), float(lam)
         zd, zd_se = _mean_se(grp["z_sink_m"].to_numpy(float))
+        in_grp = np.isin(np.arange(len(d)), [d.index.get_loc(i) for i in grp.index])
         z1, _, z7, _ = eq1_eq7_predictions(a1, e, a2, lam, m, None)
-        bz1, bz7 = [], []
-        for b in boots:
+        bz1, bz7, bzd = [], [], []
+        for b in boots:          # resample runs: the campaign constants and the group's DEM mean
             zz1, _, zz7, _ = eq1_eq7_predictions(float(r1[b].mean()), float(eta[b].mean()),
                                                  float(r2[b].mean()), lam, m, None)
             bz1.append(math.nan if zz1 is None else zz1)
             bz7.append(math.nan if zz7 is None else zz7)
+            mine = b[in_grp[b]]
+            bzd.append(float(zall[mine].mean()) if mine.size else zd)
 
         def gap(z, bz):
             if z is None or not math.isfinite(zd):
                 return None, None, None
-            gz = np.asarray(bz) / zd - 1.0
+            gz = np.asarray(bz) / np.asarray(bzd) - 1.0
             gz = gz[np.isfinite(gz)]
             lo, hi = (np.percentile(gz, [2.5, 97.5]) if gz.size else (math.nan, math.nan))
             return z / zd - 1.0, float(lo), float(hi)

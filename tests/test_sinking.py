@@ -294,3 +294,57 @@ def test_sinkdem_fit_without_rest_exits_1_and_says_why(tmp_path):
     assert p.returncode == 1
     assert "does not come to rest" in p.stderr and str(f) in p.stderr
     assert "kappa (a(z))" in p.stdout
+
+
+# ------------------------------------------------------------------ campaign folder end to end
+
+
+def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10 * G0)):
+    """A campaign folder of synthetic runs (Eq. 1 with known alpha, eta, lambda; noisy force)."""
+    runs = []
+    for i, (m, g) in enumerate((m, g) for m in masses for g in gs):
+        rid = f"run{i:02d}"
+        rd = cdir / "runs" / rid
+        rd.mkdir(parents=True)
+        df = S.synthetic_trajectory(ALPHA, LAM, m, g, eta_kg_m=eta, rate_hz=4e3 * math.sqrt(g / G0),
+                                    noise_a_frac=0.03, seed=i, noise_substeps=3,
+                                    noise_corr_time_s=2.5e-4 * math.sqrt(G0 / g))
+        df.to_csv(rd / "trajectory.csv", index=False)
+        kin = K.sink_kinematics(df, g)
+        kf = F.fit_kappa(df, g, m, LAM)
+        res = {"status": "ok", "g_eff_m_s2": g, "intruder_mass_kg": m, "lambda_m": LAM, "seed": 1,
+               "Pi": 3e6 if g <= G0 else 3e7 / g, "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s,
+               "v_max_m_s": kin.v_max_m_s, "kappa_N_m": kf.kappa_az_N_m,
+               "kappa_energy_N_m": kf.kappa_energy_N_m, "wall_s": 1.0, "particle_steps": 1.0,
+               "engine_version": "synthetic"}
+        (rd / "result.json").write_text(json.dumps(res))
+        runs.append({"run_id": rid, "sweep": {"g_eff": g, "intruder.density_kg_m3": m}})
+    (cdir / "campaign.json").write_text(json.dumps({"name": "synthetic", "scene": "synthetic",
+                                                    "backend": "lammps", "runs": runs}))
+
+
+def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
+    from orchestrator.report import write_report
+    from orchestrator.results import write_results
+    eta = 0.03
+    _fake_campaign(tmp_path, eta)
+    df, summary = write_results(tmp_path)
+    sk = summary["sinking"]
+    assert sk["eta_kg_m"] == pytest.approx(eta, rel=0.1)
+    assert sk["alpha_eq1_N_s2_m2"] == pytest.approx(ALPHA, rel=0.02)
+    for grp in sk["by_mass"]:
+        z_true = S.solve_z_sink_drag(ALPHA, LAM, grp["mass_kg"], eta)
+        assert grp["z_sink_dem_mean_m"] == pytest.approx(z_true, rel=0.005)
+        assert abs(grp["gap_eq1_rel"]) < 0.01
+        assert grp["gap_eq1_ci95"][0] <= grp["gap_eq1_rel"] <= grp["gap_eq1_ci95"][1]
+        assert grp["gap_eq7_rel"] > 0.01                      # Eq. 7 overshoots a drag run
+    assert summary["fit"]["z_sink_equivalence"]["verdict"] == "passed"
+    ts = summary["t_sink_split"]
+    assert ts["n_rescaled"] == 4 and ts["n_independent"] == 2      # Pi floor at 0.1 g and 1 g
+    assert ts["rescaled"]["consistent"] is True
+    assert ts["independent"] is None and ts["problems"]               # one g only: no exponent
+    assert "refit.eta_kg_m" in df and df["refit.eta_kg_m"].notna().all()
+    rep = write_report(tmp_path, df, summary).read_text()
+    assert "## Eq. 1: kappa and eta fitted together" in rep and "TOST" in rep
+    for name in ("fig_eq1.png", "fig_mass.png", "fig_accel.png"):
+        assert (tmp_path / "figures" / name).stat().st_size > 10_000
