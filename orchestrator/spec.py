@@ -326,7 +326,8 @@ class Scene(_Strict):
         g_worst = max((self.g_eff_m_s2, settle_gravity_m_s2(self)),
                       key=lambda g: timestep_s(self, g) / rayleigh_time_s(self, g))
         bed_frac = bed_timestep_s(self) / rayleigh_time_for_E_s(self, bed_youngs_modulus_Pa(self))
-        if bed_frac > MAX_STABLE_RAYLEIGH_FRACTION and not self.numerics.allow_unstable_timestep:
+        if (bed_has_own_numerics(self) and bed_frac > MAX_STABLE_RAYLEIGH_FRACTION
+                and not self.numerics.allow_unstable_timestep):
             raise ValueError(
                 f"bed timestep {bed_timestep_s(self):.6g} s is {bed_frac:.3g} of the bed's Rayleigh time "
                 f"(settle.youngs_modulus_Pa = {bed_youngs_modulus_Pa(self):.6g} Pa); valid: <= "

@@ -37,7 +37,7 @@ EXPECT = {
     "scene_seed_zero.toml": ["seed", "= 0", "valid: >= 1"],
     "scene_seed_float.toml": ["seed", "2.5", "valid: >= 1"],
     "scene_bad_enum.toml": ["settle.gravity", "'mars'", "valid: one of 'earth', 'g_eff'"],
-    "scene_unknown_base.toml": ["base", "'galaxy'", "valid: ci, paper, quick, standard"],
+    "scene_unknown_base.toml": ["base", "'galaxy'", "valid: ci, paper, paper-fast, quick, standard"],
     "scene_name_injection.toml": ["name", "shell rm -rf", "not a valid name", "valid: 1-64 characters"],
     "scene_label_variable.toml": ["label", "${HOME}", "valid: 1-64 characters"],
     "scene_description_subst.toml": ["description", "$(touch /tmp/pwned)", "one line of plain text"],
