@@ -68,6 +68,16 @@ def _gravity(v: Any) -> float:
 Gravity = Annotated[float, BeforeValidator(_gravity)]
 
 
+def drop_added_defaults(data: Any, added_defaults: dict) -> Any:
+    """A model dump without the fields added after the first release that are at their defaults:
+    spec_hash and bed_key (hashes of the dump) of scenes that do not use them stay as they were."""
+    if isinstance(data, dict):
+        for name, default in added_defaults.items():
+            if data.get(name) == default:
+                data.pop(name, None)
+    return data
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
                               allow_inf_nan=False, strict=False)
@@ -102,11 +112,7 @@ class Material(_Strict):
     @model_serializer(mode="wrap")
     def _hash_stable_dump(self, handler):
         """Fields added after the first release are left out while at their defaults (see Numerics)."""
-        data = handler(self)
-        for name, default in _MATERIAL_ADDED_DEFAULTS.items():
-            if isinstance(data, dict) and data.get(name) == default:
-                data.pop(name, None)
-        return data
+        return drop_added_defaults(handler(self), _MATERIAL_ADDED_DEFAULTS)
 
 
 _MATERIAL_ADDED_DEFAULTS = {"wall_friction": None, "tangential_model": "mindlin"}
@@ -162,11 +168,7 @@ class Settle(_Strict):
     @model_serializer(mode="wrap")
     def _hash_stable_dump(self, handler):
         """Fields added after the first release are left out while at their defaults (see Numerics)."""
-        data = handler(self)
-        for name, default in _SETTLE_ADDED_DEFAULTS.items():
-            if isinstance(data, dict) and data.get(name) == default:
-                data.pop(name, None)
-        return data
+        return drop_added_defaults(handler(self), _SETTLE_ADDED_DEFAULTS)
 
 
 _SETTLE_ADDED_DEFAULTS = {"protocol": "poured", "target_tolerance": 0.02, "max_attempts": 5,
@@ -203,11 +205,7 @@ class Numerics(_Strict):
         """Fields added after the first release are left out of dumps while at their defaults, so
         spec_hash and bed_key (hashes of the dump) of scenes that do not use them do not change:
         cached beds, run ids and committed decks stay valid."""
-        data = handler(self)
-        for name, default in _NUMERICS_ADDED_DEFAULTS.items():
-            if isinstance(data, dict) and data.get(name) == default:
-                data.pop(name, None)
-        return data
+        return drop_added_defaults(handler(self), _NUMERICS_ADDED_DEFAULTS)
 
 
 _NUMERICS_ADDED_DEFAULTS = {"neighbor_every_steps": 1, "neighbor_delay_steps": 0}
@@ -284,10 +282,7 @@ class Scene(_Strict):
     def _hash_stable_dump(self, handler):
         """Tables added after the first release are left out while at their defaults, so spec_hash
         of scenes that do not use them does not change (see Numerics)."""
-        data = handler(self)
-        if isinstance(data, dict) and data.get("farfield") == _FARFIELD_DEFAULT:
-            data.pop("farfield")
-        return data
+        return drop_added_defaults(handler(self), {"farfield": _FARFIELD_DEFAULT})
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "Scene":
