@@ -92,6 +92,11 @@ def load_ladder() -> tuple[dict, list[LoadRung]]:
         LoadRung("E3e6-0.3", "stiffness", "E = 3e6, dt = 0.3 T_R", ((E, 3.0e6), (F, 0.3))),
         LoadRung("E1e6-0.2", "stiffness", "E = 1e6, dt = 0.2 T_R", ((E, 1.0e6), (F, 0.2))),
         LoadRung("E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R (paper-fast)", ((E, 1.0e6), (F, 0.3))),
+        LoadRung("E1e6-0.35", "timestep", "E = 1e6, dt = 0.35 T_R", ((E, 1.0e6), (F, 0.35))),
+        LoadRung("E1e6-0.4", "timestep", "E = 1e6, dt = 0.4 T_R", ((E, 1.0e6), (F, 0.4))),
+        LoadRung("bed-dt0.45", "bed", "paper-fast numerics on a bed packed at dt = 0.45 T_R (not 0.3)",
+                 ((E, 1.0e6), (F, 0.3), ("settle.timestep_rayleigh_fraction", 0.45)), ref="E1e6-0.3",
+                 paired=False),
         LoadRung("bed-E1e7", "bed", "paper numerics on a bed packed at E = 1e7 (not the soft bed)",
                  ((DT, 1.0e-6), ("settle.youngs_modulus_Pa", 1.0e7)), paired=False),
     ]
