@@ -110,6 +110,18 @@ def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
         rows.append({"quantity": "Eq. 7 with the fitted alpha [cm]", "paper": "15 (with alpha = 0.415)",
                      "tool": _f(z7, ".2f", 100) if z7 else str(model.get("message")),
                      "verdict": verdict(z7, None, *PAPER["z_sink_eq7_m"])})
+    sk = summary.get("sinking") or {}
+    grp = (sk.get("by_mass") or [None])[0] if len(sk.get("by_mass") or []) == 1 else None
+    if grp and grp.get("z_sink_eq1_m") is not None:
+        zd = grp["z_sink_dem_mean_m"]
+        rows.append({"quantity": "Eq. 1 with the fitted alpha and drag eta [cm] (the paper drops eta v^2)",
+                     "paper": "- (the paper puts its 15 against 14 cm down to the dropped drag)",
+                     "tool": f"{grp['z_sink_eq1_m'] * 100:.2f} (eta = {sk['eta_kg_m']:.3g} ± {sk['eta_se_kg_m']:.2g} "
+                             f"kg/m; Eq. 7 with the same fits {_f(grp.get('z_sink_eq7_m'), '.2f', 100)}; "
+                             f"DEM mean {_f(zd, '.2f', 100)})",
+                     "verdict": (f"Eq. 1 {(grp['z_sink_eq1_m'] / zd - 1) * 100:+.1f} %, Eq. 7 "
+                                 f"{(grp['z_sink_eq7_m'] / zd - 1) * 100:+.1f} % from the DEM mean")
+                     if zd and grp.get("z_sink_eq7_m") is not None else "-"})
     if len(ok) >= 2:
         g = ok["g_eff_m_s2"].to_numpy(float)
         s_v = _slope(g, ok["v_max_m_s"].to_numpy(float))

@@ -232,6 +232,25 @@ def _groups(ok: pd.DataFrame) -> np.ndarray | None:
     return lab if np.unique(lab).size > 1 else None
 
 
+def eq7_model(alpha_N_s2_m2: float, ok: pd.DataFrame) -> dict:
+    """Eq. 7 with the campaign's alpha: z_sink from c = alpha lambda / m (solver.solve_z_sink).
+
+    One prediction needs one (m, lambda): a campaign whose runs differ in intruder mass or lambda
+    gets no single line (status "varies"); its per-mass predictions are in sinking.by_mass.
+    """
+    masses = np.unique(np.round(ok["intruder_mass_kg"].to_numpy(float), 12))
+    lambdas = np.unique(np.round(ok["lambda_m"].to_numpy(float), 12))
+    if len(masses) > 1 or len(lambdas) > 1:
+        return {"alpha_N_s2_m2": alpha_N_s2_m2, "lambda_m": None, "mass_kg": None, "c": None,
+                "z_sink_eq7_m": None, "status": "varies",
+                "message": f"the runs have {len(masses)} intruder masses and {len(lambdas)} values of lambda, "
+                           "so there is no single Eq. 7 line: see the per-mass table (sinking.by_mass)"}
+    m, lam = float(masses[0]), float(lambdas[0])
+    z = solve_z_sink(alpha_N_s2_m2, lam, m)
+    return {"alpha_N_s2_m2": alpha_N_s2_m2, "lambda_m": lam, "mass_kg": m, "c": z.c,
+            "z_sink_eq7_m": z.z_sink_m if z.finite else None, "status": z.status, "message": z.message}
+
+
 def summarize(df: pd.DataFrame, cdir: Path) -> dict:
     ok = df[df["status"] == "ok"] if not df.empty else df
     out: dict = {"runs_with_result": int(len(df)),
@@ -249,12 +268,7 @@ def summarize(df: pd.DataFrame, cdir: Path) -> dict:
                                                         ok["Pi"].to_numpy(float), groups)
         out["sinking"] = sinking_summary(ok)
         if fit.alpha is not None:
-            m = float(ok["intruder_mass_kg"].iloc[0])
-            lam = float(ok["lambda_m"].iloc[0])
-            z = solve_z_sink(fit.alpha.alpha_N_s2_m2, lam, m)
-            out["model"] = {"alpha_N_s2_m2": fit.alpha.alpha_N_s2_m2, "lambda_m": lam, "mass_kg": m,
-                            "c": z.c, "z_sink_eq7_m": z.z_sink_m if z.finite else None,
-                            "status": z.status, "message": z.message}
+            out["model"] = eq7_model(fit.alpha.alpha_N_s2_m2, ok)
     else:
         out["fit"] = None
     cost = {"sink_wall_s": float(df["wall_s"].sum()) if "wall_s" in df else 0.0,

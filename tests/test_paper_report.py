@@ -37,7 +37,7 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     assert r.returncode == 0, r.stderr
     text = doc.read_text()
     for fragment in ("## Paper against this tool", "z_sink at jupiter", "alpha [N s2/m2]", "t_sink ~ g_eff^b",
-                     "Eq. 7 with the fitted alpha", "v_max ~ g_eff^s", "## Provenance", "particle-steps",
+                     "Eq. 7 with the fitted alpha", "Eq. 1 with the fitted alpha and drag eta", "v_max ~ g_eff^s", "## Provenance", "particle-steps",
                      "## LIGGGHTS 3.8 beside LAMMPS", "## Where the numbers differ", "hand-written explanation",
                      "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png"):
         assert fragment in text, fragment

@@ -348,3 +348,16 @@ def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
     assert "## Eq. 1: kappa and eta fitted together" in rep and "TOST" in rep
     for name in ("fig_eq1.png", "fig_mass.png", "fig_accel.png"):
         assert (tmp_path / "figures" / name).stat().st_size > 10_000
+
+
+def test_eq7_model_needs_one_mass_and_one_lambda():
+    """results.eq7_model: one (m, lambda) gives the solver's Eq. 7 depth; runs of two masses give no
+    single line (the first run's mass used to stand for all of them)."""
+    from orchestrator.results import eq7_model
+    one = pd.DataFrame({"intruder_mass_kg": [MASS, MASS], "lambda_m": [LAM, LAM]})
+    m = eq7_model(ALPHA, one)
+    assert m["z_sink_eq7_m"] == pytest.approx(S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12)
+    assert m["mass_kg"] == pytest.approx(MASS)
+    two = pd.DataFrame({"intruder_mass_kg": [MASS, 2 * MASS], "lambda_m": [LAM, LAM]})
+    v = eq7_model(ALPHA, two)
+    assert v["status"] == "varies" and v["z_sink_eq7_m"] is None and "2 intruder masses" in v["message"]
