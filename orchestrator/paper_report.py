@@ -214,6 +214,36 @@ def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
     return lines
 
 
+def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
+    """Per ok run: `sinkdem estimate` of its scene (estimate.estimate_scene, stated before the run)
+    against what the run measured. A run continued from a restart point logs only its last piece, so
+    the measured one-core time is total steps x particles / (measured particle-steps/s / the MPI
+    speed-up of its np): the last piece's throughput applied to every step."""
+    from . import spec as S
+    from .estimate import estimate_scene, mpi_speedup
+    rows = []
+    for _, r in df[df["status"] == "ok"].iterrows():
+        spec_f = Path(cdir) / "runs" / str(r["run_id"]) / "spec.json"
+        if not spec_f.exists():
+            continue
+        doc = json.loads(spec_f.read_text())
+        try:
+            est = estimate_scene(S.load_scene(doc["scene"], seed=int(r["seed"])), str(r["backend"]))
+        except Exception as exc:  # an old spec the estimator cannot read: say so, do not fail the report
+            rows.append({"run": describe_g(r["g_eff_m_s2"]), "predicted [min]": f"- ({exc})"})
+            continue
+        np_r = int(r.get("np") or 1)
+        steps = int(r["steps"]) + int(r.get("resumed_from_step") or 0)
+        pss_rank = float(r["particle_steps_per_s"]) / mpi_speedup(np_r, str(r["backend"]))
+        measured_s = steps * float(r["particles"]) / pss_rank
+        rows.append({"run": describe_g(r["g_eff_m_s2"]), "np": np_r,
+                     "sink steps (estimate / run)": f"{est.sink_steps} / {steps}",
+                     "one core [min] (estimate / run)": f"{est.sink_wall_s / 60:.1f} / {measured_s / 60:.1f}",
+                     "run / estimate": f"{measured_s / est.sink_wall_s:.2f}",
+                     "particle-steps/s": f"{float(r['particle_steps_per_s']):.3g}"})
+    return rows
+
+
 def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
                        gaps: list[Path] | None = None, liggghts: Optional[Path] = None,
                        notes: Optional[Path] = None) -> Path:
@@ -261,6 +291,15 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
               "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
               "its power law, kappa from a(z).", ""]
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
+    cost = cost_rows(df, cdir)
+    if cost:
+        L += ["## Cost: the estimate against the runs", "",
+              "`sinkdem estimate` of each run's scene (what it predicts before the run, sink phase on one core) "
+              "against the run: its steps, and its one-core time from the measured particle-steps/s divided "
+              "by the MPI speed-up of its np (estimate.mpi_speedup). The bed is priced and measured once "
+              "(Provenance).", "",
+              _md_table(cost, ["run", "np", "sink steps (estimate / run)", "one core [min] (estimate / run)",
+                               "run / estimate", "particle-steps/s"]), ""]
     if liggghts is not None and Path(liggghts, "campaign.json").exists():
         ldf, _ = _load(Path(liggghts))
         L += ["## LIGGGHTS 3.8 beside LAMMPS", "",

@@ -9,7 +9,7 @@ import pytest
 
 from helpers import sinkdem
 from orchestrator.fit import fit_campaign
-from orchestrator.paper_report import PAPER, comparison_rows, verdict
+from orchestrator.paper_report import PAPER, comparison_rows, cost_rows, verdict
 
 pytestmark = pytest.mark.engine
 
@@ -37,7 +37,7 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     assert r.returncode == 0, r.stderr
     text = doc.read_text()
     for fragment in ("## Paper against this tool", "z_sink at jupiter", "alpha [N s2/m2]", "t_sink ~ g_eff^b",
-                     "Eq. 7 with the fitted alpha", "Eq. 1 with the fitted alpha and drag eta", "v_max ~ g_eff^s", "## Provenance", "particle-steps",
+                     "Eq. 7 with the fitted alpha", "Eq. 1 with the fitted alpha and drag eta", "v_max ~ g_eff^s", "## Provenance", "particle-steps", "## Cost: the estimate against the runs",
                      "## LIGGGHTS 3.8 beside LAMMPS", "## Where the numbers differ", "hand-written explanation",
                      "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png"):
         assert fragment in text, fragment
@@ -50,6 +50,9 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     assert np.isclose(refit["alpha"]["alpha_N_s2_m2"], summary["fit"]["alpha"]["alpha_N_s2_m2"], rtol=1e-9)
     assert np.isclose(refit["t_sink"]["exponent"], summary["fit"]["t_sink"]["exponent"], rtol=1e-9)
     # every row of the table names a verdict, and the paper's alpha is the one quoted
+    # the estimate of every run, beside what it measured
+    cost = cost_rows(df, out)
+    assert len(cost) == 3 and all(0.05 < float(c["run / estimate"]) < 20 for c in cost), cost
     rows = comparison_rows(df, summary)
     assert all(row["verdict"] for row in rows)
     assert any(str(PAPER["alpha_N_s2_m2"][0]) in row["paper"] for row in rows)
