@@ -98,6 +98,9 @@ def load_ladder() -> tuple[dict, list[LoadRung]]:
         LoadRung("bed-dt0.35", "bed", "paper-fast numerics on a bed packed at dt = 0.35 T_R (not 0.3)",
                  ((E, 1.0e6), (F, 0.3), ("settle.timestep_rayleigh_fraction", 0.35)), ref="E1e6-0.3",
                  paired=False),
+        LoadRung("bed+sink-0.35", "bed", "bed and sink at dt = 0.35 T_R (the bed's own and the sink's)",
+                 ((E, 1.0e6), (F, 0.35), ("settle.timestep_rayleigh_fraction", 0.35)), ref="E1e6-0.3",
+                 paired=False),
         LoadRung("bed-E1e7", "bed", "paper numerics on a bed packed at E = 1e7 (not the soft bed)",
                  ((DT, 1.0e-6), ("settle.youngs_modulus_Pa", 1.0e7)), paired=False),
     ]
