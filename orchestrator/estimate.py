@@ -46,7 +46,8 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
     dt = S.timestep_s(scene)
     bed_steps = int(tab["settle_factor"] * bed["settle_min_steps"])
     if scene.settle.protocol == "target":  # the friction search packs a bed per attempt
-        bed_steps = int(bed_steps * tab.get("target_attempts", 1.0))
+        key = "target_attempts" if scene.settle.friction is None else "target_attempts_first_friction"
+        bed_steps = int(bed_steps * tab.get(key, tab.get("target_attempts", 1.0)))
     t_sink = S.expected_sink_time_s(scene)
     sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
     sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])

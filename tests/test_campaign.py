@@ -163,3 +163,19 @@ def test_parsl_executor_on_loopback(tmp_path):
     assert p.returncode == 0, p.stderr + p.stdout
     assert campaign_status(out)["done"] == 2
     assert (out / "parsl").is_dir()
+
+
+def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
+    """examples/paper_full*.toml name examples/scenes/paper-fast-v1.toml, the paper-fast the study was
+    started with (2026-12-15): their run ids and bed key are those of the campaign folder made then
+    (~/sinkdem-study/paper-full, docs/data/paper-full/results.csv), whatever the preset has become."""
+    from orchestrator.campaign import load_campaign
+    root = Path(__file__).resolve().parents[1]
+    c = load_campaign(root / "examples" / "paper_full.toml")
+    assert [r.run_id for r in c.runs] == ["84a47b700b71f799", "fe4fcd29a0a9158e", "b1f19195303d03b7",
+                                           "22cf88d581afc397", "e9db6a1a6c64f42c", "2d78d46cc2628fc9"]
+    assert {S.bed_key(r.scene, c.backend, c.templates) for r in c.runs} == {"397837f7cb558264"}
+    committed = pd.read_csv(root / "docs" / "data" / "paper-full" / "results.csv")
+    assert set(committed["run_id"]) <= {r.run_id for r in c.runs}
+    # the preset itself has moved on: a run of it is a different run
+    assert S.spec_hash(S.load_scene("paper-fast")) != "84a47b700b71f799"

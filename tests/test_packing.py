@@ -69,10 +69,16 @@ def test_given_settle_friction_is_the_first_guess():
 
 
 def test_estimator_prices_the_target_protocol_and_paper_fast():
+    from pathlib import Path
+
     from orchestrator import spec as S
     from orchestrator.estimate import estimate_scene
+    v1 = str(Path(__file__).resolve().parents[1] / "examples" / "scenes" / "paper-fast-v1.toml")
     poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"']))
-    target = estimate_scene(S.load_scene("paper-fast"))
-    assert target.bed_steps > 1.5 * poured.bed_steps           # the friction search packs ~1.75 beds
+    target = estimate_scene(S.load_scene("paper-fast"))            # first friction given: ~1.25 beds
+    searched = estimate_scene(S.load_scene(v1))  # from the prior: ~1.75
+    assert 1.2 * poured.bed_steps < target.bed_steps < 1.3 * poured.bed_steps
+    v1_poured = estimate_scene(S.load_scene(v1, sets=['settle.protocol="poured"']))
+    assert 1.7 * v1_poured.bed_steps < searched.bed_steps < 1.8 * v1_poured.bed_steps
     paper = estimate_scene(S.load_scene("paper"))
-    assert paper.predicted_wall_s / target.predicted_wall_s > 20  # docs/scenes.md: 28x
+    assert paper.predicted_wall_s / target.predicted_wall_s >= 30  # docs/scenes.md: 37x (33x at 1.75 beds)
