@@ -24,6 +24,11 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
     return files
 
 
+OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2"})
+"""Deck files that only scenes with an opt-in option render (sink_rest.in.j2: output.snapshot_at_rest
+or output.contact_forces). The whole-backend fingerprint leaves them out unless the scene names them
+(`opt_in`), so that adding one kept every existing run id; a scene that uses one hashes its content."""
+
 INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
 ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")
 
@@ -62,8 +67,9 @@ def deck_template_names(backend: str, deck_file: str, user_dir: str | None = Non
 
 
 @lru_cache(maxsize=64)
-def _fingerprint(backend: str, user_dir: str | None, deck_file: str | None) -> str:
+def _fingerprint(backend: str, user_dir: str | None, deck_file: str | None, opt_in: tuple[str, ...] = ()) -> str:
     files = template_file_shas(backend, user_dir)
+    files = {k: v for k, v in files.items() if k not in OPT_IN_TEMPLATES or k in opt_in}
     if deck_file is not None:
         names = deck_template_names(backend, deck_file, user_dir)
         if names is not None:
@@ -73,7 +79,10 @@ def _fingerprint(backend: str, user_dir: str | None, deck_file: str | None) -> s
     return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]
 
 
-def templates_fingerprint(backend: str, user_dir: Path | str | None = None, deck_file: str | None = None) -> str:
+def templates_fingerprint(backend: str, user_dir: Path | str | None = None, deck_file: str | None = None,
+                          opt_in: tuple[str, ...] = ()) -> str:
     """sha256 over (file name, content hash) of every template the backend would load, or with
-    `deck_file` only of that deck's templates (the bed key: an edited sink template keeps beds)."""
-    return _fingerprint(backend, str(Path(user_dir).resolve()) if user_dir else None, deck_file)
+    `deck_file` only of that deck's templates (the bed key: an edited sink template keeps beds).
+    Opt-in deck files (OPT_IN_TEMPLATES) count only when named in `opt_in`."""
+    return _fingerprint(backend, str(Path(user_dir).resolve()) if user_dir else None, deck_file,
+                        tuple(sorted(opt_in)))

@@ -30,6 +30,7 @@ from .variables import deck_context
 BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
 DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2"}
+SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
 
 
 def shipped_dir() -> Path:
@@ -169,6 +170,11 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
         raise RenderError(f"backend {backend!r}: valid: {', '.join(BACKENDS)}")
     env, loader = environment(templates_dir)
     name = f"{backend}/{DECKS[kind]}"
+    if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck and a snapshot at its end
+        if backend != "lammps":
+            raise RenderError("output.snapshot_at_rest and output.contact_forces are offered on the lammps "
+                              "backend only; valid: --backend lammps, or both false")
+        name = f"{backend}/{SINK_REST_DECK}"
     try:
         text = env.get_template(name).render(**context)
     except RenderError as exc:

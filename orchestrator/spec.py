@@ -235,6 +235,24 @@ class Output(_Strict):
                                                  description="full-bed dump interval (None = no bed dump; opt-in)")
     checkpoint_interval_s: Optional[float] = Field(None, gt=0.0, le=1e4,
                                                    description="restart-point interval in simulated time (None = no checkpoints)")
+    snapshot_at_rest: bool = Field(False, description="write every atom (dump.rest.gz) once the sink run has "
+                                   "stopped, for `sinkdem snapshot` (opt-in, LAMMPS)")
+    contact_forces: bool = Field(False, description="also write every contact (atom ids, distance, normal "
+                                 "force; dump.contacts.gz) once the sink run has stopped: force chains in "
+                                 "`sinkdem snapshot` (opt-in, LAMMPS; implies snapshot_at_rest)")
+
+    @property
+    def rest_snapshot(self) -> bool:
+        """The sink deck ends with a snapshot of every atom (and with contact_forces every contact)."""
+        return self.snapshot_at_rest or self.contact_forces
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Fields added after the first release are left out while at their defaults (see Numerics)."""
+        return drop_added_defaults(handler(self), _OUTPUT_ADDED_DEFAULTS)
+
+
+_OUTPUT_ADDED_DEFAULTS = {"snapshot_at_rest": False, "contact_forces": False}
 
 
 class FarField(_Strict):
@@ -662,13 +680,18 @@ def templates_dir_of(s: Scene, templates_dir=None):
     return templates_dir if templates_dir is not None else s.templates
 
 
+def opt_in_templates(s: Scene) -> tuple[str, ...]:
+    """Opt-in template files (fingerprint.OPT_IN_TEMPLATES) this scene's decks render from."""
+    return ("sink_rest.in.j2",) if s.output.rest_snapshot else ()
+
+
 def spec_hash(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
     """Hash of everything that shapes the result: the resolved scene (minus free text), the
     backend, and the content of the templates the decks are rendered from."""
     d = scene_dict(s)
     for k in ("description", "label", "templates"):
         d.pop(k, None)
-    fp = templates_fingerprint(backend, templates_dir_of(s, templates_dir))
+    fp = templates_fingerprint(backend, templates_dir_of(s, templates_dir), opt_in=opt_in_templates(s))
     return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
 
 

@@ -111,6 +111,10 @@ VARIABLES: list[Var] = [
     _v("max_overlap_fraction", "-", "blow-up when a bead-bead overlap exceeds this fraction of r", "fixed", "sink"),
     _v("bed_dump_every_steps", "steps", "full-bed dump interval (0 = no dump)", "output.bed_dump_interval_s", "sink"),
     _v("checkpoint_every_steps", "steps", "restart-point interval (0 = none)", "output.checkpoint_interval_s", "sink"),
+    _v("rest_dump", "-", "true when the sink deck ends with a snapshot of every atom (sink_rest.in.j2)", "output.snapshot_at_rest, output.contact_forces", "sink"),
+    _v("contact_dump", "-", "true when that snapshot also writes every contact (ids, distance, normal force)", "output.contact_forces", "sink"),
+    _v("rest_dump_file", "-", "file of the snapshot of every atom at the end of the sink", "fixed", "sink"),
+    _v("contacts_dump_file", "-", "file of the contacts at the end of the sink", "fixed", "sink"),
     _v("wall_friction", "-", "friction of the container wall during the sink (material.wall_friction or friction)", "material", "sink"),
     _v("wall_friction_override", "-", "true when the sink's wall friction differs from the bead friction", "material.wall_friction", "sink"),
     _v("tangential_model", "-", "tangential spring of the sink: mindlin or linear_history", "material.tangential_model", "sink"),
@@ -140,6 +144,8 @@ VAR_NAMES = {v.name for v in VARIABLES}
 
 BED_DATA_FILE = "bed.data"
 TRAJ_FILE = "traj.raw"
+REST_DUMP_FILE = "dump.rest.gz"          # every atom at the end of the sink (output.snapshot_at_rest)
+CONTACTS_DUMP_FILE = "dump.contacts.gz"  # every contact at the end of the sink (output.contact_forces)
 MAX_OVERLAP_FRACTION = 0.1
 ENERGY_GUARD_EVERY_STEPS = 10
 BOLTZMANN_J_K = 1.380649e-23
@@ -358,6 +364,8 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
                                      if s.output.bed_dump_interval_s else 0),
             "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
                                        if s.output.checkpoint_interval_s else 0),
+            "rest_dump": s.output.rest_snapshot, "contact_dump": s.output.contact_forces,
+            "rest_dump_file": REST_DUMP_FILE, "contacts_dump_file": CONTACTS_DUMP_FILE,
             "wall_friction": (s.material.wall_friction if s.material.wall_friction is not None
                               else s.material.friction),
             "wall_friction_override": s.material.wall_friction is not None,
