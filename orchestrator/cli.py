@@ -349,6 +349,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_lazy("collide", "cmd_collide"))
 
+    sp = sub.add_parser("snapshot", help="PNG slices through the axis of a run: beads, intruder, walls, force chains")
+    sp.add_argument("run_dir", metavar="RUN_DIR")
+    sp.add_argument("--time", type=float, action="append", metavar="T", help="time since release [s] (repeatable; "
+                    "the nearest frame of dump.bed.gz); without --time: at rest")
+    sp.add_argument("--rest", action="store_true", help="also at rest when --time is given")
+    sp.add_argument("--color", choices=["auto", "speed", "force", "none"], default="auto",
+                    help="bead colour (auto: contact force when the run has contacts, else speed)")
+    sp.add_argument("--slab", type=float, metavar="W", help="force chains: slab width about the plane [m] (default 4 r: two bead diameters)")
+    sp.add_argument("-o", "--output", metavar="DIR", help="where the PNGs go (default RUN_DIR)")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_lazy("snapshot", "cmd_snapshot"))
+
     sp = sub.add_parser("parse-log", help="parse a LAMMPS/LIGGGHTS log")
     sp.add_argument("log", metavar="LOG")
     sp.add_argument("--run", type=int)
