@@ -5,7 +5,8 @@ radius of it in a circle (radius sqrt(r^2 - y^2)), coloured by the bead's speed 
 the normal contact forces on it; the intruder is drawn as its own cut, with its outline at release
 dotted; the container's wall (x = +-lambda) and floor (z = 0) are drawn as lines. With the
 contacts of the run (output.contact_forces) the force chains are drawn: one line between the
-centres of every contact in a slab about the plane, its width growing with the normal force.
+centres of every repulsive contact with both centres in a slab about the plane (default two bead
+diameters wide), its width growing with the normal force.
 
 Where the beads come from (the run folder of `sinkdem run`):
 
