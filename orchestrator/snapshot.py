@@ -228,7 +228,7 @@ def draw_slice(run: RunInfo, frame: Frame, path: Path | str, *, color: str = "au
     if color == "auto":
         color = "force" if frame.contacts is not None else ("speed" if "vx" in frame.atoms else "none")
     if color == "force" and frame.contacts is None:
-        raise SpecError(f"--color force: {run.run_dir} has no contacts at {frame.label} ({CONTACTS_DUMP_FILE}); "
+        raise SpecError(f"--color force: {run.run_dir} has no contacts for the frame '{frame.label}' ({CONTACTS_DUMP_FILE}); "
                         "valid: a run with --set output.contact_forces=true, or --color speed",
                         path="--color", value=color, valid="speed|none without contacts")
     if color == "speed" and "vx" not in frame.atoms:
