@@ -219,7 +219,7 @@ def draw_slice(run: RunInfo, frame: Frame, path: Path | str, *, color: str = "au
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.collections import PatchCollection
     from matplotlib.patches import Circle
 
     if color not in COLORS:
