@@ -4,7 +4,7 @@
 
 - OUT.md: one row per quantity, the paper's value against this tool's (z_sink per g_eff and its
   mean, the t_sink exponent, kappa per g_eff from a(z) with lambda = 0.15 m, alpha, Eq. 7 with the
-  fitted alpha, peak a/g and v_max against g_eff), each marked `agrees` or `gap` (the difference
+  fitted alpha, the deepest deceleration a/g_eff and v_max against g_eff), each marked `agrees` or `gap` (the difference
   is larger than the combined error bar); the paper's Figs. 2-4 redrawn from the runs; engine,
   versions, settings, packing fraction, machine, wall time and particle-steps; and, for each
   `--gaps DIR` campaign (one-knob variants at 1 g) and the `--liggghts DIR` campaign, its runs side
@@ -125,17 +125,21 @@ def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
     if len(ok) >= 2:
         g = ok["g_eff_m_s2"].to_numpy(float)
         s_v = _slope(g, ok["v_max_m_s"].to_numpy(float))
-        s_a = _slope(g, (ok["a_peak_m_s2"] / ok["g_eff_m_s2"]).to_numpy(float)) if "a_peak_m_s2" in ok else None
+        # the peak of a is the release itself (a = g_eff, free fall at rest): the dynamics are in the
+        # deceleration before the arrest, the minimum of a (Figs. 2A, 3A)
+        amin = (ok["a_min_m_s2"].abs() / ok["g_eff_m_s2"]).to_numpy(float) if "a_min_m_s2" in ok else None
+        s_a = _slope(g, amin) if amin is not None else None
         for _, r in ok.iterrows():
-            rows.append({"quantity": f"v_max, peak a/g at {describe_g(r['g_eff_m_s2'])}",
+            rows.append({"quantity": f"v_max, deepest a/g_eff at {describe_g(r['g_eff_m_s2'])}",
                          "paper": "Figs. 2B, 3B; 2A, 3A", "tool": f"{_f(r['v_max_m_s'], '.3g')} m/s, "
-                         f"{_f(r.get('a_peak_m_s2', math.nan) / G_EARTH_M_S2, '.3g')}", "verdict": "-"})
+                         f"{_f(r.get('a_min_m_s2', math.nan) / r['g_eff_m_s2'], '.3g')}", "verdict": "-"})
         rows.append({"quantity": "v_max ~ g_eff^s: s", "paper": "v_max rises with g_eff (1/2 if the dynamics "
                      "only rescale time)", "tool": _f(s_v, ".3f"),
                      "verdict": "agrees" if s_v is not None and s_v > 0 else "gap"})
         if s_a is not None:
-            rows.append({"quantity": "peak (a/g_eff) ~ g_eff^s: s", "paper": "peak a/g_eff rises as g_eff falls",
-                         "tool": _f(s_a, ".3f"), "verdict": "agrees" if s_a < 0 else "gap"})
+            rows.append({"quantity": "deepest deceleration |a_min|/g_eff ~ g_eff^s: s",
+                         "paper": "the minimum of a/g gets shallower as g_eff falls (Fig. 2A): s > -1",
+                         "tool": _f(s_a, ".3f"), "verdict": "agrees" if s_a > -1 else "gap"})
     if "packing_fraction" in ok and len(ok):
         phi = float(ok["packing_fraction"].mean())
         pp, ppe = PAPER["packing_fraction"]
@@ -290,6 +294,8 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
         L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
               "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
               "its power law, kappa from a(z).", ""]
+    from .report import rest_slice_lines
+    L += rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""]
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
     cost = cost_rows(df, cdir)
     if cost:

@@ -476,6 +476,29 @@ def write_report(cdir: Path, df: pd.DataFrame, summary: dict) -> Path:
                            (acc[0] if acc else None, "Sampled force against the interval-mean acceleration on one run.")):
         if fpath:
             L += [f"![{fpath.stem}](figures/{fpath.name})", "", caption, ""]
+    L += rest_slice_lines(cdir, fig_dir, "figures")
     out = cdir / "report.md"
     out.write_text("\n".join(L) + "\n")
     return out
+
+
+def rest_slice_lines(cdir: Path, fig_dir: Path, rel_dir: str) -> list[str]:
+    """report.md lines: one slice through the axis at rest per g_eff (snapshot.campaign_rest_slices),
+    the PNGs in fig_dir, linked as rel_dir/NAME. A slice that cannot be drawn is named, not fatal."""
+    from .snapshot import campaign_rest_slices
+    try:
+        slices = campaign_rest_slices(cdir, fig_dir)
+    except Exception as exc:  # a picture must not cost the report: say what went wrong instead
+        return ["", "## Inside the bed at rest", "", f"- no slices drawn: {type(exc).__name__}: {exc}"]
+    if not slices:
+        return []
+    L = ["", "## Inside the bed at rest", "",
+         "A vertical slice through the axis of one run per g_eff once the intruder is at rest "
+         "(`sinkdem snapshot`; docs/snapshot.md). Without `output.snapshot_at_rest` the beads are the "
+         "bed as packed and the intruder is drawn at its trajectory's rest depth.", ""]
+    for sl in slices:
+        g = sl.path.stem.removeprefix("slice_g")
+        L += [f"![slice at rest, g_eff = {g} m/s2]({rel_dir}/{sl.path.name})", "",
+              f"g_eff = {g} m/s2, {sl.label}: intruder centre at z = {sl.intruder_z_m * 100:.2f} cm; {sl.beads_drawn} beads cut"
+              + (f", {sl.contacts_drawn} contacts" if sl.contacts_drawn else "") + f" ({sl.source}).", ""]
+    return L

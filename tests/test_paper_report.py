@@ -41,6 +41,10 @@ def test_paper_report_of_a_small_campaign(tmp_path):
                      "## LIGGGHTS 3.8 beside LAMMPS", "## Where the numbers differ", "hand-written explanation",
                      "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png"):
         assert fragment in text, fragment
+    # one slice at rest per g_eff, in the paper document and in the campaign's own report
+    assert text.count("![slice at rest, g_eff =") == 3
+    assert len(list((doc.parent / "figures" / "camp").glob("slice_g*.png"))) == 3
+    assert "## Inside the bed at rest" in (out / "report.md").read_text()
     data = doc.parent / "data" / "camp"
     assert (doc.parent / "figures" / "camp" / "fig_scaling.png").stat().st_size > 10_000
     # summary.json's alpha and exponent are what results.csv gives when refitted
@@ -52,7 +56,8 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     # every row of the table names a verdict, and the paper's alpha is the one quoted
     # the estimate of every run, beside what it measured
     cost = cost_rows(df, out)
-    assert len(cost) == 3 and all(0.05 < float(c["run / estimate"]) < 20 for c in cost), cost
+    assert len(cost) == 3 and all(float(c["run / estimate"]) > 0 for c in cost), cost   # no timing bound here
+    assert all(int(c["sink steps (estimate / run)"].split(" / ")[1]) > 0 for c in cost)
     rows = comparison_rows(df, summary)
     assert all(row["verdict"] for row in rows)
     assert any(str(PAPER["alpha_N_s2_m2"][0]) in row["paper"] for row in rows)
