@@ -116,7 +116,8 @@ def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
                 out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             outs.append(out)
             board.finished(label, out.get("status") in ("ok", "reached_floor") or "skipped" in out,
-                           estimate_scene(r.scene, c.backend).sink_wall_s)
+                           estimate_scene(r.scene, c.backend).sink_wall_s,
+                           ran=out.get("skipped") in (None, "done") and out.get("status") != "interrupted")
     return outs
 
 

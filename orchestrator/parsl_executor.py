@@ -123,7 +123,8 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
             unmark_queued(cdir, r.run_id)
             outs.append(out)
             board.finished(r.run_id[:8], out.get("status") in ("ok", "reached_floor") or "skipped" in out,
-                           estimate_scene(r.scene, c.backend).sink_wall_s)
+                           estimate_scene(r.scene, c.backend).sink_wall_s,
+                           ran=out.get("skipped") in (None, "done") and out.get("status") != "interrupted")
         return outs
     finally:
         for r in todo:

@@ -114,6 +114,7 @@ class Board:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.done = 0
         self.failed = 0
+        self.not_run = 0   # stopped or skipped before they ran (a campaign being stopped)
         self.est_done = 0.0
         self.flight: dict[str, str] = {}
         self._lock = threading.Lock()
@@ -136,11 +137,16 @@ class Board:
                 self.flight[label] = f"{phase:5s} [{_bar(frac, 16)}] {frac * 100:4.0f}% {text}"
             self._draw()
 
-    def finished(self, label: str, ok: bool, est_s: float) -> None:
+    def finished(self, label: str, ok: bool, est_s: float, ran: bool = True) -> None:
+        """A run left the campaign: finished (ok or failed), or, with ran=False, stopped or skipped
+        before it finished (it is neither done nor failed, and `sinkdem campaign` continues it)."""
         with self._lock:
-            self.done += 1
-            self.failed += 0 if ok else 1
-            self.est_done += est_s
+            if ran:
+                self.done += 1
+                self.failed += 0 if ok else 1
+                self.est_done += est_s
+            else:
+                self.not_run += 1
             self.flight.pop(label, None)
             self._draw(force=True)
 
@@ -150,7 +156,8 @@ class Board:
         now = time.monotonic()
         eta = self.eta_s()
         head = (f"campaign [{_bar(self.done / max(self.total, 1))}] {self.done}/{self.total} runs"
-                f"{f' ({self.failed} failed)' if self.failed else ''}, ETA {fmt_duration(eta) if eta is not None else '?'}")
+                f"{f' ({self.failed} failed)' if self.failed else ''}"
+                f"{f', {self.not_run} stopped before the end' if self.not_run else ''}, ETA {fmt_duration(eta) if eta is not None else '?'}")
         if self.tty:
             if self._lines:
                 self.stream.write(f"\x1b[{self._lines}F")

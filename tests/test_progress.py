@@ -48,3 +48,17 @@ def test_progress_line_at_least_every_10_s(monkeypatch):
     gaps = [b - a for a, b in zip(printed, printed[1:])]
     assert gaps and max(gaps) <= 10.0
     assert "ETA" in out.getvalue().splitlines()[-1]
+
+
+def test_board_does_not_count_stopped_runs_as_done():
+    """A campaign stopped by a signal: the runs it did not run are not `done` (they used to be)."""
+    import io
+    from orchestrator.progress import Board
+    out = io.StringIO()
+    b = Board(total=3, estimated_total_s=30.0, jobs=1, stream=out)
+    b.finished("a", ok=True, est_s=10.0)
+    b.finished("b", ok=True, est_s=10.0, ran=False)
+    b.finished("c", ok=False, est_s=10.0, ran=False)
+    assert (b.done, b.failed, b.not_run) == (1, 0, 2)
+    last = out.getvalue().strip().splitlines()[-1]
+    assert "1/3 runs" in last and "2 stopped before the end" in last, last
