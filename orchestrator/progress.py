@@ -49,7 +49,8 @@ class Progress:
         self._phase = ""
         self._phase_t0 = self._t0
 
-    def update(self, phase: str, frac: float, text: str = "") -> None:
+    def update(self, phase: str, frac: float, text: str = "", eta: bool = True) -> None:
+        """Draw the bar; eta=False when the fraction is only a floor (past the expected total)."""
         if not self.enabled:
             return
         if self.sink is not None:
@@ -62,8 +63,8 @@ class Progress:
         if not self.tty and frac - self._last_frac < 0.1 and now - self._last_print < REFRESH_S and frac < 1.0:
             return
         elapsed = now - self._phase_t0
-        eta = f", ETA {fmt_duration(elapsed * (1.0 - frac) / frac)}" if 0.005 < frac < 1.0 and elapsed > 1 else ""
-        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s{eta})"
+        eta_s = f", ETA {fmt_duration(elapsed * (1.0 - frac) / frac)}" if eta and 0.005 < frac < 1.0 and elapsed > 1 else ""
+        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s{eta_s})"
         self.stream.write(("\r" + line[:160].ljust(100)) if self.tty else line + "\n")
         self.stream.flush()
         self._drawn = True
@@ -99,7 +100,7 @@ class ThermoWatcher:
                 continue
             frac = x / self.x_total
             label = f"{self.x_column}={x:.4g}/{self.x_total:.4g}" + (" (past the expected value)" if frac > 1 else "")
-            self.bar.update(self.phase, min(frac, 0.99), label)
+            self.bar.update(self.phase, min(frac, 0.99), label, eta=frac <= 1.0)
 
 
 class Board:

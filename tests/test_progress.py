@@ -62,3 +62,20 @@ def test_board_does_not_count_stopped_runs_as_done():
     assert (b.done, b.failed, b.not_run) == (1, 0, 2)
     last = out.getvalue().strip().splitlines()[-1]
     assert "1/3 runs" in last and "2 stopped before the end" in last, last
+
+
+def test_no_eta_past_the_expected_total():
+    """Past its expected step count a run has no ETA to give (it showed 'ETA 7 s' for minutes)."""
+    import io
+    from orchestrator.progress import Progress, ThermoWatcher
+    out = io.StringIO()
+    bar = Progress(enabled=True, label="r", stream=out)
+    bar._phase_t0 -= 100.0   # 100 s into the phase
+    bar._phase = "sink"
+    w = ThermoWatcher(bar, phase="sink", x_column="Step", x_total=100)
+    w.feed("Step Time\n50 0.1\n")
+    assert "ETA" in out.getvalue().splitlines()[-1]
+    bar._last_print = 0.0
+    w.feed("150 0.3\n")
+    last = out.getvalue().splitlines()[-1]
+    assert "past the expected value" in last and "ETA" not in last, last
