@@ -21,7 +21,7 @@ test: setup
 
 # re-render the committed decks of every preset (a test diffs them)
 decks: setup
-	$(BIN)/python -m orchestrator.golden
+	$(BIN)/python -m orchestrator.checks.golden
 
 # regenerate docs generated from the code
 docs: setup

@@ -57,7 +57,7 @@ def write_dump(path: Path, size_mb: float, shuffle: bool = False) -> int:
 def child(task: str, path: str) -> None:
     """Run one measurement in this (fresh) process and print a JSON line."""
     sys.path.insert(0, str(ROOT))
-    from orchestrator.parse_dump import atom_history, iter_dump
+    from orchestrator.readers.dump import atom_history, iter_dump
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
     check = None
@@ -125,7 +125,7 @@ def main() -> None:
     table = report(rows, nsnap, args)
     print(table)
     sys.path.insert(0, str(ROOT))
-    from orchestrator.bench import write_doc_section
+    from orchestrator.ladder.bench import write_doc_section
     write_doc_section(Path(args.out), "dump", table)
 
 

@@ -25,8 +25,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.capabilities import liggghts_ratios  # noqa: E402
-from orchestrator.engines import engine_version  # noqa: E402
+from orchestrator.engines.capabilities import liggghts_ratios  # noqa: E402
+from orchestrator.engines.process import engine_version  # noqa: E402
 
 
 def campaign(path: Path, scene: str, g: str, seeds: int, backend: str, sets: dict) -> Path:
@@ -104,7 +104,7 @@ def main(argv=None) -> int:
     L += ["", f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene (sink phase, "
           "from each engine's own loop time).", ""]
     text = "\n".join(L) + "\n"
-    from orchestrator.bench import write_doc_section
+    from orchestrator.ladder.bench import write_doc_section
     write_doc_section(Path(a.md), "engines", text)
     print(text)
     return 0

@@ -30,10 +30,10 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from orchestrator import spec as S  # noqa: E402
-from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
-from orchestrator.estimate import estimate_scene, phase_walls  # noqa: E402
-from orchestrator.variables import deck_context  # noqa: E402
+from orchestrator import scene as S  # noqa: E402
+from orchestrator.ladder.bench import log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.campaign.estimate import estimate_scene, phase_walls  # noqa: E402
+from orchestrator.decks.variables import deck_context  # noqa: E402
 
 TABLE = ROOT / "orchestrator" / "data" / "throughput.json"
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]

@@ -31,8 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.bench import log_costs, machine_info, write_doc_block  # noqa: E402
-from orchestrator.engines import child_env, liggghts_path  # noqa: E402
+from orchestrator.ladder.bench import log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.engines.process import child_env, liggghts_path  # noqa: E402
 
 SINKDEM = [str(Path(sys.executable).parent / "sinkdem")]
 LMP = str(Path(sys.executable).parent / "lmp")

@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator.bench import NLOCAL_RE, log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.ladder.bench import NLOCAL_RE, log_costs, machine_info, write_doc_block  # noqa: E402
 
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
 

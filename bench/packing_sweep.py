@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator import spec as S
-from orchestrator.beds import SETTLE_RE, bed_geometry
-from orchestrator.datafile import read_atoms
-from orchestrator.engines import get_engine
-from orchestrator.render import render_scene
+from orchestrator import scene as S
+from orchestrator.run.beds import SETTLE_RE, bed_geometry
+from orchestrator.readers.datafile import read_atoms
+from orchestrator.engines.process import get_engine
+from orchestrator.decks.render import render_scene
 
 
 def profile(data_file: Path, container_radius_m: float, bead_radius_m: float) -> dict:

@@ -7,7 +7,7 @@ Finished runs are reused, so the command can be stopped and started again.
 """
 import sys
 
-from orchestrator.bench_load import main
+from orchestrator.ladder.load import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from orchestrator import bench as B
-from orchestrator import spec as S
+from orchestrator.ladder import bench as B
+from orchestrator import scene as S
 
 LOG = """LAMMPS (22 Jul 2025 - Update 4)
 Loop time of 15.9114 on 1 procs for 4649 steps with 5824 atoms

@@ -12,9 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.campaign import campaign_status, load_campaign
-from orchestrator.errors import SpecError
+from orchestrator import scene as S
+from orchestrator.campaign.model import campaign_status, load_campaign
+from orchestrator.core.errors import SpecError
 
 from helpers import ROOT, SINKDEM, sinkdem
 

@@ -12,8 +12,8 @@ import time
 import pytest
 
 from helpers import ROOT, SINKDEM, sinkdem
-from orchestrator import spec as S
-from orchestrator.campaign import load_campaign
+from orchestrator import scene as S
+from orchestrator.campaign.model import load_campaign
 
 pytestmark = pytest.mark.engine
 

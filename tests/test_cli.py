@@ -19,8 +19,8 @@ def test_presets_lists_every_preset_with_its_cost():
 
 def test_estimate_campaign_counts_each_bed_once(tmp_path):
     """A campaign's estimate is the sum of its runs' sinks plus each distinct bed once, over the jobs."""
-    from orchestrator.campaign import load_campaign
-    from orchestrator.estimate import estimate_campaign, estimate_scene
+    from orchestrator.campaign.model import load_campaign
+    from orchestrator.campaign.estimate import estimate_campaign, estimate_scene
     f = tmp_path / "c.toml"
     f.write_text('name = "c"\nscene = "ci"\n[sweep]\nmode = "product"\ng_eff = ["moon", "earth", "mars"]\n'
                  'seed = [1, 2]\n[executor]\njobs = 2\n')

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.collide import run_collision
-from orchestrator.parse import parse_log
+from orchestrator import scene as S
+from orchestrator.checks.collide import run_collision
+from orchestrator.readers.parse import parse_log
 
 from helpers import ROOT
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from helpers import sinkdem
-from orchestrator import spec as S
-from orchestrator.errors import RenderError, SpecError
-from orchestrator.parse_dump import iter_dump
-from orchestrator.render import render_scene
+from orchestrator import scene as S
+from orchestrator.core.errors import RenderError, SpecError
+from orchestrator.readers.dump import iter_dump
+from orchestrator.decks.render import render_scene
 
 FF = ["farfield.frozen_outside_radius_m=0.0175", "farfield.frozen_below_m=0.006",
       "output.bed_dump_interval_s=0.05"]

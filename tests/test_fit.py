@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from orchestrator import fit as F
-from orchestrator import kinematics as K
-from orchestrator import solver as S
-from orchestrator.errors import FitError, SpecError
+from orchestrator.analysis import fit as F
+from orchestrator.analysis import kinematics as K
+from orchestrator.analysis import solver as S
+from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023
 G0 = 9.80665

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.campaign import expand, load_campaign
-from orchestrator import spec as S
+from orchestrator.campaign.model import expand, load_campaign
+from orchestrator import scene as S
 
 from helpers import ROOT
 

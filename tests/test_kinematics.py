@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator import kinematics as K
-from orchestrator import solver as S
-from orchestrator.errors import FitError, SpecError
+from orchestrator.analysis import kinematics as K
+from orchestrator.analysis import solver as S
+from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023
 G0 = 9.80665

@@ -8,8 +8,8 @@ import json
 import os
 import shutil
 
-from orchestrator import spec as S
-from orchestrator.beds import ensure_bed
+from orchestrator import scene as S
+from orchestrator.run.beds import ensure_bed
 
 from helpers import ROOT, sinkdem
 

@@ -15,14 +15,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.capabilities import liggghts_ratios
-from orchestrator.collide import run_collision
-from orchestrator.datafile import read_atoms
-from orchestrator.engines import LIGGGHTS_INSTALL_HINT, Liggghts, get_engine, liggghts_path
-from orchestrator.liggghts_context import beta_of_restitution, restitution_of_hertz_damping
-from orchestrator.render import list_templates, render_deck, render_scene
-from orchestrator.variables import VAR_NAMES, deck_context, lattice_fill
+from orchestrator import scene as S
+from orchestrator.engines.capabilities import liggghts_ratios
+from orchestrator.checks.collide import run_collision
+from orchestrator.readers.datafile import read_atoms
+from orchestrator.engines.process import LIGGGHTS_INSTALL_HINT, Liggghts, get_engine, liggghts_path
+from orchestrator.decks.liggghts_context import beta_of_restitution, restitution_of_hertz_damping
+from orchestrator.decks.render import list_templates, render_deck, render_scene
+from orchestrator.decks.variables import VAR_NAMES, deck_context, lattice_fill
 
 
 TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction (\S+) "

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.errors import ParseError
-from orchestrator.parse import ThermoFollower, parse_log, parse_log_command
+from orchestrator.core.errors import ParseError
+from orchestrator.readers.parse import ThermoFollower, parse_log, parse_log_command
 
 TESTS = Path(__file__).parent
 CORPUS = TESTS / "logs_corpus"

@@ -24,7 +24,7 @@ def test_installed_wheel_renders_every_preset_outside_the_checkout(tmp_path):
                    check=True, capture_output=True)
     away = tmp_path / "elsewhere"
     away.mkdir()
-    code = ("import orchestrator, sys; from orchestrator import spec, render;"
+    code = ("import orchestrator, sys; from orchestrator import scene as spec; from orchestrator.decks import render;"
             "assert 'site' in orchestrator.__file__, orchestrator.__file__;"
             "[render.render_scene(spec.load_scene(n), k, b) for n in spec.preset_names() "
             "for k in ('bed', 'sink') for b in ('lammps', 'liggghts')]; print('ok')")

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from orchestrator import packing as P
+from orchestrator.run import packing as P
 
 
 def model_phi(mu, dense=0.628, loose=0.548, scale=0.2):
@@ -69,8 +69,8 @@ def test_given_settle_friction_is_the_first_guess():
 
 
 def test_estimator_prices_the_target_protocol_and_paper_fast():
-    from orchestrator import spec as S
-    from orchestrator.estimate import estimate_scene
+    from orchestrator import scene as S
+    from orchestrator.campaign.estimate import estimate_scene
     poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"']))
     target = estimate_scene(S.load_scene("paper-fast"))
     assert target.bed_steps > 1.5 * poured.bed_steps           # the friction search packs ~1.75 beds

@@ -9,10 +9,10 @@ import json
 import pytest
 
 from helpers import sinkdem
-from orchestrator import spec as S
-from orchestrator.beds import _load, ensure_bed
-from orchestrator.errors import PackingError
-from orchestrator.runner import RunOptions, run_scene
+from orchestrator import scene as S
+from orchestrator.run.beds import _load, ensure_bed
+from orchestrator.core.errors import PackingError
+from orchestrator.run.runner import RunOptions, run_scene
 
 pytestmark = pytest.mark.engine
 

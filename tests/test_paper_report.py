@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 
 from helpers import sinkdem
-from orchestrator.fit import fit_campaign
-from orchestrator.paper_report import PAPER, comparison_rows, verdict
+from orchestrator.analysis.fit import fit_campaign
+from orchestrator.campaign.paper_report import PAPER, comparison_rows, verdict
 
 pytestmark = pytest.mark.engine
 

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.errors import ParseError
-from orchestrator.parse import atom_history, iter_dump, read_dump
+from orchestrator.core.errors import ParseError
+from orchestrator.readers.parse import atom_history, iter_dump, read_dump
 
 D = Path(__file__).parent / "reference/fixtures/lammps-2025/dumps"
 SORTED, UNSORTED_GZ, ATOM = D / "dump.lj.sorted", D / "dump.lj.unsorted.gz", D / "dump.lj.atom"

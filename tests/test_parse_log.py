@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.errors import ParseError, SpecError
-from orchestrator.parse import ThermoFollower, parse_log, parse_log_command
+from orchestrator.core.errors import ParseError, SpecError
+from orchestrator.readers.parse import ThermoFollower, parse_log, parse_log_command
 
 REF = Path(__file__).parent / "reference"
 FIX = REF / "fixtures"

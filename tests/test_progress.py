@@ -3,9 +3,9 @@ import io
 
 import pytest
 
-from orchestrator import progress as P
-from orchestrator import spec as S
-from orchestrator.variables import PROGRESS_WALL_S, deck_context, progress_cap_steps, throughput_table
+from orchestrator.run import progress as P
+from orchestrator import scene as S
+from orchestrator.decks.variables import PROGRESS_WALL_S, deck_context, progress_cap_steps, throughput_table
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-fast", "standard", "ci"])

@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from orchestrator.regress import compare, default_reference_dir
+from orchestrator.checks.regress import compare, default_reference_dir
 
 from helpers import sinkdem
 

@@ -5,11 +5,11 @@ import re
 
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.errors import RenderError
-from orchestrator.golden import golden_decks
-from orchestrator.render import format_value, render_deck, render_scene
-from orchestrator.variables import VAR_NAMES, deck_context
+from orchestrator import scene as S
+from orchestrator.core.errors import RenderError
+from orchestrator.checks.golden import golden_decks
+from orchestrator.decks.render import format_value, render_deck, render_scene
+from orchestrator.decks.variables import VAR_NAMES, deck_context
 
 from helpers import ROOT
 

@@ -5,10 +5,10 @@ import json
 import pytest
 
 from helpers import sinkdem
-from orchestrator import spec as S
-from orchestrator.errors import RenderError
-from orchestrator.render import render_scene
-from orchestrator.variables import deck_context, linear_tangential_N_m
+from orchestrator import scene as S
+from orchestrator.core.errors import RenderError
+from orchestrator.decks.render import render_scene
+from orchestrator.decks.variables import deck_context, linear_tangential_N_m
 
 VARIANTS = ["material.wall_friction=0", "material.tangential_model=linear_history"]
 

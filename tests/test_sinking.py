@@ -17,11 +17,11 @@ import pandas as pd
 import pytest
 
 from helpers import sinkdem
-from orchestrator import fit as F
-from orchestrator import kinematics as K
-from orchestrator import solver as S
-from orchestrator import stats as St
-from orchestrator.errors import FitError, SpecError
+from orchestrator.analysis import fit as F
+from orchestrator.analysis import kinematics as K
+from orchestrator.analysis import solver as S
+from orchestrator.analysis import stats as St
+from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS, G0 = 0.415, 0.15, 0.023, 9.80665
 
@@ -324,8 +324,8 @@ def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10
 
 
 def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
-    from orchestrator.report import write_report
-    from orchestrator.results import write_results
+    from orchestrator.campaign.report import write_report
+    from orchestrator.campaign.results import write_results
     eta = 0.03
     _fake_campaign(tmp_path, eta)
     df, summary = write_results(tmp_path)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.campaign import campaign_status
+from orchestrator.campaign.model import campaign_status
 
 from helpers import ROOT, SINKDEM, sinkdem
 

@@ -8,8 +8,8 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from orchestrator import solver as S
-from orchestrator.errors import FitError, SpecError
+from orchestrator.analysis import solver as S
+from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023      # the paper's numbers
 G0 = 9.80665

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.errors import SpecError
-from orchestrator.gravity import G_EARTH_M_S2, bodies, parse_g_eff
+from orchestrator import scene as S
+from orchestrator.core.errors import SpecError
+from orchestrator.scene.gravity import G_EARTH_M_S2, bodies, parse_g_eff
 
 
 def test_presets_load_and_paper_matches_the_paper():

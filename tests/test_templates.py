@@ -7,9 +7,9 @@ import json
 import pytest
 from jinja2 import meta
 
-from orchestrator import spec as S
-from orchestrator.render import environment, list_templates, render_scene, shipped_dir
-from orchestrator.variables import VAR_NAMES, templates_doc
+from orchestrator import scene as S
+from orchestrator.decks.render import environment, list_templates, render_scene, shipped_dir
+from orchestrator.decks.variables import VAR_NAMES, templates_doc
 
 from helpers import ROOT, sinkdem
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.errors import RenderError, SpecError
-from orchestrator.render import format_value, render_deck, render_scene
-from orchestrator.variables import deck_context
+from orchestrator import scene as S
+from orchestrator.core.errors import RenderError, SpecError
+from orchestrator.decks.render import format_value, render_deck, render_scene
+from orchestrator.decks.variables import deck_context
 
 EVIL = ["x\nshell touch /tmp/sinkdem-pwned", "shell rm -rf /", "${HOME}", "$(v_x)", "a;b", "x y", "x\ry", "abc\n"]
 

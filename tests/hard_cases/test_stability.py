@@ -7,9 +7,9 @@ import math
 import pandas as pd
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.errors import SpecError
-from orchestrator.kinematics import sink_kinematics
+from orchestrator import scene as S
+from orchestrator.core.errors import SpecError
+from orchestrator.analysis.kinematics import sink_kinematics
 
 from helpers import sinkdem
 
@@ -38,7 +38,7 @@ def test_forced_unstable_timestep_in_the_sink_fails_with_the_reason(tmp_path):
 
 
 def _override(tmp_path, name, old, new):
-    from orchestrator.render import shipped_dir
+    from orchestrator.decks.render import shipped_dir
     tpl = tmp_path / "tpl" / "lammps"
     tpl.mkdir(parents=True, exist_ok=True)
     text = (shipped_dir() / "lammps" / name).read_text()

@@ -15,7 +15,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
-from orchestrator.parse import parse_log  # noqa: E402
+from orchestrator.readers.parse import parse_log  # noqa: E402
 
 
 def _lammps_formats():

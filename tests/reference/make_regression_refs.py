@@ -12,7 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from orchestrator.regress import default_reference_dir, update_reference  # noqa: E402
+from orchestrator.checks.regress import default_reference_dir, update_reference  # noqa: E402
 
 
 def main(argv: list[str]) -> int:

@@ -1,0 +1,3 @@
+"""Analysis: the physics of a trajectory: kinematics, the fits of kappa, eta, lambda and alpha,
+the statistics behind them and the solver of the sinking equation.
+"""

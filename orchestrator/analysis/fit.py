@@ -1,0 +1,586 @@
+"""Fits of the equation of motion: kappa per run (Eq. 2, Eq. 4) and across a campaign.
+
+Per run (positive DOWN, SI units): Eq. 2, m a = m g - kappa lambda (1 - exp(-z/lambda)), is
+linear in kappa [N/m]; so is its integral Eq. 4, v^2/2 = g z - c g lambda phi(z/lambda) with
+c = kappa lambda / (m g) [1] and phi(u) = u + expm1(-u). Both are fitted on the penetration
+phase (kinematics.penetration_window) by least squares through the origin (fit_kappa). Eq. 1,
+m a = m g - eta v^2 - kappa lambda (1 - exp(-z/lambda)), is linear in kappa and eta [kg/m]
+together (fit_kappa_eta); lambda [m] free makes Eq. 2 nonlinear (fit_kappa_lambda, profile least
+squares over a lambda grid).
+
+Across a campaign: kappa = alpha g (alpha [N s^2/m^2]); t_sink = A g^b (Eq. 6 predicts b = -1/2);
+z_sink flat in g (Eq. 7 has no g). NaN rows (failed runs) are dropped and counted.
+Per-run standard errors and intervals: residual circular block bootstrap (stats), because DEM
+force noise is correlated over many output intervals. Campaign tests that can fail: alpha as the
+mean of kappa/g (relative weights), the exponent s of kappa ~ g^s, and an equivalence test (TOST)
+of z_sink against a bound per decade of g_eff (stats).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.core.errors import FitError, SpecError
+from orchestrator.analysis.kinematics import (OFF_FRAC, ON_FRAC, Trajectory, acceleration_table, jsonable,
+                         penetration_window, positive)
+from orchestrator.analysis.solver import (integrate_motion, phi, solve_z_sink, solve_z_sink_drag,
+                     t_sink_quadrature)
+from orchestrator.analysis.stats import (Equivalence, PowerLaw, RelativeAlphaFit, block_bootstrap_lstsq, block_length,
+                    circular_block_indices, equivalence_trend, fit_alpha_relative, fit_power_law)
+
+MIN_RUNS = 3
+
+
+def _t975(dof: float) -> float:
+    """Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (scipy loaded on first use)."""
+    from scipy import stats
+    return float(stats.t.ppf(0.975, dof))
+
+
+def _origin_lsq(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float, int]:
+    """y = p x by least squares: (p, block-bootstrap se(p), rms residual, rho, block length).
+
+    rho is the lag-1 autocorrelation of the residuals, kept as a diagnostic only; the SE comes
+    from stats.block_bootstrap_lstsq (circular blocks of residuals), not from an AR(1) model."""
+    if not float(np.dot(x, x)) > 0:
+        raise FitError("degenerate fit: the regressor is zero on every point")
+    bf = block_bootstrap_lstsq(x, y)
+    p = float(bf.params[0])
+    r = y - p * x
+    rss = float(np.dot(r, r))
+    rho = float(np.dot(r[1:], r[:-1]) / rss) if rss > 0 else 0.0
+    return p, float(bf.se[0]), math.sqrt(rss / x.size), rho, bf.block_len
+
+
+@dataclass(frozen=True)
+class KappaFit:
+    """kappa [N/m] of one run from a(z) (Eq. 2) and from v^2(z) (Eq. 4), each with its SE."""
+
+    kappa_az_N_m: float
+    kappa_az_se_N_m: float        # block bootstrap (stats.block_bootstrap_lstsq)
+    kappa_energy_N_m: float
+    kappa_energy_se_N_m: float    # block bootstrap
+    c_az: float                   # kappa lambda / (m g) [1]
+    c_energy: float
+    alpha_az_N_s2_m2: float       # kappa / g_eff
+    alpha_energy_N_s2_m2: float
+    rms_residual_a_m_s2: float
+    rms_residual_energy_m2_s2: float
+    rho_az: float                 # lag-1 autocorrelation of the residuals (diagnostic only)
+    rho_energy: float
+    n_points: int
+    t_start_s: float
+    t_end_s: float
+    z_start_m: float
+    z_end_m: float
+    g_eff_m_s2: float
+    mass_kg: float
+    lambda_m: float
+    block_len_az: int = 1         # bootstrap block length [samples]
+    block_len_energy: int = 1
+    accel: str = "sampled"        # which a: 'sampled' or 'interval_mean' (kinematics)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+def _window(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, lambda_m: float, on_frac: float,
+            off_frac: float, accel: str):
+    df = acceleration_table(traj, accel)
+    g = positive("g_eff_m_s2", g_eff_m_s2)
+    m = positive("mass_kg", mass_kg)
+    lam = positive("lambda_m", lambda_m)
+    w = penetration_window(df, on_frac=on_frac, off_frac=off_frac)
+    sl = slice(w.i_start, w.i_end)
+    z, v, a = (df[c].to_numpy()[sl] for c in ("z_m", "v_m_s", "a_m_s2"))
+    return g, m, lam, w, z, v, a
+
+
+def fit_kappa(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, lambda_m: float, *,
+              on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC,
+              accel: str = "sampled") -> KappaFit:
+    """Fit kappa [N/m] of Eq. 2 with lambda [m] fixed (the caller passes the container radius).
+
+    Penetration phase only (kinematics.penetration_window: v >= on_frac v_max up to v falling
+    below off_frac v_max after the peak). Two estimates:
+      a(z), Eq. 2:  g - a = kappa x,  x = -(lambda/m) expm1(-z/lambda)  [m/kg]; a [m/s^2]
+      energy, Eq. 4: v^2/2 - g z = c X, X = -g lambda phi(z/lambda)      [m^2/s^2]; kappa = c m g/lambda
+    The energy form uses v and z only, not the noisy a. accel: 'sampled' (the a_m_s2 column, the
+    force at one engine step per output interval) or 'interval_mean' (dv/dt over each interval,
+    the force averaged over it: kinematics.interval_mean_acceleration). SEs: block bootstrap.
+    """
+    g, m, lam, w, z, v, a = _window(traj, g_eff_m_s2, mass_kg, lambda_m, on_frac, off_frac, accel)
+    x = -(lam / m) * np.expm1(-z / lam)
+    k_az, se_az, rms_az, rho_az, l_az = _origin_lsq(x, g - a)
+    X = -g * lam * phi(z / lam)
+    c_en, se_c, rms_en, rho_en, l_en = _origin_lsq(X, 0.5 * v * v - g * z)
+    to_kappa = m * g / lam
+    return KappaFit(k_az, se_az, c_en * to_kappa, se_c * to_kappa, k_az / to_kappa, c_en,
+                    k_az / g, c_en * to_kappa / g, rms_az, rms_en, rho_az, rho_en, w.n_points,
+                    w.t_start_s, w.t_end_s, w.z_start_m, w.z_end_m, g, m, lam, l_az, l_en, accel)
+
+
+@dataclass(frozen=True)
+class KappaEtaFit:
+    """Eq. 1 fitted on one run: kappa [N/m] and eta [kg/m] together, and what they predict."""
+
+    kappa_N_m: float
+    kappa_se_N_m: float              # block bootstrap
+    eta_kg_m: float
+    eta_se_kg_m: float
+    corr_kappa_eta: float            # bootstrap correlation of the two estimates
+    alpha_N_s2_m2: float             # kappa / g_eff
+    c: float                         # kappa lambda / (m g) [1]
+    beta: float                      # eta lambda / m [1]
+    kappa_eq2_N_m: float             # the same window fitted with eta = 0 (Eq. 2)
+    rms_residual_a_m_s2: float
+    block_len: int
+    n_points: int
+    z_start_m: float
+    z_end_m: float
+    g_eff_m_s2: float
+    mass_kg: float
+    lambda_m: float
+    accel: str
+    z_sink_eq1_m: float | None       # Eq. 1 with (kappa, eta): independent of g
+    t_sink_eq1_s: float | None       # at this g_eff (None if eta < 0)
+    z_sink_eq7_m: float | None       # Eq. 7 with kappa_eq2
+    t_sink_eq6_s: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+def fit_kappa_eta(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, lambda_m: float, *,
+                  on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC,
+                  accel: str = "interval_mean", predict: bool = True) -> KappaEtaFit:
+    """kappa [N/m] and eta [kg/m] of Eq. 1 from a(z, v) on the penetration phase (lambda fixed):
+
+        g - a = kappa x + eta y,   x = -(lambda/m) expm1(-z/lambda) [m/kg],  y = v^2/m [m^2/(s^2 kg)]
+
+    linear in both, solved by least squares with block-bootstrap errors. With predict, Eq. 1 with
+    the fitted pair gives z_sink (solver.solve_z_sink_drag) and t_sink (solver.integrate_motion,
+    eta >= 0), beside Eq. 7 and Eq. 6 from the eta = 0 fit of the same window.
+    """
+    g, m, lam, w, z, v, a = _window(traj, g_eff_m_s2, mass_kg, lambda_m, on_frac, off_frac, accel)
+    x = -(lam / m) * np.expm1(-z / lam)
+    y = v * v / m
+    bf = block_bootstrap_lstsq(np.column_stack([x, y]), g - a)
+    kappa, eta = (float(p) for p in bf.params)
+    corr = float(bf.cov[0, 1] / math.sqrt(bf.cov[0, 0] * bf.cov[1, 1])) if bf.cov[0, 0] * bf.cov[1, 1] > 0 else 0.0
+    k2 = float(np.dot(x, g - a) / np.dot(x, x))
+    z1 = t1 = z7 = t6 = None
+    if predict:
+        z1, t1, z7, t6 = eq1_eq7_predictions(kappa / g, eta, k2 / g, lam, m, g)
+    return KappaEtaFit(kappa, float(bf.se[0]), eta, float(bf.se[1]), corr, kappa / g,
+                       kappa * lam / (m * g), eta * lam / m, k2, bf.rms_residual, bf.block_len,
+                       w.n_points, w.z_start_m, w.z_end_m, g, m, lam, accel, z1, t1, z7, t6)
+
+
+def eq1_eq7_predictions(alpha_eq1: float, eta_kg_m: float, alpha_eq2: float, lambda_m: float,
+                        mass_kg: float, g_eff_m_s2: float | None
+                        ) -> tuple[float | None, float | None, float | None, float | None]:
+    """(z_sink Eq. 1, t_sink Eq. 1, z_sink Eq. 7, t_sink Eq. 6) [m, s]; None where the model
+    does not stop (c <= 1), where t needs g and none is given, or t_sink Eq. 1 for eta < 0."""
+    z1 = solve_z_sink_drag(alpha_eq1, lambda_m, mass_kg, eta_kg_m) if alpha_eq1 > 0 else math.inf
+    z1 = None if not math.isfinite(z1) else z1
+    t1 = None
+    if z1 is not None and eta_kg_m >= 0 and g_eff_m_s2 is not None:
+        mr = integrate_motion(alpha_eq1, lambda_m, mass_kg, g_eff_m_s2, eta_kg_m=eta_kg_m)
+        t1 = mr.t_sink_s if mr.status == "stopped" else None
+    z7 = t6 = None
+    if alpha_eq2 > 0:
+        zr = solve_z_sink(alpha_eq2, lambda_m, mass_kg)
+        if zr.finite:
+            z7 = zr.z_sink_m
+            if g_eff_m_s2 is not None:
+                t6 = t_sink_quadrature(alpha_eq2, lambda_m, mass_kg, g_eff_m_s2)
+    return z1, t1, z7, t6
+
+
+@dataclass(frozen=True)
+class KappaLambdaFit:
+    """lambda [m] fitted with kappa (Eq. 2, or Eq. 1 with eta): profile least squares + bootstrap."""
+
+    lambda_m: float
+    lambda_ci95_low_m: float
+    lambda_ci95_high_m: float        # inf: the data do not bound lambda from above
+    kappa_N_m: float                 # at the best lambda
+    eta_kg_m: float | None           # with_drag only
+    rms_residual_a_m_s2: float
+    rss_ratio_at_reference: float | None   # RSS(lambda_ref) / RSS(best) [1]
+    lambda_ref_m: float | None             # e.g. the container radius
+    ref_in_ci95: bool | None
+    block_len: int
+    n_boot: int
+    n_points: int
+    z_end_m: float
+    g_eff_m_s2: float
+    mass_kg: float
+    accel: str
+    with_drag: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+LAMBDA_GRID_LOW, LAMBDA_GRID_HIGH, LAMBDA_GRID_N = 0.05, 300.0, 281   # x z_end, log spaced
+
+
+def _profile_rss(Xg: np.ndarray, yv: np.ndarray | None, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """RSS over the lambda grid for each row of Y (B x n): (rss B x G, kappa B x G, eta B x G)."""
+    xx = np.einsum("ij,ij->j", Xg, Xg)
+    xy = Y @ Xg                               # B x G
+    yy = np.einsum("ij,ij->i", Y, Y)[:, None]
+    if yv is None:
+        k = xy / xx
+        return yy - xy * k, k, None
+    xv, vv = Xg.T @ yv, float(yv @ yv)        # G, scalar
+    vy = (Y @ yv)[:, None]                    # B x 1
+    det = xx * vv - xv * xv
+    k = (vv * xy - xv * vy) / det
+    e = (xx * vy - xv * xy) / det
+    return yy - (k * xy + e * vy), k, e
+
+
+def _argmin_refined(rss: np.ndarray, ll: np.ndarray) -> np.ndarray:
+    """Per row, the log-lambda of the minimum (parabola through the grid minimum and neighbours)."""
+    j = np.argmin(rss, axis=1)
+    jc = np.clip(j, 1, ll.size - 2)
+    r0, r1, r2 = (rss[np.arange(rss.shape[0]), jc + d] for d in (-1, 0, 1))
+    den = r0 - 2 * r1 + r2
+    h = ll[1] - ll[0]
+    off = np.where(den > 0, 0.5 * (r0 - r2) / np.where(den > 0, den, 1.0), 0.0)
+    out = ll[jc] + np.clip(off, -1, 1) * h
+    return np.where((j == 0) | (j == ll.size - 1), ll[j], out)
+
+
+def fit_kappa_lambda(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, *,
+                     lambda_ref_m: float | None = None, with_drag: bool = False,
+                     on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC,
+                     accel: str = "interval_mean", n_boot: int = 400,
+                     seed: int = 20261215) -> KappaLambdaFit:
+    """lambda [m] and kappa [N/m] of Eq. 2 (with_drag: Eq. 1, eta too) from a(z) on the
+    penetration phase, lambda free:
+
+        g - a = kappa (lambda/m) (1 - exp(-z/lambda)) [+ eta v^2/m]
+
+    For each lambda on a log grid (0.05 to 300 z_end, 281 points) kappa (and eta) follow by linear
+    least squares; lambda minimises the RSS (parabolic refinement). Interval: 2.5 and 97.5 %
+    percentiles of lambda over a residual circular block bootstrap (stats); an upper end at the
+    grid's top is reported as inf (the data do not bound lambda: for z << lambda Eq. 2 tends to
+    the linear kappa z). lambda_ref_m (the container radius) is tested against that interval.
+    """
+    df = acceleration_table(traj, accel)
+    g = positive("g_eff_m_s2", g_eff_m_s2)
+    m = positive("mass_kg", mass_kg)
+    w = penetration_window(df, on_frac=on_frac, off_frac=off_frac)
+    sl = slice(w.i_start, w.i_end)
+    z, v, a = (df[c].to_numpy()[sl] for c in ("z_m", "v_m_s", "a_m_s2"))
+    yobs = g - a
+    zmax = float(max(w.z_end_m, z.max()))
+    lams = np.geomspace(LAMBDA_GRID_LOW * zmax, LAMBDA_GRID_HIGH * zmax, LAMBDA_GRID_N)
+    ll = np.log(lams)
+    Xg = -(lams[None, :] / m) * np.expm1(-z[:, None] / lams[None, :])
+    yv = v * v / m if with_drag else None
+    rss, _, _ = _profile_rss(Xg, yv, yobs[None, :])
+    lbest = float(np.exp(_argmin_refined(rss, ll)[0]))
+
+    def basis(lam: float) -> np.ndarray:
+        x = -(lam / m) * np.expm1(-z / lam)
+        return np.column_stack([x, yv]) if with_drag else x[:, None]
+
+    Xb = basis(lbest)
+    p, *_ = np.linalg.lstsq(Xb, yobs, rcond=None)
+    fitted = Xb @ p
+    r = yobs - fitted
+    l_blk = block_length(r)
+    rng = np.random.default_rng(seed)
+    idx = circular_block_indices(r.size, l_blk, n_boot, rng)
+    Y = fitted[None, :] + r[idx]
+    rss_b, _, _ = _profile_rss(Xg, yv, Y)
+    lb = np.exp(_argmin_refined(rss_b, ll))
+    lo, hi = (float(q) for q in np.percentile(lb, [2.5, 97.5]))
+    if hi >= lams[-1] * 0.999:
+        hi = math.inf
+    ratio = ref_in = None
+    if lambda_ref_m is not None:
+        lref = positive("lambda_ref_m", lambda_ref_m)
+        Xr = basis(lref)
+        pr, *_ = np.linalg.lstsq(Xr, yobs, rcond=None)
+        rr = yobs - Xr @ pr
+        ratio = float(rr @ rr) / float(r @ r)
+        ref_in = bool(lo <= lref <= hi)
+    return KappaLambdaFit(lbest, lo, hi, float(p[0]), float(p[1]) if with_drag else None,
+                          math.sqrt(float(r @ r) / r.size), ratio,
+                          None if lambda_ref_m is None else float(lambda_ref_m), ref_in, l_blk,
+                          n_boot, w.n_points, w.z_end_m, g, m, accel, with_drag)
+
+
+# ---------------------------------------------------------------------------- campaign
+
+
+def _columns(what: str, **cols: Any) -> tuple[dict[str, np.ndarray], int, int]:
+    """Arrays with NaN rows dropped: (columns, n_used, n_dropped). SpecError for inf, g <= 0,
+    t_sink <= 0 or mismatched lengths; FitError when fewer than MIN_RUNS rows or < 2 distinct g."""
+    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in cols.items()}
+    sizes = {a.size for a in arrs.values()}
+    if len(sizes) != 1:
+        raise SpecError(f"{what}: columns have different lengths "
+                        f"{ {k: a.size for k, a in arrs.items()} }", path=what)
+    n_rows = sizes.pop()
+    keep = np.ones(n_rows, dtype=bool)
+    for a in arrs.values():
+        keep &= ~np.isnan(a)
+    for k, a in arrs.items():
+        bad = np.isinf(a[keep]) | ((a[keep] <= 0) if k in ("g_eff_m_s2", "t_sink_s") else False)
+        if np.any(bad):
+            raise SpecError(f"{what}: {k} = {a[keep][bad][0]!r} is not a valid value", path=k,
+                            value=float(a[keep][bad][0]),
+                            valid="> 0" if k in ("g_eff_m_s2", "t_sink_s") else "finite")
+    out = {k: a[keep] for k, a in arrs.items()}
+    n = int(keep.sum())
+    names = " and ".join(arrs)
+    if n < MIN_RUNS or np.unique(out["g_eff_m_s2"]).size < 2:
+        raise FitError(f"{what} needs at least {MIN_RUNS} runs with finite {names} at 2 or more "
+                       f"distinct g_eff_m_s2; got {n} usable of {n_rows} "
+                       f"({n_rows - n} dropped: NaN)")
+    return out, n, n_rows - n
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float, float, int]:
+    """OLS y = p0 + p1 x: (p1, se1, p0, se0, R^2, dof)."""
+    n = x.size
+    xm, ym = x.mean(), y.mean()
+    sxx = float(np.dot(x - xm, x - xm))
+    p1 = float(np.dot(x - xm, y - ym)) / sxx
+    p0 = float(ym - p1 * xm)
+    r = y - p0 - p1 * x
+    dof = n - 2
+    s2 = float(np.dot(r, r)) / dof
+    syy = float(np.dot(y - ym, y - ym))
+    r2 = 1.0 - float(np.dot(r, r)) / syy if syy > 0 else 1.0
+    return p1, math.sqrt(s2 / sxx), p0, math.sqrt(s2 * (1.0 / n + xm * xm / sxx)), r2, dof
+
+
+@dataclass(frozen=True)
+class AlphaFit:
+    """kappa = alpha g_eff through the origin, and kappa = alpha g + kappa0 as a check."""
+
+    alpha_N_s2_m2: float
+    alpha_se_N_s2_m2: float
+    r2: float                          # centred: 1 - RSS / sum (kappa - mean)^2
+    alpha_icpt_N_s2_m2: float
+    alpha_icpt_se_N_s2_m2: float
+    kappa0_N_m: float
+    kappa0_se_N_m: float
+    r2_icpt: float
+    n_used: int
+    n_dropped: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+def fit_alpha(g_eff_m_s2: Sequence[float], kappa_N_m: Sequence[float]) -> AlphaFit:
+    """alpha [N s^2/m^2] from kappa [N/m] = alpha g_eff [m/s^2] (paper: alpha = 0.415 +- 0.004)."""
+    d, n, nd = _columns("alpha fit", g_eff_m_s2=g_eff_m_s2, kappa_N_m=kappa_N_m)
+    g, k = d["g_eff_m_s2"], d["kappa_N_m"]
+    sgg = float(np.dot(g, g))
+    alpha = float(np.dot(g, k)) / sgg
+    r = k - alpha * g
+    se = math.sqrt(float(np.dot(r, r)) / (n - 1) / sgg)
+    skk = float(np.dot(k - k.mean(), k - k.mean()))
+    r2 = 1.0 - float(np.dot(r, r)) / skk if skk > 0 else 1.0
+    a1, se1, k0, se0, r2i, _ = _line(g, k)
+    return AlphaFit(alpha, se, r2, a1, se1, k0, se0, r2i, n, nd)
+
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """ln t_sink = ln A + b ln g_eff (g in m/s^2): exponent b with its 95 % t-interval."""
+
+    exponent: float
+    exponent_se: float
+    exponent_ci95_low: float
+    exponent_ci95_high: float
+    prefactor_s: float            # A: t_sink at g_eff = 1 m/s^2 [s]
+    t_sink_at_earth_g_s: float    # A * 9.80665^b [s]
+    r2: float
+    dof: int
+    n_used: int
+    n_dropped: int
+
+    @property
+    def consistent_with_minus_half(self) -> bool:
+        return self.exponent_ci95_low <= -0.5 <= self.exponent_ci95_high
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: jsonable(v) for k, v in self.__dict__.items()}
+        d["consistent_with_minus_half"] = self.consistent_with_minus_half
+        return d
+
+
+def fit_t_sink_power_law(g_eff_m_s2: Sequence[float], t_sink_s: Sequence[float]) -> PowerLawFit:
+    """Exponent b of t_sink [s] = A g_eff^b (Eq. 6: b = -1/2), CI from Student t with n-2 dof."""
+    d, n, nd = _columns("t_sink power law", g_eff_m_s2=g_eff_m_s2, t_sink_s=t_sink_s)
+    b, se, lnA, _, r2, dof = _line(np.log(d["g_eff_m_s2"]), np.log(d["t_sink_s"]))
+    q = _t975(dof)
+    return PowerLawFit(b, se, b - q * se, b + q * se, math.exp(lnA),
+                       math.exp(lnA + b * math.log(9.80665)), r2, dof, n, nd)
+
+
+@dataclass(frozen=True)
+class ZSinkStats:
+    """z_sink [m] across g_eff: mean, spread, and the slope against log10 g (flat if ~0)."""
+
+    z_sink_mean_m: float
+    z_sink_std_m: float               # sample standard deviation (ddof = 1)
+    z_sink_rel_spread: float          # std / mean [1]
+    slope_m_per_decade: float         # d z_sink / d log10(g_eff)
+    slope_se_m_per_decade: float
+    slope_ci95_low_m_per_decade: float
+    slope_ci95_high_m_per_decade: float
+    n_used: int
+    n_dropped: int
+
+    @property
+    def flat(self) -> bool:
+        """True if the 95 % interval of the slope contains 0."""
+        return self.slope_ci95_low_m_per_decade <= 0.0 <= self.slope_ci95_high_m_per_decade
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: jsonable(v) for k, v in self.__dict__.items()}
+        d["flat"] = self.flat
+        return d
+
+
+def z_sink_stats(g_eff_m_s2: Sequence[float], z_sink_m: Sequence[float]) -> ZSinkStats:
+    """Mean, std, relative spread of z_sink [m]; OLS slope vs log10 g_eff (Eq. 7: slope 0)."""
+    d, n, nd = _columns("z_sink trend", g_eff_m_s2=g_eff_m_s2, z_sink_m=z_sink_m)
+    z = d["z_sink_m"]
+    s, se, _, _, _, dof = _line(np.log10(d["g_eff_m_s2"]), z)
+    q = _t975(dof)
+    mean, std = float(z.mean()), float(z.std(ddof=1))
+    return ZSinkStats(mean, std, std / mean if mean != 0 else math.nan, s, se, s - q * se,
+                      s + q * se, n, nd)
+
+
+Z_SINK_BOUND_REL_PER_DECADE = 0.05   # equivalence bound: z_sink changes < 5 % per decade of g
+
+
+def stiffness_groups(g_eff_m_s2: Sequence[float], Pi: Sequence[float], *, rtol: float = 1e-6) -> np.ndarray:
+    """Label each run 'rescaled' or 'independent' for the t_sink exponent.
+
+    Pi = E/(rho g r) [1]. Runs at the same Pi and different g_eff are time-rescaled copies of each
+    other (docs/physics.md): their t_sink ~ g^-1/2 is built in (e.g. the Pi floor below 1 g).
+    A run whose Pi no run at another g_eff shares (fixed E: Pi ~ 1/g) is an independent test.
+    NaN Pi counts as independent."""
+    g = np.asarray(g_eff_m_s2, dtype=float).ravel()
+    P = np.asarray(Pi, dtype=float).ravel()
+    out = np.full(g.size, "independent", dtype=object)
+    for i in range(g.size):
+        if not np.isfinite(P[i]):
+            continue
+        same = np.abs(P - P[i]) <= rtol * abs(P[i])
+        if np.any(same & (np.abs(g - g[i]) > rtol * g[i])):
+            out[i] = "rescaled"
+    return out
+
+
+def t_sink_exponent_split(g_eff_m_s2: Sequence[float], t_sink_s: Sequence[float],
+                          Pi: Sequence[float], groups: Sequence[Any] | None = None) -> dict[str, Any]:
+    """t_sink = A g^b fitted separately on the independent runs (fixed E) and on the rescaled
+    copies (same Pi): {'independent': PowerLawFit dict | None, 'rescaled': ... , 'problems': [...]}.
+    Only 'independent' is a test of Eq. 6's -1/2; the other is a consistency check of the scaling.
+    groups (e.g. intruder mass): one prefactor per group, a common exponent (stats.fit_power_law)."""
+    labels = np.zeros(np.size(t_sink_s)) if groups is None else np.asarray(groups).ravel()
+    groups = stiffness_groups(g_eff_m_s2, Pi)
+    g = np.asarray(g_eff_m_s2, dtype=float).ravel()
+    t = np.asarray(t_sink_s, dtype=float).ravel()
+    out: dict[str, Any] = {"problems": [],
+                           "n_independent": int((groups == "independent").sum()),
+                           "n_rescaled": int((groups == "rescaled").sum())}
+    for name in ("independent", "rescaled"):
+        sel = groups == name
+        try:
+            out[name] = fit_power_law(g[sel], t[sel], expected=-0.5, name="t_sink_s",
+                                      groups=labels[sel]).to_dict()
+        except FitError as exc:
+            out[name] = None
+            out["problems"].append(f"{name}: {exc}")
+    return out
+
+
+@dataclass(frozen=True)
+class CampaignFit:
+    """The three campaign fits; a part is None when it could not be made (see problems)."""
+
+    alpha: AlphaFit | None
+    t_sink: PowerLawFit | None
+    z_sink: ZSinkStats | None
+    problems: list[str] = field(default_factory=list)
+    alpha_relative: RelativeAlphaFit | None = None     # mean of kappa/g (relative weights)
+    kappa_power_law: PowerLaw | None = None            # kappa ~ g^s, paper s = 1
+    z_sink_equivalence: Equivalence | None = None      # TOST against +-5 % per decade
+
+    def to_dict(self) -> dict[str, Any]:
+        part = lambda x: x.to_dict() if x is not None else None
+        return {"alpha": part(self.alpha), "t_sink": part(self.t_sink), "z_sink": part(self.z_sink),
+                "alpha_relative": part(self.alpha_relative),
+                "kappa_power_law": part(self.kappa_power_law),
+                "z_sink_equivalence": part(self.z_sink_equivalence),
+                "problems": list(self.problems)}
+
+
+def fit_campaign(table: pd.DataFrame | None = None, *, g_eff_m_s2: Any = None,
+                 kappa_N_m: Any = None, t_sink_s: Any = None, z_sink_m: Any = None,
+                 strict: bool = True,
+                 z_sink_bound_rel_per_decade: float = Z_SINK_BOUND_REL_PER_DECADE,
+                 groups: Any = None) -> CampaignFit:
+    """alpha, t_sink power law and z_sink statistics of a campaign, and the tests that can fail:
+    alpha from kappa/g with relative weights, the exponent s of kappa ~ g^s (paper: 1), and the
+    equivalence test of z_sink against +-z_sink_bound_rel_per_decade (stats.equivalence_trend).
+    groups: one label per run (e.g. intruder mass): the exponent s and the z_sink equivalence
+    test then fit one level per group and a common slope in g_eff.
+
+    Input: a table with columns g_eff_m_s2, kappa_N_m, t_sink_s, z_sink_m (one row per run), or
+    the same as arrays (keywords override table columns). strict: raise FitError naming every
+    part that could not be fitted and why; otherwise return None for it and list the problem.
+    """
+    cols = {"g_eff_m_s2": g_eff_m_s2, "kappa_N_m": kappa_N_m, "t_sink_s": t_sink_s,
+            "z_sink_m": z_sink_m}
+    for k, v in cols.items():
+        if v is None and table is not None and k in table.columns:
+            cols[k] = table[k].to_numpy()
+    if cols["g_eff_m_s2"] is None:
+        raise FitError("campaign fit: no g_eff_m_s2 column")
+    parts: dict[str, Any] = {}
+    problems: list[str] = []
+    for name, col, fn in (("alpha", "kappa_N_m", fit_alpha),
+                          ("t_sink", "t_sink_s", fit_t_sink_power_law),
+                          ("z_sink", "z_sink_m", z_sink_stats),
+                          ("alpha_relative", "kappa_N_m", fit_alpha_relative),
+                          ("kappa_power_law", "kappa_N_m",
+                           lambda g, k: fit_power_law(g, k, groups=groups)),
+                          ("z_sink_equivalence", "z_sink_m",
+                           lambda g, z: equivalence_trend(
+                               g, z, bound_rel_per_decade=z_sink_bound_rel_per_decade,
+                               groups=groups))):
+        if cols[col] is None:
+            parts[name] = None
+            problems.append(f"{name}: no {col} column")
+            continue
+        try:
+            parts[name] = fn(cols["g_eff_m_s2"], cols[col])
+        except FitError as exc:
+            parts[name] = None
+            problems.append(str(exc))
+    if strict and problems:
+        raise FitError("campaign fit incomplete: " + "; ".join(problems))
+    return CampaignFit(parts["alpha"], parts["t_sink"], parts["z_sink"], problems,
+                       parts["alpha_relative"], parts["kappa_power_law"], parts["z_sink_equivalence"])

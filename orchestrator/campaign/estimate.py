@@ -1,0 +1,186 @@
+"""Cost estimate of a scene before anything runs: particles, steps, particle-steps, wall time.
+
+wall = steps * (per_step_s + per_particle_step_s * particles) + run_overhead_s per phase, with
+the constants of each backend measured on this machine, the sink phase with its own per-particle
+cost (``data/throughput.json``, refitted by bench/bench_estimate.py). Steps: bed settling =
+settle_factor x the column's free-fall steps; sink = re-equilibration + expected sink time +
+1.5 rest windows.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tomllib
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+from orchestrator import scene as S
+from orchestrator.decks.variables import deck_context, throughput_table  # noqa: F401 (re-exported)
+
+
+@dataclass
+class Estimate:
+    particles: int
+    timestep_s: float
+    bed_steps: int
+    sink_steps: int
+    steps: int
+    particle_steps: float
+    bed_wall_s: float
+    sink_wall_s: float
+    predicted_wall_s: float
+    expected_t_sink_s: float
+    Pi: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
+    tab = throughput_table()[backend]
+    bed = deck_context(scene, "bed", backend=backend)
+    sink = deck_context(scene, "sink", backend=backend)
+    n = bed["bead_count"] + 1
+    dt = S.timestep_s(scene)
+    bed_steps = int(tab["settle_factor"] * bed["settle_min_steps"])
+    if scene.settle.protocol == "target":  # the friction search packs a bed per attempt
+        bed_steps = int(bed_steps * tab.get("target_attempts", 1.0))
+    t_sink = S.expected_sink_time_s(scene)
+    sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
+    sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
+    sink_n = sink_cost_particles(scene, n, tab)
+    bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
+    return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
+                    steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
+                    bed_wall_s=bed_wall, sink_wall_s=sink_wall,
+                    predicted_wall_s=bed_wall + sink_wall, expected_t_sink_s=t_sink,
+                    Pi=S.stiffness_number_Pi(scene))
+
+
+def mobile_fraction(scene: S.Scene) -> float:
+    """Fraction of the beads the far field leaves integrated: (R_f / lambda)^2 (H - z_f) / H for a
+    bed of uniform packing (1 without a far field)."""
+    ff = scene.farfield
+    lam, depth = scene.container.radius_m, scene.container.bed_depth_m
+    radial = min(1.0, (ff.frozen_outside_radius_m / lam) ** 2) if ff.frozen_outside_radius_m else 1.0
+    vertical = max(0.0, (depth - ff.frozen_below_m) / depth) if ff.frozen_below_m else 1.0
+    return radial * vertical
+
+
+def sink_cost_particles(scene: S.Scene, particles: int, tab: dict) -> float:
+    """Particles the sink phase costs as: all of them, or with a far field the mobile ones plus
+    frozen_cost_fraction of the frozen ones (neighbour binning, walls and outputs still see them;
+    the fraction is measured by the far-field ladder, bench/paper_load.py)."""
+    if not scene.farfield.active:
+        return float(particles)
+    f = mobile_fraction(scene)
+    return particles * (f + tab.get("frozen_cost_fraction", 0.25) * (1.0 - f))
+
+
+def phase_walls(tab: dict, particles: int, bed_steps: int, sink_steps: int,
+                sink_particles: float | None = None) -> tuple[float, float]:
+    """(bed, sink) wall seconds: steps x (per_step_s + per_particle_step_s x N) + run_overhead_s per phase.
+
+    The sink phase has its own per-particle cost when the table has one (sink_per_particle_step_s:
+    the settled bed has more contacts per bead than the settling one)."""
+    over = tab.get("run_overhead_s", 0.0)
+    bed = bed_steps * (tab["per_step_s"] + tab["per_particle_step_s"] * particles) + over
+    sink_b = tab.get("sink_per_particle_step_s", tab["per_particle_step_s"])
+    sink = sink_steps * (tab["per_step_s"] + sink_b * (particles if sink_particles is None else sink_particles)) + over
+    return bed, sink
+
+
+@dataclass
+class CampaignEstimate:
+    runs: int
+    beds: int                 # distinct beds the runs need (packed once each)
+    particle_steps: float
+    one_core_s: float         # every bed and sink one after another on one core
+    jobs: int
+    predicted_wall_s: float   # one_core_s spread over min(jobs, cores) cores (longest run as floor)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
+    """Measured speed-up of one run on np MPI ranks (data/throughput.json `mpi_speedup`; ranks not
+    measured: 85 % of linear from the largest measured count)."""
+    tab = throughput_table().get(backend, {}).get("mpi_speedup", {"1": 1.0})
+    if str(np_ranks) in tab:
+        return float(tab[str(np_ranks)])
+    top = max(int(k) for k in tab)
+    return float(tab[str(top)]) * (1.0 + 0.85 * (np_ranks - top) / top) if np_ranks > top else 1.0
+
+
+def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templates_dir=None,
+                      cores: int | None = None, np_ranks: int = 1) -> CampaignEstimate:
+    """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
+    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
+    cores = cores or os.cpu_count() or 1
+    beds: dict[str, float] = {}
+    sink_s, psteps, longest = 0.0, 0.0, 0.0
+    for r in runs:
+        scene = getattr(r, "scene", r)
+        e = estimate_scene(scene, backend)
+        key = S.bed_key(scene, backend, templates_dir)
+        if key not in beds:
+            beds[key] = e.bed_wall_s
+            psteps += e.particles * e.bed_steps
+        sink_s += e.sink_wall_s
+        psteps += e.particles * e.sink_steps
+        longest = max(longest, e.predicted_wall_s)
+    one_core = sum(beds.values()) + sink_s
+    par = max(1, min(jobs, cores // max(1, np_ranks)))
+    sp = mpi_speedup(np_ranks, backend)
+    return CampaignEstimate(runs=len(runs), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
+                            jobs=jobs, predicted_wall_s=max(longest, one_core / par) / sp)
+
+
+def _is_campaign_file(path: str) -> bool:
+    """A TOML file with a [sweep] table (a campaign), not a scene."""
+    if not str(path).endswith(".toml") or not Path(path).is_file():
+        return False
+    try:
+        return "sweep" in tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+
+
+def cmd_estimate(args) -> int:
+    from orchestrator.cli.main import _print_json, _scene
+    from orchestrator.run.progress import fmt_duration as _fmt_time
+    if _is_campaign_file(args.scene):
+        from orchestrator.campaign.model import load_campaign
+        if args.set or args.g_eff is not None:
+            from orchestrator.core.errors import SpecError
+            raise SpecError("--set/--g-eff apply to a scene, not to a campaign file; valid: edit the "
+                            "campaign's [set] table", path="--set", value=args.set or args.g_eff,
+                            valid="a scene")
+        # --backend given on the command line wins; else the campaign file's own backend
+        c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
+        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates, np_ranks=c.np_ranks)
+        if args.json:
+            _print_json(ce.to_dict())
+            return 0
+        print(f"campaign         {c.name} ({c.backend}): {ce.runs} runs on {ce.beds} beds")
+        print(f"particle-steps   {ce.particle_steps:.4g}")
+        print(f"predicted wall   {_fmt_time(ce.predicted_wall_s)} with {ce.jobs} job(s) x {c.np_ranks} rank(s) "
+              f"({_fmt_time(ce.one_core_s)} on one core)")
+        return 0
+    scene = _scene(args, g_eff=args.g_eff)
+    args.backend = args.backend or "lammps"
+    e = estimate_scene(scene, args.backend)
+    if args.json:
+        _print_json(e.to_dict())
+        return 0
+    print(f"scene            {scene.name} ({args.backend}, g_eff = {scene.g_eff_m_s2:g} m/s2, Pi = {e.Pi:.3g})")
+    print(f"particles        {e.particles}")
+    print(f"timestep         {e.timestep_s:.4g} s")
+    print(f"steps            bed {e.bed_steps}, sink {e.sink_steps} (expected t_sink {e.expected_t_sink_s:.3g} s)")
+    print(f"particle-steps   {e.particle_steps:.4g}")
+    print(f"predicted wall   {_fmt_time(e.predicted_wall_s)} (bed {_fmt_time(e.bed_wall_s)} once per bed, "
+          f"sink {_fmt_time(e.sink_wall_s)}) on one core")
+    return 0

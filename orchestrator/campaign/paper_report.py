@@ -1,0 +1,276 @@
+"""docs/paper-reproduction.md: a campaign of the paper's scene held against the paper's numbers.
+
+`sinkdem report CAMPAIGN_DIR --paper OUT.md` writes, besides the campaign's own report.md:
+
+- OUT.md: one row per quantity, the paper's value against this tool's (z_sink per g_eff and its
+  mean, the t_sink exponent, kappa per g_eff from a(z) with lambda = 0.15 m, alpha, Eq. 7 with the
+  fitted alpha, peak a/g and v_max against g_eff), each marked `agrees` or `gap` (the difference
+  is larger than the combined error bar); the paper's Figs. 2-4 redrawn from the runs; engine,
+  versions, settings, packing fraction, machine, wall time and particle-steps; and, for each
+  `--gaps DIR` campaign (one-knob variants at 1 g) and the `--liggghts DIR` campaign, its runs side
+  by side with the baseline run at the same g_eff;
+- DATA/results.csv and DATA/summary.json (copies of the campaign's), FIGURES/*.png.
+
+The paper's numbers (Altshuler et al., PNAS; DEM and experiment): z_sink = 14.0 +- 0.6 cm at every
+g_eff; t_sink ~ g_eff^-1/2; kappa = alpha g_eff with alpha = 0.415 +- 0.004 N s2/m2 (a(z) fits
+with lambda = 0.15 m); Eq. 7 with that alpha: z_sink ~ 0.15 m; packing 0.62 +- 0.02.
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import shutil
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
+
+PAPER = {
+    "z_sink_m": (0.140, 0.006),
+    "t_sink_exponent": (-0.5, 0.0),
+    "alpha_N_s2_m2": (0.415, 0.004),
+    "z_sink_eq7_m": (0.15, 0.0),
+    "lambda_m": 0.15,
+    "packing_fraction": (0.62, 0.02),
+}
+
+
+def _f(x, fmt=".3g", scale=1.0) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x * scale:{fmt}}"
+
+
+def verdict(tool: Optional[float], tool_err: Optional[float], paper: float, paper_err: float) -> str:
+    """`agrees` when |tool - paper| <= the combined error bar (tool_err and paper_err added in
+    quadrature, at least 1 % of the paper's value for numbers quoted without one), else `gap`."""
+    if tool is None or not math.isfinite(tool):
+        return "no value"
+    bar = math.hypot(tool_err or 0.0, paper_err) or 0.01 * abs(paper)
+    bar = max(bar, 0.01 * abs(paper))
+    return "agrees" if abs(tool - paper) <= bar else f"gap ({(tool - paper) / abs(paper) * 100:+.0f} %)"
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> Optional[float]:
+    m = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if m.sum() < 2:
+        return None
+    return float(np.polyfit(np.log(x[m]), np.log(y[m]), 1)[0])
+
+
+def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
+    """The table's rows: quantity, paper, tool, verdict."""
+    ok = df[df["status"] == "ok"].sort_values("g_eff_m_s2") if not df.empty else df
+    fit = summary.get("fit") or {}
+    rows = []
+    zp, zpe = PAPER["z_sink_m"]
+    for _, r in ok.iterrows():
+        rows.append({"quantity": f"z_sink at {describe_g(r['g_eff_m_s2'])} ({r['g_eff_m_s2']:.3g} m/s2) [cm]",
+                     "paper": f"{zp * 100:.1f} ± {zpe * 100:.1f}", "tool": _f(r["z_sink_m"], ".2f", 100),
+                     "verdict": verdict(r["z_sink_m"], None, zp, zpe)})
+    zs = fit.get("z_sink") or {}
+    if zs:
+        n = len(ok)
+        sem = zs["z_sink_std_m"] / math.sqrt(n) if n > 1 else None
+        rows.append({"quantity": "z_sink, mean over g_eff [cm] (± spread)", "paper": f"{zp * 100:.1f} ± {zpe * 100:.1f}",
+                     "tool": f"{zs['z_sink_mean_m'] * 100:.2f} ± {zs['z_sink_std_m'] * 100:.2f}",
+                     "verdict": verdict(zs["z_sink_mean_m"], sem, zp, zpe)})
+        rows.append({"quantity": "z_sink trend [cm per decade of g_eff] (95 % interval)", "paper": "0 (independent)",
+                     "tool": f"{zs['slope_m_per_decade'] * 100:+.2f} [{zs['slope_ci95_low_m_per_decade'] * 100:+.2f}, "
+                             f"{zs['slope_ci95_high_m_per_decade'] * 100:+.2f}]",
+                     "verdict": "agrees" if zs.get("flat") else "gap"})
+    ts = fit.get("t_sink") or {}
+    if ts:
+        half = 0.5 * (ts["exponent_ci95_high"] - ts["exponent_ci95_low"])
+        rows.append({"quantity": "t_sink ~ g_eff^b: b (95 % interval)", "paper": "-1/2",
+                     "tool": f"{ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]",
+                     "verdict": "agrees" if ts["exponent_ci95_low"] <= -0.5 <= ts["exponent_ci95_high"]
+                     else verdict(ts["exponent"], half / 1.96, -0.5, 0.0)})
+    ap, ape = PAPER["alpha_N_s2_m2"]
+    for _, r in ok.iterrows():
+        k = r.get("kappa_N_m")
+        kse = r.get("kappa_se_N_m")
+        g = r["g_eff_m_s2"]
+        rows.append({"quantity": f"kappa at {describe_g(g)} [N/m] (a(z), lambda = {r['lambda_m']:.3g} m)",
+                     "paper": f"{ap * g:.3g} ± {ape * g:.2g} (alpha g)", "tool": _f(k, ".4g") + (
+                         f" ± {kse:.2g}" if kse is not None and math.isfinite(kse) else ""),
+                     "verdict": verdict(k, kse if kse is not None and math.isfinite(kse) else None, ap * g, ape * g)})
+    al = fit.get("alpha") or {}
+    if al.get("alpha_N_s2_m2") is not None:
+        rows.append({"quantity": "alpha [N s2/m2] (kappa = alpha g_eff)", "paper": f"{ap} ± {ape}",
+                     "tool": f"{al['alpha_N_s2_m2']:.4g} ± {al['alpha_se_N_s2_m2']:.2g}",
+                     "verdict": verdict(al["alpha_N_s2_m2"], al["alpha_se_N_s2_m2"], ap, ape)})
+    model = summary.get("model") or {}
+    if model:
+        z7 = model.get("z_sink_eq7_m")
+        rows.append({"quantity": "Eq. 7 with the fitted alpha [cm]", "paper": "15 (with alpha = 0.415)",
+                     "tool": _f(z7, ".2f", 100) if z7 else str(model.get("message")),
+                     "verdict": verdict(z7, None, *PAPER["z_sink_eq7_m"])})
+    if len(ok) >= 2:
+        g = ok["g_eff_m_s2"].to_numpy(float)
+        s_v = _slope(g, ok["v_max_m_s"].to_numpy(float))
+        s_a = _slope(g, (ok["a_peak_m_s2"] / ok["g_eff_m_s2"]).to_numpy(float)) if "a_peak_m_s2" in ok else None
+        for _, r in ok.iterrows():
+            rows.append({"quantity": f"v_max, peak a/g at {describe_g(r['g_eff_m_s2'])}",
+                         "paper": "Figs. 2B, 3B; 2A, 3A", "tool": f"{_f(r['v_max_m_s'], '.3g')} m/s, "
+                         f"{_f(r.get('a_peak_m_s2', math.nan) / G_EARTH_M_S2, '.3g')}", "verdict": "-"})
+        rows.append({"quantity": "v_max ~ g_eff^s: s", "paper": "v_max rises with g_eff (1/2 if the dynamics "
+                     "only rescale time)", "tool": _f(s_v, ".3f"),
+                     "verdict": "agrees" if s_v is not None and s_v > 0 else "gap"})
+        if s_a is not None:
+            rows.append({"quantity": "peak (a/g_eff) ~ g_eff^s: s", "paper": "peak a/g_eff rises as g_eff falls",
+                         "tool": _f(s_a, ".3f"), "verdict": "agrees" if s_a < 0 else "gap"})
+    if "packing_fraction" in ok and len(ok):
+        phi = float(ok["packing_fraction"].mean())
+        pp, ppe = PAPER["packing_fraction"]
+        rows.append({"quantity": "packing fraction (bed core)", "paper": f"{pp} ± {ppe}", "tool": f"{phi:.3f}",
+                     "verdict": verdict(phi, None, pp, ppe)})
+    return rows
+
+
+def _md_table(rows: list[dict], cols: list[str]) -> str:
+    out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for r in rows:
+        out.append("| " + " | ".join(str(r.get(c, "")) for c in cols) + " |")
+    return "\n".join(out)
+
+
+def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
+    """Each ok run of `other` beside the baseline run at the same g_eff (z_sink, t_sink, kappa)."""
+    rows = []
+    b_ok = base[base["status"] == "ok"]
+    for _, r in other.iterrows():
+        b = b_ok[np.isclose(b_ok["g_eff_m_s2"], r["g_eff_m_s2"])]
+        b0 = b.iloc[0] if len(b) else None
+
+        def d(col, scale=1.0, fmt=".3g"):
+            v = r.get(col) if r["status"] == "ok" else None
+            w = b0.get(col) if b0 is not None else None
+            if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
+                return _f(v, fmt, scale)
+            return f"{v * scale:{fmt}} ({(v - w) / w * 100:+.1f} %)"
+        rows.append({"run": label_of(r), "g_eff": f"{r['g_eff_m_s2']:.3g}", "status": r["status"],
+                     "packing": _f(r.get("packing_fraction"), ".3f"),
+                     "z_sink [cm]": d("z_sink_m", 100, ".2f"), "t_sink [s]": d("t_sink_s", 1, ".3f"),
+                     "kappa [N/m]": d("kappa_N_m", 1, ".4g"),
+                     "baseline z_sink [cm]": _f(b0["z_sink_m"] if b0 is not None else None, ".2f", 100)})
+    return rows
+
+
+def _load(cdir: Path) -> tuple[pd.DataFrame, dict]:
+    from orchestrator.campaign.results import write_results
+    return write_results(cdir)
+
+
+def _sweep_label(r: pd.Series) -> str:
+    keys = [k for k in r.index if k.startswith("sweep.") and k not in ("sweep.g_eff", "sweep.seed")]
+    return ", ".join(f"{k[6:]} = {r[k]}" for k in keys if pd.notna(r[k])) or str(r.get("scene"))
+
+
+def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
+    doc = json.loads((cdir / "campaign.json").read_text())
+    ok = df[df["status"] == "ok"]
+    lines = []
+    versions = sorted(df["engine_version"].dropna().unique()) if "engine_version" in df else []
+    lines.append(f"- campaign `{doc['name']}` (scene `{Path(doc['scene']).name}`, backend `{doc['backend']}`), "
+                 f"{len(doc['runs'])} runs, {int((df['status'] == 'ok').sum())} ok")
+    spec_f = cdir / "runs" / df["run_id"].iloc[0] / "spec.json" if len(df) else None
+    spec = json.loads(spec_f.read_text()) if spec_f is not None and spec_f.exists() else None
+    sv = (spec or {}).get("provenance", {}).get("sinkdem_version", "?")
+    lines.append(f"- engine: {', '.join(versions) or '?'}; sinkdem {sv}")
+    if spec is not None:
+        sc, dv = spec["scene"], spec.get("derived", {})
+        lines.append(f"- settings: E = {sc['material']['youngs_modulus_Pa']:.3g} Pa (sink), bed packed at "
+                     f"E = {(sc['settle'].get('youngs_modulus_Pa') or sc['material']['youngs_modulus_Pa']):.3g} Pa, "
+                     f"dt = {dv.get('timestep_s', float('nan')):.3g} s, policy {sc['numerics']['stiffness_policy']}, "
+                     f"e = {sc['material']['restitution']}, mu = {sc['material']['friction']}, "
+                     f"R = {sc['intruder']['radius_m']} m, rho_int = {sc['intruder']['density_kg_m3']} kg/m3, "
+                     f"lambda = {sc['container']['radius_m']} m, bed {sc['container']['bed_depth_m']} m, "
+                     f"target packing {sc['container']['packing_fraction']} ({sc['settle'].get('protocol', 'poured')})")
+        prov = spec.get("provenance", {})
+        lines.append(f"- machine: {prov.get('host', platform.node())}, np = {prov.get('np')}, python {prov.get('python')}")
+    if len(ok):
+        lines.append(f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
+                     f"{ok['packing_fraction'].mean():.4f} (bed core)")
+        lines.append(f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed {ok['bed_wall_s'].iloc[0] / 60:.1f} min "
+                     f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
+                     f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run")
+    return lines
+
+
+def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
+                       gaps: list[Path] | None = None, liggghts: Optional[Path] = None,
+                       notes: Optional[Path] = None) -> Path:
+    """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
+    from orchestrator.campaign.report import fig_dynamics, fig_scaling
+    cdir, out_md, data_dir, fig_dir = Path(cdir), Path(out_md), Path(data_dir), Path(fig_dir)
+    df, summary = _load(cdir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(cdir / "results.csv", data_dir / "results.csv")
+    shutil.copy2(cdir / "summary.json", data_dir / "summary.json")
+    f_dyn = fig_dynamics(df, cdir, fig_dir / "fig_dynamics.png") if not df.empty else None
+    f_sca = fig_scaling(df, summary, fig_dir / "fig_scaling.png") if not df.empty else None
+
+    def rel(p: Path) -> str:
+        try:
+            return str(p.resolve().relative_to(out_md.resolve().parent))
+        except ValueError:
+            return str(p)
+
+    L = ["# The paper's study, reproduced", "",
+         f"Generated by `sinkdem report CAMPAIGN_DIR --paper {out_md}` from the campaign folder `{cdir.name}`; the "
+         f"campaign's results.csv and summary.json are in `{rel(data_dir)}/`. Paper: Altshuler et al., "
+         "*Extraterrestrial sink dynamics in granular matter* (PNAS), DEM section.", ""]
+    from orchestrator.campaign.model import campaign_status
+    st = campaign_status(cdir)
+    if st["done"] < st["total"]:
+        L += [f"**In progress:** {st['done']} of {st['total']} runs of the campaign are done ({st['running']} running, "
+              f"{st['failed']} failed, {st['pending']} pending); the numbers below are those of the finished runs. "
+              "`sinkdem campaign` on the same folder continues it.", ""]
+    rows = comparison_rows(df, summary)
+    problems = (summary.get("fit") or {}).get("problems") or ([summary["error"]] if summary.get("error") else [])
+    L += ["## Paper against this tool", "",
+          "`agrees`: the difference is within the combined error bar (the paper's and this tool's, in "
+          "quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is not.", "",
+          _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""]
+    L += [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
+    L += ["## Figures", ""]
+    if f_dyn:
+        L += [f"![Figs. 2-3: a/g, v and z against t; a/g_eff against z]({rel(f_dyn)})", "",
+              "The paper's Fig. 3 (DEM): acceleration, velocity and depth against time, and a/g_eff against "
+              "depth, one run per g_eff.", ""]
+    if f_sca:
+        L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
+              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
+              "its power law, kappa from a(z).", ""]
+    L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
+    if liggghts is not None and Path(liggghts, "campaign.json").exists():
+        ldf, _ = _load(Path(liggghts))
+        L += ["## LIGGGHTS 3.8 beside LAMMPS", "",
+              "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio from "
+              "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", "",
+              _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
+                        ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
+                         "baseline z_sink [cm]"]), ""]
+    if gaps:
+        L += ["## Where the numbers differ from the paper, measured", "",
+              "One-knob variants of the 1 g run (each its own campaign); percentages against the baseline run "
+              "at the same g_eff.", ""]
+        for gdir in gaps:
+            if not Path(gdir, "campaign.json").exists():
+                continue
+            gdf, _ = _load(Path(gdir))
+            L += [f"### {Path(gdir).name}", "",
+                  _md_table(side_by_side(df, gdf, _sweep_label),
+                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
+                             "baseline z_sink [cm]"]), ""]
+    if notes is not None and Path(notes).exists():
+        L += [Path(notes).read_text().rstrip(), ""]
+    out_md.parent.mkdir(parents=True, exist_ok=True)
+    out_md.write_text("\n".join(L) + "\n")
+    return out_md

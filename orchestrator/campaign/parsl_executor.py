@@ -1,0 +1,159 @@
+"""Parsl executor for clusters: each run is a Parsl python app on a HighThroughputExecutor.
+
+Default configuration: a LocalProvider on loopback (what the tests use). A campaign may name
+its own configuration file in ``[parsl] config = "cluster.py"``: a Python file defining
+``make_config(run_dir: str, jobs: int[, np: int]) -> parsl.config.Config`` (examples/slurm.py,
+shown and explained in docs/cluster.md, is the tested Slurm one). Beds are packed first, in
+parallel apps, then the runs. Every run is marked queued (runs/<id>.queued) when it is submitted;
+inside a Slurm allocation its engines are job steps (engines.py). An app that dies with its worker
+(a node lost, a block cancelled) leaves a failed result.json with Parsl's message.
+"""
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import os
+import sys
+from pathlib import Path
+
+from orchestrator import scene as S
+from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir, mark_queued, run_dir, unmark_queued
+from orchestrator.engines.process import STOP
+from orchestrator.core.errors import SpecError
+
+
+def default_config(run_dir: str, jobs: int):
+    from parsl.config import Config
+    from parsl.executors import HighThroughputExecutor
+    from parsl.providers import LocalProvider
+    return Config(
+        executors=[HighThroughputExecutor(
+            label="sinkdem_local", address="127.0.0.1", loopback_address="127.0.0.1",
+            max_workers_per_node=jobs, cores_per_worker=1,
+            provider=LocalProvider(init_blocks=1, min_blocks=1, max_blocks=1))],
+        run_dir=run_dir, strategy="none", initialize_logging=False)
+
+
+def load_config(c: Campaign, run_dir: str, jobs: int):
+    path = c.parsl.get("config")
+    if not path:
+        return default_config(run_dir, jobs)
+    p = Path(path)
+    if not p.is_absolute() and c.source is not None:
+        p = c.source.parent / p
+    if not p.is_file():
+        raise SpecError(f"parsl.config = {str(path)!r}: no such file; valid: a Python file defining "
+                        "make_config(run_dir, jobs)", path="parsl.config", value=str(path), valid="file")
+    spec = importlib.util.spec_from_file_location("sinkdem_parsl_config", p)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if not hasattr(mod, "make_config"):
+        raise SpecError(f"{p}: defines no make_config(run_dir, jobs)", path="parsl.config", value=str(p),
+                        valid="make_config(run_dir, jobs)")
+    params = inspect.signature(mod.make_config).parameters
+    if "np" in params:  # MPI ranks per run: the configuration sizes its workers and its Slurm request
+        return mod.make_config(run_dir, jobs, np=c.np_ranks)
+    return mod.make_config(run_dir, jobs)
+
+
+def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, templates):
+    from pathlib import Path as _P
+
+    from orchestrator import scene as _S
+    from orchestrator.run.beds import ensure_bed
+    from orchestrator.engines.process import install_stop_handlers
+    from orchestrator.core.errors import SinkdemError
+    install_stop_handlers()  # SIGTERM to the worker (walltime): the bed's engine stops, its scratch goes
+    try:
+        ensure_bed(_S.validate_scene(scene_data), backend=backend, cache_dir=_P(cache), np_ranks=np_ranks,
+                   templates_dir=_P(templates) if templates else None)
+        return None
+    except SinkdemError as exc:
+        return str(exc)
+
+
+def _run_app_body(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int, templates, label: str):
+    from orchestrator.engines.process import install_stop_handlers
+    from orchestrator.campaign.executors import execute_run
+    install_stop_handlers()  # SIGTERM to the worker (walltime, scancel of the block): "interrupted"
+    return execute_run(scene_data, cdir, run_id, backend, np_ranks, templates, label, None)
+
+
+def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -> list[dict]:
+    import parsl
+    from parsl import python_app
+
+    # Parsl starts its interchange and worker pool as scripts from the environment's bin folder
+    bindir = str(Path(sys.executable).parent)
+    if bindir not in os.environ.get("PATH", "").split(os.pathsep):
+        os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+    cfg = load_config(c, str(Path(cdir).resolve() / "parsl"), jobs)
+    dfk = parsl.load(cfg)
+    try:
+        bed_app = python_app(_bed_app_body, data_flow_kernel=dfk)
+        run_app = python_app(_run_app_body, data_flow_kernel=dfk)
+        tdir = str(c.templates) if c.templates else None
+        beds = {}
+        for r in todo:
+            beds.setdefault(S.bed_key(r.scene, c.backend, c.templates), r.scene)
+        for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
+                    for s in beds.values()]:
+            try:
+                _result_unless_stopped(fut)
+            except _Stopped:
+                break
+            except Exception:  # a bed app lost with its worker: each run packs (or waits for) its bed
+                pass
+        futs = []
+        for r in ([] if STOP.is_set() else todo):  # stopped while the beds were packed: submit nothing
+            mark_queued(cdir, r.run_id, "parsl")
+            futs.append((r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend,
+                                    c.np_ranks, tdir, r.run_id[:8])))
+        outs = []
+        from orchestrator.campaign.estimate import estimate_scene
+        for r, fut in futs:
+            try:
+                out = _result_unless_stopped(fut)
+            except _Stopped:  # SIGTERM/SIGINT to the campaign: stop waiting; cleanup() cancels the
+                outs.append({"run_id": r.run_id, "skipped": "campaign interrupted"})  # blocks (Slurm
+                continue  # then sends SIGTERM to the workers: runs in flight record "interrupted")
+            except Exception as exc:  # a worker lost or an app error: recorded, the others go on
+                out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                _record_lost(cdir, r, c, out["error"])
+            unmark_queued(cdir, r.run_id)
+            outs.append(out)
+            board.finished(r.run_id[:8], out.get("status") in ("ok", "reached_floor") or "skipped" in out,
+                           estimate_scene(r.scene, c.backend).sink_wall_s)
+        return outs
+    finally:
+        for r in todo:
+            unmark_queued(cdir, r.run_id)
+        dfk.cleanup()
+        parsl.clear()
+
+
+class _Stopped(Exception):
+    pass
+
+
+def _result_unless_stopped(fut, poll_s: float = 1.0):
+    from concurrent.futures import TimeoutError as _Timeout
+    while True:
+        if STOP.is_set() and not fut.done():
+            raise _Stopped
+        try:
+            return fut.result(timeout=poll_s)
+        except _Timeout:
+            continue
+
+
+def _record_lost(cdir: Path, r: RunEntry, c: Campaign, error: str) -> None:
+    """A run whose app died without writing its result (its worker or node lost): a failed result
+    with Parsl's message, so `sinkdem status` shows it and the campaign started again retries it."""
+    from orchestrator.run.runner import _finish
+    rdir = run_dir(cdir, r.run_id)
+    if (rdir / "result.json").exists():
+        return
+    rdir.mkdir(parents=True, exist_ok=True)
+    _finish(rdir, {"spec_hash": r.run_id, "backend": c.backend, "status": "failed", "stage": "worker",
+                   "error": f"the run's Parsl worker was lost: {error}"})

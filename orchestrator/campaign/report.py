@@ -1,0 +1,481 @@
+"""Figures (matplotlib, Agg) and report.md of a campaign folder.
+
+fig_dynamics.png is the paper's Fig. 2/3: a/g, v and z against t and a/g_eff against z, one
+curve per g_eff. fig_scaling.png is its Fig. 4: z_sink against g_eff with the Eq. 7 line from
+the fitted alpha, t_sink against g_eff on log axes with the fitted power law, kappa against
+g_eff with kappa = alpha g_eff. Beyond the paper (issue 16): fig_eq1.png (z_sink of every run
+against Eq. 7 and Eq. 1 with the run's own fit, eta and kappa/g per run), fig_mass.png (z_sink
+against the intruder mass beside Eq. 7 and Eq. 1 with one alpha and one eta; only when the
+campaign varies the mass), fig_lambda.png (lambda fitted free against the container radius) and
+fig_accel.png (sampled against interval-mean acceleration on one run, and what it does to kappa).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+import matplotlib.ticker
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g  # noqa: E402
+
+
+def _smooth(a: np.ndarray, w: int) -> np.ndarray:
+    if w <= 1 or a.size < w:
+        return a
+    cs = np.concatenate(([0.0], np.cumsum(a)))
+    out = (cs[w:] - cs[:-w]) / w
+    pad = (a.size - out.size) // 2
+    return np.concatenate((np.full(pad, np.nan), out, np.full(a.size - out.size - pad, np.nan)))
+
+
+def _curves(df: pd.DataFrame, cdir: Path) -> list[tuple[float, pd.DataFrame]]:
+    """One trajectory per g_eff: the ok run with the lowest seed."""
+    ok = df[df["status"] == "ok"].sort_values(["g_eff_m_s2", "seed"])
+    out = []
+    for g, grp in ok.groupby("g_eff_m_s2"):
+        f = Path(cdir) / "runs" / grp.iloc[0]["run_id"] / "trajectory.csv"
+        if f.exists():
+            out.append((float(g), pd.read_csv(f)))
+    return out
+
+
+def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
+    curves = _curves(df, cdir)
+    if not curves:
+        return None
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7.5))
+    gs = [g for g, _ in curves]
+    norm = matplotlib.colors.LogNorm(vmin=min(gs), vmax=max(gs) * (1.0001 if min(gs) == max(gs) else 1))
+    cmap = matplotlib.colormaps["viridis"]
+    for g, t in curves:
+        c = cmap(norm(g))
+        L = max(float(t["z_m"].max()), 1e-6)
+        dt = float(np.median(np.diff(t["t_s"]))) if len(t) > 1 else 1.0
+        w = max(1, int(round(0.02 * math.sqrt(L / g) / dt)))
+        a_s = _smooth(t["a_m_s2"].to_numpy(), w)
+        lab = f"{describe_g(g)} ({g:.3g} m/s$^2$)"
+        ax[0, 0].plot(t["t_s"], a_s / G_EARTH_M_S2, color=c, lw=1, label=lab)
+        ax[0, 1].plot(t["t_s"], t["v_m_s"], color=c, lw=1.2)
+        ax[1, 0].plot(t["t_s"], t["z_m"] * 100, color=c, lw=1.2)
+        ax[1, 1].plot(t["z_m"] * 100, a_s / g, color=c, lw=1)
+    ax[0, 0].set(xlabel="t [s]", ylabel="a / g", title="(A) acceleration")
+    ax[0, 1].set(xlabel="t [s]", ylabel="v [m/s]", title="(B) velocity")
+    ax[1, 0].set(xlabel="t [s]", ylabel="z [cm]", title="(C) penetration below the free surface")
+    ax[1, 1].set(xlabel="z [cm]", ylabel="a / g$_{eff}$", title="(D) normalised acceleration")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=7, loc="upper right")
+    ax[1, 1].axhline(0, color="k", lw=0.5)
+    fig.suptitle("Sink dynamics, one run per g$_{eff}$ (a smoothed over 0.02 sqrt(z$_{max}$/g$_{eff}$); "
+                 "positive down)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        return None
+    g = ok["g_eff_m_s2"].to_numpy(float)
+    gg = np.geomspace(g.min() / 1.5, g.max() * 1.5, 100)
+    fit = summary.get("fit") or {}
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.3))
+    ax[0].semilogx(g, ok["z_sink_m"] * 100, "o", mfc="none", label="DEM runs")
+    model = summary.get("model") or {}
+    if model.get("z_sink_eq7_m"):
+        ax[0].axhline(model["z_sink_eq7_m"] * 100, ls="--", color="k",
+                      label=f"Eq. 7 with fitted alpha: {model['z_sink_eq7_m'] * 100:.2f} cm")
+    zs = fit.get("z_sink") or {}
+    if zs.get("z_sink_mean_m"):
+        ax[0].axhline(zs["z_sink_mean_m"] * 100, color="C1", lw=0.8,
+                      label=f"mean {zs['z_sink_mean_m'] * 100:.2f} +- {zs['z_sink_std_m'] * 100:.2f} cm")
+    ax[0].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="z$_{sink}$ [cm]", title="(A) final sink depth")
+    ax[0].set_ylim(bottom=0)
+    ax[1].loglog(g, ok["t_sink_s"], "o", mfc="none", label="DEM runs")
+    ts = fit.get("t_sink") or {}
+    if ts.get("exponent") is not None:
+        ax[1].loglog(gg, ts["prefactor_s"] * gg ** ts["exponent"], "k--",
+                     label=f"fit: exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, "
+                           f"{ts['exponent_ci95_high']:.3f}]")
+        ax[1].loglog(gg, ts["t_sink_at_earth_g_s"] * (gg / G_EARTH_M_S2) ** -0.5, ":", color="gray",
+                     label="slope -1/2 through the 1 g fit value")
+    ax[1].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="t$_{sink}$ [s]", title="(B) sink time")
+    k = ok["kappa_N_m"].to_numpy(float)
+    ax[2].plot(g, k, "o", mfc="none", label="kappa from a(z), Eq. 2")
+    if "kappa_energy_N_m" in ok:
+        ax[2].plot(g, ok["kappa_energy_N_m"], "x", color="C2", label="kappa from v$^2$(z), Eq. 4")
+    al = fit.get("alpha") or {}
+    if al.get("alpha_N_s2_m2") is not None:
+        ax[2].plot(gg, al["alpha_N_s2_m2"] * gg, "k--",
+                   label=f"kappa = alpha g, alpha = {al['alpha_N_s2_m2']:.4g} +- {al['alpha_se_N_s2_m2']:.2g}")
+    ax[2].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="kappa [N/m]", title="(C) friction parameter")
+    ax[2].set_xscale("log")
+    ax[2].set_yscale("log")
+    for a in ax:
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+        for axis, scale in ((a.xaxis, a.get_xscale()), (a.yaxis, a.get_yscale())):
+            if scale == "log":  # ticks at 1, 2, 5 x 10^k, written plainly
+                axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+                axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _ok_refit(df: pd.DataFrame) -> pd.DataFrame:
+    if df.empty or "refit.kappa_eq1_N_m" not in df:
+        return df.iloc[0:0]
+    return df[(df["status"] == "ok") & df["refit.kappa_eq1_N_m"].notna()]
+
+
+def fig_eq1(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
+    """(A) z_sink of each run against Eq. 7 (own Eq. 2 kappa) and Eq. 1 (own kappa, eta);
+    (B) eta per run against g_eff; (C) kappa/g (Eq. 2 and Eq. 1) per run against g_eff."""
+    ok = _ok_refit(df)
+    if ok.empty:
+        return None
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.3))
+    zd = ok["z_sink_m"].to_numpy(float) * 100
+    ax[0].plot(zd, ok["refit.z_sink_eq7_m"].to_numpy(float) * 100, "s", mfc="none", label="Eq. 7 (eta = 0)")
+    ax[0].plot(zd, ok["refit.z_sink_eq1_m"].to_numpy(float) * 100, "o", label="Eq. 1 (fitted eta)")
+    lim = [0, max(np.nanmax(zd), np.nanmax(ok["refit.z_sink_eq7_m"].to_numpy(float) * 100)) * 1.1]
+    ax[0].plot(lim, lim, "k-", lw=0.6, label="prediction = DEM")
+    ax[0].set(xlim=lim, ylim=lim, xlabel="DEM z$_{sink}$ [cm]", ylabel="predicted z$_{sink}$ [cm]",
+              title="(A) each run's own fit: Eq. 7 vs Eq. 1")
+    g = ok["g_eff_m_s2"].to_numpy(float)
+    ax[1].errorbar(g, ok["refit.eta_kg_m"], yerr=1.96 * ok["refit.eta_se_kg_m"], fmt="o", ms=4, capsize=2)
+    sk = summary.get("sinking") or {}
+    if sk.get("eta_kg_m") is not None:
+        ax[1].axhline(sk["eta_kg_m"], color="k", ls="--",
+                      label=f"mean eta = {sk['eta_kg_m']:.3g} +- {sk['eta_se_kg_m']:.2g} kg/m")
+    ax[1].axhline(0, color="gray", lw=0.5)
+    ax[1].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]", ylabel="eta [kg/m]", title="(B) drag coefficient (95 % bootstrap bars)")
+    ax[2].plot(g, ok["refit.kappa_eq2_N_m"] / g, "s", mfc="none", label="kappa/g, Eq. 2")
+    ax[2].plot(g, ok["refit.kappa_eq1_N_m"] / g, "o", label="kappa/g, Eq. 1")
+    ax[2].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]", ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]",
+              title="(C) alpha per run")
+    ax[2].set_ylim(bottom=0)
+    for a in ax:
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+    for a in ax[1:]:
+        a.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        a.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
+    """z_sink against intruder mass (DEM, per g_eff) with Eq. 7 (campaign alpha, Eq. 2) and Eq. 1
+    (campaign alpha and eta) curves; kappa/g against mass. Only for campaigns with >= 2 masses."""
+    from orchestrator.analysis.fit import eq1_eq7_predictions
+    ok = _ok_refit(df)
+    sk = summary.get("sinking") or {}
+    if ok.empty or ok["intruder_mass_kg"].nunique() < 2 or sk.get("alpha_eq1_N_s2_m2") is None:
+        return None
+    lam = float(ok["lambda_m"].iloc[0])
+    m = ok["intruder_mass_kg"].to_numpy(float)
+    mm = np.linspace(m.min() * 0.8, m.max() * 1.15, 40)
+    z7, z1 = [], []
+    for mi in mm:
+        a, _, b, _ = eq1_eq7_predictions(sk["alpha_eq1_N_s2_m2"], sk["eta_kg_m"], sk["alpha_eq2_N_s2_m2"], lam, mi, None)
+        z1.append(np.nan if a is None else a * 100)
+        z7.append(np.nan if b is None else b * 100)
+    fig, ax = plt.subplots(1, 2, figsize=(10.5, 4.3))
+    for i, (g, grp) in enumerate(ok.groupby("g_eff_m_s2")):
+        col = f"C{i % 10}"
+        ax[0].plot(grp["intruder_mass_kg"] * 1e3, grp["z_sink_m"] * 100, "os^Dv"[i % 5], mfc="none", color=col,
+                   label=f"DEM, {describe_g(float(g))} ({g:.3g} m/s$^2$)")
+        ax[1].plot(grp["intruder_mass_kg"] * 1e3, grp["refit.kappa_eq2_N_m"] / g, "os^Dv"[i % 5], mfc="none",
+                   color=col, label=f"Eq. 2 kappa/g, {describe_g(float(g))}")
+        ax[1].plot(grp["intruder_mass_kg"] * 1e3, grp["refit.kappa_eq1_N_m"] / g, "os^Dv"[i % 5], color=col,
+                   label=f"Eq. 1 kappa/g, {describe_g(float(g))}")
+    ax[0].plot(mm * 1e3, z7, "k--", label=f"Eq. 7, one alpha = {sk['alpha_eq2_N_s2_m2']:.3g}")
+    ax[0].plot(mm * 1e3, z1, "C3-", label=f"Eq. 1, alpha = {sk['alpha_eq1_N_s2_m2']:.3g}, eta = {sk['eta_kg_m']:.3g}")
+    ax[0].set(xlabel="intruder mass m [g]", ylabel="z$_{sink}$ [cm]", title="(A) sink depth against mass")
+    ax[0].set_ylim(bottom=0)
+    ax[1].set(xlabel="intruder mass m [g]", ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]", title="(B) alpha per run")
+    ax[1].set_ylim(bottom=0)
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
+    """lambda fitted free (95 % bootstrap interval) against the container radius, lambda = R line."""
+    ok = _ok_refit(df)
+    if ok.empty or "refit.lambda_free_m" not in ok:
+        return None
+    R = ok["lambda_m"].to_numpy(float) * 100
+    lf = ok["refit.lambda_free_m"].to_numpy(float) * 100
+    lo = ok["refit.lambda_free_ci95_low_m"].to_numpy(float) * 100
+    hi = ok["refit.lambda_free_ci95_high_m"].to_numpy(float) * 100
+    hi_plot = np.where(np.isfinite(hi), hi, np.nanmax(R) * 3)
+    jitter = 1 + 0.02 * (np.arange(R.size) % 5 - 2)
+    fig, ax = plt.subplots(figsize=(5.5, 4.3))
+    ax.errorbar(R * jitter, lf, yerr=[lf - lo, hi_plot - lf], fmt="o", ms=4, capsize=2,
+                label="lambda fitted with kappa (Eq. 2), 95 % bootstrap")
+    rr = np.array([0, np.nanmax(R) * 1.2])
+    ax.plot(rr, rr, "k--", label="lambda = container radius (the paper)")
+    ax.set(xlabel="container radius [cm]", ylabel="lambda [cm]", title="Janssen length: free fit vs container")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0, top=max(np.nanmax(R) * 1.3, np.nanmax(lf) * 1.3))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | None:
+    """One run (the ok run at the g_eff closest to 1 g, lowest seed): the sampled acceleration
+    against the interval mean dv/dt over depth, and kappa (Eq. 2) from each."""
+    from orchestrator.analysis.fit import fit_kappa
+    from orchestrator.analysis.kinematics import interval_mean_acceleration, load_trajectory
+    ok = df[df["status"] == "ok"] if not df.empty else df
+    if ok.empty:
+        return None
+    r = ok.iloc[int(np.argmin(np.abs(np.log(ok["g_eff_m_s2"].to_numpy(float) / G_EARTH_M_S2))
+                               + 1e-6 * ok["seed"].to_numpy(float)))]
+    f = Path(cdir) / "runs" / str(r["run_id"]) / "trajectory.csv"
+    if not f.exists():
+        return None
+    t = load_trajectory(f)
+    tm = interval_mean_acceleration(t)
+    g, m, lam = float(r["g_eff_m_s2"]), float(r["intruder_mass_kg"]), float(r["lambda_m"])
+    ks = fit_kappa(t, g, m, lam, accel="sampled")
+    ki = fit_kappa(t, g, m, lam, accel="interval_mean")
+    fig, ax = plt.subplots(figsize=(7, 4.3))
+    ax.plot(t["z_m"] * 100, t["a_m_s2"] / g, lw=0.4, color="C0", alpha=0.7,
+            label=f"sampled force: kappa = {ks.kappa_az_N_m:.4g} +- {ks.kappa_az_se_N_m:.2g} N/m")
+    ax.plot(tm["z_m"] * 100, tm["a_m_s2"] / g, lw=0.4, color="C1", alpha=0.7,
+            label=f"interval mean dv/dt: kappa = {ki.kappa_az_N_m:.4g} +- {ki.kappa_az_se_N_m:.2g} N/m")
+    zz = np.linspace(0, float(t["z_m"].max()), 200)
+    ax.plot(zz * 100, 1 - ki.c_az * (1 - np.exp(-zz / lam)), "k--", label="Eq. 2 with the interval-mean kappa")
+    ax.set(xlabel="z [cm]", ylabel="a / g$_{eff}$", title=f"Acceleration of run {r['run_id']} ({describe_g(g)})")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    info = {"run_id": str(r["run_id"]), "g_eff_m_s2": g, "kappa_sampled_N_m": ks.kappa_az_N_m,
+            "kappa_sampled_se_N_m": ks.kappa_az_se_N_m, "kappa_interval_mean_N_m": ki.kappa_az_N_m,
+            "kappa_interval_mean_se_N_m": ki.kappa_az_se_N_m,
+            "rms_residual_sampled_m_s2": ks.rms_residual_a_m_s2,
+            "rms_residual_interval_mean_m_s2": ki.rms_residual_a_m_s2,
+            "output_interval_s": float(np.median(np.diff(t["t_s"])))}
+    return path, info
+
+
+def _fmt(x, scale: float = 1.0, fmt: str = ".3g") -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x * scale:{fmt}}"
+
+
+def sinking_lines(summary: dict, accel_info: dict | None = None) -> list[str]:
+    """report.md lines: the tests that can fail and the Eq. 1 / mass / lambda analysis."""
+    L: list[str] = []
+    fit = summary.get("fit") or {}
+    ar, kp, eq = fit.get("alpha_relative"), fit.get("kappa_power_law"), fit.get("z_sink_equivalence")
+    L += ["", "## Tests that can fail", ""]
+    if ar:
+        L.append(f"- alpha = mean of kappa/g (relative weights): {ar['alpha_N_s2_m2']:.4g} N s2/m2, 95 % interval "
+                 f"[{ar['alpha_ci95_low_N_s2_m2']:.4g}, {ar['alpha_ci95_high_N_s2_m2']:.4g}]; relative scatter of "
+                 f"kappa/g {ar['rel_scatter'] * 100:.1f} %.")
+    if kp:
+        L.append(f"- kappa ~ g^s: s = {kp['exponent']:.3f}, 95 % interval [{kp['exponent_ci95_low']:.3f}, "
+                 f"{kp['exponent_ci95_high']:.3f}] ({'contains' if kp['consistent'] else 'excludes'} the paper's 1).")
+    if eq:
+        L.append(f"- z_sink independent of g_eff (TOST, bound +-{eq['bound_rel_per_decade'] * 100:.0f} % per decade): "
+                 f"**{eq['verdict']}**; slope {eq['slope_rel_per_decade'] * 100:+.2f} % per decade, 90 % interval "
+                 f"[{eq['ci90_low_rel_per_decade'] * 100:+.2f}, {eq['ci90_high_rel_per_decade'] * 100:+.2f}] % over "
+                 f"{eq['decades']:.2f} decades.")
+    if fit.get("groups"):
+        L.append(f"- ({fit['groups']}.)")
+    ts = summary.get("t_sink_split") or {}
+    for name, what in (("independent", "independent runs (fixed E: a test of Eq. 6)"),
+                       ("rescaled", "rescaled copies (same Pi: -1/2 built in, a consistency check only)")):
+        p = ts.get(name)
+        if p:
+            L.append(f"- t_sink exponent, {what}: {p['exponent']:.3f} [{p['exponent_ci95_low']:.3f}, "
+                     f"{p['exponent_ci95_high']:.3f}], n = {p['n_used']}.")
+        elif ts:
+            L.append(f"- t_sink exponent, {what}: not fitted ({ts.get('n_' + name, 0)} runs).")
+    sk = summary.get("sinking") or {}
+    if sk.get("alpha_eq1_N_s2_m2") is not None:
+        L += ["", "## Eq. 1: kappa and eta fitted together", "",
+              f"Per run, g - a = kappa x + eta v^2/m on the interval-mean acceleration (block-bootstrap errors). "
+              f"Campaign: alpha(Eq. 2) = {sk['alpha_eq2_N_s2_m2']:.4g} +- {sk['alpha_eq2_se_N_s2_m2']:.2g}, "
+              f"alpha(Eq. 1) = {sk['alpha_eq1_N_s2_m2']:.4g} +- {sk['alpha_eq1_se_N_s2_m2']:.2g} N s2/m2, "
+              f"eta = {sk['eta_kg_m']:.4g} +- {sk['eta_se_kg_m']:.2g} kg/m (run-to-run sd {sk['eta_sd_kg_m']:.2g}).", "",
+              "| mass [g] | lambda [cm] | runs | DEM z_sink [cm] | Eq. 7 [cm] | gap | Eq. 1 [cm] | gap | own-fit Eq. 7 | own-fit Eq. 1 |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in sk.get("by_mass", []):
+            def gp(v, ci):
+                return "-" if v is None else f"{v * 100:+.1f} % [{ci[0] * 100:+.1f}, {ci[1] * 100:+.1f}]"
+            L.append(f"| {r['mass_kg'] * 1e3:.4g} | {r['lambda_m'] * 100:.3g} | {r['n']} | "
+                     f"{_fmt(r['z_sink_dem_mean_m'], 100, '.3f')} +- {_fmt(r['z_sink_dem_se_m'], 100, '.2f')} | "
+                     f"{_fmt(r['z_sink_eq7_m'], 100, '.3f')} | {gp(r['gap_eq7_rel'], r['gap_eq7_ci95'])} | "
+                     f"{_fmt(r['z_sink_eq1_m'], 100, '.3f')} | {gp(r['gap_eq1_rel'], r['gap_eq1_ci95'])} | "
+                     f"{_fmt(r['z_sink_eq7_per_run_mean_m'], 100, '.3f')} | {_fmt(r['z_sink_eq1_per_run_mean_m'], 100, '.3f')} |")
+        L += ["", "Gaps are (model - DEM)/DEM with 95 % intervals from a bootstrap over runs. The own-fit columns "
+              "average each run's prediction from its own kappa (and eta).", "",
+              "| g_eff [m/s2] | mass [g] | runs | DEM t_sink [s] | Eq. 6 [s] | Eq. 1 [s] |", "|---|---|---|---|---|---|"]
+        for r in sk.get("t_sink_by_g", []):
+            L.append(f"| {r['g_eff_m_s2']:.4g} | {r['mass_kg'] * 1e3:.4g} | {r['n']} | {_fmt(r['t_sink_dem_mean_s'])} | "
+                     f"{_fmt(r['t_sink_eq6_s'])} | {_fmt(r['t_sink_eq1_s'])} |")
+        lb = sk.get("lambda_by_container") or []
+        if lb:
+            L += ["", "## lambda fitted free (Eq. 2, with kappa)", "",
+                  "| container radius [cm] | runs | lambda free [cm] | lambda / radius | runs whose 95 % interval holds the radius |",
+                  "|---|---|---|---|---|"]
+            for r in lb:
+                L.append(f"| {r['container_radius_m'] * 100:.3g} | {r['n']} | {_fmt(r['lambda_free_mean_m'], 100)} +- "
+                         f"{_fmt(r['lambda_free_se_m'], 100, '.2g')} | {_fmt(r['lambda_free_over_radius'])} | "
+                         f"{r['runs_with_radius_in_ci95']}/{r['n']} |")
+    if accel_info:
+        d = accel_info
+        L += ["", "## Acceleration: sampled force against the interval mean", "",
+              f"Run {d['run_id']} (g_eff {d['g_eff_m_s2']:.4g} m/s2, output every {d['output_interval_s']:.3g} s): kappa "
+              f"(Eq. 2) {d['kappa_sampled_N_m']:.5g} +- {d['kappa_sampled_se_N_m']:.2g} N/m from the sampled force, "
+              f"{d['kappa_interval_mean_N_m']:.5g} +- {d['kappa_interval_mean_se_N_m']:.2g} N/m from dv/dt over each "
+              f"interval (change {(d['kappa_interval_mean_N_m'] / d['kappa_sampled_N_m'] - 1) * 100:+.3f} %); rms residual "
+              f"{d['rms_residual_sampled_m_s2']:.4g} against {d['rms_residual_interval_mean_m_s2']:.4g} m/s2."]
+    return L
+
+
+def _pm(series: pd.Series, scale: float = 1.0, fmt: str = ".3g") -> str:
+    s = series.dropna().astype(float) * scale
+    if s.empty:
+        return "-"
+    if len(s) == 1:
+        return f"{s.iloc[0]:{fmt}}"
+    return f"{s.mean():{fmt}} +- {s.std(ddof=1):.2g}"
+
+
+def templates_used(df: pd.DataFrame, cdir: Path) -> dict:
+    origins: dict[str, set] = {}
+    for rid in df.get("run_id", []):
+        f = Path(cdir) / "runs" / rid / "spec.json"
+        if f.exists():
+            for t in json.loads(f.read_text()).get("templates", []):
+                origins.setdefault(t["name"], set()).add(t["origin"] + ":" + t["sha256"][:12])
+    user = sorted(n for n, o in origins.items() if any(x.startswith("user") for x in o))
+    return {"user_templates": user, "mixed": bool(user) and len(user) < len(origins),
+            "all": {n: sorted(o) for n, o in origins.items()}}
+
+
+def write_report(cdir: Path, df: pd.DataFrame, summary: dict) -> Path:
+    cdir = Path(cdir)
+    fig_dir = cdir / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    f1 = fig_dynamics(df, cdir, fig_dir / "fig_dynamics.png") if not df.empty else None
+    f2 = fig_scaling(df, summary, fig_dir / "fig_scaling.png") if not df.empty else None
+    doc = json.loads((cdir / "campaign.json").read_text())
+    L = [f"# Campaign {doc['name']}", ""]
+    if doc.get("description"):
+        L += [doc["description"], ""]
+    L += [f"Scene `{Path(doc['scene']).name}` on `{doc['backend']}`; {len(doc['runs'])} runs "
+          f"({summary.get('status_counts', {})}).", ""]
+    if not df.empty:
+        versions = sorted(df["engine_version"].dropna().unique()) if "engine_version" in df else []
+        L += [f"Engine: {', '.join(versions) or '?'}.", ""]
+        tu = templates_used(df, cdir)
+        if tu["user_templates"]:
+            L += [f"**Templates: mixed** - user templates {', '.join(tu['user_templates'])} override the shipped "
+                  "ones (hashes in each run's spec.json).", ""]
+        else:
+            L += ["Templates: all shipped (hashes in each run's spec.json).", ""]
+    fit = summary.get("fit") or {}
+    L += ["## Results by g_eff", "",
+          "| g_eff [m/s2] | body | runs ok | z_sink [cm] | t_sink [s] | v_max [m/s] | kappa a(z) [N/m] | kappa energy [N/m] |",
+          "|---|---|---|---|---|---|---|---|"]
+    ok = df[df["status"] == "ok"] if not df.empty else df
+    if not df.empty:
+        for g, grp in df.groupby("g_eff_m_s2"):
+            o = grp[grp["status"] == "ok"]
+            L.append(f"| {g:.4g} | {describe_g(float(g))} | {len(o)}/{len(grp)} | {_pm(o['z_sink_m'], 100)} | "
+                     f"{_pm(o['t_sink_s'])} | {_pm(o['v_max_m_s'])} | {_pm(o['kappa_N_m'])} | "
+                     f"{_pm(o['kappa_energy_N_m']) if 'kappa_energy_N_m' in o else '-'} |")
+    L += ["", "## Fits", ""]
+    zs, ts, al = fit.get("z_sink"), fit.get("t_sink"), fit.get("alpha")
+    if zs:
+        L.append(f"- z_sink: mean {zs['z_sink_mean_m'] * 100:.3g} cm, spread {zs['z_sink_std_m'] * 100:.2g} cm "
+                 f"({zs['z_sink_rel_spread'] * 100:.1f} %); trend {zs['slope_m_per_decade'] * 100:+.3g} cm per decade "
+                 f"of g_eff, 95 % interval [{zs['slope_ci95_low_m_per_decade'] * 100:.3g}, "
+                 f"{zs['slope_ci95_high_m_per_decade'] * 100:.3g}] ({'flat' if zs['flat'] else 'not flat'} within it).")
+    if ts:
+        L.append(f"- t_sink ~ g_eff^b with b = {ts['exponent']:.3f}, 95 % interval [{ts['exponent_ci95_low']:.3f}, "
+                 f"{ts['exponent_ci95_high']:.3f}] ({'contains' if ts['consistent_with_minus_half'] else 'excludes'} "
+                 f"the paper's -1/2); t_sink at 1 g {ts['t_sink_at_earth_g_s']:.3g} s.")
+    if al:
+        L.append(f"- kappa = alpha g_eff: alpha = {al['alpha_N_s2_m2']:.4g} +- {al['alpha_se_N_s2_m2']:.2g} N s2/m2 "
+                 f"(R^2 {al['r2']:.3f}); with an intercept: alpha {al['alpha_icpt_N_s2_m2']:.4g} +- "
+                 f"{al['alpha_icpt_se_N_s2_m2']:.2g}, kappa0 {al['kappa0_N_m']:.3g} +- {al['kappa0_se_N_m']:.2g} N/m.")
+    model = summary.get("model")
+    if model:
+        if model.get("z_sink_eq7_m"):
+            L.append(f"- Eq. 7 with the fitted alpha (c = alpha lambda / m = {model['c']:.3g}): z_sink = "
+                     f"{model['z_sink_eq7_m'] * 100:.3g} cm, against the measured mean above.")
+        else:
+            L.append(f"- Eq. 7 with the fitted alpha: {model['message']}")
+    for p in fit.get("problems", []) if fit else []:
+        L.append(f"- fit problem: {p}")
+    f3 = fig_eq1(df, summary, fig_dir / "fig_eq1.png") if not df.empty else None
+    f4 = fig_mass(df, summary, fig_dir / "fig_mass.png") if not df.empty else None
+    multi_r = (not df.empty and "lambda_m" in df and df["lambda_m"].nunique() > 1)
+    f5 = fig_lambda(df, summary, fig_dir / "fig_lambda.png") if multi_r else None
+    acc = fig_accel(df, cdir, fig_dir / "fig_accel.png") if not df.empty else None
+    L += sinking_lines(summary, acc[1] if acc else None)
+    cost = summary.get("cost", {})
+    bed = cost.get("bed", {})
+    L += ["", "## Cost", "",
+          f"- engine wall time: {cost.get('total_engine_wall_s', 0):.0f} s "
+          f"(sink runs {cost.get('sink_wall_s', 0):.0f} s, bed packing {bed.get('bed_wall_s', 0):.0f} s); "
+          f"{cost.get('particle_steps', 0):.3g} particle-steps in the sink runs"]
+    if bed:
+        L.append(f"- bed reuse: {bed['beds_packed']} bed(s) packed for {bed['runs_using_them']} runs; packing one "
+                 f"per run would have cost {bed['bed_wall_without_reuse_s']:.0f} s, so reuse saved "
+                 f"{bed['saved_s']:.0f} s ({bed['saved_fraction'] * 100:.0f} % of bed packing).")
+    if "particle_steps_per_s" in ok and not ok.empty:
+        L.append(f"- throughput: {ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run")
+    failed = df[~df["status"].isin(["ok"])] if not df.empty else df
+    if not failed.empty:
+        L += ["", "## Runs without a sink depth", "", "| run | g_eff | status | error |", "|---|---|---|---|"]
+        for _, r in failed.iterrows():
+            L.append(f"| {r['run_id']} | {r['g_eff_m_s2']:.4g} | {r['status']} | {str(r.get('error') or r.get('message') or '')[:200]} |")
+    L += ["", "## Figures", ""]
+    if f1:
+        L += ["![dynamics](figures/fig_dynamics.png)", "",
+              "Fig. 2/3 style: acceleration, velocity and depth against time and a/g_eff against depth.", ""]
+    if f2:
+        L += ["![scaling](figures/fig_scaling.png)", "",
+              "Fig. 4 style: z_sink, t_sink and kappa against g_eff with the fits above.", ""]
+    for fpath, caption in ((f3, "Eq. 1 against Eq. 7, run by run; eta and kappa/g per run."),
+                           (f4, "z_sink against the intruder mass with one alpha (Eq. 7) and one alpha and eta (Eq. 1)."),
+                           (f5, "lambda fitted free against the container radius."),
+                           (acc[0] if acc else None, "Sampled force against the interval-mean acceleration on one run.")):
+        if fpath:
+            L += [f"![{fpath.stem}](figures/{fpath.name})", "", caption, ""]
+    out = cdir / "report.md"
+    out.write_text("\n".join(L) + "\n")
+    return out

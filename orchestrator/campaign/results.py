@@ -1,0 +1,296 @@
+"""A campaign's results: results.csv / results.parquet (one row per run) and summary.json (the fits).
+
+Rows hold every result.json field (nested dicts flattened as `parent.key`) plus the sweep values
+as `sweep.<axis>` and the run id, and `refit.*` columns computed here from each run's
+trajectory.csv (refit_runs: Eq. 2 on the interval-mean acceleration, Eq. 1 with kappa and eta,
+lambda free, and the per-run Eq. 1 / Eq. 7 predictions). The summary holds alpha (kappa = alpha
+g_eff), the t_sink power-law exponent with its 95 % interval, z_sink mean and spread and trend,
+the model's z_sink from the fitted alpha (Eq. 7), the tests that can fail (alpha from kappa/g,
+kappa ~ g^s, the z_sink equivalence test, t_sink's exponent split by independent and rescaled
+runs), the Eq. 1 analysis (`sinking`: campaign alpha and eta, Eq. 7 and Eq. 1 predictions beside
+the runs, per mass and per container radius), the cost of the campaign and what bed reuse saved.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.core.errors import FitError, SinkdemError
+from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_kappa, fit_kappa_eta, fit_kappa_lambda,
+                  t_sink_exponent_split)
+from orchestrator.run.runner import write_atomic, write_json_atomic
+from orchestrator.analysis.solver import solve_z_sink
+
+REFIT_SEED = 20261215
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def collect(cdir: Path) -> pd.DataFrame:
+    """One row per run that has a result.json."""
+    cdir = Path(cdir)
+    doc = json.loads((cdir / "campaign.json").read_text())
+    rows = []
+    for r in doc["runs"]:
+        res = cdir / "runs" / r["run_id"] / "result.json"
+        if not res.exists():
+            continue
+        row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
+        row.update(_flat(json.loads(res.read_text())))
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    for col in df.columns:  # sweep columns mix numbers and body names: keep them as text
+        if col.startswith("sweep.") and df[col].map(type).nunique() > 1:
+            df[col] = df[col].astype(str)
+    return df
+
+
+def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
+    """What packing each bed once saved: measured bed wall times, against one bed per run."""
+    if df.empty or "bed_key" not in df:
+        return {}
+    from orchestrator.campaign.model import bed_cache_dir
+    beds = {}
+    for key in df["bed_key"].dropna().unique():
+        meta = bed_cache_dir(cdir) / key / "bed.json"
+        if meta.exists():
+            beds[key] = json.loads(meta.read_text())["wall_s"]
+    if not beds:
+        return {}
+    used = df["bed_key"].value_counts()
+    packed_s = float(sum(beds.values()))
+    without_s = float(sum(beds[k] * int(used[k]) for k in beds))
+    return {"beds_packed": len(beds), "runs_using_them": int(used[list(beds)].sum()),
+            "bed_wall_s": packed_s, "bed_wall_without_reuse_s": without_s,
+            "saved_s": without_s - packed_s, "saved_fraction": (without_s - packed_s) / without_s if without_s else 0.0}
+
+
+def _refit_one(traj: Path, g: float, m: float, lam: float) -> dict:
+    """refit.* values of one run (docstring of refit_runs)."""
+    out: dict = {}
+    k2 = fit_kappa(traj, g, m, lam, accel="interval_mean")
+    out.update({"refit.kappa_eq2_N_m": k2.kappa_az_N_m, "refit.kappa_eq2_se_N_m": k2.kappa_az_se_N_m,
+                "refit.block_len": k2.block_len_az, "refit.rho_az": k2.rho_az})
+    ke = fit_kappa_eta(traj, g, m, lam, accel="interval_mean")
+    out.update({"refit.kappa_eq1_N_m": ke.kappa_N_m, "refit.kappa_eq1_se_N_m": ke.kappa_se_N_m,
+                "refit.eta_kg_m": ke.eta_kg_m, "refit.eta_se_kg_m": ke.eta_se_kg_m,
+                "refit.corr_kappa_eta": ke.corr_kappa_eta,
+                "refit.z_sink_eq1_m": ke.z_sink_eq1_m, "refit.t_sink_eq1_s": ke.t_sink_eq1_s,
+                "refit.z_sink_eq7_m": ke.z_sink_eq7_m, "refit.t_sink_eq6_s": ke.t_sink_eq6_s})
+    kl = fit_kappa_lambda(traj, g, m, lambda_ref_m=lam, accel="interval_mean", n_boot=200)
+    out.update({"refit.lambda_free_m": kl.lambda_m, "refit.lambda_free_ci95_low_m": kl.lambda_ci95_low_m,
+                "refit.lambda_free_ci95_high_m": kl.lambda_ci95_high_m,
+                "refit.kappa_lambda_free_N_m": kl.kappa_N_m,
+                "refit.rss_ratio_at_container_radius": kl.rss_ratio_at_reference})
+    return out
+
+
+def refit_runs(df: pd.DataFrame, cdir: Path) -> pd.DataFrame:
+    """df with refit.* columns for every ok run, computed from its trajectory.csv:
+
+    refit.kappa_eq2_N_m (+ _se): Eq. 2 with lambda = the container radius on the interval-mean
+      acceleration (kinematics.interval_mean_acceleration; result.json's kappa_N_m uses the
+      sampled force), block-bootstrap SE;
+    refit.kappa_eq1_N_m, refit.eta_kg_m (+ _se, corr): Eq. 1, m a = m g - eta v^2 - kappa lambda
+      (1 - exp(-z/lambda)), fitted linearly in both (fit.fit_kappa_eta);
+    refit.z_sink_eq1_m, refit.t_sink_eq1_s: Eq. 1 with the run's own pair; refit.z_sink_eq7_m,
+      refit.t_sink_eq6_s: Eq. 7 / Eq. 6 with the run's Eq. 2 kappa;
+    refit.lambda_free_m (+ ci95 low/high): lambda fitted with kappa (fit.fit_kappa_lambda).
+    A run whose refit fails gets refit.error (the message) and NaN elsewhere.
+    """
+    if df.empty or "status" not in df:
+        return df
+    rows = []
+    for _, r in df.iterrows():
+        out: dict = {}
+        traj = Path(cdir) / "runs" / str(r["run_id"]) / "trajectory.csv"
+        if r.get("status") == "ok" and traj.exists():
+            try:
+                out = _refit_one(traj, float(r["g_eff_m_s2"]), float(r["intruder_mass_kg"]),
+                                 float(r["lambda_m"]))
+            except SinkdemError as exc:
+                out = {"refit.error": str(exc)}
+        rows.append(out)
+    extra = pd.DataFrame(rows, index=df.index)
+    if extra.empty:
+        return df
+    return pd.concat([df.drop(columns=[c for c in extra.columns if c in df.columns]), extra], axis=1)
+
+
+def _mean_se(x: np.ndarray) -> tuple[float, float]:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan
+    return float(x.mean()), (float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan)
+
+
+def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SEED) -> dict:
+    """Campaign-level Eq. 1 analysis of the ok runs' refit.* columns.
+
+    alpha_eq2 = mean(kappa_eq2/g), alpha_eq1 = mean(kappa_eq1/g) (relative weights), eta = mean of
+    the per-run eta [kg/m] (Eq. 1's eta has no g in it: eta v^2 and m g both scale with g). For
+    every (mass, container radius) group: the DEM z_sink mean +- SE, Eq. 7 with alpha_eq2, Eq. 1
+    with (alpha_eq1, eta), and their relative gaps to the DEM mean with 95 % intervals from a
+    bootstrap over runs (the campaign constants re-estimated on each resample). Per g_eff: t_sink
+    from the runs, Eq. 6 and Eq. 1. Per container radius: the free lambda's mean over runs.
+    """
+    need = ["refit.kappa_eq2_N_m", "refit.kappa_eq1_N_m", "refit.eta_kg_m"]
+    if ok.empty or any(c not in ok for c in need):
+        return {"problems": ["no refit columns (no ok run with a trajectory.csv)"]}
+    d = ok.dropna(subset=need + ["z_sink_m"])
+    if len(d) < 2:
+        return {"problems": [f"{len(d)} run(s) with refit values; need 2"]}
+    g = d["g_eff_m_s2"].to_numpy(float)
+    r2 = d["refit.kappa_eq2_N_m"].to_numpy(float) / g
+    r1 = d["refit.kappa_eq1_N_m"].to_numpy(float) / g
+    eta = d["refit.eta_kg_m"].to_numpy(float)
+    a2, a2_se = _mean_se(r2)
+    a1, a1_se = _mean_se(r1)
+    e, e_se = _mean_se(eta)
+    out: dict = {"n_runs": int(len(d)), "alpha_eq2_N_s2_m2": a2, "alpha_eq2_se_N_s2_m2": a2_se,
+                 "alpha_eq1_N_s2_m2": a1, "alpha_eq1_se_N_s2_m2": a1_se,
+                 "eta_kg_m": e, "eta_se_kg_m": e_se, "eta_sd_kg_m": float(np.std(eta, ddof=1)),
+                 "acceleration": "interval_mean", "problems": []}
+    # eta per g (it should not depend on g)
+    out["eta_by_g"] = [{"g_eff_m_s2": float(gg), "eta_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[0],
+                        "eta_se_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[1], "n": int(len(grp))}
+                       for gg, grp in d.groupby("g_eff_m_s2")]
+    rng = np.random.default_rng(seed)
+    boots = rng.integers(0, len(d), size=(n_boot, len(d)))
+    groups = []
+    zall = d["z_sink_m"].to_numpy(float)
+    for (m, lam), grp in d.groupby(["intruder_mass_kg", "lambda_m"]):
+        m, lam = float(m), float(lam)
+        zd, zd_se = _mean_se(grp["z_sink_m"].to_numpy(float))
+        in_grp = np.isin(np.arange(len(d)), [d.index.get_loc(i) for i in grp.index])
+        z1, _, z7, _ = eq1_eq7_predictions(a1, e, a2, lam, m, None)
+        bz1, bz7, bzd = [], [], []
+        for b in boots:          # resample runs: the campaign constants and the group's DEM mean
+            zz1, _, zz7, _ = eq1_eq7_predictions(float(r1[b].mean()), float(eta[b].mean()),
+                                                 float(r2[b].mean()), lam, m, None)
+            bz1.append(math.nan if zz1 is None else zz1)
+            bz7.append(math.nan if zz7 is None else zz7)
+            mine = b[in_grp[b]]
+            bzd.append(float(zall[mine].mean()) if mine.size else zd)
+
+        def gap(z, bz):
+            if z is None or not math.isfinite(zd):
+                return None, None, None
+            gz = np.asarray(bz) / np.asarray(bzd) - 1.0
+            gz = gz[np.isfinite(gz)]
+            lo, hi = (np.percentile(gz, [2.5, 97.5]) if gz.size else (math.nan, math.nan))
+            return z / zd - 1.0, float(lo), float(hi)
+        g7, g7lo, g7hi = gap(z7, bz7)
+        g1, g1lo, g1hi = gap(z1, bz1)
+        groups.append({"mass_kg": m, "lambda_m": lam, "n": int(len(grp)),
+                       "z_sink_dem_mean_m": zd, "z_sink_dem_se_m": zd_se,
+                       "z_sink_eq7_m": z7, "z_sink_eq1_m": z1,
+                       "gap_eq7_rel": g7, "gap_eq7_ci95": [g7lo, g7hi],
+                       "gap_eq1_rel": g1, "gap_eq1_ci95": [g1lo, g1hi],
+                       "z_sink_eq1_per_run_mean_m": _mean_se(grp["refit.z_sink_eq1_m"].to_numpy(float))[0],
+                       "z_sink_eq7_per_run_mean_m": _mean_se(grp["refit.z_sink_eq7_m"].to_numpy(float))[0]})
+    out["by_mass"] = groups
+    tg = []
+    for (gg, m, lam), grp in d.groupby(["g_eff_m_s2", "intruder_mass_kg", "lambda_m"]):
+        t_d, t_se = _mean_se(grp["t_sink_s"].to_numpy(float))
+        _, t1, _, t6 = eq1_eq7_predictions(a1, max(e, 0.0), a2, float(lam), float(m), float(gg))
+        tg.append({"g_eff_m_s2": float(gg), "mass_kg": float(m), "lambda_m": float(lam), "n": int(len(grp)),
+                   "t_sink_dem_mean_s": t_d, "t_sink_dem_se_s": t_se, "t_sink_eq6_s": t6, "t_sink_eq1_s": t1})
+    out["t_sink_by_g"] = tg
+    if "refit.lambda_free_m" in d:
+        lg = []
+        for lam, grp in d.groupby("lambda_m"):
+            lf = grp["refit.lambda_free_m"].to_numpy(float)
+            lm, lse = _mean_se(lf)
+            lg.append({"container_radius_m": float(lam), "n": int(len(grp)), "lambda_free_mean_m": lm,
+                       "lambda_free_se_m": lse, "lambda_free_over_radius": lm / float(lam),
+                       "runs_with_radius_in_ci95": int(((grp["refit.lambda_free_ci95_low_m"] <= lam)
+                                                        & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)).sum())})
+        out["lambda_by_container"] = lg
+    return out
+
+
+def _groups(ok: pd.DataFrame) -> np.ndarray | None:
+    """A label per run of its (intruder mass, container radius) when the campaign varies either;
+    None when every run shares them."""
+    cols = [c for c in ("intruder_mass_kg", "lambda_m") if c in ok]
+    if not cols:
+        return None
+    lab = ok[cols].astype(float).round(12).astype(str).agg("|".join, axis=1).to_numpy()
+    return lab if np.unique(lab).size > 1 else None
+
+
+def summarize(df: pd.DataFrame, cdir: Path) -> dict:
+    ok = df[df["status"] == "ok"] if not df.empty else df
+    out: dict = {"runs_with_result": int(len(df)),
+                 "status_counts": {k: int(v) for k, v in df["status"].value_counts().items()} if not df.empty else {}}
+    if len(ok):
+        groups = _groups(ok)
+        fit = fit_campaign(ok[["g_eff_m_s2", "kappa_N_m", "t_sink_s", "z_sink_m"]].astype(float), strict=False,
+                           groups=groups)
+        out["fit"] = fit.to_dict()
+        out["fit"]["groups"] = ("one level per (intruder mass, container radius) in kappa_power_law and "
+                                "z_sink_equivalence" if groups is not None else None)
+        if "Pi" in ok:
+            out["t_sink_split"] = t_sink_exponent_split(ok["g_eff_m_s2"].to_numpy(float),
+                                                        ok["t_sink_s"].to_numpy(float),
+                                                        ok["Pi"].to_numpy(float), groups)
+        out["sinking"] = sinking_summary(ok)
+        if fit.alpha is not None:
+            m = float(ok["intruder_mass_kg"].iloc[0])
+            lam = float(ok["lambda_m"].iloc[0])
+            z = solve_z_sink(fit.alpha.alpha_N_s2_m2, lam, m)
+            out["model"] = {"alpha_N_s2_m2": fit.alpha.alpha_N_s2_m2, "lambda_m": lam, "mass_kg": m,
+                            "c": z.c, "z_sink_eq7_m": z.z_sink_m if z.finite else None,
+                            "status": z.status, "message": z.message}
+    else:
+        out["fit"] = None
+    cost = {"sink_wall_s": float(df["wall_s"].sum()) if "wall_s" in df else 0.0,
+            "particle_steps": float(df["particle_steps"].sum()) if "particle_steps" in df else 0.0}
+    cost["bed"] = bed_savings(df, cdir)
+    cost["total_engine_wall_s"] = cost["sink_wall_s"] + cost["bed"].get("bed_wall_s", 0.0)
+    out["cost"] = cost
+    return out
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating,)):
+        return _clean(float(x))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    return x
+
+
+def write_results(cdir: Path) -> tuple[pd.DataFrame, dict]:
+    """results.csv, results.parquet and summary.json, each written atomically."""
+    cdir = Path(cdir)
+    df = refit_runs(collect(cdir), cdir)
+    write_atomic(cdir / "results.csv", df.to_csv(index=False))
+    tmp = cdir / ".results.parquet.tmp"
+    df.to_parquet(tmp, index=False)
+    tmp.replace(cdir / "results.parquet")
+    try:
+        summary = summarize(df, cdir)
+    except FitError as exc:
+        summary = {"fit": None, "error": str(exc)}
+    summary = _clean(summary)
+    write_json_atomic(cdir / "summary.json", summary)
+    return df, summary

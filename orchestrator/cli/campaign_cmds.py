@@ -1,0 +1,116 @@
+"""`sinkdem campaign`, `sinkdem status` and `sinkdem report`."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from orchestrator.campaign.model import campaign_status, load_campaign, write_campaign_json
+from orchestrator.core.errors import EXIT_INTERRUPTED, SpecError
+
+
+def cmd_campaign(args) -> int:
+    c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)  # validate first
+    from orchestrator.campaign.executors import run_campaign_runs
+    from orchestrator.campaign.report import write_report
+    from orchestrator.campaign.results import write_results
+    if args.np is not None:
+        if args.np < 1:
+            raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")
+        c.np_ranks = args.np
+    jobs = args.jobs if args.jobs is not None else c.jobs
+    if jobs < 1:
+        raise SpecError(f"--jobs = {jobs}: valid: an integer >= 1", path="--jobs", value=jobs, valid=">= 1")
+    executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
+    cdir = Path(args.output) if args.output else Path("runs") / c.name
+    write_campaign_json(c, cdir)
+    t0 = time.perf_counter()
+    before = campaign_status(cdir)
+    print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
+          f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
+          f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
+    if executor == "local" and before["done"] < before["total"]:
+        from orchestrator.campaign.model import run_state
+        from orchestrator.campaign.estimate import estimate_campaign
+        from orchestrator.run.progress import fmt_duration
+        todo = [r for r in c.runs if run_state(cdir, r.run_id) != "done"]
+        est = estimate_campaign(todo, c.backend, jobs, c.templates, np_ranks=c.np_ranks)
+        print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
+              f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
+    outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress)
+    df, summary = write_results(cdir)
+    report = None if args.no_report else write_report(cdir, df, summary)
+    after = campaign_status(cdir)
+    wall = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"campaign_dir": str(cdir), "status": {k: after[k] for k in
+                          ("total", "done", "failed", "running", "pending")}, "wall_s": wall,
+                          "summary": summary, "report": str(report) if report else None}, indent=2))
+    else:
+        print(f"{after['done']}/{after['total']} done, {after['failed']} failed, {after['interrupted']} "
+              f"interrupted, {after['pending'] + after['queued']} pending, {after['running']} running elsewhere; "
+              f"{wall:.0f} s")
+        for o in outs:
+            if o.get("status") == "failed":
+                print(f"  failed {o['run_id']}: {o.get('error')}")
+            elif o.get("status") == "interrupted":
+                print(f"  interrupted {o['run_id']}: {o.get('message')}")
+        ts = ((summary.get("fit") or {}).get("t_sink") or {})
+        if ts:
+            print(f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]")
+        if report:
+            print(f"report: {report}")
+    from orchestrator.engines.process import stop_signal
+    if stop_signal():
+        print(f"sinkdem: campaign stopped by {stop_signal()}: run it again to continue", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"] + after["running"]
+    return 0 if unfinished == 0 else 1
+
+
+def cmd_status(args) -> int:
+    st = campaign_status(Path(args.campaign_dir))
+    if args.json:
+        print(json.dumps(st, indent=2))
+    else:
+        print(f"{st['campaign']}: {st['total']} runs: {st['done']} done, {st['running']} running, "
+              f"{st['queued']} queued, {st['interrupted']} interrupted, {st['failed']} failed, "
+              f"{st['pending']} pending")
+        for r in st["runs"]:
+            sweep = " ".join(f"{k.split('.')[-1]}={v}" for k, v in r.items() if k.startswith("sweep."))
+            where = ""
+            if r["state"] == "running":
+                where = f"  on {r.get('host')} pid {r.get('pid')}"
+                if r.get("slurm_job_id"):
+                    where += f", slurm job {r['slurm_job_id']}"
+                    if r.get("slurm_step_id"):
+                        where += f" step {r['slurm_step_id']}"
+            elif r["state"] in ("failed", "interrupted"):
+                where = f"  ({r.get('stage')}): {r.get('error')}"
+            print(f"  {r['run_id'][:12]}  {r['state']:11s}  {sweep}{where}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from orchestrator.campaign.report import write_report
+    from orchestrator.campaign.results import write_results
+    cdir = Path(args.campaign_dir)
+    campaign_status(cdir)  # validates the folder
+    df, summary = write_results(cdir)
+    path = write_report(cdir, df, summary)
+    paper = None
+    if getattr(args, "paper", None):
+        from orchestrator.campaign.paper_report import write_paper_report
+        base = Path(args.paper).parent
+        paper = write_paper_report(cdir, args.paper, args.data or base / "data" / cdir.name,
+                                   args.figures or base / "figures" / cdir.name, gaps=args.gaps,
+                                   liggghts=args.liggghts, notes=args.notes)
+    if args.json:
+        print(json.dumps({"report": str(path), "paper_report": str(paper) if paper else None,
+                          "summary": summary}, indent=2))
+    else:
+        print(path)
+        if paper:
+            print(paper)
+    return 0

@@ -1,0 +1,360 @@
+"""How to run a deck: the LAMMPS Python module (default), the wheel's `lmp`, or the LIGGGHTS binary.
+
+Every run happens in a child process (``python -m orchestrator.engines.lammps_worker``
+or the engine binary), so an engine crash or ``ERROR:`` can never take the
+orchestrator down; ``np > 1`` runs the child under ``mpiexec``. The LAMMPS
+wheel links ``libmpi.so.12`` from the ``mpich`` wheel: this module finds it
+and makes it loadable (preload in the worker, LD_LIBRARY_PATH for children),
+so no user ever sets LD_LIBRARY_PATH.
+
+Inside a Slurm allocation (a batch script or an salloc shell: ``SLURM_JOB_ID`` set, no
+``SLURM_STEP_ID``) every engine run is a Slurm job step: ``srun -n NP --mpi=pmi2`` instead of
+``mpiexec`` (``SINKDEM_LAUNCHER=mpiexec`` turns this off, ``=srun`` forces it; extra srun options
+in ``SINKDEM_SRUN_ARGS``). The step is named ``sinkdem-<folder>-<log>``, so ``squeue -s`` shows
+which run it is.
+
+Signals: ``install_stop_handlers()`` makes SIGTERM (what Slurm sends at walltime and on
+``scancel``) and SIGINT set ``STOP``; every engine of the process is then stopped (SIGTERM to its
+process group, SIGKILL after ``STOP_GRACE_S``) and ``run`` raises ``Interrupted``, which the
+runner records as status "interrupted". An engine whose Slurm step was cancelled, or that was
+itself sent SIGTERM, is ``Interrupted`` too; one killed otherwise is a failed run.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import metadata
+from pathlib import Path
+from typing import Callable, Optional
+
+from orchestrator.core.errors import EngineError, Interrupted
+
+STOP = threading.Event()
+"""Set by SIGTERM/SIGINT (``install_stop_handlers``): every engine of this process stops."""
+STOP_GRACE_S = 5.0  # within Slurm's KillWait (30 s by default) between SIGTERM and SIGKILL
+_STOP_SIGNAL = ["SIGTERM"]
+CANCELLED_RE = re.compile(r"^.*\*\*\* (?:STEP|JOB) \S+ ON \S+ CANCELLED AT .*$", re.M)
+
+
+def request_stop(signum: int = signal.SIGTERM, frame=None) -> None:
+    """Signal handler: stop every engine of this process (a second SIGINT interrupts at once)."""
+    name = signal.Signals(signum).name
+    if STOP.is_set() and signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    _STOP_SIGNAL[0] = name
+    STOP.set()
+
+
+def stop_signal() -> Optional[str]:
+    """The signal that asked this process to stop, or None."""
+    return _STOP_SIGNAL[0] if STOP.is_set() else None
+
+
+def install_stop_handlers() -> bool:
+    """SIGTERM and SIGINT -> ``request_stop`` (only possible in the main thread; False otherwise)."""
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    for s in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(s, request_stop)
+    return True
+
+
+def slurm_launcher() -> Optional[str]:
+    """srun, when engines are to run as Slurm job steps (see the module docstring), else None."""
+    mode = os.environ.get("SINKDEM_LAUNCHER", "auto")
+    if mode not in ("auto", "srun", "mpiexec"):
+        raise EngineError(f"SINKDEM_LAUNCHER = {mode!r}: valid: auto, srun, mpiexec")
+    if mode == "mpiexec":
+        return None
+    srun = shutil.which("srun")
+    if mode == "srun":
+        if srun is None:
+            raise EngineError("SINKDEM_LAUNCHER = srun but there is no srun on PATH")
+        return srun
+    in_allocation = bool(os.environ.get("SLURM_JOB_ID")) and not os.environ.get("SLURM_STEP_ID")
+    return srun if srun and in_allocation else None
+
+
+def srun_prefix(srun: str, np: int, threads: int, name: str) -> list[str]:
+    """A job step of NP tasks (MPI ranks through Slurm's PMI-2: the mpich wheel speaks it)."""
+    extra = os.environ.get("SINKDEM_SRUN_ARGS", "").split()
+    return [srun, f"--ntasks={np}", f"--cpus-per-task={threads}", "--mpi=pmi2", "--kill-on-bad-exit=1",
+            f"--job-name={name}", *extra]
+
+
+ERROR_RE = re.compile(r"^(ERROR(?: on proc \d+)?:.*)$", re.M)
+LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
+                         "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
+                         "to the path of a liggghts binary")
+
+
+@lru_cache(maxsize=1)
+def mpich_lib_dir() -> Optional[Path]:
+    """Folder holding libmpi.so.12 of the `mpich` wheel (None when the wheel is absent)."""
+    try:
+        files = metadata.files("mpich") or []
+    except metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == "libmpi.so.12":
+            return Path(str(f.locate())).resolve().parent
+    return None
+
+
+@lru_cache(maxsize=1)
+def mpiexec_path() -> Optional[str]:
+    """The mpich wheel's mpiexec (same MPI as the LAMMPS wheel)."""
+    try:
+        for f in metadata.files("mpich") or []:
+            if f.name == "mpiexec" and "bin" in f.parts:
+                return str(Path(str(f.locate())).resolve())
+    except metadata.PackageNotFoundError:
+        pass
+    cand = Path(sys.executable).parent / "mpiexec"
+    return str(cand) if cand.exists() else None
+
+
+def child_env(threads: int = 1) -> dict:
+    env = dict(os.environ)
+    lib = mpich_lib_dir()
+    if lib is not None:
+        env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+    env["OMP_NUM_THREADS"] = str(threads)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+@dataclass
+class EngineResult:
+    ok: bool
+    returncode: int
+    wall_s: float
+    log_path: Path
+    error_line: Optional[str] = None
+    version: str = ""
+    stderr_tail: str = ""
+    command: list[str] = field(default_factory=list)
+
+
+def first_error_line(text: str) -> Optional[str]:
+    m = ERROR_RE.search(text)
+    return m.group(1).strip() if m else None
+
+
+def _version_from_log(log: Path) -> str:
+    try:
+        with open(log, errors="replace") as fh:
+            first = fh.readline().strip()
+    except OSError:
+        return ""
+    return first if first.startswith(("LAMMPS", "LIGGGHTS")) else ""
+
+
+class _Engine:
+    backend = ""
+
+    step_name = "sinkdem"
+
+    def command(self, deck: str, log: str, np: int, threads: int) -> list[str]:
+        raise NotImplementedError
+
+    def run(self, deck: Path | str, cwd: Path | str, log_name: str, *, np: int = 1, threads: int = 1,
+            on_log: Callable[[str], None] | None = None, timeout_s: float | None = None,
+            poll_s: float = 0.5) -> EngineResult:
+        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure, raises
+        `Interrupted` when STOP is set (the engine stopped first) or its Slurm step was cancelled."""
+        if np < 1 or threads < 1:
+            raise EngineError(f"np = {np}, threads = {threads}: valid: integers >= 1")
+        cwd = Path(cwd)
+        if STOP.is_set():
+            raise Interrupted(f"stopped by {stop_signal()} before {log_name} started", signal_name=stop_signal())
+        log = cwd / log_name
+        if log.exists():
+            log.unlink()
+        self.step_name = f"sinkdem-{cwd.name.lstrip('.')[:24]}-{log_name}"
+        cmd = with_parent_death_signal(self.command(Path(deck).name, log_name, np, threads))
+        t0 = time.perf_counter()
+        with open(cwd / f"{log_name}.stderr", "w") as err:
+            proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
+                                    stderr=err, start_new_session=True)
+            pos = 0
+            try:
+                while True:
+                    try:
+                        proc.wait(timeout=poll_s)
+                        done = True
+                    except subprocess.TimeoutExpired:
+                        done = False
+                    if on_log is not None and log.exists():
+                        with open(log, errors="replace") as fh:
+                            fh.seek(pos)
+                            chunk = fh.read()
+                            pos = fh.tell()
+                        if chunk:
+                            on_log(chunk)
+                    if done:
+                        break
+                    if STOP.is_set():
+                        _stop(proc)
+                        raise Interrupted(f"stopped by {stop_signal()} during {log_name} "
+                                          f"({time.perf_counter() - t0:.0f} s into it)", signal_name=stop_signal())
+                    if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
+                        _kill(proc)
+                        break
+            except BaseException:
+                _kill(proc)
+                raise
+        wall = time.perf_counter() - t0
+        stderr_text = (cwd / f"{log_name}.stderr").read_text(errors="replace")
+        log_text = log.read_text(errors="replace") if log.exists() else ""
+        err_line = first_error_line(log_text) or first_error_line(stderr_text)
+        rc = proc.returncode if proc.returncode is not None else -9
+        cancelled = CANCELLED_RE.search(stderr_text)
+        # stopped, not failed: its Slurm step cancelled, SIGTERM to the engine (srun reports a task
+        # "Terminated" with 143), or the engine ended while this process was being stopped (a job
+        # cancelled at walltime signals sinkdem and its engine step at once)
+        if rc != 0 and (cancelled or rc in (-signal.SIGTERM, 128 + signal.SIGTERM) or STOP.is_set()):
+            why = (cancelled.group(0).strip() if cancelled else f"stopped by {stop_signal()}" if STOP.is_set()
+                   else "the engine was sent SIGTERM")
+            raise Interrupted(f"{log_name} stopped: {why}", signal_name=stop_signal() or "SIGTERM", detail=why)
+        if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:
+            err_line = f"timeout: killed after {timeout_s:g} s wall time"
+        ok = rc == 0 and err_line is None
+        if not ok and err_line is None:
+            tail = stderr_text.strip().splitlines()[-3:]
+            err_line = (f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else ""))
+        return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log),
+                            stderr_text[-2000:], cmd)
+
+
+@lru_cache(maxsize=1)
+def _setpriv() -> Optional[str]:
+    return shutil.which("setpriv")
+
+
+def with_parent_death_signal(cmd: list[str]) -> list[str]:
+    """Make the engine die with the orchestrator, even on SIGKILL (Linux PR_SET_PDEATHSIG via
+    util-linux setpriv), so a killed run never leaves an engine writing into its folder."""
+    sp = _setpriv()
+    return [sp, "--pdeathsig", "KILL", "--"] + cmd if sp else cmd
+
+
+def _stop(proc: subprocess.Popen, grace_s: float | None = None) -> None:
+    """SIGTERM to the engine's process group (srun forwards it to its step, mpiexec to its ranks),
+    SIGKILL after the grace period."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.wait(timeout=STOP_GRACE_S if grace_s is None else grace_s)
+    except subprocess.TimeoutExpired:
+        pass
+    _kill(proc)
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
+
+
+class LammpsModule(_Engine):
+    """LAMMPS through its Python module (the PyPI wheel), in a child process."""
+    backend = "lammps"
+
+    def command(self, deck, log, np, threads):
+        worker = [sys.executable, "-m", "orchestrator.engines.lammps_worker", deck, log, str(threads)]
+        srun = slurm_launcher()
+        if srun:
+            return srun_prefix(srun, np, threads, self.step_name) + worker
+        if np == 1:
+            return worker
+        mpiexec = mpiexec_path()
+        if mpiexec is None:
+            raise EngineError("np > 1 needs mpiexec from the `mpich` wheel (pip install 'lammps[mpi]')")
+        return [mpiexec, "-n", str(np)] + worker
+
+    @staticmethod
+    def version() -> str:
+        try:
+            return f"LAMMPS python module {metadata.version('lammps')}"
+        except metadata.PackageNotFoundError as exc:
+            raise EngineError("the LAMMPS Python module is not installed: pip install "
+                              "'lammps[mpi]==2025.7.22.4.0'") from exc
+
+
+class LammpsBinary(_Engine):
+    """The wheel's `lmp` executable (the same build), for bare-engine comparisons."""
+    backend = "lammps"
+
+    def command(self, deck, log, np, threads):
+        lmp = shutil.which("lmp") or str(Path(sys.executable).parent / "lmp")
+        base = [lmp, "-in", deck, "-log", log, "-screen", "none"]
+        srun = slurm_launcher()
+        if srun:
+            return srun_prefix(srun, np, threads, self.step_name) + base
+        if np == 1:
+            return base
+        return [mpiexec_path() or "mpiexec", "-n", str(np)] + base
+
+
+@lru_cache(maxsize=4)
+def liggghts_path() -> Optional[str]:
+    env = os.environ.get("SINKDEM_LIGGGHTS")
+    if env:
+        return env if Path(env).is_file() else None
+    return shutil.which("liggghts")
+
+
+class Liggghts(_Engine):
+    """The LIGGGHTS binary (Debian's liggghts 3.8.0); MPI ranks through Open MPI's mpirun."""
+    backend = "liggghts"
+
+    def __init__(self):
+        if liggghts_path() is None:
+            raise EngineError(LIGGGHTS_INSTALL_HINT)
+
+    def command(self, deck, log, np, threads):
+        # `-screen none` segfaults in 3.8.0: fix insert/pack's Region::reset_random prints to the
+        # (NULL) screen; send the screen to the null device instead
+        base = [liggghts_path(), "-in", deck, "-log", log, "-screen", os.devnull]
+        srun = slurm_launcher()
+        if np == 1:
+            return srun_prefix(srun, 1, threads, self.step_name) + base if srun else base
+        mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+        if mpirun is None:
+            raise EngineError("np > 1 with LIGGGHTS needs Open MPI's mpirun (apt-get install -y openmpi-bin)")
+        extra = ["--allow-run-as-root", "--oversubscribe"] if os.geteuid() == 0 else []
+        return [mpirun, *extra, "-np", str(np)] + base
+
+    @staticmethod
+    def version() -> str:
+        path = liggghts_path()
+        if path is None:
+            raise EngineError(LIGGGHTS_INSTALL_HINT)
+        out = subprocess.run([path, "-h"], capture_output=True, text=True, timeout=30).stdout
+        first = out.strip().splitlines()[0] if out.strip() else "LIGGGHTS (unknown version)"
+        return first
+
+
+def get_engine(backend: str, mode: str = "module") -> _Engine:
+    if backend == "lammps":
+        return LammpsModule() if mode == "module" else LammpsBinary()
+    if backend == "liggghts":
+        return Liggghts()
+    raise EngineError(f"backend {backend!r}: valid: lammps, liggghts")
+
+
+def engine_version(backend: str) -> str:
+    return LammpsModule.version() if backend == "lammps" else Liggghts.version()

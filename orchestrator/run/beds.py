@@ -1,0 +1,320 @@
+"""Beds: packed once per key, cached on disk, shared by every run that needs the same bed.
+
+A bed is keyed by what shapes it (``spec.bed_key``): beads, material, container,
+settling, numerics, seed and backend, not g_eff (unless the bed is settled at
+g_eff or its stiffness follows g_eff). The cache folder holds one folder per
+key with the deck as run, the engine log, the data file and ``bed.json``; it
+is built in a temporary folder under a file lock and renamed into place, so
+concurrent runs never pack the same bed twice and never see half a bed.
+"""
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import re
+import shutil
+import threading
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+from filelock import FileLock
+
+from orchestrator import scene as S
+from orchestrator.readers.datafile import read_atoms
+from orchestrator.engines.process import get_engine
+from orchestrator.core.errors import EngineError, PackingError
+from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
+from orchestrator.decks.render import render_scene
+from orchestrator.decks.variables import BED_DATA_FILE, lattice_fill
+
+SETTLE_RE = re.compile(r"^SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled (\S+)", re.M)
+LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
+                     r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)
+"""A `Loop time` line (LIGGGHTS adds ", finish time ...") and LAMMPS's `% CPU use` line after it."""
+
+
+def default_cache_dir() -> Path:
+    env = os.environ.get("SINKDEM_CACHE")
+    base = Path(env) if env else Path.home() / ".cache" / "sinkdem"
+    return base / "beds"
+
+
+@dataclass
+class BedInfo:
+    key: str
+    backend: str
+    path: str
+    bead_count: int
+    settle_steps: int
+    ke_per_bead_J: float
+    wall_s: float
+    engine_version: str
+    particle_steps_per_s: float
+    surface_height_m: float
+    packing_fraction: float
+    settle_gravity_m_s2: float
+    reused: bool = False
+    # added with the target protocol; a bed.json of an earlier version loads with these defaults
+    protocol: str = "poured"
+    target_packing_fraction: Optional[float] = None
+    settle_friction: Optional[float] = None
+    youngs_modulus_bed_Pa: Optional[float] = None
+    attempts: list = field(default_factory=list)
+    particle_steps: Optional[float] = None
+
+    @property
+    def data_file(self) -> Path:
+        return Path(self.path) / BED_DATA_FILE
+
+
+def loop_stats(log_text: str) -> tuple[int, float, float]:
+    """(steps, loop seconds, particle-steps) summed over every run section of a log."""
+    steps = 0
+    loop = 0.0
+    psteps = 0.0
+    for m in LOOP_RE.finditer(log_text):
+        t, _, n, atoms = float(m.group(1)), int(m.group(2)), int(m.group(3)), int(m.group(4))
+        steps += n
+        loop += t
+        psteps += n * atoms
+    return steps, loop, psteps
+
+
+def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, float]:
+    """(surface height, bulk packing fraction) of a settled bed.
+
+    Surface: the median over lateral cells (side 4r, inside lambda - 2r) of the highest bead top.
+    Packing: bead centres in the core cylinder (radius lambda - 3r, 3r above the floor to 3r below
+    the surface) times the bead volume, over the core volume.
+    """
+    atoms = read_atoms(data_file)
+    beads = atoms.type == 1
+    x, y, z = atoms.xyz_m[beads].T
+    r = bead_radius_m
+    rho = np.hypot(x, y)
+    cell = 4.0 * r
+    inside = rho < container_radius_m - 2 * r
+    ix = np.floor(x[inside] / cell).astype(int)
+    iy = np.floor(y[inside] / cell).astype(int)
+    tops: dict[tuple[int, int], float] = {}
+    for a, b, h in zip(ix, iy, z[inside] + r):
+        if h > tops.get((a, b), -np.inf):
+            tops[(a, b)] = h
+    surface = float(np.median(list(tops.values()))) if tops else float(z.max() + r)
+    core_r = container_radius_m - 3 * r
+    lo, hi = 3 * r, surface - 3 * r
+    if core_r <= 0 or hi <= lo:
+        return surface, float("nan")
+    n_core = np.count_nonzero((rho < core_r) & (z > lo) & (z < hi))
+    phi = n_core * (4.0 / 3.0 * math.pi * r ** 3) / (math.pi * core_r ** 2 * (hi - lo))
+    return surface, float(phi)
+
+
+_SCRATCH = threading.local()
+
+
+def _scratch(path: Path) -> Path:
+    """A fresh temporary folder, removed when the call that made it ends (`_removes_scratch`)."""
+    shutil.rmtree(path, ignore_errors=True)
+    path.mkdir()
+    _SCRATCH.dirs = getattr(_SCRATCH, "dirs", []) + [path]
+    return path
+
+
+def _removes_scratch(fn):
+    """However `fn` ends (a result, an error, Interrupted by SIGTERM), its `_scratch` folders are
+    gone after it: renamed into place or kept as .failed already, else removed here."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        mark = len(getattr(_SCRATCH, "dirs", []))
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            dirs = getattr(_SCRATCH, "dirs", [])
+            for d in dirs[mark:]:
+                shutil.rmtree(d, ignore_errors=True)
+            _SCRATCH.dirs = dirs[:mark]
+    return wrapper
+
+
+@_removes_scratch
+def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str | None = None,
+               np_ranks: int = 1, threads: int = 1, templates_dir=None,
+               on_log: Optional[Callable[[str], None]] = None,
+               on_attempt: Optional[Callable[[int, float], None]] = None) -> BedInfo:
+    """The settled bed of `scene`: from the cache, or packed now (once, under a lock).
+
+    Protocol `poured`: one settling at settle.friction (or the material's). Protocol `target`: beds
+    are packed with the settling friction of the search in packing.py until the core packing
+    fraction is container.packing_fraction within settle.target_tolerance; a target the search
+    shows unreachable raises PackingError (no bed is cached)."""
+    cache = Path(cache_dir) if cache_dir else default_cache_dir()
+    cache.mkdir(parents=True, exist_ok=True)
+    key = S.bed_key(scene, backend, templates_dir)
+    final = cache / key
+    meta = final / "bed.json"
+    if meta.exists():
+        return _load(meta, reused=True)
+    with FileLock(str(cache / f"{key}.lock")):
+        if meta.exists():
+            return _load(meta, reused=True)
+        tmp = cache / f".{key}.tmp-{os.getpid()}"
+        _scratch(tmp)
+        try:
+            if scene.settle.protocol == "target":
+                info = _pack_to_target(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir,
+                                       on_log, on_attempt)
+            else:
+                packed = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log)
+                info = _bed_info(scene, key, backend, final, [packed], packed)
+            (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
+            tmp.rename(final)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+        return info
+
+
+@dataclass
+class _Packed:
+    """One settling of the bed deck: its friction, cost and the bed geometry it gave."""
+    friction: float
+    settle_steps: int
+    ke_per_bead_J: float
+    wall_s: float
+    version: str
+    loop_s: float
+    particle_steps: float
+    surface_height_m: float
+    packing_fraction: float
+
+
+def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int, threads: int,
+               templates_dir, on_log, friction: Optional[float] = None) -> _Packed:
+    """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
+    unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+    extra = {} if friction is None else {"friction": friction}
+    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir None: the scene's own)
+    (tmp / "bed.in").write_text(deck.text)
+    engine = get_engine(backend)
+    res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
+    log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
+    keep = cache / f".{key}.failed"
+    if not res.ok:
+        shutil.rmtree(keep, ignore_errors=True)
+        tmp.rename(keep)
+        raise EngineError(f"bed packing failed: {res.error_line} (deck and log in {keep})",
+                          error_line=res.error_line, log_path=str(keep / "log.bed"))
+    m = SETTLE_RE.search(log_text)
+    if m is None or not (tmp / BED_DATA_FILE).exists():
+        raise EngineError(f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
+                          f"(log in {tmp / 'log.bed'})", log_path=str(tmp / "log.bed"))
+    settle_steps, ke, settled = int(m.group(1)), float(m.group(2)), m.group(3).startswith("1")
+    if not settled:
+        shutil.rmtree(keep, ignore_errors=True)
+        tmp.rename(keep)
+        threshold = scene.settle.ke_per_bead_threshold
+        raise EngineError(
+            f"bed did not settle: mean KE per bead {ke:.3g} J after {settle_steps} steps is above "
+            f"{threshold:g} m_b g r; raise settle.max_time_s or settle.ke_per_bead_threshold "
+            f"(log in {keep / 'log.bed'})", error_line="bed did not settle",
+            log_path=str(keep / "log.bed"))
+    _, loop, psteps = loop_stats(log_text)
+    surface, phi = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
+    used = friction if friction is not None else (
+        scene.settle.friction if scene.settle.friction is not None else scene.material.friction)
+    return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, phi)
+
+
+def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int,
+                    threads: int, templates_dir, on_log, on_attempt) -> BedInfo:
+    """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
+    Each attempt's deck and log stay in the bed folder (attempt-N/); the accepted bed is the folder's."""
+    target = scene.container.packing_fraction
+    tol = scene.settle.target_tolerance
+    mu = first_friction(target, scene.settle.friction)
+    packed: list[_Packed] = []
+    attempts: list[Attempt] = []
+    while True:
+        if on_attempt is not None:
+            on_attempt(len(packed) + 1, mu)
+        p = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log, friction=mu)
+        packed.append(p)
+        attempts.append(Attempt(mu, p.packing_fraction))
+        adir = tmp / f"attempt-{len(packed)}"
+        adir.mkdir()
+        for name in ("bed.in", "log.bed"):
+            shutil.copy2(tmp / name, adir / name)
+        (adir / "attempt.json").write_text(json.dumps(asdict(p), indent=2))
+        verdict = next_step(target, tol, attempts, scene.settle.max_attempts)
+        if verdict.accepted is not None:
+            chosen = packed[attempts.index(verdict.accepted)]
+            if chosen is not p:  # an earlier attempt was closer: pack it again (deterministic)
+                chosen = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log,
+                                    friction=chosen.friction)
+                packed.append(chosen)
+            return _bed_info(scene, key, backend, cache / key, packed, chosen)
+        if verdict.done:
+            best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
+            reach = (verdict.reachable_min, verdict.reachable_max)
+            closest = min(max(target, reach[0] if reach[0] is not None else target),
+                          reach[1] if reach[1] is not None else target)
+            tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
+            lo_end = min(a.friction for a in attempts) <= 0.0
+            hi_end = max(a.friction for a in attempts) >= MU_MAX
+            rng = (f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f}" if lo_end and hi_end else
+                   f"at most {verdict.reachable_max:.3f}" if lo_end else
+                   f"at least {verdict.reachable_min:.3f}" if hi_end else
+                   f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
+            raise PackingError(
+                f"container.packing_fraction = {target:g} not reached within {tol:g}: achieved "
+                f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
+                f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
+                f"what this scene packs to ({rng})",
+                target=target, achieved=best.packing_fraction, reachable=reach)
+        mu = verdict.next_friction
+
+
+def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed) -> BedInfo:
+    wall = sum(p.wall_s for p in packed)
+    loop = sum(p.loop_s for p in packed)
+    psteps = sum(p.particle_steps for p in packed)
+    return BedInfo(key=key, backend=backend, path=str(final), bead_count=lattice_fill(scene).count,
+                   settle_steps=chosen.settle_steps, ke_per_bead_J=chosen.ke_per_bead_J, wall_s=wall,
+                   engine_version=chosen.version, particle_steps_per_s=psteps / loop if loop else 0.0,
+                   surface_height_m=chosen.surface_height_m, packing_fraction=chosen.packing_fraction,
+                   settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
+                   protocol=scene.settle.protocol,
+                   target_packing_fraction=(scene.container.packing_fraction
+                                            if scene.settle.protocol == "target" else None),
+                   settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
+                   attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
+                              "settle_steps": p.settle_steps, "wall_s": p.wall_s} for p in packed],
+                   particle_steps=psteps)
+
+
+def _load(meta: Path, reused: bool) -> BedInfo:
+    d = json.loads(meta.read_text())
+    d["reused"] = reused
+    d["path"] = str(meta.parent)
+    known = {f.name for f in fields(BedInfo)}
+    return BedInfo(**{k: v for k, v in d.items() if k in known})
+
+
+def link_bed(info: BedInfo, run_dir: Path) -> None:
+    """Put the bed's data file, deck and log into a run folder (hard link, else copy)."""
+    for name in (BED_DATA_FILE, "bed.in", "log.bed"):
+        src = Path(info.path) / name
+        dst = run_dir / name
+        if dst.exists():
+            dst.unlink()
+        try:
+            os.link(src, dst)
+        except OSError:
+            shutil.copy2(src, dst)
+
+
