@@ -26,6 +26,7 @@ decks: setup
 # regenerate docs generated from the code
 docs: setup
 	$(BIN)/sinkdem templates doc docs/templates.md
+	$(BIN)/python -m orchestrator.run.result docs/result.md
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

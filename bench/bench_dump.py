@@ -1,4 +1,4 @@
-"""Benchmark of the dump reader (orchestrator.parse_dump): throughput and peak memory.
+"""Benchmark of the dump reader (orchestrator.readers.dump): throughput and peak memory.
 
     cd /work/main && .venv/bin/python bench/bench_dump.py [--size-mb 1000] [--gz] [--out docs/benchmarks.md]
 
@@ -56,7 +56,6 @@ def write_dump(path: Path, size_mb: float, shuffle: bool = False) -> int:
 
 def child(task: str, path: str) -> None:
     """Run one measurement in this (fresh) process and print a JSON line."""
-    sys.path.insert(0, str(ROOT))
     from orchestrator.readers.dump import atom_history, iter_dump
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
@@ -124,8 +123,7 @@ def main() -> None:
                   f"MB/s RSS {r['rss_mb']:.0f} MB {r['check']}", file=sys.stderr)
     table = report(rows, nsnap, args)
     print(table)
-    sys.path.insert(0, str(ROOT))
-    from orchestrator.ladder.bench import write_doc_section
+    from orchestrator.ladder.report import write_doc_section
     write_doc_section(Path(args.out), "dump", table)
 
 
@@ -137,7 +135,7 @@ def report(rows, nsnap, args) -> str:
             "stream-2threads": "`iter_dump(path, workers=2)`",
             "history": f"`atom_history(path, {ATOM})`"}
     lines = [
-        "## Dump reader (`orchestrator.parse_dump`)", "",
+        "## Dump reader (`orchestrator.readers.dump`)", "",
         f"Machine: {platform.node()}, {cpu}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}, pandas {__import__('pandas').__version__}. "
         f"Date: {dt.date.today().isoformat()}.", "",

@@ -23,7 +23,6 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 from orchestrator.engines.capabilities import liggghts_ratios  # noqa: E402
 from orchestrator.engines.process import engine_version  # noqa: E402
@@ -104,7 +103,7 @@ def main(argv=None) -> int:
     L += ["", f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene (sink phase, "
           "from each engine's own loop time).", ""]
     text = "\n".join(L) + "\n"
-    from orchestrator.ladder.bench import write_doc_section
+    from orchestrator.ladder.report import write_doc_section
     write_doc_section(Path(a.md), "engines", text)
     print(text)
     return 0

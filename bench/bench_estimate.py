@@ -26,12 +26,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
 from orchestrator import scene as S  # noqa: E402
-from orchestrator.ladder.bench import log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.ladder.execution import log_costs  # noqa: E402
+from orchestrator.ladder.report import machine_info, write_doc_block  # noqa: E402
 from orchestrator.campaign.estimate import estimate_scene, phase_walls  # noqa: E402
 from orchestrator.decks.variables import deck_context  # noqa: E402
 

@@ -29,9 +29,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from orchestrator.ladder.bench import log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.ladder.execution import log_costs  # noqa: E402
+from orchestrator.ladder.report import machine_info, write_doc_block  # noqa: E402
 from orchestrator.engines.process import child_env, liggghts_path  # noqa: E402
 
 SINKDEM = [str(Path(sys.executable).parent / "sinkdem")]

@@ -18,9 +18,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from orchestrator.ladder.bench import NLOCAL_RE, log_costs, machine_info, write_doc_block  # noqa: E402
+from orchestrator.ladder.execution import NLOCAL_RE, log_costs  # noqa: E402
+from orchestrator.ladder.report import machine_info, write_doc_block  # noqa: E402
 
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
 

@@ -19,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from orchestrator.ladder.bench import machine_info, write_doc_section
+from orchestrator.ladder.report import machine_info, write_doc_section
 
 SHORT = ["--set", "stop.fixed_run=true", "--set", "stop.rest_window_factor=0.05",
          "--set", "settle.equilibrate_time_s=0.002"]

@@ -13,11 +13,8 @@ can be interrupted and started again. Without --doc it writes OUT/<ladder>/ladde
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from orchestrator.ladder.bench import main  # noqa: E402
+from orchestrator.ladder.bench import main
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator import scene as S
-from orchestrator.run.beds import SETTLE_RE, bed_geometry
+from orchestrator.readers.markers import SETTLE_RE
+from orchestrator.run.beds import bed_geometry
 from orchestrator.readers.datafile import read_atoms
 from orchestrator.engines.process import get_engine
 from orchestrator.decks.render import render_scene

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from orchestrator.ladder import bench as B
+from orchestrator import ladder as B
 from orchestrator import scene as S
 
 LOG = """LAMMPS (22 Jul 2025 - Update 4)

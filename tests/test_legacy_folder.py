@@ -10,6 +10,7 @@ import shutil
 
 from orchestrator import scene as S
 from orchestrator.run.beds import ensure_bed
+from orchestrator.run.result import RunStatus, read_result
 
 from helpers import ROOT, sinkdem
 
@@ -32,6 +33,8 @@ def test_legacy_campaign_resumes_with_nothing_to_run(tmp_path):
     assert sorted(x.name for x in (tmp_path / "out" / "runs").iterdir() if x.is_dir()) == [RUN_ID]
     st = sinkdem("status", tmp_path / "out", "--json", env=env)
     assert json.loads(st.stdout)["done"] == 1
+    res = read_result(tmp_path / "out" / "runs" / RUN_ID)  # the typed result reads the old result.json
+    assert res is not None and res.status is RunStatus.ok and res.finished and res.spec_hash == RUN_ID
 
 
 def test_legacy_bed_cache_is_found_without_an_engine(tmp_path):

@@ -68,7 +68,7 @@ def test_two_mpi_ranks_share_the_beads(ci_run, tmp_path):
     along z, where one rank would hold the whole bed and the run would gain nothing)."""
     import re
 
-    from orchestrator.ladder.bench import NLOCAL_RE
+    from orchestrator.ladder.execution import NLOCAL_RE
     ci_run("earth")                        # the bed of seed 1 is in the session cache
     from helpers import sinkdem
     p = sinkdem("run", "ci", "--np", "2", "--json", "--no-progress", "-o", tmp_path / "np2")

@@ -115,3 +115,8 @@ def test_user_templates_change_run_ids_and_bed_keys(tmp_path):
     assert s2.templates == str(tdir.resolve())
     assert S.bed_key(s2, "lammps") == S.bed_key(scene, "lammps", tdir)
     assert "hooke 1000.0" in render_scene(s2, "sink").text
+
+
+def test_docs_result_md_is_generated_from_the_result_schema():
+    from orchestrator.run.result import schema_doc
+    assert (ROOT / "docs" / "result.md").read_text() == schema_doc(), "run `make docs`"

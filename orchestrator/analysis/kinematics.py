@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
+from orchestrator.core.io import clean_json as jsonable  # noqa: F401 (used by fit and stats)
 
 COLUMNS = ("t_s", "z_m", "v_m_s", "a_m_s2")
 V_FRAC = 0.02        # rest: |v| <= V_FRAC * sqrt(g L) ...
@@ -33,17 +34,6 @@ ON_FRAC = 0.1        # penetration phase: from v >= ON_FRAC * v_max ...
 OFF_FRAC = 0.1       # ... to the last sample before v < OFF_FRAC * v_max after the peak
 
 Trajectory = Union[pd.DataFrame, str, "os.PathLike[str]"]
-
-
-def jsonable(x: Any) -> Any:
-    """Plain Python value for json.dumps: numpy scalars -> float/int, NaN and inf -> None."""
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 def positive(name: str, value: Any) -> float:

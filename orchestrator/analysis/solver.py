@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
+from orchestrator.core.io import clean_json as _jsonable
 
 _SERIES_MAX = 0.5  # |u| below which phi(u) is summed as a series (no cancellation)
 _N_SERIES = 20     # terms: 0.5**22/22! ~ 2e-28, far below one ulp of phi(0.5)
@@ -39,17 +40,6 @@ def _check(name: str, value: float, *, allow_zero: bool = False) -> float:
         valid = ">= 0 and finite" if allow_zero else "> 0 and finite"
         raise SpecError(f"{name} = {value!r} is out of range ({valid})", path=name, value=value,
                         valid=valid)
-    return x
-
-
-def _jsonable(x: Any) -> Any:
-    """Plain Python value for json.dumps: numpy scalars -> float/int, NaN and inf -> None."""
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
     return x
 
 
@@ -266,25 +256,7 @@ def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_ef
     if t_max_s is None:
         t_max_s = 20.0 * (1.0 + math.sqrt(beta)) * t_ref
     t_max_s = _check("t_max_s", t_max_s)
-    cg, em = c * g, eta / m
-
-    def rhs(_t: float, y: np.ndarray) -> list[float]:
-        # min(): a rejected trial step may wander to z << 0; keep expm1 finite there
-        return [y[1], g + cg * math.expm1(min(-y[0] / lam, 50.0)) - em * y[1] * y[1]]
-
-    def ev_stop(_t: float, y: np.ndarray) -> float:
-        return y[1]
-    ev_stop.terminal, ev_stop.direction = True, -1.0  # type: ignore[attr-defined]
-
-    def ev_vmax(t: float, y: np.ndarray) -> float:
-        return rhs(t, y)[1]
-    ev_vmax.direction = -1.0  # type: ignore[attr-defined]
-
-    atol = [1e-3 * rtol * z_scale, 1e-3 * rtol * math.sqrt(g * z_scale)]
-    from scipy.integrate import solve_ivp
-    sol = solve_ivp(rhs, (0.0, t_max_s), [0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
-                    events=[ev_stop, ev_vmax], dense_output=True,
-                    first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s))
+    sol = _solve_eq1(c, g, lam, eta / m, z_scale, t_ref, t_max_s, rtol)
     if sol.status < 0:
         raise FitError(f"ODE integration of Eq. 1 failed: {sol.message}")
     stopped = sol.t_events[0].size > 0
@@ -309,6 +281,31 @@ def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_ef
             msg = f"still moving at t_max_s = {t_max_s:.6g} s; integrate longer (t_max_s)"
     return MotionResult(status, msg, c, beta, g, z_s, t_s, v_max, terminal, t_max_s,
                         t, y[0], y[1], sol.sol)
+
+
+def _solve_eq1(c: float, g: float, lam: float, em: float, z_scale: float, t_ref: float, t_max_s: float,
+               rtol: float):
+    """solve_ivp of Eq. 1 in (z, v) from rest, with a terminal event at v = 0 (from above) and an
+    event at the speed maximum (a = 0)."""
+    cg = c * g
+
+    def rhs(_t: float, y: np.ndarray) -> list[float]:
+        # min(): a rejected trial step may wander to z << 0; keep expm1 finite there
+        return [y[1], g + cg * math.expm1(min(-y[0] / lam, 50.0)) - em * y[1] * y[1]]
+
+    def ev_stop(_t: float, y: np.ndarray) -> float:
+        return y[1]
+    ev_stop.terminal, ev_stop.direction = True, -1.0  # type: ignore[attr-defined]
+
+    def ev_vmax(t: float, y: np.ndarray) -> float:
+        return rhs(t, y)[1]
+    ev_vmax.direction = -1.0  # type: ignore[attr-defined]
+
+    atol = [1e-3 * rtol * z_scale, 1e-3 * rtol * math.sqrt(g * z_scale)]
+    from scipy.integrate import solve_ivp
+    return solve_ivp(rhs, (0.0, t_max_s), [0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
+                     events=[ev_stop, ev_vmax], dense_output=True,
+                     first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s))
 
 
 def synthetic_trajectory(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,

@@ -268,3 +268,9 @@ def equivalence_trend(g_eff_m_s2: Sequence[float], y: Sequence[float], *,
     else:
         verdict = "undecided"
     return Equivalence(verdict, b, s, se, lo, hi, max(p_lo, p_hi), float(x.max() - x.min()), n, nd)
+
+
+def _t975(dof: float) -> float:
+    """Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (scipy loaded on first use)."""
+    from scipy import stats
+    return float(stats.t.ppf(0.975, dof))

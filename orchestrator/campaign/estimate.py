@@ -8,12 +8,9 @@ settle_factor x the column's free-fall steps; sink = re-equilibration + expected
 """
 from __future__ import annotations
 
-import json
 import os
 import tomllib
 from dataclasses import asdict, dataclass
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 from orchestrator import scene as S
@@ -149,38 +146,3 @@ def _is_campaign_file(path: str) -> bool:
         return False
 
 
-def cmd_estimate(args) -> int:
-    from orchestrator.cli.main import _print_json, _scene
-    from orchestrator.run.progress import fmt_duration as _fmt_time
-    if _is_campaign_file(args.scene):
-        from orchestrator.campaign.model import load_campaign
-        if args.set or args.g_eff is not None:
-            from orchestrator.core.errors import SpecError
-            raise SpecError("--set/--g-eff apply to a scene, not to a campaign file; valid: edit the "
-                            "campaign's [set] table", path="--set", value=args.set or args.g_eff,
-                            valid="a scene")
-        # --backend given on the command line wins; else the campaign file's own backend
-        c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
-        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates, np_ranks=c.np_ranks)
-        if args.json:
-            _print_json(ce.to_dict())
-            return 0
-        print(f"campaign         {c.name} ({c.backend}): {ce.runs} runs on {ce.beds} beds")
-        print(f"particle-steps   {ce.particle_steps:.4g}")
-        print(f"predicted wall   {_fmt_time(ce.predicted_wall_s)} with {ce.jobs} job(s) x {c.np_ranks} rank(s) "
-              f"({_fmt_time(ce.one_core_s)} on one core)")
-        return 0
-    scene = _scene(args, g_eff=args.g_eff)
-    args.backend = args.backend or "lammps"
-    e = estimate_scene(scene, args.backend)
-    if args.json:
-        _print_json(e.to_dict())
-        return 0
-    print(f"scene            {scene.name} ({args.backend}, g_eff = {scene.g_eff_m_s2:g} m/s2, Pi = {e.Pi:.3g})")
-    print(f"particles        {e.particles}")
-    print(f"timestep         {e.timestep_s:.4g} s")
-    print(f"steps            bed {e.bed_steps}, sink {e.sink_steps} (expected t_sink {e.expected_t_sink_s:.3g} s)")
-    print(f"particle-steps   {e.particle_steps:.4g}")
-    print(f"predicted wall   {_fmt_time(e.predicted_wall_s)} (bed {_fmt_time(e.bed_wall_s)} once per bed, "
-          f"sink {_fmt_time(e.sink_wall_s)}) on one core")
-    return 0

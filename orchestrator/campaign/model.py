@@ -26,7 +26,6 @@ import socket
 import subprocess
 import time
 from contextlib import contextmanager
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -35,6 +34,8 @@ from filelock import FileLock, Timeout
 
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
+from orchestrator.core.io import flatten, read_toml
+from orchestrator.run.result import is_finished
 from orchestrator.scene.gravity import parse_g_eff
 
 CAMPAIGN_KEYS = {"name", "description", "scene", "backend", "templates", "set", "sweep", "executor",
@@ -72,23 +73,16 @@ class Campaign:
                 "set": self.sets, "sweep": {"mode": self.mode, **self.axes},
                 "executor": {"kind": self.executor, "jobs": self.jobs, "np": self.np_ranks},
                 "runs": [{"run_id": r.run_id, "sweep": r.sweep,
-                          "bed_key": S.bed_key(r.scene, self.backend, self.templates)} for r in self.runs]}
+                          "bed_key": self.target(r).bed_key} for r in self.runs]}
+
+    def target(self, r: RunEntry) -> S.Target:
+        """What run `r` is rendered and run from (its scene, the campaign's backend and templates)."""
+        return S.Target.of(r.scene, self.backend, self.templates)
 
 
 def _err(path: str, value: Any, valid: str, what: str = "") -> SpecError:
     return SpecError(f"{path} = {value!r}: {what or 'invalid'}; valid: {valid}", path=path, value=value,
                      valid=valid)
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 def load_campaign(path: Path | str | dict, *, backend: str | None = None,
@@ -100,14 +94,7 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
         root = Path.cwd()
     else:
         source = Path(path)
-        if not source.is_file():
-            raise SpecError(f"campaign {str(source)!r}: file does not exist; valid: an existing TOML file",
-                            path="campaign", value=str(source), valid="existing file")
-        try:
-            data = tomllib.loads(source.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError(f"{source}: TOML syntax error: {exc}", path=str(source), value=None,
-                            valid="TOML") from None
+        data = read_toml(source, "campaign")
         root = source.parent
     unknown = set(data) - CAMPAIGN_KEYS
     if unknown:
@@ -116,6 +103,25 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
                         path=k, value=data[k], valid=", ".join(sorted(CAMPAIGN_KEYS)))
     name = data.get("name", source.stem if source else "campaign")
     S.check_name(name, "name")
+    base = _base_scene(data, root)
+    be = backend or data.get("backend", "lammps")
+    if be not in ("lammps", "liggghts"):
+        raise _err("backend", be, "lammps, liggghts")
+    tdir = _templates_dir(data, templates, root)
+    sets = data.get("set", {})
+    if not isinstance(sets, dict):
+        raise _err("set", sets, "a table of scene fields")
+    sets = flatten(sets)
+    mode, axes = _sweep(data)
+    jobs, npr, kind = _executor(data)
+    camp = Campaign(name, str(data.get("description", "")), base, be, Path(tdir) if tdir else None, sets,
+                    axes, mode, jobs, npr, kind, dict(data.get("parsl", {})), source)
+    camp.runs = expand(camp)
+    return camp
+
+
+def _base_scene(data: dict, root: Path) -> str:
+    """The campaign's scene: a preset name, or a scene file's path (relative to the campaign file)."""
     base = data.get("scene")
     if not isinstance(base, str):
         raise _err("scene", base, f"a preset ({', '.join(S.preset_names())}) or a scene TOML path",
@@ -126,25 +132,28 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
             raise _err("scene", base, f"a preset ({', '.join(S.preset_names())}) or an existing TOML file",
                        "not a preset and no such file")
         base = str(cand)
-    be = backend or data.get("backend", "lammps")
-    if be not in ("lammps", "liggghts"):
-        raise _err("backend", be, "lammps, liggghts")
+    return base
+
+
+def _templates_dir(data: dict, templates, root: Path):
+    """The user template folder: --templates, else the file's `templates` (relative to the file)."""
     tdir = templates or data.get("templates")
     if tdir is not None:
         tdir = Path(tdir) if Path(tdir).is_absolute() else (root / tdir if not templates else Path(tdir))
         if not tdir.is_dir():
             raise _err("templates", str(tdir), "an existing folder of templates", "not a directory")
-    sets = data.get("set", {})
-    if not isinstance(sets, dict):
-        raise _err("set", sets, "a table of scene fields")
-    sets = _flatten(sets)
+    return tdir
+
+
+def _sweep(data: dict) -> tuple[str, dict]:
+    """(mode, axes) of the [sweep] table, each axis a non-empty list (g_eff values parsed)."""
     sweep = dict(data.get("sweep", {}))
     if not isinstance(data.get("sweep", {}), dict):
         raise _err("sweep", data.get("sweep"), "a table of axes")
     mode = sweep.pop("mode", "product")
     if mode not in SWEEP_MODES:
         raise _err("sweep.mode", mode, "product, zip")
-    axes = _flatten(sweep)
+    axes = flatten(sweep)
     if not axes:
         raise _err("sweep", {}, "at least one axis, e.g. g_eff = [\"moon\", \"earth\"]", "no sweep axes")
     for k, v in axes.items():
@@ -156,6 +165,11 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
     if mode == "zip" and len({len(v) for v in axes.values()}) > 1:
         raise _err("sweep", {k: len(v) for k, v in axes.items()}, "axes of equal length for mode = zip",
                    "zipped axes differ in length")
+    return mode, axes
+
+
+def _executor(data: dict) -> tuple[int, int, str]:
+    """(jobs, np, kind) of the [executor] table."""
     ex = data.get("executor", {})
     if not isinstance(ex, dict):
         raise _err("executor", ex, "a table with kind, jobs, np")
@@ -170,10 +184,7 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
     bad_ex = set(ex) - {"jobs", "np", "kind"}
     if bad_ex:
         raise _err(f"executor.{sorted(bad_ex)[0]}", ex[sorted(bad_ex)[0]], "keys kind, jobs, np", "unknown key")
-    camp = Campaign(name, str(data.get("description", "")), base, be, Path(tdir) if tdir else None, sets,
-                    axes, mode, jobs, npr, kind, dict(data.get("parsl", {})), source)
-    camp.runs = expand(camp)
-    return camp
+    return jobs, npr, kind
 
 
 def expand(c: Campaign) -> list[RunEntry]:
@@ -194,7 +205,7 @@ def expand(c: Campaign) -> list[RunEntry]:
         except SpecError as exc:
             raise SpecError(f"run {i + 1} of the sweep ({_describe(sweep)}): {exc}", path=exc.path,
                             value=exc.value, valid=exc.valid) from None
-        rid = S.spec_hash(scene, c.backend, c.templates)
+        rid = S.Target.of(scene, c.backend, c.templates).spec_hash
         if rid in seen:
             raise SpecError(f"sweep gives run {i + 1} ({_describe(sweep)}) identical to run {seen[rid] + 1}; "
                             "valid: distinct runs", path="sweep", value=_describe(sweep), valid="distinct runs")
@@ -241,7 +252,7 @@ def run_state(cdir: Path, run_id: str) -> str:
             status = json.loads(res.read_text()).get("status")
         except (OSError, json.JSONDecodeError):
             status = None
-        return ("done" if status in ("ok", "reached_floor") else
+        return ("done" if is_finished(status) else
                 "interrupted" if status == "interrupted" else "failed")
     if (Path(cdir) / "runs" / f"{run_id}.lock").exists():
         lock = run_lock(cdir, run_id)
@@ -260,7 +271,7 @@ def queued_marker(cdir: Path, run_id: str) -> Path:
 
 
 def mark_queued(cdir: Path, run_id: str, executor: str) -> None:
-    from orchestrator.run.runner import write_json_atomic
+    from orchestrator.core.io import write_json_atomic
     (Path(cdir) / "runs").mkdir(parents=True, exist_ok=True)
     write_json_atomic(queued_marker(cdir, run_id), {"executor": executor, "submitted": time.time()})
 
@@ -358,7 +369,7 @@ def campaign_status(cdir: Path) -> dict:
 
 def write_campaign_json(c: Campaign, cdir: Path) -> None:
     """campaign.json: the resolved campaign; runs of an earlier version of it stay listed apart."""
-    from orchestrator.run.runner import write_json_atomic
+    from orchestrator.core.io import write_json_atomic
     cdir.mkdir(parents=True, exist_ok=True)
     doc = c.to_dict()
     doc["bed_cache"] = str(bed_cache_dir(cdir))

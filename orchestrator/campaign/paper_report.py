@@ -66,6 +66,11 @@ def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
     """The table's rows: quantity, paper, tool, verdict."""
     ok = df[df["status"] == "ok"].sort_values("g_eff_m_s2") if not df.empty else df
     fit = summary.get("fit") or {}
+    return _depth_time_rows(ok, fit) + _kappa_rows(ok, fit, summary) + _kinematics_rows(ok)
+
+
+def _depth_time_rows(ok: pd.DataFrame, fit: dict) -> list[dict]:
+    """z_sink per run, its mean and trend over g_eff, and the t_sink exponent."""
     rows = []
     zp, zpe = PAPER["z_sink_m"]
     for _, r in ok.iterrows():
@@ -90,6 +95,12 @@ def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
                      "tool": f"{ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]",
                      "verdict": "agrees" if ts["exponent_ci95_low"] <= -0.5 <= ts["exponent_ci95_high"]
                      else verdict(ts["exponent"], half / 1.96, -0.5, 0.0)})
+    return rows
+
+
+def _kappa_rows(ok: pd.DataFrame, fit: dict, summary: dict) -> list[dict]:
+    """kappa per run, alpha, and Eq. 7 with the fitted alpha."""
+    rows = []
     ap, ape = PAPER["alpha_N_s2_m2"]
     for _, r in ok.iterrows():
         k = r.get("kappa_N_m")
@@ -110,6 +121,12 @@ def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
         rows.append({"quantity": "Eq. 7 with the fitted alpha [cm]", "paper": "15 (with alpha = 0.415)",
                      "tool": _f(z7, ".2f", 100) if z7 else str(model.get("message")),
                      "verdict": verdict(z7, None, *PAPER["z_sink_eq7_m"])})
+    return rows
+
+
+def _kinematics_rows(ok: pd.DataFrame) -> list[dict]:
+    """v_max and the peak a/g per run with their trends over g_eff, and the packing fraction."""
+    rows = []
     if len(ok) >= 2:
         g = ok["g_eff_m_s2"].to_numpy(float)
         s_v = _slope(g, ok["v_max_m_s"].to_numpy(float))
@@ -249,6 +266,17 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
               "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
               "its power law, kappa from a(z).", ""]
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
+    L += _comparison_sections(df, liggghts, gaps)
+    if notes is not None and Path(notes).exists():
+        L += [Path(notes).read_text().rstrip(), ""]
+    out_md.parent.mkdir(parents=True, exist_ok=True)
+    out_md.write_text("\n".join(L) + "\n")
+    return out_md
+
+
+def _comparison_sections(df: pd.DataFrame, liggghts: Optional[Path], gaps: list[Path] | None) -> list[str]:
+    """The LIGGGHTS study and the one-knob variants, each beside the baseline runs."""
+    L: list[str] = []
     if liggghts is not None and Path(liggghts, "campaign.json").exists():
         ldf, _ = _load(Path(liggghts))
         L += ["## LIGGGHTS 3.8 beside LAMMPS", "",
@@ -269,8 +297,4 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
                   _md_table(side_by_side(df, gdf, _sweep_label),
                             ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
                              "baseline z_sink [cm]"]), ""]
-    if notes is not None and Path(notes).exists():
-        L += [Path(notes).read_text().rstrip(), ""]
-    out_md.parent.mkdir(parents=True, exist_ok=True)
-    out_md.write_text("\n".join(L) + "\n")
-    return out_md
+    return L

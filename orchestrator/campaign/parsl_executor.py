@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from orchestrator import scene as S
+from orchestrator.campaign.claim import beds_needed, counts_as_done
 from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir, mark_queued, run_dir, unmark_queued
 from orchestrator.engines.process import STOP
 from orchestrator.core.errors import SpecError
@@ -74,7 +75,7 @@ def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, tem
 
 def _run_app_body(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int, templates, label: str):
     from orchestrator.engines.process import install_stop_handlers
-    from orchestrator.campaign.executors import execute_run
+    from orchestrator.campaign.claim import execute_run
     install_stop_handlers()  # SIGTERM to the worker (walltime, scancel of the block): "interrupted"
     return execute_run(scene_data, cdir, run_id, backend, np_ranks, templates, label, None)
 
@@ -93,9 +94,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         bed_app = python_app(_bed_app_body, data_flow_kernel=dfk)
         run_app = python_app(_run_app_body, data_flow_kernel=dfk)
         tdir = str(c.templates) if c.templates else None
-        beds = {}
-        for r in todo:
-            beds.setdefault(S.bed_key(r.scene, c.backend, c.templates), r.scene)
+        beds = beds_needed(c, todo)
         for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
                     for s in beds.values()]:
             try:
@@ -122,7 +121,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
                 _record_lost(cdir, r, c, out["error"])
             unmark_queued(cdir, r.run_id)
             outs.append(out)
-            board.finished(r.run_id[:8], out.get("status") in ("ok", "reached_floor") or "skipped" in out,
+            board.finished(r.run_id[:8], counts_as_done(out),
                            estimate_scene(r.scene, c.backend).sink_wall_s)
         return outs
     finally:
@@ -150,7 +149,7 @@ def _result_unless_stopped(fut, poll_s: float = 1.0):
 def _record_lost(cdir: Path, r: RunEntry, c: Campaign, error: str) -> None:
     """A run whose app died without writing its result (its worker or node lost): a failed result
     with Parsl's message, so `sinkdem status` shows it and the campaign started again retries it."""
-    from orchestrator.run.runner import _finish
+    from orchestrator.run.result import write_result as _finish
     rdir = run_dir(cdir, r.run_id)
     if (rdir / "result.json").exists():
         return

@@ -22,8 +22,9 @@ import pandas as pd
 from orchestrator.core.errors import FitError, SinkdemError
 from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_kappa, fit_kappa_eta, fit_kappa_lambda,
                   t_sink_exponent_split)
-from orchestrator.run.runner import write_atomic, write_json_atomic
+from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.analysis.solver import solve_z_sink
+from orchestrator.core.io import clean_json as _clean
 
 REFIT_SEED = 20261215
 
@@ -169,6 +170,15 @@ def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SE
                        for gg, grp in d.groupby("g_eff_m_s2")]
     rng = np.random.default_rng(seed)
     boots = rng.integers(0, len(d), size=(n_boot, len(d)))
+    out["by_mass"] = _z_sink_by_mass(d, r1, r2, eta, a1, a2, e, boots)
+    out["t_sink_by_g"] = _t_sink_by_g(d, a1, a2, e)
+    if "refit.lambda_free_m" in d:
+        out["lambda_by_container"] = _lambda_by_container(d)
+    return out
+
+
+def _z_sink_by_mass(d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float, boots) -> list[dict]:
+    """Per (mass, container radius): the DEM z_sink against Eq. 7 and Eq. 1, gaps with bootstrap intervals."""
     groups = []
     zall = d["z_sink_m"].to_numpy(float)
     for (m, lam), grp in d.groupby(["intruder_mass_kg", "lambda_m"]):
@@ -201,25 +211,31 @@ def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SE
                        "gap_eq1_rel": g1, "gap_eq1_ci95": [g1lo, g1hi],
                        "z_sink_eq1_per_run_mean_m": _mean_se(grp["refit.z_sink_eq1_m"].to_numpy(float))[0],
                        "z_sink_eq7_per_run_mean_m": _mean_se(grp["refit.z_sink_eq7_m"].to_numpy(float))[0]})
-    out["by_mass"] = groups
+    return groups
+
+
+def _t_sink_by_g(d: pd.DataFrame, a1: float, a2: float, e: float) -> list[dict]:
+    """Per (g_eff, mass, radius): the DEM t_sink against Eq. 6 and Eq. 1."""
     tg = []
     for (gg, m, lam), grp in d.groupby(["g_eff_m_s2", "intruder_mass_kg", "lambda_m"]):
         t_d, t_se = _mean_se(grp["t_sink_s"].to_numpy(float))
         _, t1, _, t6 = eq1_eq7_predictions(a1, max(e, 0.0), a2, float(lam), float(m), float(gg))
         tg.append({"g_eff_m_s2": float(gg), "mass_kg": float(m), "lambda_m": float(lam), "n": int(len(grp)),
                    "t_sink_dem_mean_s": t_d, "t_sink_dem_se_s": t_se, "t_sink_eq6_s": t6, "t_sink_eq1_s": t1})
-    out["t_sink_by_g"] = tg
-    if "refit.lambda_free_m" in d:
-        lg = []
-        for lam, grp in d.groupby("lambda_m"):
-            lf = grp["refit.lambda_free_m"].to_numpy(float)
-            lm, lse = _mean_se(lf)
-            lg.append({"container_radius_m": float(lam), "n": int(len(grp)), "lambda_free_mean_m": lm,
-                       "lambda_free_se_m": lse, "lambda_free_over_radius": lm / float(lam),
-                       "runs_with_radius_in_ci95": int(((grp["refit.lambda_free_ci95_low_m"] <= lam)
-                                                        & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)).sum())})
-        out["lambda_by_container"] = lg
-    return out
+    return tg
+
+
+def _lambda_by_container(d: pd.DataFrame) -> list[dict]:
+    """Per container radius: the mean of the free lambda over runs, and how many intervals hold the radius."""
+    lg = []
+    for lam, grp in d.groupby("lambda_m"):
+        lf = grp["refit.lambda_free_m"].to_numpy(float)
+        lm, lse = _mean_se(lf)
+        lg.append({"container_radius_m": float(lam), "n": int(len(grp)), "lambda_free_mean_m": lm,
+                   "lambda_free_se_m": lse, "lambda_free_over_radius": lm / float(lam),
+                   "runs_with_radius_in_ci95": int(((grp["refit.lambda_free_ci95_low_m"] <= lam)
+                                                    & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)).sum())})
+    return lg
 
 
 def _groups(ok: pd.DataFrame) -> np.ndarray | None:
@@ -263,20 +279,6 @@ def summarize(df: pd.DataFrame, cdir: Path) -> dict:
     cost["total_engine_wall_s"] = cost["sink_wall_s"] + cost["bed"].get("bed_wall_s", 0.0)
     out["cost"] = cost
     return out
-
-
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_clean(v) for v in x]
-    if isinstance(x, (np.floating,)):
-        return _clean(float(x))
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x
 
 
 def write_results(cdir: Path) -> tuple[pd.DataFrame, dict]:

@@ -8,7 +8,6 @@ the contact law, not the integrator.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -17,8 +16,8 @@ from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, SpecError
 from orchestrator.decks.render import render_deck
 from orchestrator.decks.variables import deck_context
+from orchestrator.readers.markers import COLLIDE_RE
 
-COLLIDE_RE = re.compile(r"^SINKDEM_COLLIDE (pair|wall) (before|after) (\S+)", re.M)
 STEPS_PER_CONTACT = 500
 
 
@@ -84,17 +83,3 @@ def run_collision(scene: S.Scene, speed_m_s: float, run_dir: Path, backend: str 
                      ctx["collide_steps"], str(run_dir))
 
 
-def cmd_collide(args) -> int:
-    from orchestrator.cli.main import _print_json, _templates_arg
-    scene = S.load_scene(args.scene, sets=args.set)
-    speeds = args.speed or [0.1, 1.0]
-    out_root = Path(args.output) if args.output else Path("runs") / f"collide-{scene.name}-{args.backend}"
-    results = [run_collision(scene, v, out_root / f"v{v:g}", args.backend, _templates_arg(args)) for v in speeds]
-    if args.json:
-        _print_json([r.to_dict() for r in results])
-        return 0
-    print(f"contact check, {args.backend}, scene {scene.name}: restitution asked {scene.material.restitution:g}")
-    print(f"{'speed [m/s]':>12s} {'bead-bead':>10s} {'bead-wall':>10s}")
-    for r in results:
-        print(f"{r.speed_m_s:12g} {r.restitution_pair:10.4f} {r.restitution_wall:10.4f}")
-    return 0

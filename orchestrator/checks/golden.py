@@ -1,6 +1,6 @@
 """Render every preset's decks into decks/ (committed; tests/test_render.py diffs them).
 
-Usage: python -m orchestrator.golden [DECKS_DIR]
+Usage: python -m orchestrator.checks.golden [DECKS_DIR] (make decks)
 Each preset is rendered as loaded (its own g_eff and seed) for every backend whose templates
 are shipped.
 """
@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from orchestrator.decks.render import BACKENDS, render_scene, shipped_dir
-from orchestrator.scene.spec import load_scene, preset_names
+from orchestrator.scene import load_scene, preset_names
 
 DECK_KINDS = ("bed", "sink")
 

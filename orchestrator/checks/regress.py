@@ -17,7 +17,7 @@ import math
 import platform
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -167,21 +167,3 @@ def regress(backend: str, reference: Path | None = None, candidate: Path | None 
         return compare(ref_b, run, coll), meta
 
 
-def cmd_regress(args) -> int:
-    if args.update:
-        dest = update_reference(args.backend, Path(args.reference) if args.reference else default_reference_dir())
-        print(f"references written to {dest}")
-        return 0
-    drifts, meta = regress(args.backend, args.reference, args.candidate)
-    bad = [d for d in drifts if not d.ok]
-    if args.json:
-        print(json.dumps({"reference": meta, "ok": not bad,
-                          "quantities": [{**asdict(d), "rel": d.rel} for d in drifts]}, indent=2, default=str))
-    else:
-        print(f"reference: {meta['engine_log_version'] or meta['engine_version']} ({meta['created_utc']}); "
-              f"tolerance {RTOL:g} of each column's largest magnitude")
-        print(f"{len(drifts) - len(bad)} of {len(drifts)} quantities reproduce the reference")
-        for d in bad:
-            print(f"DRIFT {d.quantity}: max deviation {d.max_abs_dev:.3g} ({d.rel:.3g} of its scale "
-                  f"{d.scale:.3g}; tolerance {d.tolerance:.3g}) {d.note}".rstrip())
-    return 0 if not bad else 1

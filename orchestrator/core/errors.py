@@ -1,6 +1,6 @@
 """Typed errors of sinkdem; the CLI maps them to exit codes.
 
-Exit codes (DESIGN.md): 0 ok, 1 the simulation or fit failed, 2 invalid input, 3 interrupted
+Exit codes (docs/design.md): 0 ok, 1 the simulation or fit failed, 2 invalid input, 3 interrupted
 (SIGTERM or SIGINT: result.json says status "interrupted", the stage and the resume point; the same
 command started again continues).
 """

@@ -127,7 +127,7 @@ def liggghts_context(scene, kind: str, ctx: dict) -> dict:
         "hertz_warn_fraction": 0.1,
     }
     if kind in ("bed", "sink"):
-        from orchestrator.decks.variables import lattice_fill
+        from orchestrator.scene.derived import lattice_fill
 
         fill = lattice_fill(scene)
         n = fill.count

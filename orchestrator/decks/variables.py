@@ -17,6 +17,7 @@ from importlib import resources
 
 from orchestrator import __version__
 from orchestrator import scene as S
+from orchestrator.scene.derived import lattice_fill  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)
@@ -172,44 +173,6 @@ def derived_seeds(seed: int) -> dict:
             "seed_primes": primes}
 
 
-@dataclass(frozen=True)
-class LatticeFill:
-    spacing_m: float
-    insert_radius_m: float
-    per_layer: int
-    layers: int
-
-    @property
-    def count(self) -> int:
-        return self.per_layer * self.layers
-
-    @property
-    def height_m(self) -> float:
-        return self.layers * self.spacing_m
-
-
-def lattice_fill(s: S.Scene) -> LatticeFill:
-    """Simple-cubic insertion lattice: spacing a = (V_bead / phi_ins)^(1/3), points at (i+1/2) a,
-    inside a cylinder of radius lambda - r - a/4, enough layers for the target bead count."""
-    r = s.bead.radius_m
-    a = (4.0 / 3.0 * math.pi * r ** 3 / s.settle.insert_packing_fraction) ** (1.0 / 3.0)
-    rho_ins = s.container.radius_m - r - 0.25 * a
-    n = int(rho_ins / a) + 2
-    per_layer = 0
-    for i in range(-n, n):
-        for j in range(-n, n):
-            d = math.hypot((i + 0.5) * a, (j + 0.5) * a)
-            if d <= rho_ins:
-                per_layer += 1
-            if abs(d - rho_ins) < 1e-9 * a:  # a point on the boundary: region test would be ambiguous
-                rho_ins -= 1e-6 * a
-    per_layer = sum(1 for i in range(-n, n) for j in range(-n, n)
-                    if math.hypot((i + 0.5) * a, (j + 0.5) * a) <= rho_ins)
-    target = S.bead_count(s)
-    layers = max(1, math.ceil(target / per_layer))
-    return LatticeFill(a, rho_ins, per_layer, layers)
-
-
 PROGRESS_WALL_S = 4.0
 """Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
 
@@ -272,14 +235,36 @@ def linear_tangential_N_m(s: S.Scene) -> float:
 
 def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_dir=None, **extra) -> dict:
     """All variables of one deck, computed from a validated scene."""
-    r = s.bead.radius_m
-    R = s.intruder.radius_m
-    g = s.g_eff_m_s2
-    g_deck = S.settle_gravity_m_s2(s) if kind == "bed" else g  # the bed settles with its own stiffness
+    g_deck = S.settle_gravity_m_s2(s) if kind == "bed" else s.g_eff_m_s2  # the bed settles with its own stiffness
     E_deck = S.bed_youngs_modulus_Pa(s) if kind == "bed" else S.youngs_modulus_used_Pa(s, g_deck)
     dt = S.bed_timestep_s(s) if kind == "bed" else S.timestep_s(s, g_deck)
     fill = lattice_fill(s)
-    ctx = {
+    ctx = _geometry_context(s, kind, backend, E_deck, dt, fill)
+    ctx.update(contact_constants(s, g_deck, E_deck))
+    if kind in ("bed", "sink"):
+        target = S.Target.of(s, backend, templates_dir)
+        ctx.update({"spec_hash": target.spec_hash, "bed_key": target.bed_key,
+                    "seed": s.seed, "bead_count": fill.count, "bed_data_file": BED_DATA_FILE,
+                    **derived_seeds(s.seed)})
+    if kind == "bed":
+        ctx.update(_bed_context(s, fill, dt, backend))
+    elif kind == "sink":
+        ctx.update(_sink_context(s, fill, dt, backend))
+    # kind "collide": filled by collide.collide_context
+    if backend == "liggghts":
+        ctx.update(liggghts_context(s, kind, ctx))
+    ctx.update(extra)
+    unknown = set(ctx) - VAR_NAMES
+    if unknown:
+        raise KeyError(f"undeclared template variables {sorted(unknown)}: declare them in VARIABLES")
+    return ctx
+
+
+def _geometry_context(s: S.Scene, kind: str, backend: str, E_deck: float, dt: float, fill) -> dict:
+    """Variables of every deck: beads, material, box, neighbour lists and the timestep."""
+    r = s.bead.radius_m
+    R = s.intruder.radius_m
+    return {
         "sinkdem_version": __version__, "deck": kind, "backend": backend, "scene_name": s.name,
         "bead_radius_m": r, "bead_diameter_m": 2 * r, "bead_density_kg_m3": s.bead.density_kg_m3,
         "bead_mass_kg": S.bead_mass_kg(s),
@@ -296,101 +281,100 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
         "neighbor_delay_steps": s.numerics.neighbor_delay_steps,
         "timestep_s": dt,
     }
-    ctx.update(contact_constants(s, g_deck, E_deck))
-    if kind in ("bed", "sink"):
-        ctx.update({"spec_hash": S.spec_hash(s, backend, templates_dir),
-                    "bed_key": S.bed_key(s, backend, templates_dir),
-                    "seed": s.seed, "bead_count": fill.count, "bed_data_file": BED_DATA_FILE,
-                    **derived_seeds(s.seed)})
+
+
+def _bed_context(s: S.Scene, fill, dt: float, backend: str) -> dict:
+    """Variables of the bed deck: insertion lattice, settling gravity and the settle rule."""
+    r = s.bead.radius_m
+    ctx = {}
+    g_settle = S.settle_gravity_m_s2(s)
+    t_fall = math.sqrt(2.0 * fill.height_m / g_settle)
+    t_max = s.settle.max_time_s if s.settle.max_time_s is not None else 20.0 * t_fall
+    if s.settle.friction is not None:
+        ctx["friction"] = s.settle.friction
+    ctx.update({
+        "lattice_spacing_m": fill.spacing_m, "insert_radius_m": fill.insert_radius_m,
+        "insert_height_m": fill.height_m, "insert_layers": fill.layers,
+        "jitter_m": 0.45 * (fill.spacing_m - 2 * r),
+        "initial_speed_m_s": 0.1 * math.sqrt(g_settle * r),
+        "initial_temperature_K": S.bead_mass_kg(s) * 0.01 * g_settle * r / (3.0 * BOLTZMANN_J_K),
+        "gravity_m_s2": g_settle,
+        "settle_gravity_m_s2": g_settle,
+        "settle_min_steps": _steps(t_fall, dt),
+        "settle_max_steps": _steps(t_max, dt),
+        "settle_check_steps": _steps(t_fall / 20.0, dt),
+        "settle_ke_per_bead_J": s.settle.ke_per_bead_threshold * S.bead_mass_kg(s) * g_settle * r,
+        "thermo_every_steps": min(_steps(t_fall / 10.0, dt), progress_cap_steps(fill.count + 1, backend)),
+    })
+    return ctx
+
+
+def _sink_context(s: S.Scene, fill, dt: float, backend: str) -> dict:
+    """Variables of the sink deck: re-equilibration, intruder, outputs, stop rule, guards, far field."""
+    r = s.bead.radius_m
+    R = s.intruder.radius_m
+    g = s.g_eff_m_s2
     t_expect = S.expected_sink_time_s(s)
-    if kind == "bed":
-        g_settle = S.settle_gravity_m_s2(s)
-        t_fall = math.sqrt(2.0 * fill.height_m / g_settle)
-        t_max = s.settle.max_time_s if s.settle.max_time_s is not None else 20.0 * t_fall
-        if s.settle.friction is not None:
-            ctx["friction"] = s.settle.friction
-        ctx.update({
-            "lattice_spacing_m": fill.spacing_m, "insert_radius_m": fill.insert_radius_m,
-            "insert_height_m": fill.height_m, "insert_layers": fill.layers,
-            "jitter_m": 0.45 * (fill.spacing_m - 2 * r),
-            "initial_speed_m_s": 0.1 * math.sqrt(g_settle * r),
-            "initial_temperature_K": S.bead_mass_kg(s) * 0.01 * g_settle * r / (3.0 * BOLTZMANN_J_K),
-            "gravity_m_s2": g_settle,
-            "settle_gravity_m_s2": g_settle,
-            "settle_min_steps": _steps(t_fall, dt),
-            "settle_max_steps": _steps(t_max, dt),
-            "settle_check_steps": _steps(t_fall / 20.0, dt),
-            "settle_ke_per_bead_J": s.settle.ke_per_bead_threshold * S.bead_mass_kg(s) * g_settle * r,
-            "thermo_every_steps": min(_steps(t_fall / 10.0, dt), progress_cap_steps(fill.count + 1, backend)),
-        })
-    elif kind == "sink":
-        t_scale = S.sink_time_scale_s(s)
-        depth = s.container.bed_depth_m
-        if s.settle.equilibrate_time_s is not None:
-            t_eq = s.settle.equilibrate_time_s
-        else:
-            t_eq = 0.0 if s.settle.gravity == "g_eff" else 0.25 * math.sqrt(depth / g)
-        t_max = (s.stop.max_time_s if s.stop.max_time_s is not None
-                 else 20.0 * t_scale + 6.0 * math.sqrt(depth / g))
-        traj_dt = (s.output.trajectory_interval_s if s.output.trajectory_interval_s is not None
-                   else 1e-4 * math.sqrt(9.80665 / g))
-        window = _steps(s.stop.rest_window_factor * t_scale, dt, minimum=10)
-        sample = max(1, window // 200)
-        window = sample * (window // sample)  # fix ave/time wants a whole number of samples
-        thermo_dt = (s.output.thermo_interval_s if s.output.thermo_interval_s is not None
-                     else t_expect / 100.0)
-        ctx.update({
-            "g_eff_m_s2": g, "gravity_m_s2": g, "equilibrate_steps": _steps(t_eq, dt, minimum=0),
-            "intruder_radius_m": R, "intruder_diameter_m": 2 * R,
-            "intruder_density_kg_m3": s.intruder.density_kg_m3, "intruder_mass_kg": S.intruder_mass_kg(s),
-            "release_gap_m": s.intruder.release_gap_m, "touch_reach_m": R + r,
-            "traj_every_steps": _steps(traj_dt, dt), "traj_file": TRAJ_FILE,
-            "thermo_every_steps": (_steps(thermo_dt, dt) if s.output.thermo_interval_s is not None
-                                   else min(_steps(thermo_dt, dt), progress_cap_steps(fill.count + 1, backend))),
-            "rest_window_steps": window, "rest_sample_steps": sample,
-            "guard_every_steps": max(1, window // 20), "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
-            "rest_speed_m_s": s.stop.rest_speed_fraction * math.sqrt(g * R),
-            "floor_margin_m": s.stop.floor_margin_m if s.stop.floor_margin_m is not None else 2 * r,
-            "sink_max_steps": _steps(t_max, dt, minimum=window),
-            "fixed_run": s.stop.fixed_run,
-            "max_overlap_fraction": MAX_OVERLAP_FRACTION,
-            "bed_dump_every_steps": (_steps(s.output.bed_dump_interval_s, dt)
-                                     if s.output.bed_dump_interval_s else 0),
-            "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
-                                       if s.output.checkpoint_interval_s else 0),
-            "wall_friction": (s.material.wall_friction if s.material.wall_friction is not None
-                              else s.material.friction),
-            "wall_friction_override": s.material.wall_friction is not None,
-            "tangential_model": s.material.tangential_model,
-            "kt_linear_N_m": linear_tangential_N_m(s),
-            "quench_bed": S.bed_has_own_numerics(s),
-            "bed_youngs_modulus_Pa": S.bed_youngs_modulus_Pa(s),
-            "quench_time_s": max(t_eq, 10 * dt) / 10.0,
-            "quench_gamma_kg_s": S.bead_mass_kg(s) / (max(t_eq, 10 * dt) / 10.0),
-            "farfield": s.farfield.active,
-            "farfield_radius_m": (s.farfield.frozen_outside_radius_m if s.farfield.frozen_outside_radius_m
-                                  is not None else s.container.radius_m + 4 * r),
-            "farfield_floor_m": s.farfield.frozen_below_m if s.farfield.frozen_below_m is not None else -4 * r,
-            "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0,
-        })
-        # the check interval must divide the checkpoint interval so a resumed run checks at the same steps
-        if ctx["checkpoint_every_steps"]:
-            ctx["checkpoint_every_steps"] = max(1, round(ctx["checkpoint_every_steps"] / window)) * window
-    elif kind == "collide":
-        pass  # filled by collide.collide_context
-    if backend == "liggghts":
-        ctx.update(liggghts_context(s, kind, ctx))
-    ctx.update(extra)
-    unknown = set(ctx) - VAR_NAMES
-    if unknown:
-        raise KeyError(f"undeclared template variables {sorted(unknown)}: declare them in VARIABLES")
+    ctx = {}
+    t_scale = S.sink_time_scale_s(s)
+    depth = s.container.bed_depth_m
+    if s.settle.equilibrate_time_s is not None:
+        t_eq = s.settle.equilibrate_time_s
+    else:
+        t_eq = 0.0 if s.settle.gravity == "g_eff" else 0.25 * math.sqrt(depth / g)
+    t_max = (s.stop.max_time_s if s.stop.max_time_s is not None
+             else 20.0 * t_scale + 6.0 * math.sqrt(depth / g))
+    traj_dt = (s.output.trajectory_interval_s if s.output.trajectory_interval_s is not None
+               else 1e-4 * math.sqrt(9.80665 / g))
+    window = _steps(s.stop.rest_window_factor * t_scale, dt, minimum=10)
+    sample = max(1, window // 200)
+    window = sample * (window // sample)  # fix ave/time wants a whole number of samples
+    thermo_dt = (s.output.thermo_interval_s if s.output.thermo_interval_s is not None
+                 else t_expect / 100.0)
+    ctx.update({
+        "g_eff_m_s2": g, "gravity_m_s2": g, "equilibrate_steps": _steps(t_eq, dt, minimum=0),
+        "intruder_radius_m": R, "intruder_diameter_m": 2 * R,
+        "intruder_density_kg_m3": s.intruder.density_kg_m3, "intruder_mass_kg": S.intruder_mass_kg(s),
+        "release_gap_m": s.intruder.release_gap_m, "touch_reach_m": R + r,
+        "traj_every_steps": _steps(traj_dt, dt), "traj_file": TRAJ_FILE,
+        "thermo_every_steps": (_steps(thermo_dt, dt) if s.output.thermo_interval_s is not None
+                               else min(_steps(thermo_dt, dt), progress_cap_steps(fill.count + 1, backend))),
+        "rest_window_steps": window, "rest_sample_steps": sample,
+        "guard_every_steps": max(1, window // 20), "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
+        "rest_speed_m_s": s.stop.rest_speed_fraction * math.sqrt(g * R),
+        "floor_margin_m": s.stop.floor_margin_m if s.stop.floor_margin_m is not None else 2 * r,
+        "sink_max_steps": _steps(t_max, dt, minimum=window),
+        "fixed_run": s.stop.fixed_run,
+        "max_overlap_fraction": MAX_OVERLAP_FRACTION,
+        "bed_dump_every_steps": (_steps(s.output.bed_dump_interval_s, dt)
+                                 if s.output.bed_dump_interval_s else 0),
+        "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
+                                   if s.output.checkpoint_interval_s else 0),
+        "wall_friction": (s.material.wall_friction if s.material.wall_friction is not None
+                          else s.material.friction),
+        "wall_friction_override": s.material.wall_friction is not None,
+        "tangential_model": s.material.tangential_model,
+        "kt_linear_N_m": linear_tangential_N_m(s),
+        "quench_bed": S.bed_has_own_numerics(s),
+        "bed_youngs_modulus_Pa": S.bed_youngs_modulus_Pa(s),
+        "quench_time_s": max(t_eq, 10 * dt) / 10.0,
+        "quench_gamma_kg_s": S.bead_mass_kg(s) / (max(t_eq, 10 * dt) / 10.0),
+        "farfield": s.farfield.active,
+        "farfield_radius_m": (s.farfield.frozen_outside_radius_m if s.farfield.frozen_outside_radius_m
+                              is not None else s.container.radius_m + 4 * r),
+        "farfield_floor_m": s.farfield.frozen_below_m if s.farfield.frozen_below_m is not None else -4 * r,
+        "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0,
+    })
+    # the check interval must divide the checkpoint interval so a resumed run checks at the same steps
+    if ctx["checkpoint_every_steps"]:
+        ctx["checkpoint_every_steps"] = max(1, round(ctx["checkpoint_every_steps"] / window)) * window
     return ctx
 
 
 def templates_doc() -> str:
     """docs/templates.md, generated from VARIABLES and the scene fields (so it cannot drift)."""
     lines = ["# Template variables", "",
-             "Generated by `sinkdem templates doc` from `orchestrator/variables.py`; a test checks",
+             "Generated by `sinkdem templates doc` from `orchestrator/decks/variables.py`; a test checks",
              "that this file is current and that every variable a shipped template uses is listed.",
              "Values are computed from the validated scene; numbers are written in exact shortest",
              "round-trip form, strings are fixed tokens. Override any template by putting a file of",

@@ -185,34 +185,43 @@ class _Engine:
         with open(cwd / f"{log_name}.stderr", "w") as err:
             proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
                                     stderr=err, start_new_session=True)
-            pos = 0
             try:
-                while True:
-                    try:
-                        proc.wait(timeout=poll_s)
-                        done = True
-                    except subprocess.TimeoutExpired:
-                        done = False
-                    if on_log is not None and log.exists():
-                        with open(log, errors="replace") as fh:
-                            fh.seek(pos)
-                            chunk = fh.read()
-                            pos = fh.tell()
-                        if chunk:
-                            on_log(chunk)
-                    if done:
-                        break
-                    if STOP.is_set():
-                        _stop(proc)
-                        raise Interrupted(f"stopped by {stop_signal()} during {log_name} "
-                                          f"({time.perf_counter() - t0:.0f} s into it)", signal_name=stop_signal())
-                    if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
-                        _kill(proc)
-                        break
+                self._supervise(proc, log, log_name, on_log, timeout_s, poll_s, t0)
             except BaseException:
                 _kill(proc)
                 raise
-        wall = time.perf_counter() - t0
+        return self._result(proc, cmd, cwd, log, log_name, timeout_s, time.perf_counter() - t0)
+
+    @staticmethod
+    def _supervise(proc, log: Path, log_name: str, on_log, timeout_s, poll_s: float, t0: float) -> None:
+        """Wait for the engine, streaming its log; stop it on STOP (raising Interrupted) or on timeout."""
+        pos = 0
+        while True:
+            try:
+                proc.wait(timeout=poll_s)
+                done = True
+            except subprocess.TimeoutExpired:
+                done = False
+            if on_log is not None and log.exists():
+                with open(log, errors="replace") as fh:
+                    fh.seek(pos)
+                    chunk = fh.read()
+                    pos = fh.tell()
+                if chunk:
+                    on_log(chunk)
+            if done:
+                return
+            if STOP.is_set():
+                _stop(proc)
+                raise Interrupted(f"stopped by {stop_signal()} during {log_name} "
+                                  f"({time.perf_counter() - t0:.0f} s into it)", signal_name=stop_signal())
+            if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
+                _kill(proc)
+                return
+
+    @staticmethod
+    def _result(proc, cmd: list, cwd: Path, log: Path, log_name: str, timeout_s, wall: float) -> EngineResult:
+        """The engine's result from its exit code, log and stderr; Interrupted when it was stopped."""
         stderr_text = (cwd / f"{log_name}.stderr").read_text(errors="replace")
         log_text = log.read_text(errors="replace") if log.exists() else ""
         err_line = first_error_line(log_text) or first_error_line(stderr_text)

@@ -34,7 +34,8 @@ from typing import Optional
 import numpy as np
 
 from orchestrator import scene as S
-from orchestrator.ladder.bench import machine_info, mean_se, pareto_front, write_doc_section
+from orchestrator.ladder.report import machine_info, write_doc_section
+from orchestrator.ladder.statistics import mean_se, pareto_front
 from orchestrator.run.runner import RunOptions, run_scene
 
 FIXED_TIMES_S = (0.02, 0.04, 0.06, 0.08)

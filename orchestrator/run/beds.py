@@ -13,7 +13,6 @@ import functools
 import json
 import math
 import os
-import re
 import shutil
 import threading
 from dataclasses import asdict, dataclass, field, fields
@@ -29,12 +28,10 @@ from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, PackingError
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
 from orchestrator.decks.render import render_scene
-from orchestrator.decks.variables import BED_DATA_FILE, lattice_fill
+from orchestrator.decks.variables import BED_DATA_FILE
+from orchestrator.readers.markers import SETTLE_RE, loop_stats
+from orchestrator.scene.derived import lattice_fill
 
-SETTLE_RE = re.compile(r"^SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled (\S+)", re.M)
-LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
-                     r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)
-"""A `Loop time` line (LIGGGHTS adds ", finish time ...") and LAMMPS's `% CPU use` line after it."""
 
 
 def default_cache_dir() -> Path:
@@ -69,19 +66,6 @@ class BedInfo:
     @property
     def data_file(self) -> Path:
         return Path(self.path) / BED_DATA_FILE
-
-
-def loop_stats(log_text: str) -> tuple[int, float, float]:
-    """(steps, loop seconds, particle-steps) summed over every run section of a log."""
-    steps = 0
-    loop = 0.0
-    psteps = 0.0
-    for m in LOOP_RE.finditer(log_text):
-        t, _, n, atoms = float(m.group(1)), int(m.group(2)), int(m.group(3)), int(m.group(4))
-        steps += n
-        loop += t
-        psteps += n * atoms
-    return steps, loop, psteps
 
 
 def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, float]:

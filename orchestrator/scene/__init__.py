@@ -1,5 +1,7 @@
 """Scene: the validated model of a run (pydantic), presets, TOML and --set loading, gravity, the
-numbers derived from a scene, and its identity (template fingerprint, spec hash, bed key).
+numbers derived from a scene, and its identity (Target: template fingerprint, spec hash, bed key).
 """
-from orchestrator.scene.spec import *  # noqa: F401,F403  (the face of the scene layer)
-from orchestrator.scene.spec import canonical_json, drop_added_defaults  # noqa: F401
+from orchestrator.scene.derived import *  # noqa: F401,F403  (the face of the scene layer)
+from orchestrator.scene.model import *  # noqa: F401,F403
+from orchestrator.scene.load import *  # noqa: F401,F403
+from orchestrator.scene.target import *  # noqa: F401,F403

@@ -10,11 +10,9 @@ from the LAMMPS wheel (imported by file: pure Python, no liblammps needed), (2) 
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parents[1]))
 from orchestrator.readers.parse import parse_log  # noqa: E402
 
 

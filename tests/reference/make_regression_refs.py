@@ -8,9 +8,7 @@ change to the templates or the engine pins, on the machine kind CI uses, and com
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from orchestrator.checks.regress import default_reference_dir, update_reference  # noqa: E402
 

@@ -1,0 +1,72 @@
+"""What the executors share: claiming and running one run of a campaign (the body of a local thread
+and of a Parsl app alike), the beds the pending runs need, and whether an executor's answer counts
+as done.
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Optional
+
+from filelock import Timeout
+
+from orchestrator import scene as S
+from orchestrator.campaign.model import (Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state,
+                                         running_info, unmark_queued)
+from orchestrator.core.io import write_json_atomic
+from orchestrator.engines.process import STOP
+from orchestrator.run.result import is_finished
+from orchestrator.run.runner import RunOptions, run_scene
+
+
+def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int,
+                templates: Optional[str], label: str, progress_sink=None) -> dict:
+    """Claim and run one run of a campaign (also the Parsl app body: plain arguments only)."""
+    cdir_p = Path(cdir)
+    lock = run_lock(cdir_p, run_id)
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        return {"run_id": run_id, "skipped": "running in another process"}
+    try:
+        unmark_queued(cdir_p, run_id)
+        if run_state(cdir_p, run_id) == "done":
+            return {"run_id": run_id, "skipped": "done"}
+        if STOP.is_set():  # the campaign is being stopped: start nothing new
+            return {"run_id": run_id, "skipped": "interrupted before it started"}
+        scene = S.validate_scene(scene_data)
+        rdir = run_dir(cdir_p, run_id)
+        rdir.mkdir(parents=True, exist_ok=True)
+        where = running_info()
+        with open(rdir / "attempts.log", "a") as fh:  # one line per start: audits "never run twice"
+            slurm = f" slurm job {where['slurm_job_id']}" if where.get("slurm_job_id") else ""
+            fh.write(f"{time.time():.3f} pid {os.getpid()} start{slurm}\n")
+        write_json_atomic(rdir / "running.json", where)
+        opts = RunOptions(backend=backend, np_ranks=np_ranks, templates_dir=Path(templates) if templates else None,
+                          bed_cache=bed_cache_dir(cdir_p), progress=progress_sink is not None, label=label,
+                          progress_sink=progress_sink)
+        old = rdir / "result.json"
+        if old.exists():  # a failed result from an earlier attempt: keep it beside the retry
+            old.replace(rdir / "result.previous.json")
+        try:
+            result = run_scene(scene, rdir, opts)
+        finally:
+            (rdir / "running.json").unlink(missing_ok=True)
+        return {"run_id": run_id, "status": result["status"], "error": result.get("error"),
+                "message": result.get("message")}
+    finally:
+        lock.release()
+
+
+def beds_needed(c: Campaign, todo: list[RunEntry]) -> dict:
+    """bed key -> a scene that needs it, one entry per distinct bed of the pending runs."""
+    beds = {}
+    for r in todo:
+        beds.setdefault(c.target(r).bed_key, r.scene)
+    return beds
+
+
+def counts_as_done(out: dict) -> bool:
+    """An executor's answer for one run: finished now, or skipped (done already, or elsewhere)."""
+    return is_finished(out.get("status")) or "skipped" in out

@@ -1,0 +1,25 @@
+"""What every command shares: the scene of SCENE/--set, the --templates folder, JSON on stdout."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from orchestrator.core.errors import SpecError
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, indent=2, allow_nan=False, default=str))
+
+
+def _scene(args, g_eff=None, seed=None):
+    from orchestrator.scene import load_scene
+    return load_scene(args.scene, sets=args.set, g_eff=g_eff, seed=seed)
+
+
+def _templates_arg(args, data_templates=None):
+    t = getattr(args, "templates", None) or data_templates
+    if t is not None and not Path(t).is_dir():
+        raise SpecError(f"--templates {str(t)!r}: not a directory; valid: an existing folder of "
+                        "templates (see `sinkdem templates list`)", path="templates", value=str(t),
+                        valid="existing directory")
+    return Path(t) if t else None

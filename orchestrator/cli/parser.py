@@ -1,0 +1,163 @@
+"""The `sinkdem` argument parser: one sub-parser per command, each naming the function that runs it
+(commands are imported on first use, so `sinkdem --help` stays fast)."""
+from __future__ import annotations
+
+import argparse
+import importlib
+from pathlib import Path
+
+from orchestrator import __version__
+
+
+def _command(module: str, func: str):
+    """The command function `func` of orchestrator.cli.`module`, imported when the command runs."""
+    def run(args):
+        return getattr(importlib.import_module(f"orchestrator.cli.{module}"), func)(args)
+    run.__name__ = func
+    return run
+
+
+def _common(sp, scene=True, backend=True):
+    if scene:
+        sp.add_argument("scene", metavar="SCENE", help="preset name or scene TOML file")
+        sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scene field, e.g. intruder.density_kg_m3=300")
+        sp.add_argument("--templates", metavar="DIR", help="user template folder searched first")
+    if backend:
+        sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+    sp.add_argument("--json", action="store_true", help="print JSON")
+
+
+
+def _one_scene(sub) -> None:
+    sp = sub.add_parser("presets", help="list presets with particle count and cost estimate")
+    _common(sp, scene=False)
+    sp.set_defaults(func=_command("scene_cmds", "cmd_presets"))
+
+    sp = sub.add_parser("render", help="render a scene's decks")
+    _common(sp)
+    sp.add_argument("-o", "--output", metavar="DIR")
+    sp.add_argument("--g-eff", dest="g_eff")
+    sp.add_argument("--seed", type=int)
+    sp.set_defaults(func=_command("scene_cmds", "cmd_render"))
+
+    sp = sub.add_parser("run", help="run one scene end to end")
+    _common(sp)
+    sp.add_argument("--g-eff", dest="g_eff", help="m/s2, multiple of g (0.38g) or body name")
+    sp.add_argument("--seed", type=int)
+    sp.add_argument("--np", type=int, default=1, help="MPI ranks")
+    sp.add_argument("--threads", type=int, default=1, help="OpenMP threads per rank (LAMMPS)")
+    sp.add_argument("-o", "--output", metavar="DIR")
+    sp.add_argument("--bed-cache", metavar="DIR", help="bed cache folder (default $SINKDEM_CACHE/beds)")
+    sp.add_argument("--timeout", type=float, help="wall-time limit of the sink run [s]")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_run"))
+
+
+def _campaigns(sub) -> None:
+    sp = sub.add_parser("campaign", help="run a campaign TOML (sweeps)")
+    sp.add_argument("campaign", metavar="CAMPAIGN.toml")
+    sp.add_argument("--jobs", type=int, default=None, help="concurrent runs (local executor)")
+    sp.add_argument("--np", type=int, default=None, help="MPI ranks per run")
+    sp.add_argument("--executor", choices=["local", "parsl"], default="local")
+    sp.add_argument("--backend", choices=["lammps", "liggghts"], default=None)
+    sp.add_argument("--templates", metavar="DIR")
+    sp.add_argument("-o", "--output", metavar="DIR")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.add_argument("--no-report", action="store_true")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("campaign_cmds", "cmd_campaign"))
+
+    sp = sub.add_parser("status", help="done / running / failed / pending of a campaign folder")
+    sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("campaign_cmds", "cmd_status"))
+
+    sp = sub.add_parser("report", help="figures and report.md of a campaign folder")
+    sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--paper", metavar="OUT.md", type=Path,
+                    help="also write the paper-against-this-tool document (docs/paper-reproduction.md)")
+    sp.add_argument("--data", metavar="DIR", type=Path,
+                    help="with --paper: where results.csv and summary.json are copied (default: OUT's folder/data/CAMPAIGN)")
+    sp.add_argument("--figures", metavar="DIR", type=Path,
+                    help="with --paper: where its figures go (default: OUT's folder/figures/CAMPAIGN)")
+    sp.add_argument("--gaps", metavar="DIR", type=Path, action="append",
+                    help="with --paper: a campaign of one-knob variants to put beside the baseline (repeatable)")
+    sp.add_argument("--liggghts", metavar="DIR", type=Path, help="with --paper: the same study on LIGGGHTS")
+    sp.add_argument("--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written")
+    sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
+
+
+def _fits_and_checks(sub) -> None:
+    sp = sub.add_parser("fit", help="kinematics and kappa of one trajectory.csv")
+    sp.add_argument("trajectory", metavar="TRAJECTORY.csv")
+    sp.add_argument("--g-eff", dest="g_eff", required=True)
+    sp.add_argument("--mass", type=float, required=True, help="intruder mass [kg]")
+    sp.add_argument("--lambda", dest="lambda_m", type=float, required=True, help="lambda [m]")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_fit"))
+
+    sp = sub.add_parser("predict", help="z_sink (Eq. 7) and t_sink of the sinking equation")
+    sp.add_argument("--alpha", type=float, required=True, help="alpha [N s2/m2]")
+    sp.add_argument("--lambda", dest="lambda_m", type=float, required=True, help="lambda [m]")
+    sp.add_argument("--mass", type=float, required=True, help="intruder mass [kg]")
+    sp.add_argument("--eta", type=float, default=0.0, help="inertial drag eta [kg/m]")
+    sp.add_argument("--g-eff", dest="g_eff")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_predict"))
+
+    sp = sub.add_parser("collide", help="binary-collision check of the contact model")
+    sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+    sp.add_argument("--speed", type=float, action="append", help="impact speed [m/s] (repeatable)")
+    sp.add_argument("--scene", default="ci", help="scene whose beads and contact model are checked")
+    sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    sp.add_argument("--templates", metavar="DIR")
+    sp.add_argument("-o", "--output", metavar="DIR")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("check_cmds", "cmd_collide"))
+
+    sp = sub.add_parser("parse-log", help="parse a LAMMPS/LIGGGHTS log")
+    sp.add_argument("log", metavar="LOG")
+    sp.add_argument("--run", type=int)
+    sp.add_argument("--format", default="csv", choices=["csv", "json"])
+    sp.set_defaults(func=_command("scene_cmds", "cmd_parse_log"))
+
+
+def _tools(sub) -> None:
+    sp = sub.add_parser("regress", help="compare this engine install with tests/reference")
+    sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+    sp.add_argument("--reference", metavar="DIR", help="reference folder (default tests/reference/regression)")
+    sp.add_argument("--candidate", metavar="RUN_DIR", help="compare this ci run folder instead of running now")
+    sp.add_argument("--update", action="store_true", help="regenerate the references from a fresh run")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("check_cmds", "cmd_regress"))
+
+    sp = sub.add_parser("estimate", help="particles, steps and predicted wall time of a scene")
+    _common(sp)
+    sp.set_defaults(backend=None)  # a campaign file's own backend unless --backend is given
+    sp.add_argument("--g-eff", dest="g_eff")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_estimate"))
+
+    sp = sub.add_parser("bench", help="speed against error: the fidelity ladder")
+    sp.add_argument("--quick", action="store_true")
+    sp.add_argument("-o", "--output", metavar="DIR", default="runs/bench")
+    sp.add_argument("--jobs", type=int, default=2)
+    sp.set_defaults(func=_command("check_cmds", "cmd_bench"))
+
+    sp = sub.add_parser("templates", help="list, copy or document deck templates")
+    sp.add_argument("action", choices=["list", "copy", "doc"])
+    sp.add_argument("name", nargs="?", help="copy: template name; doc: output file")
+    sp.add_argument("dir", nargs="?", help="copy: destination folder")
+    sp.add_argument("--templates", metavar="DIR")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_templates"))
+
+
+def build_parser(description: str = "sinkdem") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sinkdem", description=description)
+    p.add_argument("--version", action="version", version=f"sinkdem {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    for group in (_one_scene, _campaigns, _fits_and_checks, _tools):
+        group(sub)
+    return p

@@ -1,0 +1,110 @@
+"""What a run records about itself before the engine starts: its options, provenance, the derived
+numbers and the effective contact model of spec.json, the first keys of result.json, and the disk
+space it needs.
+"""
+from __future__ import annotations
+
+import errno
+import shutil
+import socket
+import sys
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Optional
+
+from orchestrator import __version__
+from orchestrator import scene as S
+from orchestrator.decks.variables import contact_constants, deck_context
+from orchestrator.engines.capabilities import liggghts_ratios
+from orchestrator.engines.process import engine_version
+
+
+@dataclass
+class RunOptions:
+    backend: str = "lammps"
+    np_ranks: int = 1
+    threads: int = 1
+    templates_dir: Optional[Path] = None
+    bed_cache: Optional[Path] = None
+    progress: bool = True
+    timeout_s: Optional[float] = None
+    engine_mode: str = "module"
+    label: Optional[str] = None
+    progress_sink: Optional[Callable[[str, str, float, str], None]] = None
+
+
+def default_run_dir(scene: S.Scene, backend: str) -> Path:
+    stamp = f"{scene.name}-{S.spec_hash(scene, backend, scene.templates)[:10]}"
+    return Path("runs") / stamp
+
+
+def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dict:
+    return {
+        "sinkdem_version": __version__, "backend": backend, "engine_version": engine_version(backend),
+        "np": np_ranks, "omp_threads": threads, "python": sys.version.split()[0],
+        "host": socket.gethostname(), "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def needed_bytes(scene: S.Scene, backend: str) -> int:
+    """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs, restarts."""
+    ctx = deck_context(scene, "sink", backend=backend)
+    rows = ctx["sink_max_steps"] // max(ctx["traj_every_steps"], 1)
+    restarts = 2 * ctx["bead_count"] * 400 if ctx["checkpoint_every_steps"] else 0
+    return 2 * ctx["bead_count"] * 120 + rows * 2 * 90 + restarts + 2_000_000
+
+
+def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
+    """Refuse to start a run the disk cannot hold (a clear error instead of a truncated run)."""
+    need = needed_bytes(scene, backend)
+    free = shutil.disk_usage(run_dir).free
+    if free < need:
+        raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
+                                    f"{scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))
+
+
+def derived(scene: S.Scene, backend: str) -> dict:
+    ctx = deck_context(scene, "sink", backend=backend)
+    return {"bead_mass_kg": S.bead_mass_kg(scene), "intruder_mass_kg": S.intruder_mass_kg(scene),
+            "bead_count_target": S.bead_count(scene), "bead_count": ctx["bead_count"],
+            "youngs_modulus_used_Pa": S.youngs_modulus_used_Pa(scene),
+            "Pi": S.stiffness_number_Pi(scene), "rayleigh_time_s": S.rayleigh_time_s(scene),
+            "timestep_s": S.timestep_s(scene), "lambda_m": S.lambda_m(scene),
+            "rest_speed_m_s": ctx["rest_speed_m_s"], "rest_window_steps": ctx["rest_window_steps"],
+            "sink_max_steps": ctx["sink_max_steps"], "equilibrate_steps": ctx["equilibrate_steps"]}
+
+
+def effective_contact(scene: S.Scene, backend: str) -> dict:
+    """The contact parameters the engine really uses (LIGGGHTS fixes the ratios from nu)."""
+    c = contact_constants(scene)
+    nu = scene.material.poisson_ratio
+    if backend == "lammps":
+        if scene.numerics.pair_variant == "granular":
+            return {"model": "granular hertz/material + mindlin + coeff_restitution",
+                    "kn_Pa": c["kn_Pa"], "kt_Pa": c["kt_Pa"], "kt_over_kn": scene.material.kt_over_kn,
+                    "gammat_over_gamman": scene.material.gammat_over_gamman,
+                    "restitution": scene.material.restitution, "restitution_speed_independent": True}
+        return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
+                "kn_Pa": c["legacy_kn_N_m"], "kt_Pa": c["legacy_kt_N_m"],
+                "kt_over_kn": scene.material.kt_over_kn,
+                "gammat_over_gamman": scene.material.gammat_over_gamman,
+                "restitution_speed_independent": False}
+    # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
+    kt_over_kn, gt_over_gn = liggghts_ratios(nu)
+    return {"model": "liggghts gran model hertz tangential history",
+            "kn_Pa": c["kn_Pa"], "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c["kn_Pa"],
+            "gammat_over_gamman": gt_over_gn, "restitution": scene.material.restitution,
+            "restitution_speed_independent": True}
+
+
+def base_result(scene: S.Scene, h: str, engine_version: str, opts: RunOptions) -> dict:
+    backend = opts.backend
+    return {"spec_hash": h, "backend": backend, "engine_version": engine_version,
+            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": S.intruder_mass_kg(scene),
+            "lambda_m": S.lambda_m(scene), "seed": scene.seed, "scene": scene.name,
+            "label": scene.label, "Pi": S.stiffness_number_Pi(scene),
+            "timestep_s": S.timestep_s(scene),
+            "timestep_rayleigh_fraction": S.timestep_s(scene) / S.rayleigh_time_s(scene),
+            "effective_contact": effective_contact(scene, backend), "np": opts.np_ranks,
+            "omp_threads": opts.threads}

@@ -1,0 +1,120 @@
+"""Resume: whether a run folder can be continued (same spec, no result, restart points on disk), the
+continuation of a killed sink run, and the result of an interrupted run (where it continues).
+"""
+from __future__ import annotations
+
+import json
+import re
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Optional
+
+from orchestrator import scene as S
+from orchestrator.core.errors import Interrupted
+from orchestrator.core.io import write_atomic, write_json_atomic
+from orchestrator.decks.render import render_scene
+from orchestrator.decks.variables import TRAJ_FILE
+from orchestrator.engines.process import get_engine
+from orchestrator.readers.markers import RELEASE_RE
+from orchestrator.run.beds import ensure_bed
+from orchestrator.run.facts import RunOptions, base_result
+from orchestrator.run.progress import Progress, ThermoWatcher
+from orchestrator.run.result import write_result as _finish
+from orchestrator.run.sink import finish_sink
+
+RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
+
+
+@dataclass
+class ResumePoint:
+    restart_files: list  # newest first: (step, path)
+    t_release_s: float
+    energy_bound_J: float
+    attempt: int
+
+
+def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
+    """A run folder to continue: same spec, no result, a release line and restart points on disk."""
+    spec_f, log = run_dir / "spec.json", run_dir / "log.sink"
+    if (run_dir / "result.json").exists() or not spec_f.exists() or not log.exists():
+        return None
+    try:
+        if json.loads(spec_f.read_text()).get("spec_hash") != spec_hash_:
+            return None
+    except (OSError, json.JSONDecodeError):
+        return None
+    rel = RELEASE_RE.search(log.read_text(errors="replace"))
+    files = sorted(((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
+                   reverse=True)
+    if rel is None or not files:
+        return None
+    attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
+    return ResumePoint(files, float(rel.group(2)), float(rel.group(3)), attempt)
+
+
+def resume_run(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
+    """Continue a killed sink run from its newest readable restart point."""
+    backend = opts.backend
+    spec_doc = json.loads((run_dir / "spec.json").read_text())
+    base = base_result(scene, spec_doc["spec_hash"], spec_doc["provenance"]["engine_version"], opts)
+    t_start = time.perf_counter()
+    try:
+        bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+                         threads=opts.threads, templates_dir=opts.templates_dir)
+    except Interrupted as exc:
+        return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
+    res = None
+    for step, path in rp.restart_files:
+        raw = run_dir / TRAJ_FILE
+        if raw.exists():  # drop rows written after the restart point: they are written again
+            lines = raw.read_text().splitlines(keepends=True)
+            keep = [ln for ln in lines if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)]
+            write_atomic(raw, "".join(keep))
+        deck = render_scene(scene, "sink", backend, opts.templates_dir, resume=True, resume_file=path.name,
+                            resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J)
+        name = f"sink.resume{rp.attempt}.in"
+        (run_dir / name).write_text(deck.text)
+        log_name = f"log.sink.resume{rp.attempt}"
+        bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
+                       sink=opts.progress_sink)
+        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
+        try:
+            res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
+                                                            threads=opts.threads, on_log=watch.feed,
+                                                            timeout_s=opts.timeout_s)
+        except Interrupted as exc:
+            return interrupted(run_dir, {**base, "resumed_from_step": step}, "sink", exc,
+                                time.perf_counter() - t_start)
+        finally:
+            bar.close()
+        if res.ok or "read_restart" not in (res.error_line or "") and "restart" not in (res.error_line or ""):
+            break
+        path.unlink()  # a restart file cut by the kill: fall back to the previous one
+    spec_doc.setdefault("resumed", []).append({"from_step": step, "restart_file": path.name, "deck": name,
+                                               "log": log_name, "utc": datetime.now(timezone.utc).isoformat(
+                                                   timespec="seconds")})
+    write_json_atomic(run_dir / "spec.json", spec_doc)
+    base["resumed_from_step"] = step
+    return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
+
+
+def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:
+    """result.json of a run stopped by a signal or a cancelled Slurm step: where it stopped and
+    where running it again continues (the newest restart point of the sink, else the stage's start)."""
+    rp = resume_point(run_dir, base["spec_hash"]) if stage == "sink" else None
+    if stage == "bed":
+        resume = {"stage": "bed", "from_step": 0, "restart_file": None,
+                  "from": "bed packing starts again (a bed has no restart points)"}
+    elif rp is not None:
+        step, path = rp.restart_files[0]
+        resume = {"stage": "sink", "from_step": step, "restart_file": path.name,
+                  "from": f"the sink continues from its restart point at step {step}"}
+    else:
+        resume = {"stage": "sink", "from_step": 0, "restart_file": None,
+                  "from": "the sink starts again on the cached bed (no restart point yet: "
+                          "output.checkpoint_interval_s sets their interval)"}
+    return _finish(run_dir, {**base, "status": "interrupted", "stage": stage, "signal": exc.signal_name,
+                             "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
+                             "resume": resume, "wall_s": wall_s})

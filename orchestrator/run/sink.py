@@ -1,0 +1,154 @@
+"""The end of a sink run: the sink log and the intruder output turned into trajectory.csv and
+result.json (ok, reached_floor, or failed with the stage and the reason).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from orchestrator import scene as S
+from orchestrator.core.errors import EngineError, FitError
+from orchestrator.core.io import write_atomic
+from orchestrator.decks.variables import TRAJ_FILE
+from orchestrator.readers.markers import END_RE, RELEASE_RE, STOP_REASONS, TIMESTEP_RE, loop_stats, stop_code
+from orchestrator.readers.trajectory import raw_to_trajectory
+from orchestrator.run.beds import BedInfo
+from orchestrator.run.result import _finite, write_result as _finish
+
+BLOWUP_REASONS = {
+    "guard": "kinetic energy above the potential energy available at release (energy bound)",
+    "guard_overlap": "a bead-bead overlap above 0.1 bead radius",
+}
+RELEASE_CONTACT_TOLERANCE = 0.5  # |a(0) - g_eff| above this fraction of g_eff: released in contact
+
+
+def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float,
+                release_log: Optional[Path] = None) -> dict:
+    """Turn the sink log and intruder output into trajectory.csv and result.json."""
+    log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
+    common = _run_facts(scene, res, bed, base, log_text, total_wall_s)
+    if not res.ok:
+        contact = _release_contact(scene, run_dir)
+        if contact:
+            return _finish(run_dir, {**common, "status": "failed", "stage": "release",
+                                     "error": f"{contact}; then the engine failed: {res.error_line}"})
+        return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "error": res.error_line,
+                                 "message": f"engine failed: {res.error_line} (log: {res.log_path})"})
+    end = END_RE.search(log_text)
+    rel = RELEASE_RE.search(release_log.read_text(errors="replace") if release_log else log_text)
+    if end is None or rel is None:
+        return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
+                                 "error": "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
+                                 "message": f"incomplete sink log {res.log_path}"})
+    code, halt_fix = stop_code(log_text, end)
+    try:
+        traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, S.intruder_mass_kg(scene))
+    except (OSError, ValueError, EngineError) as exc:
+        return _finish(run_dir, {**common, "status": "failed", "stage": "trajectory", "error": str(exc)})
+    write_atomic(run_dir / "trajectory.csv", traj.to_csv(index=False, float_format="%.10g"))
+    if rel.group(4) is not None:  # a bed packed at another E: how still it was when the intruder was released
+        common["bed_ke_per_bead_at_release_J"] = float(rel.group(4)) / max(bed.bead_count, 1)
+    common.update({"release_height_m": zc0, "stop_code": code,
+                   "floor_gap_m": zc0 - scene.intruder.radius_m - float(traj["z_m"].max())})
+    failed = _unusable_trajectory(scene, run_dir, traj, code, halt_fix)
+    if failed is not None:
+        return _finish(run_dir, {**common, **failed})
+    return _finish(run_dir, _analysed(scene, traj, zc0, code, common))
+
+
+def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, total_wall_s: float) -> dict:
+    """The keys of every sink result: cost, bed, packing and the engine's timestep check."""
+    steps, loop_s, psteps = loop_stats(log_text)
+    ts = TIMESTEP_RE.search(log_text)  # LIGGGHTS fix check/timestep/gran, when the deck has it
+    if ts:
+        base = {**base, "timestep_check": {"phase": ts.group(1), "step": int(ts.group(2)),
+                                           "rayleigh_fraction": float(ts.group(3)),
+                                           "hertz_fraction": float(ts.group(4)),
+                                           "skin_fraction": float(ts.group(5))}}
+    return {**base, "particles": bed.bead_count + 1, "bead_count": bed.bead_count, "steps": steps,
+            "wall_s": res.wall_s, "total_wall_s": total_wall_s, "loop_s": loop_s,
+            "particle_steps": psteps,
+            "particle_steps_per_s": psteps / loop_s if loop_s > 0 else None,
+            "bed_key": bed.key, "bed_reused": bed.reused, "bed_wall_s": bed.wall_s,
+            "packing_fraction": _finite(bed.packing_fraction), "bed_depth_m": bed.surface_height_m,
+            "packing_target": bed.target_packing_fraction, "packing_protocol": bed.protocol,
+            "settle_friction": bed.settle_friction, "packing_attempts": len(bed.attempts) or 1,
+            "warning": "; ".join(packing_warnings(scene, bed)) or None,
+            "engine_version": res.version or base["engine_version"]}
+
+
+def _unusable_trajectory(scene: S.Scene, run_dir: Path, traj, code: int, halt_fix: str) -> Optional[dict]:
+    """The failure keys of a trajectory that cannot be analysed (NaN, blow-up, released in contact)."""
+    if not np.isfinite(traj.to_numpy()).all():
+        return {"status": "failed", "stage": "sink",
+                "error": "non-finite values (NaN) in the intruder trajectory: numerical blow-up"}
+    if code & 4:
+        why = BLOWUP_REASONS.get(halt_fix, "energy bound or overlap guard")
+        return {"status": "failed", "stage": "sink", "stop_reason": "blow-up", "blowup_guard": halt_fix or None,
+                "error": f"numerical blow-up: {why}; reduce the timestep "
+                         f"(dt = {S.timestep_s(scene):.4g} s = "
+                         f"{S.timestep_s(scene) / S.rayleigh_time_s(scene):.3g} T_R)"}
+    contact = _release_contact(scene, run_dir)
+    if contact:
+        return {"status": "failed", "stage": "release", "error": contact}
+    return None
+
+
+def _analysed(scene: S.Scene, traj, zc0: float, code: int, common: dict) -> dict:
+    """Kinematics and kappa of a usable trajectory: ok, reached_floor, or failed (not at rest)."""
+    from orchestrator.analysis.fit import fit_kappa
+    from orchestrator.analysis.kinematics import sink_kinematics
+    kin = sink_kinematics(traj, scene.g_eff_m_s2)
+    common = {**common, "v_max_m_s": kin.v_max_m_s, "a_peak_m_s2": kin.a_peak_m_s2,
+              "a_min_m_s2": kin.a_min_m_s2, "z_final_m": kin.z_final_m, "z_max_m": kin.z_max_m}
+    if code & 2:
+        return {**common, "status": "reached_floor", "stop_reason": "reached floor", "z_sink_m": None,
+                "t_sink_s": None, "message": "the intruder reached the floor: no sink depth"}
+    if code == 0 and not scene.stop.fixed_run:
+        return {**common, "status": "failed", "stop_reason": "time limit",
+                "error": f"intruder not at rest at the time limit t = {traj['t_s'].iloc[-1]:.4g} s "
+                         "(raise stop.max_time_s)", "z_sink_m": None, "t_sink_s": None}
+    if not kin.at_rest:
+        return {**common, "status": "failed", "stop_reason": STOP_REASONS.get(code, "?"),
+                "error": "the trajectory does not satisfy the kinematic rest rule "
+                         "(engine stopped on its own rule); see trajectory.csv", "z_sink_m": None, "t_sink_s": None}
+    out = {**common, "status": "ok", "stop_reason": STOP_REASONS.get(code, "fixed run"),
+           "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s, "z_rest_m": kin.z_rest_m,
+           "floor_gap_m": zc0 - scene.intruder.radius_m - (kin.z_rest_m or kin.z_sink_m)}
+    try:
+        kf = fit_kappa(traj, scene.g_eff_m_s2, S.intruder_mass_kg(scene), S.lambda_m(scene))
+        out.update({"kappa_N_m": kf.kappa_az_N_m, "kappa_se_N_m": kf.kappa_az_se_N_m,
+                    "kappa_energy_N_m": kf.kappa_energy_N_m, "kappa_energy_se_N_m": kf.kappa_energy_se_N_m,
+                    "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points})
+    except (FitError, ValueError) as exc:
+        out.update({"kappa_N_m": None, "kappa_fit_error": str(exc)})
+    return out
+
+
+def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
+    """A poured bed whose core packing is far from container.packing_fraction says so: that number
+    only sized the bead count (settle.protocol = "target" makes it a target)."""
+    phi = bed.packing_fraction
+    target = scene.container.packing_fraction
+    if bed.protocol == "target" or phi is None or not math.isfinite(phi) or abs(phi - target) <= 0.02:
+        return []
+    return [f"the poured bed packs to {phi:.3f} in its core, not container.packing_fraction = {target:g} "
+            "(which sized the bead count only); set settle.protocol = \"target\" to pack to it"]
+
+
+def _release_contact(scene: S.Scene, run_dir: Path) -> Optional[str]:
+    """A message if the intruder felt a contact force at release (a(0) far from g_eff), else None."""
+    try:
+        with open(run_dir / TRAJ_FILE) as fh:
+            first = next(ln for ln in fh if ln.strip() and not ln.startswith("#"))
+        a0 = -float(first.split()[4]) / S.intruder_mass_kg(scene)
+    except (OSError, StopIteration, IndexError, ValueError):
+        return None
+    g = scene.g_eff_m_s2
+    if abs(a0 - g) <= RELEASE_CONTACT_TOLERANCE * g:
+        return None
+    return (f"intruder released in contact with the bed: its acceleration at release is {a0:.4g} m/s2, "
+            f"not g_eff = {g:.4g} m/s2 (the release must be at rest, just touching, with no contact force)")

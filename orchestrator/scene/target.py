@@ -1,0 +1,92 @@
+"""A scene's identity: what a run is rendered and run from (scene, backend, templates) and its hashes.
+
+The spec hash is the run id (campaign folders, result.json); the bed key names a cached bed. What
+enters each hash is fixed: a change would redo every cached bed and finished run (tests/test_identity.py).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Optional
+
+from orchestrator.scene.derived import (bed_has_own_numerics, bed_timestep_s, bed_youngs_modulus_Pa,
+                                        settle_gravity_m_s2)
+from orchestrator.scene.fingerprint import templates_fingerprint
+from orchestrator.scene.model import SINK_ONLY_MATERIAL, Scene
+
+
+def canonical_json(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def scene_dict(s: Scene) -> dict:
+    return s.model_dump(mode="json")
+
+
+def templates_dir_of(s: Scene, templates_dir=None):
+    """The user template folder of a run: given explicitly, else the scene's `templates` entry."""
+    return templates_dir if templates_dir is not None else s.templates
+
+
+def spec_hash(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
+    """Hash of everything that shapes the result: the resolved scene (minus free text), the
+    backend, and the content of the templates the decks are rendered from."""
+    d = scene_dict(s)
+    for k in ("description", "label", "templates"):
+        d.pop(k, None)
+    fp = templates_fingerprint(backend, templates_dir_of(s, templates_dir))
+    return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
+
+
+def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
+    """Hash of what shapes the bed: beads, material, container, settling, numerics, seed, and the
+    stiffness the bed settles with; not g_eff unless the bed is settled at g_eff."""
+    d = {
+        "bead": s.bead.model_dump(mode="json"),
+        # with its own packing E the bed does not depend on the sink's E (only on E_bed_Pa below)
+        "material": s.material.model_dump(mode="json", exclude=set(SINK_ONLY_MATERIAL) | (
+            {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else set())),
+        "container": s.container.model_dump(mode="json"),
+        "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"}),
+        # the stiffness policy acts on the bed only through the E and dt it settles with
+        # (a bed with its own E and dt rule does not depend on the sink's timestep either)
+        "numerics": s.numerics.model_dump(mode="json", exclude={"stiffness_policy", "Pi_target"} | (
+            {"timestep_s", "timestep_rayleigh_fraction", "allow_unstable_timestep"}
+            if bed_has_own_numerics(s) else set())),
+        "seed": s.seed,
+        "backend": backend,
+        "E_bed_Pa": bed_youngs_modulus_Pa(s),
+        "dt_bed_s": bed_timestep_s(s),
+        "settle_gravity_m_s2": settle_gravity_m_s2(s),
+        # only the bed deck's templates: an edited sink template keeps the cached beds
+        "templates": templates_fingerprint(backend, templates_dir_of(s, templates_dir), deck_file="bed.in.j2"),
+    }
+    return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Target:
+    """What one run is made from: the scene, the backend and the user template folder (None: the
+    shipped templates only), with the hashes that name it. Build with `Target.of`, which resolves
+    the templates fallback (explicit folder, else the scene's `templates` entry) once."""
+    scene: Scene
+    backend: str = "lammps"
+    templates: Optional[Path] = None
+
+    @classmethod
+    def of(cls, scene: Scene, backend: str = "lammps", templates_dir=None) -> "Target":
+        t = templates_dir_of(scene, templates_dir)
+        return cls(scene, backend, Path(t) if t is not None else None)
+
+    @cached_property
+    def spec_hash(self) -> str:
+        """The run id."""
+        return spec_hash(self.scene, self.backend, self.templates)
+
+    @cached_property
+    def bed_key(self) -> str:
+        """The name of the bed in a bed cache."""
+        return bed_key(self.scene, self.backend, self.templates)
