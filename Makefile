@@ -21,11 +21,12 @@ test: setup
 
 # re-render the committed decks of every preset (a test diffs them)
 decks: setup
-	$(BIN)/python -m orchestrator.golden
+	$(BIN)/python -m orchestrator.checks.golden
 
 # regenerate docs generated from the code
 docs: setup
 	$(BIN)/sinkdem templates doc docs/templates.md
+	$(BIN)/python -m orchestrator.run.result docs/result.md
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

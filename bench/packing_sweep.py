@@ -6,7 +6,7 @@
 Packs one bed per setting with the scene's bed deck (settle.friction = the value; a template folder
 overrides the bed deck for protocol variants), and prints one JSON line per bed: the core packing
 fraction (beds.bed_geometry: 3 r from walls, floor and surface), the radial and vertical profile of
-the packing, the settle steps and the wall time. The prior of orchestrator/packing.py and the
+the packing, the settle steps and the wall time. The prior of orchestrator/run/packing.py and the
 packing section of docs/scenes.md come from these lines.
 """
 from __future__ import annotations
@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator import spec as S
-from orchestrator.beds import SETTLE_RE, bed_geometry
-from orchestrator.datafile import read_atoms
-from orchestrator.engines import get_engine
-from orchestrator.render import render_scene
+from orchestrator import scene as S
+from orchestrator.readers.markers import SETTLE_RE
+from orchestrator.run.beds import bed_geometry
+from orchestrator.readers.datafile import read_atoms
+from orchestrator.engines.process import get_engine
+from orchestrator.decks.render import render_scene
 
 
 def profile(data_file: Path, container_radius_m: float, bead_radius_m: float) -> dict:

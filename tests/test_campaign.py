@@ -12,9 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from orchestrator import spec as S
-from orchestrator.campaign import campaign_status, load_campaign
-from orchestrator.errors import SpecError
+from orchestrator import scene as S
+from orchestrator.campaign.model import campaign_status, load_campaign
+from orchestrator.core.errors import SpecError
 
 from helpers import ROOT, SINKDEM, sinkdem
 
@@ -169,7 +169,7 @@ def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
     """examples/paper_full*.toml name examples/scenes/paper-fast-v1.toml, the paper-fast the study was
     started with (2026-12-15): their run ids and bed key are those of the campaign folder made then
     (~/sinkdem-study/paper-full, docs/data/paper-full/results.csv), whatever the preset has become."""
-    from orchestrator.campaign import load_campaign
+    from orchestrator.campaign.model import load_campaign
     root = Path(__file__).resolve().parents[1]
     c = load_campaign(root / "examples" / "paper_full.toml")
     assert [r.run_id for r in c.runs][:6] == ["84a47b700b71f799", "fe4fcd29a0a9158e", "b1f19195303d03b7",

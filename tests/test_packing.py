@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from orchestrator import packing as P
+from orchestrator.run import packing as P
 
 
 def model_phi(mu, dense=0.628, loose=0.548, scale=0.2):
@@ -71,8 +71,8 @@ def test_given_settle_friction_is_the_first_guess():
 def test_estimator_prices_the_target_protocol_and_paper_fast():
     from pathlib import Path
 
-    from orchestrator import spec as S
-    from orchestrator.estimate import estimate_scene
+    from orchestrator import scene as S
+    from orchestrator.campaign.estimate import estimate_scene
     v1 = str(Path(__file__).resolve().parents[1] / "examples" / "scenes" / "paper-fast-v1.toml")
     poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"']))
     target = estimate_scene(S.load_scene("paper-fast"))            # first friction given: ~1.25 beds

@@ -3,9 +3,9 @@ import io
 
 import pytest
 
-from orchestrator import progress as P
-from orchestrator import spec as S
-from orchestrator.variables import PROGRESS_WALL_S, deck_context, progress_cap_steps, throughput_table
+from orchestrator.run import progress as P
+from orchestrator import scene as S
+from orchestrator.decks.variables import PROGRESS_WALL_S, deck_context, progress_cap_steps, throughput_table
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-fast", "standard", "ci"])
@@ -53,7 +53,7 @@ def test_progress_line_at_least_every_10_s(monkeypatch):
 def test_board_does_not_count_stopped_runs_as_done():
     """A campaign stopped by a signal: the runs it did not run are not `done` (they used to be)."""
     import io
-    from orchestrator.progress import Board
+    from orchestrator.run.progress import Board
     out = io.StringIO()
     b = Board(total=3, estimated_total_s=30.0, jobs=1, stream=out)
     b.finished("a", ok=True, est_s=10.0)
@@ -67,7 +67,7 @@ def test_board_does_not_count_stopped_runs_as_done():
 def test_no_eta_past_the_expected_total():
     """Past its expected step count a run has no ETA to give (it showed 'ETA 7 s' for minutes)."""
     import io
-    from orchestrator.progress import Progress, ThermoWatcher
+    from orchestrator.run.progress import Progress, ThermoWatcher
     out = io.StringIO()
     bar = Progress(enabled=True, label="r", stream=out)
     bar._phase_t0 -= 100.0   # 100 s into the phase

@@ -17,11 +17,11 @@ import pandas as pd
 import pytest
 
 from helpers import sinkdem
-from orchestrator import fit as F
-from orchestrator import kinematics as K
-from orchestrator import solver as S
-from orchestrator import stats as St
-from orchestrator.errors import FitError, SpecError
+from orchestrator.analysis import fit as F
+from orchestrator.analysis import kinematics as K
+from orchestrator.analysis import solver as S
+from orchestrator.analysis import stats as St
+from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS, G0 = 0.415, 0.15, 0.023, 9.80665
 
@@ -324,8 +324,8 @@ def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10
 
 
 def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
-    from orchestrator.report import write_report
-    from orchestrator.results import write_results
+    from orchestrator.campaign.report import write_report
+    from orchestrator.campaign.results import write_results
     eta = 0.03
     _fake_campaign(tmp_path, eta)
     df, summary = write_results(tmp_path)
@@ -353,7 +353,7 @@ def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
 def test_eq7_model_needs_one_mass_and_one_lambda():
     """results.eq7_model: one (m, lambda) gives the solver's Eq. 7 depth; runs of two masses give no
     single line (the first run's mass used to stand for all of them)."""
-    from orchestrator.results import eq7_model
+    from orchestrator.campaign.results import eq7_model
     one = pd.DataFrame({"intruder_mass_kg": [MASS, MASS], "lambda_m": [LAM, LAM]})
     m = eq7_model(ALPHA, one)
     assert m["z_sink_eq7_m"] == pytest.approx(S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12)

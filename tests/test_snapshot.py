@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from helpers import sinkdem
-from orchestrator import spec as S
-from orchestrator.errors import RenderError, SpecError
-from orchestrator.render import render_scene, shipped_dir
-from orchestrator.snapshot import campaign_rest_slices, load_run, rest_frame, snapshot
+from orchestrator import scene as S
+from orchestrator.core.errors import RenderError, SpecError
+from orchestrator.decks.render import render_scene, shipped_dir
+from orchestrator.run.snapshot import campaign_rest_slices, load_run, rest_frame, snapshot
 
 OPT = ["output.snapshot_at_rest=true"]
 CONTACTS = ["output.contact_forces=true"]
