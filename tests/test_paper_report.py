@@ -9,7 +9,7 @@ import pytest
 
 from helpers import sinkdem
 from orchestrator.analysis.fit import fit_campaign
-from orchestrator.campaign.paper_report import PAPER, comparison_rows, cost_rows, verdict
+from orchestrator.campaign.paper_report import PAPER, comparison_rows, cost_rows, int_or_zero, verdict
 
 pytestmark = pytest.mark.engine
 
@@ -22,6 +22,11 @@ def test_verdict_uses_the_combined_error_bar():
     assert verdict(None, None, 0.415, 0.004) == "no value"
     assert verdict(-0.504, None, -0.5, 0.0) == "agrees"             # a bare number: 1 % of it
     assert verdict(-0.51, None, -0.5, 0.0).startswith("gap")
+
+
+def test_missing_counts_are_zero():
+    """results.csv holds NaN where a run was not resumed (another run of the campaign was)."""
+    assert [int_or_zero(x) for x in (None, float("nan"), 11716.0, 3)] == [0, 0, 11716, 3]
 
 
 def test_paper_report_of_a_small_campaign(tmp_path):

@@ -162,7 +162,7 @@ def _kinematics_rows(ok: pd.DataFrame) -> list[dict]:
                      "only rescale time)", "tool": _f(s_v, ".3f"),
                      "verdict": "agrees" if s_v is not None and s_v > 0 else "gap"})
         if s_a is not None:
-            rows.append({"quantity": "deepest deceleration |a_min|/g_eff ~ g_eff^s: s",
+            rows.append({"quantity": "deepest deceleration, abs(a_min)/g_eff ~ g_eff^s: s",
                          "paper": "the minimum of a/g gets shallower as g_eff falls (Fig. 2A): s > -1",
                          "tool": _f(s_a, ".3f"), "verdict": "agrees" if s_a > -1 else "gap"})
     if "packing_fraction" in ok and len(ok):
@@ -243,6 +243,11 @@ def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
     return lines
 
 
+def int_or_zero(x) -> int:
+    """A results.csv count that may be missing: None or NaN (a run that was not resumed) is 0."""
+    return 0 if x is None or (isinstance(x, float) and not math.isfinite(x)) else int(x)
+
+
 def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
     """Per ok run: `sinkdem estimate` of its scene (estimate.estimate_scene, stated before the run)
     against what the run measured. A run continued from a restart point logs only its last piece, so
@@ -262,7 +267,7 @@ def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
             rows.append({"run": describe_g(r["g_eff_m_s2"]), "predicted [min]": f"- ({exc})"})
             continue
         np_r = int(r.get("np") or 1)
-        steps = int(r["steps"]) + int(r.get("resumed_from_step") or 0)
+        steps = int(r["steps"]) + int_or_zero(r.get("resumed_from_step"))
         pss_rank = float(r["particle_steps_per_s"]) / mpi_speedup(np_r, str(r["backend"]))
         measured_s = steps * float(r["particles"]) / pss_rank
         rows.append({"run": describe_g(r["g_eff_m_s2"]), "np": np_r,
