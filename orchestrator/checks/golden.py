@@ -29,7 +29,7 @@ def golden_decks() -> dict[Path, str]:
 
 
 def main(argv: list[str]) -> int:
-    root = Path(argv[0]) if argv else Path(__file__).resolve().parent.parent / "decks"
+    root = Path(argv[0]) if argv else Path(__file__).resolve().parents[2] / "decks"
     for rel, text in golden_decks().items():
         path = root / rel
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -37,7 +37,7 @@ SKIP_COLUMNS = {"cpu", "CPU", "Cpu", "CPULeft", "TimeoutLeft"}
 
 
 def default_reference_dir() -> Path:
-    return Path(__file__).resolve().parent.parent / "tests" / "reference" / "regression"
+    return Path(__file__).resolve().parents[2] / "tests" / "reference" / "regression"
 
 
 @dataclass
