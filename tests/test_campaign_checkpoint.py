@@ -29,7 +29,11 @@ def test_paper_full_example_is_the_full_scale_study():
     assert s.intruder.density_kg_m3 == 50 * s.bead.density_kg_m3
     assert s.container.packing_fraction == 0.62 and s.settle.protocol == "target"
     assert s.numerics.stiffness_policy == "fixed_E" and s.output.checkpoint_interval_s
-    assert {r.scene.material.youngs_modulus_Pa for r in c.runs} == {s.material.youngs_modulus_Pa}
+    # fixed E as in the paper at six gravities; the one other E is Jupiter's second run (E = 1e6 Pa is too
+    # soft for 2.5 g: the overlap guard stops it), at about the Pi of the 1 g run
+    fixed = [r for r in c.runs if r.scene.material.youngs_modulus_Pa == s.material.youngs_modulus_Pa]
+    assert len({r.scene.g_eff_m_s2 for r in fixed}) >= 6
+    assert {r.scene.g_eff_m_s2 for r in c.runs if r not in fixed} <= {24.79}
     assert c.np_ranks == 2
 
 
