@@ -1,3 +1,3 @@
 """Run: one scene end to end: the bed cache (packing included), the pipeline bed -> sink ->
-analysis with resume, progress lines, and the run folder's typed result.json.
+analysis with resume, progress lines, the run folder's typed result.json, and its picture (snapshot).
 """
