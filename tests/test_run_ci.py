@@ -40,7 +40,8 @@ def test_ci_run_at_earth_gravity(ci_run):
     scene = S.load_scene("ci")
     assert r["floor_gap_m"] > 2 * scene.intruder.radius_m
     assert 0.02 < r["t_sink_s"] < 1.0 and r["v_max_m_s"] > 0 and r["particles"] > 500
-    assert r["particle_steps_per_s"] > 1e5 and r["wall_s"] < 60
+    # cost is recorded, not timed here (speed targets live in bench/ and docs/benchmarks.md)
+    assert r["particle_steps_per_s"] > 0 and r["wall_s"] > 0 and r["particle_steps"] > 0
     assert r["Pi"] == pytest.approx(S.stiffness_number_Pi(scene))
 
 
