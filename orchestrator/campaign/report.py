@@ -27,6 +27,14 @@ from orchestrator.campaign.report_sinking import sinking_lines
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g  # noqa: E402
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, write (120 dpi) and close a report figure; returns its path."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def _smooth(a: np.ndarray, w: int) -> np.ndarray:
     if w <= 1 or a.size < w:
         return a
@@ -76,10 +84,7 @@ def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
     ax[1, 1].axhline(0, color="k", lw=0.5)
     fig.suptitle("Sink dynamics, one run per g$_{eff}$ (a smoothed over 0.02 sqrt(z$_{max}$/g$_{eff}$); "
                  "positive down)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
@@ -129,10 +134,7 @@ def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
                 axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
                 axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
                 axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _ok_refit(df: pd.DataFrame) -> pd.DataFrame:
@@ -175,10 +177,7 @@ def fig_eq1(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
         a.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         a.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
@@ -215,10 +214,7 @@ def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
@@ -242,10 +238,7 @@ def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     ax.set_ylim(bottom=0, top=max(np.nanmax(R) * 1.3, np.nanmax(lf) * 1.3))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | None:
@@ -276,9 +269,7 @@ def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | N
     ax.set(xlabel="z [cm]", ylabel="a / g$_{eff}$", title=f"Acceleration of run {r['run_id']} ({describe_g(g)})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
     info = {"run_id": str(r["run_id"]), "g_eff_m_s2": g, "kappa_sampled_N_m": ks.kappa_az_N_m,
             "kappa_sampled_se_N_m": ks.kappa_az_se_N_m, "kappa_interval_mean_N_m": ki.kappa_az_N_m,
             "kappa_interval_mean_se_N_m": ki.kappa_az_se_N_m,
