@@ -5,7 +5,7 @@
 
 Packs one bed per setting with the scene's bed deck (settle.friction = the value; a template folder
 overrides the bed deck for protocol variants), and prints one JSON line per bed: the core packing
-fraction (beds.bed_geometry: 3 r from walls, floor and surface), the radial and vertical profile of
+fraction (beds.bed_geometry: 3 r from walls, floor and surface; by centres, and by volume), the radial and vertical profile of
 the packing, the settle steps and the wall time. The prior of orchestrator/run/packing.py and the
 packing section of docs/scenes.md come from these lines.
 """
@@ -69,9 +69,10 @@ def main(argv=None) -> int:
             print(json.dumps({"friction": mu, "error": res.error_line}), flush=True)
             continue
         m = SETTLE_RE.search((d / "log.bed").read_text())
-        surface, phi = bed_geometry(d / "bed.data", scene.container.radius_m, scene.bead.radius_m)
+        surface, core = bed_geometry(d / "bed.data", scene.container.radius_m, scene.bead.radius_m)
         print(json.dumps({"scene": args.scene, "sets": args.set, "templates": str(args.templates or ""),
-                          "friction": mu, "packing_fraction": round(phi, 4), "surface_m": round(surface, 5),
+                          "friction": mu, "packing_fraction": round(core.centres, 4),
+                          "packing_fraction_volume": round(core.volume, 4), "surface_m": round(surface, 5),
                           "settle_steps": int(m.group(1)) if m else None, "wall_s": round(time.time() - t0, 1),
                           **profile(d / "bed.data", scene.container.radius_m, scene.bead.radius_m)}), flush=True)
     return 0

@@ -180,3 +180,19 @@ def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
     assert set(committed["run_id"]) <= {r.run_id for r in c.runs}
     # the preset itself has moved on: a run of it is a different run
     assert S.spec_hash(S.load_scene("paper-fast")) != "84a47b700b71f799"
+
+
+def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):
+    """A campaign stopped (SIGTERM) before any run had a trajectory still writes its report: the
+    results table has dashes where no run got that far (it raised KeyError on 'v_max_m_s')."""
+    import pandas as pd
+    from orchestrator.campaign.report import write_report
+    (tmp_path / "campaign.json").write_text(json.dumps(
+        {"name": "x", "scene": "quick", "backend": "lammps", "runs": [{"run_id": "a"}]}))
+    row = {"run_id": "a", "spec_hash": "a", "status": "interrupted", "stage": "sink", "signal": "SIGTERM",
+           "g_eff_m_s2": 9.80665, "engine_version": "LAMMPS", "seed": 1, "scene": "quick", "backend": "lammps",
+           "intruder_mass_kg": 0.02, "lambda_m": 0.04, "Pi": 3e6, "timestep_s": 1e-5, "np": 2,
+           "message": "interrupted: stopped by SIGTERM", "run_dir": str(tmp_path / "runs" / "a")}
+    text = write_report(tmp_path, pd.DataFrame([row]), {"fit": {}}).read_text()
+    assert "| 9.807 | earth | 0/1 | - | - | - | - | - |" in text
+    assert "| a | 9.807 | interrupted | interrupted: stopped by SIGTERM |" in text

@@ -100,14 +100,19 @@ BED_KEY = {
 CAMPAIGN_RUN_IDS = {
     'demo': ['2df510b77da6ef5a', '62e6440d2adaace3', 'c5d8837e643ad3f5', '23ed4f0880b0bd81', '0e6de6720728e0f4', 'a14ce906cf1de717', '59a41b8287987de9', '20814c0231ce97ec', '7d033fe62e86150b', 'd5d862fd33be4d87', 'ba4d0fccdcd77cd4', 'a18b3f06242f1665', 'aecce528be62c06c', '6aab0d8f0c44b1cd', '9859b2b9b279f751'],
     'paper_study': ['2b1836a00f94befd', '85ca3d01622fffce', '7035b3383804e136', '1e6cc281522440e8', '35a626a488c3525d', 'd4b01c73752c5927', '76eb4cd5980d0f7e', 'aae2d3fa73523999', '8e8bee40abef3827', '2315d020b2b6c256', '4b0e56492a62a47c', 'ae036c22fd8809c0', '6ad308894e32f3b9', '2fbf3bfd0a122f92', 'ffe7de6769bd83b7', 'f16987deef8afc52', 'a6eb852734380bff', '6a42f53d1f8d8508', '328e3b23f1a2d262', 'e064a9b5decc0929', 'ac526103209211c6'],
-    'mass_sweep': ['df56620699d93a12', '57f78cba6f9584c1', 'b6a382b7b07a4036', 'a0dd5c7b26a4ebd5', 'a7676ba31bdb6d84', '519cdc56649696e5', '8c7ccaa94eab321b', '2f10f50413aaccf5', 'cf5098f3b04fe0f9', 'bfec31302d035c6f', '7b38c5cb99517850', '1312ea4f8c14e275', 'ef52b7c18e4b8d3f', '052009bd4643aef5', 'a9665c2495061f94', 'dad6094984833473', '9844728b4dcfc367', '4cdacdd873b4ac47', 'c3de01e2541b9c10', '6d94c397d1a89b3e'],
+    # re-recorded when the preset quick packed to its target by volume (commit "packing by solid volume")
+    'mass_sweep': ['721a1e1956244781', '6243da7b6f8a8018', '1a4f73767dd10bef', '33d5c522dba25923', '353af460b25739fd', 'd61c3812735972a2', 'a3c77e01f5b13a6b', '510dc749c3559b3d', 'a11ff3cc804450f1', 'f2eb2c6edd88f765', '6948bd055eb559b5', '63d3ba5da35ff1e3', '95807e779bfc502c', '3b9630591bfb293f', '086a31462945aa67', '7ecd8c8611247b93', '4115573c4870d3dd', '11372dac0d070450', 'bfef5c57b3b1813d', '23615587db0c7b40'],
 }
 
 
 # The preset paper-fast moved on (the sink at 0.35 T_R, a first settling friction; its own commit says
 # why) after these values were recorded; the scene they belong to is kept as a file, which the
 # full-scale study's campaigns name, so its keys are checked there.
-SCENE_SOURCE = {"paper-fast": str(ROOT / "examples" / "scenes" / "paper-fast-v1.toml")}
+# The presets quick and paper moved on too (settle.packing_measure = "volume", quick packed to its
+# target; commit "packing by solid volume"): their recorded scenes are kept under tests/data/scenes.
+SCENE_SOURCE = {"paper-fast": str(ROOT / "examples" / "scenes" / "paper-fast-v1.toml"),
+                "quick": str(ROOT / "tests" / "data" / "scenes" / "quick-v1.toml"),
+                "paper": str(ROOT / "tests" / "data" / "scenes" / "paper-v1.toml")}
 
 
 def _scene(key: str):

@@ -1,8 +1,9 @@
 """Beds packed to a target packing fraction (settle.protocol = "target"), on tiny real LAMMPS beds.
 
 The tiny scene is the quick preset's container (radius 16 r) 16 r deep, about 1900 beads, packed
-soft (E = 1e5 Pa) so that an attempt takes seconds; its densest bed (settling friction 0) is about
-0.59 in the core (the wall layers of so narrow a container keep it below random close packing).
+soft (E = 1e5 Pa) so that an attempt takes seconds, to a target by solid volume in the core (the
+quick preset's settle.packing_measure), the first friction from the search's prior. Its densest bed
+(settling friction 0) is about 0.59 by centre count but above 0.62 by volume (docs/scenes.md).
 """
 import json
 
@@ -18,7 +19,7 @@ pytestmark = pytest.mark.engine
 
 TINY = {"base": "quick", "name": "tiny-target",
         "container": {"bed_depth_m": 0.04},
-        "settle": {"protocol": "target", "youngs_modulus_Pa": 1.0e5}}
+        "settle": {"protocol": "target", "youngs_modulus_Pa": 1.0e5, "friction": None}}
 
 
 def tiny(target: float, **settle) -> S.Scene:
@@ -33,12 +34,15 @@ def module_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("target-beds")
 
 
-@pytest.mark.parametrize("target", [0.58, 0.60])
+@pytest.mark.parametrize("target", [0.58, 0.60, 0.62])
 def test_target_packing_is_reached(target, module_cache):
     tmp_path = module_cache
     attempts = []
     bed = ensure_bed(tiny(target), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
     assert abs(bed.packing_fraction - target) <= 0.02, bed.attempts
+    assert bed.packing_measure == "volume" and bed.packing_fraction == bed.packing_fraction_volume
+    # the centre count of the same core reads lower next to the ordered wall (both are recorded)
+    assert bed.packing_fraction_centres < bed.packing_fraction_volume
     assert bed.protocol == "target" and bed.target_packing_fraction == target
     assert bed.settle_friction == bed.attempts[-1]["friction"]
     assert [n for n, _ in attempts] == list(range(1, len(attempts) + 1))
@@ -59,6 +63,7 @@ def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path)
     assert res["bed_ke_per_bead_at_release_J"] < threshold
     assert "fix             quench all viscous" in (tmp_path / "run" / "sink.in").read_text()
     assert res["packing_target"] == 0.58 and res["packing_protocol"] == "target"
+    assert res["packing_measure"] == "volume" and res["packing_fraction"] == res["packing_fraction_volume"]
 
 
 def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
@@ -85,10 +90,14 @@ def test_unreachable_target_exits_1_from_the_cli(tmp_path):
 def test_bed_key_carries_target_and_protocol():
     a = tiny(0.58)
     assert S.bed_key(a) != S.bed_key(tiny(0.60))                       # another target
-    poured = S.load_scene({**json.loads(json.dumps(TINY)), "settle": {"youngs_modulus_Pa": 1.0e5}},
+    poured = S.load_scene({**json.loads(json.dumps(TINY)), "settle": {"protocol": "poured", "youngs_modulus_Pa": 1.0e5}},
                           sets=["container.packing_fraction=0.58"])
     assert S.bed_key(a) != S.bed_key(poured)                           # another protocol
     assert S.bed_key(a) != S.bed_key(tiny(0.58, target_tolerance=0.01))
+    assert S.bed_key(a) != S.bed_key(tiny(0.58, packing_measure="centres"))  # another measure
+    # a poured bed is the same bed whichever measure reports it
+    assert S.bed_key(poured) == S.bed_key(S.load_scene(poured.model_dump(mode="json"),
+                                                       sets=['settle.packing_measure="centres"']))
     # the bed's own E: the sink's E and dt do not shape it
     assert S.bed_key(a) == S.bed_key(S.load_scene(a.model_dump(mode="json"),
                                                   sets=["material.youngs_modulus_Pa=3e6",

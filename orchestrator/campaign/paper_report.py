@@ -235,12 +235,33 @@ def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
         prov = spec.get("provenance", {})
         lines.append(f"- machine: {prov.get('host', platform.node())}, np = {prov.get('np')}, python {prov.get('python')}")
     if len(ok):
+        vol = bed_volume_fraction(ok, cdir, spec["scene"] if spec is not None else None)
+        by = "by centre count" if (ok.get("packing_measure", pd.Series(dtype=object)).fillna("centres")
+                                   == "centres").all() else "by volume"
         lines.append(f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
-                     f"{ok['packing_fraction'].mean():.4f} (bed core)")
+                     f"{ok['packing_fraction'].mean():.4f} (bed core, {by})"
+                     + (f"; by solid volume {vol:.4f} (docs/scenes.md)" if vol is not None else ""))
         lines.append(f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed {ok['bed_wall_s'].iloc[0] / 60:.1f} min "
                      f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
                      f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run")
     return lines
+
+
+def bed_volume_fraction(ok: pd.DataFrame, cdir: Path, scene: Optional[dict]) -> Optional[float]:
+    """Mean core packing by solid volume of the ok runs: results.csv's packing_fraction_volume, or
+    for runs made before it was recorded, measured from each run folder's bed.data."""
+    if "packing_fraction_volume" in ok and ok["packing_fraction_volume"].notna().all():
+        return float(ok["packing_fraction_volume"].mean())
+    if scene is None:
+        return None
+    from orchestrator.run.beds import bed_geometry
+    vols = []
+    for run_id in ok["run_id"]:
+        data = cdir / "runs" / run_id / "bed.data"
+        if not data.exists():
+            return None
+        vols.append(bed_geometry(data, scene["container"]["radius_m"], scene["bead"]["radius_m"])[1].volume)
+    return float(np.mean(vols)) if vols else None
 
 
 def int_or_zero(x) -> int:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Optional
 from pathlib import Path
 
 import matplotlib
@@ -279,7 +280,10 @@ def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | N
     return path, info
 
 
-def _pm(series: pd.Series, scale: float = 1.0, fmt: str = ".3g") -> str:
+def _pm(series: Optional[pd.Series], scale: float = 1.0, fmt: str = ".3g") -> str:
+    """mean +- sample std of a column ("-" when it is absent: no run got that far)."""
+    if series is None:
+        return "-"
     s = series.dropna().astype(float) * scale
     if s.empty:
         return "-"
@@ -347,9 +351,9 @@ def _results_table(df: pd.DataFrame) -> list[str]:
     if not df.empty:
         for g, grp in df.groupby("g_eff_m_s2"):
             o = grp[grp["status"] == "ok"]
-            L.append(f"| {g:.4g} | {describe_g(float(g))} | {len(o)}/{len(grp)} | {_pm(o['z_sink_m'], 100)} | "
-                     f"{_pm(o['t_sink_s'])} | {_pm(o['v_max_m_s'])} | {_pm(o['kappa_N_m'])} | "
-                     f"{_pm(o['kappa_energy_N_m']) if 'kappa_energy_N_m' in o else '-'} |")
+            L.append(f"| {g:.4g} | {describe_g(float(g))} | {len(o)}/{len(grp)} | {_pm(o.get('z_sink_m'), 100)} | "
+                     f"{_pm(o.get('t_sink_s'))} | {_pm(o.get('v_max_m_s'))} | {_pm(o.get('kappa_N_m'))} | "
+                     f"{_pm(o.get('kappa_energy_N_m'))} |")
     return L
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import os
 import shutil
 import threading
@@ -31,6 +30,7 @@ from orchestrator.decks.render import render_scene
 from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.markers import SETTLE_RE, loop_stats
 from orchestrator.scene.derived import lattice_fill
+from orchestrator.analysis.bed_core import CorePacking, core_packing
 
 
 
@@ -62,18 +62,30 @@ class BedInfo:
     youngs_modulus_bed_Pa: Optional[float] = None
     attempts: list = field(default_factory=list)
     particle_steps: Optional[float] = None
+    # added with settle.packing_measure: packing_fraction is the measure of record of the scene that
+    # packed the bed; a bed.json of an earlier version counted centres and has no volume figure
+    packing_measure: str = "centres"
+    packing_fraction_centres: Optional[float] = None
+    packing_fraction_volume: Optional[float] = None
+
+    def packing_by(self, measure: str) -> Optional[float]:
+        """The core packing fraction by `measure` ("centres" or "volume"; analysis/bed_core.py)."""
+        if measure == "volume":
+            return self.packing_fraction_volume
+        return self.packing_fraction_centres if self.packing_fraction_centres is not None else (
+            self.packing_fraction if self.packing_measure == "centres" else None)
 
     @property
     def data_file(self) -> Path:
         return Path(self.path) / BED_DATA_FILE
 
 
-def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, float]:
-    """(surface height, bulk packing fraction) of a settled bed.
+def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, CorePacking]:
+    """(surface height, core packing) of a settled bed.
 
     Surface: the median over lateral cells (side 4r, inside lambda - 2r) of the highest bead top.
-    Packing: bead centres in the core cylinder (radius lambda - 3r, 3r above the floor to 3r below
-    the surface) times the bead volume, over the core volume.
+    Packing: of the core cylinder (radius lambda - 3r, 3r above the floor to 3r below the surface),
+    by bead centres and by solid volume (analysis/bed_core.py); NaN for both when there is no core.
     """
     atoms = read_atoms(data_file)
     beads = atoms.type == 1
@@ -92,10 +104,8 @@ def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: floa
     core_r = container_radius_m - 3 * r
     lo, hi = 3 * r, surface - 3 * r
     if core_r <= 0 or hi <= lo:
-        return surface, float("nan")
-    n_core = np.count_nonzero((rho < core_r) & (z > lo) & (z < hi))
-    phi = n_core * (4.0 / 3.0 * math.pi * r ** 3) / (math.pi * core_r ** 2 * (hi - lo))
-    return surface, float(phi)
+        return surface, CorePacking(float("nan"), float("nan"), max(core_r, 0.0), max(hi - lo, 0.0))
+    return surface, core_packing(atoms.xyz_m[beads], r, core_r, lo, hi)
 
 
 _SCRATCH = threading.local()
@@ -142,10 +152,10 @@ def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str
     final = cache / key
     meta = final / "bed.json"
     if meta.exists():
-        return _load(meta, reused=True)
+        return _with_volume(_load(meta, reused=True), scene)
     with FileLock(str(cache / f"{key}.lock")):
         if meta.exists():
-            return _load(meta, reused=True)
+            return _with_volume(_load(meta, reused=True), scene)
         tmp = cache / f".{key}.tmp-{os.getpid()}"
         _scratch(tmp)
         try:
@@ -174,7 +184,9 @@ class _Packed:
     loop_s: float
     particle_steps: float
     surface_height_m: float
-    packing_fraction: float
+    packing_fraction: float           # by the scene's settle.packing_measure (what the search reaches)
+    packing_fraction_centres: float
+    packing_fraction_volume: float
 
 
 def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int, threads: int,
@@ -208,10 +220,12 @@ def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, n
             f"(log in {keep / 'log.bed'})", error_line="bed did not settle",
             log_path=str(keep / "log.bed"))
     _, loop, psteps = loop_stats(log_text)
-    surface, phi = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
+    surface, core = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
     used = friction if friction is not None else (
         scene.settle.friction if scene.settle.friction is not None else scene.material.friction)
-    return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, phi)
+    phi = core.volume if scene.settle.packing_measure == "volume" else core.centres
+    return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, float(phi),
+                   float(core.centres), float(core.volume))
 
 
 def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int,
@@ -255,7 +269,8 @@ def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: s
                    f"at least {verdict.reachable_min:.3f}" if hi_end else
                    f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
             raise PackingError(
-                f"container.packing_fraction = {target:g} not reached within {tol:g}: achieved "
+                f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
+                f"settle.packing_measure) not reached within {tol:g}: achieved "
                 f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
                 f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
                 f"what this scene packs to ({rng})",
@@ -277,8 +292,12 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                                             if scene.settle.protocol == "target" else None),
                    settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
                    attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
+                              "packing_fraction_centres": p.packing_fraction_centres,
+                              "packing_fraction_volume": p.packing_fraction_volume,
                               "settle_steps": p.settle_steps, "wall_s": p.wall_s} for p in packed],
-                   particle_steps=psteps)
+                   particle_steps=psteps, packing_measure=scene.settle.packing_measure,
+                   packing_fraction_centres=chosen.packing_fraction_centres,
+                   packing_fraction_volume=chosen.packing_fraction_volume)
 
 
 def _load(meta: Path, reused: bool) -> BedInfo:
@@ -287,6 +306,18 @@ def _load(meta: Path, reused: bool) -> BedInfo:
     d["path"] = str(meta.parent)
     known = {f.name for f in fields(BedInfo)}
     return BedInfo(**{k: v for k, v in d.items() if k in known})
+
+
+def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
+    """A bed of an earlier version, whose bed.json counted centres only: its volume figure is
+    measured now from the data file (bed.json is left as it was)."""
+    if info.packing_fraction_volume is not None or not info.data_file.exists():
+        return info
+    _, core = bed_geometry(info.data_file, scene.container.radius_m, scene.bead.radius_m)
+    if info.packing_fraction_centres is None:
+        info.packing_fraction_centres = info.packing_fraction
+    info.packing_fraction_volume = float(core.volume)
+    return info
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:

@@ -73,7 +73,10 @@ def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, tot
             "particle_steps": psteps,
             "particle_steps_per_s": psteps / loop_s if loop_s > 0 else None,
             "bed_key": bed.key, "bed_reused": bed.reused, "bed_wall_s": bed.wall_s,
-            "packing_fraction": _finite(bed.packing_fraction), "bed_depth_m": bed.surface_height_m,
+            "packing_fraction": _finite(bed.packing_by(scene.settle.packing_measure)),
+            "packing_measure": scene.settle.packing_measure,
+            "packing_fraction_centres": _finite(bed.packing_by("centres")),
+            "packing_fraction_volume": _finite(bed.packing_by("volume")), "bed_depth_m": bed.surface_height_m,
             "packing_target": bed.target_packing_fraction, "packing_protocol": bed.protocol,
             "settle_friction": bed.settle_friction, "packing_attempts": len(bed.attempts) or 1,
             "warning": "; ".join(packing_warnings(scene, bed)) or None,
@@ -131,11 +134,11 @@ def _analysed(scene: S.Scene, traj, zc0: float, code: int, common: dict) -> dict
 def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
     """A poured bed whose core packing is far from container.packing_fraction says so: that number
     only sized the bead count (settle.protocol = "target" makes it a target)."""
-    phi = bed.packing_fraction
+    phi = bed.packing_by(scene.settle.packing_measure)
     target = scene.container.packing_fraction
     if bed.protocol == "target" or phi is None or not math.isfinite(phi) or abs(phi - target) <= 0.02:
         return []
-    return [f"the poured bed packs to {phi:.3f} in its core, not container.packing_fraction = {target:g} "
+    return [f"the poured bed packs to {phi:.3f} in its core (by {scene.settle.packing_measure}), not container.packing_fraction = {target:g} "
             "(which sized the bead count only); set settle.protocol = \"target\" to pack to it"]
 
 

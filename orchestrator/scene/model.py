@@ -153,6 +153,10 @@ class Settle(_Strict):
     target_tolerance: float = Field(0.02, gt=0.0, le=0.1,
                                     description="target protocol: accepted |phi_core - container.packing_fraction|")
     max_attempts: int = Field(5, ge=1, le=20, description="target protocol: beds packed at most in the friction search")
+    packing_measure: Literal["centres", "volume"] = Field(
+        "centres", description="the core packing fraction of record (result.json packing_fraction, and what "
+        "the target protocol reaches): centres = bead centres in the core times a bead's volume, volume = the "
+        "solid volume inside the core (analysis/bed_core.py; unbiased next to ordered walls). Both are recorded")
     youngs_modulus_Pa: Optional[float] = Field(
         None, ge=1e2, le=1e12, description="E while the bed packs (None = the sink's E at the settling gravity); "
         "a softer bed packs in fewer steps and is re-equilibrated at the sink's E before release")
@@ -167,7 +171,8 @@ class Settle(_Strict):
 
 
 _SETTLE_ADDED_DEFAULTS = {"protocol": "poured", "target_tolerance": 0.02, "max_attempts": 5,
-                          "youngs_modulus_Pa": None, "timestep_rayleigh_fraction": None}
+                          "youngs_modulus_Pa": None, "timestep_rayleigh_fraction": None,
+                          "packing_measure": "centres"}
 """Settle fields added after the first release, with the defaults that keep old hashes and bed keys."""
 
 

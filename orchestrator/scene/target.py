@@ -55,7 +55,9 @@ def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
         "material": s.material.model_dump(mode="json", exclude=set(SINK_ONLY_MATERIAL) | (
             {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else set())),
         "container": s.container.model_dump(mode="json"),
-        "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"}),
+        # a poured bed is the same bed whichever packing measure reports it
+        "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"} | (
+            {"packing_measure"} if s.settle.protocol == "poured" else set())),
         # the stiffness policy acts on the bed only through the E and dt it settles with
         # (a bed with its own E and dt rule does not depend on the sink's timestep either)
         "numerics": s.numerics.model_dump(mode="json", exclude={"stiffness_policy", "Pi_target"} | (
