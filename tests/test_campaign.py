@@ -196,3 +196,28 @@ def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):
     text = write_report(tmp_path, pd.DataFrame([row]), {"fit": {}}).read_text()
     assert "| 9.807 | earth | 0/1 | - | - | - | - | - |" in text
     assert "| a | 9.807 | interrupted | interrupted: stopped by SIGTERM |" in text
+
+
+def test_a_failure_the_same_inputs_repeat_is_not_rerun(tmp_path):
+    """Started again, a campaign reruns a run whose engine was killed but not one whose blow-up guard
+    fired (its id is its inputs: it would fail the same way; the full-scale Jupiter run at E = 1e6 Pa
+    cost 5-10 min per resume); --retry-failed reruns both."""
+    from orchestrator.campaign.executors import runs_to_run
+    from orchestrator.campaign.model import run_dir, run_state
+    from orchestrator.run.result import fails_again
+    c = load_campaign(write_campaign(tmp_path / "c.toml", ["moon", "mars", "earth"], (1,)))
+    cdir = tmp_path / "out"
+    blowup, killed, _ = c.runs
+    for r, res in ((blowup, {"status": "failed", "stage": "sink", "stop_reason": "blow-up",
+                             "blowup_guard": "guard_overlap", "error": "numerical blow-up"}),
+                   (killed, {"status": "failed", "stage": "sink", "error": "engine Killed (signal 9)"})):
+        d = run_dir(cdir, r.run_id)
+        d.mkdir(parents=True)
+        (d / "result.json").write_text(json.dumps({"spec_hash": r.run_id, **res}))
+    assert [run_state(cdir, r.run_id) for r in c.runs] == ["failed", "failed", "pending"]
+    assert [r.run_id for r in runs_to_run(c, cdir)] == [killed.run_id, c.runs[2].run_id]
+    assert [r.run_id for r in runs_to_run(c, cdir, retry_failed=True)] == [r.run_id for r in c.runs]
+    assert fails_again({"status": "failed", "stage": "bed", "message": "container.packing_fraction = 0.7 "
+                        "(core packing by volume) not reached within 0.02: achieved 0.63"})
+    assert fails_again({"status": "failed", "stage": "release", "error": "released in contact"})
+    assert not fails_again({"status": "interrupted", "stop_reason": "blow-up"})

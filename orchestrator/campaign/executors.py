@@ -17,12 +17,26 @@ from pathlib import Path
 
 from orchestrator.campaign.estimate import estimate_scene
 from orchestrator.campaign.local import run_local
-from orchestrator.campaign.model import Campaign, campaign_presence, run_state
+from orchestrator.campaign.model import Campaign, campaign_presence, fails_again_if_rerun, run_state
 from orchestrator.run.progress import Board
 
 
-def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool) -> list[dict]:
-    todo = [r for r in c.runs if run_state(cdir, r.run_id) in ("pending", "failed", "interrupted", "queued")]
+def runs_to_run(c: Campaign, cdir: Path, retry_failed: bool = False) -> list:
+    """The runs a campaign (started again) runs: pending, queued, interrupted, and failed ones unless
+    their failure repeats with the same inputs (a blow-up guard, the time limit...: fails_again),
+    which only --retry-failed runs again."""
+    todo = []
+    for r in c.runs:
+        state = run_state(cdir, r.run_id)
+        if state in ("pending", "interrupted", "queued") or (
+                state == "failed" and (retry_failed or not fails_again_if_rerun(cdir, r.run_id))):
+            todo.append(r)
+    return todo
+
+
+def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool,
+                      retry_failed: bool = False) -> list[dict]:
+    todo = runs_to_run(c, cdir, retry_failed)
     est = sum(estimate_scene(r.scene, c.backend).sink_wall_s for r in todo)
     board = Board(len(todo), est, jobs, enabled=progress)
     if not todo:

@@ -35,7 +35,7 @@ from filelock import FileLock, Timeout
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
-from orchestrator.run.result import is_finished
+from orchestrator.run.result import fails_again, is_finished
 from orchestrator.scene.gravity import parse_g_eff
 
 CAMPAIGN_KEYS = {"name", "description", "scene", "backend", "templates", "set", "sweep", "executor",
@@ -237,6 +237,15 @@ def run_lock(cdir: Path, run_id: str) -> FileLock:
 
 
 STATES = ("done", "running", "queued", "interrupted", "failed", "pending")
+
+
+def fails_again_if_rerun(cdir: Path, run_id: str) -> bool:
+    """A failed run whose result says the same inputs fail the same way (run.result.fails_again):
+    `sinkdem campaign` again leaves it unless --retry-failed."""
+    try:
+        return fails_again(json.loads((run_dir(cdir, run_id) / "result.json").read_text()))
+    except (OSError, json.JSONDecodeError):
+        return False
 
 
 def run_state(cdir: Path, run_id: str) -> str:

@@ -30,15 +30,23 @@ def cmd_campaign(args) -> int:
     print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
           f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
           f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
+    from orchestrator.campaign.executors import runs_to_run
+    from orchestrator.campaign.model import fails_again_if_rerun, run_state
+    kept = [r.run_id for r in c.runs if not args.retry_failed and run_state(cdir, r.run_id) == "failed"
+            and fails_again_if_rerun(cdir, r.run_id)]
+    if kept:
+        print(f"not rerun: {len(kept)} failed run(s) whose failure the same inputs repeat ({', '.join(kept)}; "
+              "a blow-up guard, the time limit, a contact at release or an unreachable packing; "
+              "--retry-failed runs them again)", file=sys.stderr)
     if executor == "local" and before["done"] < before["total"]:
-        from orchestrator.campaign.model import run_state
         from orchestrator.campaign.estimate import estimate_campaign
         from orchestrator.run.progress import fmt_duration
-        todo = [r for r in c.runs if run_state(cdir, r.run_id) != "done"]
+        todo = runs_to_run(c, cdir, args.retry_failed)
         est = estimate_campaign(todo, c.backend, jobs, c.templates, np_ranks=c.np_ranks)
         print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
               f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
-    outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress)
+    outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress,
+                             retry_failed=args.retry_failed)
     df, summary = write_results(cdir)
     report = None if args.no_report else write_report(cdir, df, summary)
     after = campaign_status(cdir)

@@ -65,6 +65,9 @@ def _campaigns(sub) -> None:
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--no-progress", action="store_true")
     sp.add_argument("--no-report", action="store_true")
+    sp.add_argument("--retry-failed", action="store_true",
+                    help="also rerun failed runs whose failure the same inputs repeat (blow-up guard, time limit, "
+                         "contact at release, unreachable packing); other failed runs are always rerun")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_campaign"))
 

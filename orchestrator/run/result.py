@@ -36,6 +36,18 @@ def is_finished(status: Any) -> bool:
     return (status.value if isinstance(status, RunStatus) else status) in FINISHED
 
 
+def fails_again(result: dict) -> bool:
+    """A failed result whose cause the same inputs give again (a run id is a hash of its inputs): a
+    blow-up guard fired, the time limit passed with the intruder still moving, the intruder was
+    released in contact, or the packing target is out of reach. An engine that was killed or
+    crashed is not such a failure: it deserves another try."""
+    if result.get("status") != RunStatus.failed.value:
+        return False
+    if result.get("stop_reason") in ("blow-up", "time limit") or result.get("stage") == "release":
+        return True
+    return result.get("stage") == "bed" and "not reached within" in (result.get("message") or "")
+
+
 _F = Optional[float]
 
 
