@@ -174,7 +174,8 @@ def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
     c = load_campaign(root / "examples" / "paper_full.toml")
     assert [r.run_id for r in c.runs][:6] == ["84a47b700b71f799", "fe4fcd29a0a9158e", "b1f19195303d03b7",
                                                "22cf88d581afc397", "e9db6a1a6c64f42c", "2d78d46cc2628fc9"]
-    assert [r.run_id for r in c.runs][6:] == ["73d1167c3512a4c0"]   # Jupiter at E = 2.5e6 Pa, added later
+    assert [r.run_id for r in c.runs][6:] == ["73d1167c3512a4c0",   # Jupiter at E = 2.5e6 Pa, added later
+                                               "7f0eb6fcf26d682e"]   # Vesta, added last
     assert {S.bed_key(r.scene, c.backend, c.templates) for r in c.runs} == {"397837f7cb558264"}
     committed = pd.read_csv(root / "docs" / "data" / "paper-full" / "results.csv")
     assert set(committed["run_id"]) <= {r.run_id for r in c.runs}
