@@ -79,3 +79,20 @@ def test_no_eta_past_the_expected_total():
     w.feed("150 0.3\n")
     last = out.getvalue().splitlines()[-1]
     assert "past the expected value" in last and "ETA" not in last, last
+
+
+def test_campaign_eta_moves_while_the_first_run_sinks():
+    """Before any run finished the campaign ETA was the estimate, frozen (85.4 min for the first
+    45 min of a full-scale run). It now counts the sink fraction of the runs in flight."""
+    import io
+    from orchestrator.run.progress import Board
+    b = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
+    b._t0 -= 50.0                       # 50 s in, nothing measured yet: the estimate counts down
+    assert abs(b.eta_s() - 150.0) < 1.0
+    b.run_update("a", "sink", 0.5, "")  # half of one run (100 s of estimate) done in 50 s
+    assert abs(b.eta_s() - 150.0) < 1.0  # 150 s of work left at 1 s per s
+    b.run_update("a", "sink", 0.25, "")  # slower than estimated: 25 s of work in 50 s
+    assert abs(b.eta_s() - 350.0) < 2.0
+    late = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
+    late._t0 -= 1000.0
+    assert late.eta_s() is None          # past the estimate with nothing measured: no ETA

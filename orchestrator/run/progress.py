@@ -118,24 +118,34 @@ class Board:
         self.not_run = 0   # stopped or skipped before they ran (a campaign being stopped)
         self.est_done = 0.0
         self.flight: dict[str, str] = {}
+        self.sink_frac: dict[str, float] = {}   # runs in their sink phase: the fraction done
         self._lock = threading.Lock()
         self._t0 = time.monotonic()
         self._lines = 0
         self._last = 0.0
 
     def eta_s(self) -> Optional[float]:
+        """Estimated work left over the rate work is done: work = the estimates of the finished runs
+        plus, for each run in its sink, its fraction times a mean run's estimate. Before any work is
+        measured, the estimate counts down with wall time (None once past it)."""
         elapsed = time.monotonic() - self._t0
-        if self.est_done <= 0:
-            return self.est_total / self.jobs
-        speed = self.est_done / elapsed  # estimated seconds of work finished per wall second
-        return max(self.est_total - self.est_done, 0.0) / max(speed, 1e-9)
+        per_run = self.est_total / max(self.total, 1)
+        work = self.est_done + per_run * sum(self.sink_frac.values())
+        if work <= 0:
+            left = self.est_total / self.jobs - elapsed
+            return left if left > 0 else None
+        speed = work / max(elapsed, 1e-9)  # estimated seconds of work done per wall second
+        return max(self.est_total - work, 0.0) / max(speed, 1e-9)
 
     def run_update(self, label: str, phase: str, frac: float, text: str) -> None:
         with self._lock:
             if phase == "done":
                 self.flight.pop(label, None)
+                self.sink_frac.pop(label, None)
             else:
                 self.flight[label] = f"{phase:5s} [{_bar(frac, 16)}] {frac * 100:4.0f}% {text}"
+                if phase.startswith("sink"):
+                    self.sink_frac[label] = min(max(frac, 0.0), 1.0)
             self._draw()
 
     def finished(self, label: str, ok: bool, est_s: float, ran: bool = True) -> None:
@@ -149,6 +159,7 @@ class Board:
             else:
                 self.not_run += 1
             self.flight.pop(label, None)
+            self.sink_frac.pop(label, None)
             self._draw(force=True)
 
     def _draw(self, force: bool = False) -> None:
