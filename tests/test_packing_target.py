@@ -115,3 +115,32 @@ def test_bed_json_of_an_earlier_version_loads(tmp_path):
     (tmp_path / "bed.json").write_text(json.dumps(old))
     info = _load(tmp_path / "bed.json", reused=True)
     assert info.protocol == "poured" and info.target_packing_fraction is None and info.attempts == []
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_stopped_search_continues_from_its_attempts(tmp_path):
+    """A target search stopped between attempts (here by an exception from the attempt callback; a
+    SIGKILL leaves the same files) keeps what it measured: started again it packs attempt 2, not
+    attempt 1 again, and its error or bed names both."""
+    scene = tiny(0.62, friction=0.05, target_tolerance=0.001, max_attempts=2)
+
+    def stop_at_2(n, mu):
+        if n == 2:
+            raise _Stop()
+    with pytest.raises(_Stop):
+        ensure_bed(scene, cache_dir=tmp_path, on_attempt=stop_at_2)
+    key = S.bed_key(scene)
+    saved = json.loads((tmp_path / f".{key}.attempts" / "attempt-1" / "attempt.json").read_text())
+    assert saved["friction"] == 0.05
+    seen = []
+    try:  # attempt 2 may land within the 0.001 (it did once: 0.6204) or not: either way it is attempt 2
+        bed = ensure_bed(scene, cache_dir=tmp_path, on_attempt=lambda n, mu: seen.append(n))
+        assert [a["friction"] for a in bed.attempts][0] == 0.05 and len(bed.attempts) >= 2
+        assert (tmp_path / key / "attempt-1" / "log.bed").exists() and (tmp_path / key / "attempt-2").exists()
+    except PackingError as exc:
+        assert "mu 0.05 -> " in str(exc) and "2 attempts (settle.max_attempts) used" in str(exc)
+    assert seen == [2]
+    assert not (tmp_path / f".{key}.attempts").exists()

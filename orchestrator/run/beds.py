@@ -228,54 +228,93 @@ def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, n
                    float(core.centres), float(core.volume))
 
 
+def _attempts_dir(cache: Path, key: str) -> Path:
+    """Where a target search keeps its attempts until the bed is accepted: a search stopped by any
+    signal (SIGKILL included) resumes from them instead of packing them again."""
+    return cache / f".{key}.attempts"
+
+
+def _saved_attempts(adir: Path) -> list[_Packed]:
+    """The attempts of an interrupted search, in order (attempt-N/attempt.json)."""
+    out = []
+    for n in range(1, 1000):
+        f = adir / f"attempt-{n}" / "attempt.json"
+        if not f.exists():
+            break
+        out.append(_Packed(**json.loads(f.read_text())))
+    return out
+
+
 def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int,
                     threads: int, templates_dir, on_log, on_attempt) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
-    Each attempt's deck and log stay in the bed folder (attempt-N/); the accepted bed is the folder's."""
+    Each attempt's deck, log and result are kept in the cache (`_attempts_dir`) as soon as it is
+    packed, so a stopped search continues with the next attempt; they end in the bed folder
+    (attempt-N/), whose bed is the accepted attempt's."""
     target = scene.container.packing_fraction
     tol = scene.settle.target_tolerance
-    mu = first_friction(target, scene.settle.friction)
-    packed: list[_Packed] = []
-    attempts: list[Attempt] = []
-    while True:
+    adir = _attempts_dir(cache, key)
+    packed = _saved_attempts(adir)
+    attempts = [Attempt(p.friction, p.packing_fraction) for p in packed]
+    verdict = next_step(target, tol, attempts, scene.settle.max_attempts) if attempts else None
+    mu = first_friction(target, scene.settle.friction) if verdict is None else verdict.next_friction
+    chosen = None
+    while verdict is None or not verdict.done:
         if on_attempt is not None:
             on_attempt(len(packed) + 1, mu)
         p = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log, friction=mu)
         packed.append(p)
         attempts.append(Attempt(mu, p.packing_fraction))
-        adir = tmp / f"attempt-{len(packed)}"
-        adir.mkdir()
-        for name in ("bed.in", "log.bed"):
-            shutil.copy2(tmp / name, adir / name)
-        (adir / "attempt.json").write_text(json.dumps(asdict(p), indent=2))
+        _keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
         verdict = next_step(target, tol, attempts, scene.settle.max_attempts)
-        if verdict.accepted is not None:
-            chosen = packed[attempts.index(verdict.accepted)]
-            if chosen is not p:  # an earlier attempt was closer: pack it again (deterministic)
-                chosen = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log,
-                                    friction=chosen.friction)
-                packed.append(chosen)
-            return _bed_info(scene, key, backend, cache / key, packed, chosen)
-        if verdict.done:
-            best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
-            reach = (verdict.reachable_min, verdict.reachable_max)
-            closest = min(max(target, reach[0] if reach[0] is not None else target),
-                          reach[1] if reach[1] is not None else target)
-            tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
-            lo_end = min(a.friction for a in attempts) <= 0.0
-            hi_end = max(a.friction for a in attempts) >= MU_MAX
-            rng = (f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f}" if lo_end and hi_end else
-                   f"at most {verdict.reachable_max:.3f}" if lo_end else
-                   f"at least {verdict.reachable_min:.3f}" if hi_end else
-                   f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
-            raise PackingError(
-                f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
-                f"settle.packing_measure) not reached within {tol:g}: achieved "
-                f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
-                f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
-                f"what this scene packs to ({rng})",
-                target=target, achieved=best.packing_fraction, reachable=reach)
+        chosen = p
         mu = verdict.next_friction
+    if verdict.accepted is None:
+        shutil.rmtree(adir, ignore_errors=True)
+        raise _unreachable(scene, target, tol, attempts, verdict)
+    accepted = packed[attempts.index(verdict.accepted)]
+    if accepted is not chosen:  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
+        accepted = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log,
+                              friction=accepted.friction)
+        packed.append(accepted)
+    for d in sorted(adir.glob("attempt-*")):
+        shutil.move(str(d), str(tmp / d.name))
+    shutil.rmtree(adir, ignore_errors=True)
+    return _bed_info(scene, key, backend, cache / key, packed, accepted)
+
+
+def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
+    """Copy one attempt's deck and log, with its result, out of the scratch folder (atomically)."""
+    part = dest.with_name(dest.name + ".part")
+    shutil.rmtree(part, ignore_errors=True)
+    part.mkdir(parents=True)
+    for name in ("bed.in", "log.bed"):
+        shutil.copy2(tmp / name, part / name)
+    (part / "attempt.json").write_text(json.dumps(asdict(p), indent=2))
+    shutil.rmtree(dest, ignore_errors=True)
+    part.rename(dest)
+
+
+def _unreachable(scene: S.Scene, target: float, tol: float, attempts: list[Attempt], verdict) -> PackingError:
+    """The error of a target the search showed out of reach: achieved, closest reachable, attempts."""
+    best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
+    reach = (verdict.reachable_min, verdict.reachable_max)
+    closest = min(max(target, reach[0] if reach[0] is not None else target),
+                  reach[1] if reach[1] is not None else target)
+    tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
+    lo_end = min(a.friction for a in attempts) <= 0.0
+    hi_end = max(a.friction for a in attempts) >= MU_MAX
+    rng = (f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f}" if lo_end and hi_end else
+           f"at most {verdict.reachable_max:.3f}" if lo_end else
+           f"at least {verdict.reachable_min:.3f}" if hi_end else
+           f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
+    return PackingError(
+        f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
+        f"settle.packing_measure) not reached within {tol:g}: achieved "
+        f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
+        f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
+        f"what this scene packs to ({rng})",
+        target=target, achieved=best.packing_fraction, reachable=reach)
 
 
 def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed) -> BedInfo:
