@@ -227,3 +227,20 @@ def test_a_failure_the_same_inputs_repeat_is_not_rerun(tmp_path):
                         "(core packing by volume) not reached within 0.02: achieved 0.63"})
     assert fails_again({"status": "failed", "stage": "release", "error": "released in contact"})
     assert not fails_again({"status": "interrupted", "stop_reason": "blow-up"})
+
+
+def test_campaign_cli_names_the_failed_runs_it_leaves(tmp_path):
+    """`sinkdem campaign` on a folder whose only run blew up runs nothing, says which run it left and
+    why on stderr, and exits 1 (the campaign has a failed run)."""
+    from orchestrator.campaign.model import run_dir
+    camp = write_campaign(tmp_path / "c.toml", ["moon"], (1,))
+    (run_id,) = [r.run_id for r in load_campaign(camp).runs]
+    d = run_dir(tmp_path / "out", run_id)
+    d.mkdir(parents=True)
+    (d / "result.json").write_text(json.dumps({"spec_hash": run_id, "backend": "lammps", "status": "failed",
+                                               "run_dir": str(d), "stage": "sink", "stop_reason": "blow-up",
+                                               "g_eff_m_s2": 1.62, "seed": 1, "error": "numerical blow-up"}))
+    p = sinkdem("campaign", camp, "-o", tmp_path / "out", "--no-progress", "--no-report", timeout=300)
+    assert p.returncode == 1, p.stderr
+    assert f"not rerun: 1 failed run(s) whose failure the same inputs repeat ({run_id};" in p.stderr
+    assert "attempts.log" not in {f.name for f in d.iterdir()}   # nothing was started

@@ -30,21 +30,7 @@ def cmd_campaign(args) -> int:
     print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
           f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
           f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
-    from orchestrator.campaign.executors import runs_to_run
-    from orchestrator.campaign.model import fails_again_if_rerun, run_state
-    kept = [r.run_id for r in c.runs if not args.retry_failed and run_state(cdir, r.run_id) == "failed"
-            and fails_again_if_rerun(cdir, r.run_id)]
-    if kept:
-        print(f"not rerun: {len(kept)} failed run(s) whose failure the same inputs repeat ({', '.join(kept)}; "
-              "a blow-up guard, the time limit, a contact at release or an unreachable packing; "
-              "--retry-failed runs them again)", file=sys.stderr)
-    if executor == "local" and before["done"] < before["total"]:
-        from orchestrator.campaign.estimate import estimate_campaign
-        from orchestrator.run.progress import fmt_duration
-        todo = runs_to_run(c, cdir, args.retry_failed)
-        est = estimate_campaign(todo, c.backend, jobs, c.templates, np_ranks=c.np_ranks)
-        print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
-              f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
+    _announce_todo(c, cdir, before, executor, jobs, args.retry_failed)
     outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress,
                              retry_failed=args.retry_failed)
     df, summary = write_results(cdir)
@@ -75,6 +61,25 @@ def cmd_campaign(args) -> int:
         return EXIT_INTERRUPTED
     unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"] + after["running"]
     return 0 if unfinished == 0 else 1
+
+
+def _announce_todo(c, cdir: Path, before: dict, executor: str, jobs: int, retry_failed: bool) -> None:
+    """On stderr: the failed runs left as they are (their failure repeats) and the predicted time."""
+    from orchestrator.campaign.executors import runs_to_run
+    from orchestrator.campaign.model import fails_again_if_rerun, run_state
+    kept = [r.run_id for r in c.runs if not retry_failed and run_state(cdir, r.run_id) == "failed"
+            and fails_again_if_rerun(cdir, r.run_id)]
+    if kept:
+        print(f"not rerun: {len(kept)} failed run(s) whose failure the same inputs repeat ({', '.join(kept)}; "
+              "a blow-up guard, the time limit, a contact at release or an unreachable packing; "
+              "--retry-failed runs them again)", file=sys.stderr)
+    if executor == "local" and before["done"] < before["total"]:
+        from orchestrator.campaign.estimate import estimate_campaign
+        from orchestrator.run.progress import fmt_duration
+        todo = runs_to_run(c, cdir, retry_failed)
+        est = estimate_campaign(todo, c.backend, jobs, c.templates, np_ranks=c.np_ranks)
+        print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
+              f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
 
 
 def cmd_status(args) -> int:
