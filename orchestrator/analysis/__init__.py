@@ -1,3 +1,3 @@
 """Analysis: the physics of a trajectory: kinematics, the fits of kappa, eta, lambda and alpha,
-the statistics behind them and the solver of the sinking equation.
+the statistics behind them, the solver of the sinking equation and a bed core's packing.
 """
