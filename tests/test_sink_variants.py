@@ -54,3 +54,15 @@ def test_variant_run_ends_ok(tmp_path):
     res = json.loads(p.stdout)
     assert res["status"] == "ok" and res["z_sink_m"] > 0
     assert "tangential linear_history" in (tmp_path / "run" / "sink.in").read_text()
+
+
+def test_a_blow_up_says_where_the_intruder_was(tmp_path):
+    """The full-scale run at phi = 0.585 stopped on the overlap guard 26 cm deep, 8.8 mm above the
+    floor at 0.70 m/s: the error says so (it used to name only the timestep)."""
+    import pandas as pd
+    from orchestrator import scene as S
+    from orchestrator.run.sink import _unusable_trajectory
+    traj = pd.DataFrame({"t_s": [0.0, 0.3139], "z_m": [0.0, 0.2603], "v_m_s": [0.0, 0.7018], "a_m_s2": [9.8, -11.2]})
+    out = _unusable_trajectory(S.load_scene("ci"), tmp_path, traj, 4, "guard_overlap")
+    assert out["stop_reason"] == "blow-up" and out["blowup_guard"] == "guard_overlap"
+    assert "at t = 0.314 s, the intruder 26 cm deep at 0.7 m/s" in out["error"], out["error"]

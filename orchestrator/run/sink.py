@@ -90,10 +90,13 @@ def _unusable_trajectory(scene: S.Scene, run_dir: Path, traj, code: int, halt_fi
                 "error": "non-finite values (NaN) in the intruder trajectory: numerical blow-up"}
     if code & 4:
         why = BLOWUP_REASONS.get(halt_fix, "energy bound or overlap guard")
+        last = traj.iloc[-1]
         return {"status": "failed", "stage": "sink", "stop_reason": "blow-up", "blowup_guard": halt_fix or None,
-                "error": f"numerical blow-up: {why}; reduce the timestep "
+                "error": f"numerical blow-up: {why} at t = {last['t_s']:.3g} s, the intruder "
+                         f"{last['z_m'] * 100:.3g} cm deep at {abs(last['v_m_s']):.2g} m/s; reduce the timestep "
                          f"(dt = {S.timestep_s(scene):.4g} s = "
-                         f"{S.timestep_s(scene) / S.rayleigh_time_s(scene):.3g} T_R)"}
+                         f"{S.timestep_s(scene) / S.rayleigh_time_s(scene):.3g} T_R) or stiffen the beads "
+                         "(material.youngs_modulus_Pa)"}
     contact = _release_contact(scene, run_dir)
     if contact:
         return {"status": "failed", "stage": "release", "error": contact}
