@@ -66,3 +66,17 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     rows = comparison_rows(df, summary)
     assert all(row["verdict"] for row in rows)
     assert any(str(PAPER["alpha_N_s2_m2"][0]) in row["paper"] for row in rows)
+
+
+def test_a_variant_without_a_sink_depth_says_how_it_ended():
+    """A one-knob variant that stopped on a guard near the floor is shown as such beside the baseline,
+    not as a bare 'failed' (the full-scale phi = 0.585 run: 8.8 mm above the floor)."""
+    import pandas as pd
+    from orchestrator.campaign.paper_report import side_by_side
+    base = pd.DataFrame([{"status": "ok", "g_eff_m_s2": 9.80665, "z_sink_m": 0.15, "t_sink_s": 0.28,
+                          "kappa_N_m": 4.4, "packing_fraction": 0.629}])
+    other = pd.DataFrame([{"status": "failed", "stop_reason": "blow-up", "floor_gap_m": 0.00876,
+                           "g_eff_m_s2": 9.80665, "packing_fraction": 0.585, "z_sink_m": None}])
+    (row,) = side_by_side(base, other, lambda r: "phi 0.58")
+    assert row["status"] == "failed (blow-up, 0.88 cm above the floor)"
+    assert row["z_sink [cm]"] == "-" and row["baseline z_sink [cm]"] == "15.00"

@@ -180,6 +180,16 @@ def _md_table(rows: list[dict], cols: list[str]) -> str:
     return "\n".join(out)
 
 
+def _status_text(r: pd.Series) -> str:
+    """ok, or how a run ended without a sink depth: its stop reason and how close to the floor."""
+    if r["status"] == "ok":
+        return "ok"
+    why = r.get("stop_reason") if isinstance(r.get("stop_reason"), str) else None
+    gap = r.get("floor_gap_m")
+    gap_s = f", {gap * 100:.2f} cm above the floor" if gap is not None and math.isfinite(float(gap)) else ""
+    return f"{r['status']}{f' ({why}{gap_s})' if why else ''}"
+
+
 def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
     """Each ok run of `other` beside the baseline run at the same g_eff (z_sink, t_sink, kappa)."""
     rows = []
@@ -194,7 +204,7 @@ def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict
             if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
                 return _f(v, fmt, scale)
             return f"{v * scale:{fmt}} ({(v - w) / w * 100:+.1f} %)"
-        rows.append({"run": label_of(r), "g_eff": f"{r['g_eff_m_s2']:.3g}", "status": r["status"],
+        rows.append({"run": label_of(r), "g_eff": f"{r['g_eff_m_s2']:.3g}", "status": _status_text(r),
                      "packing": _f(r.get("packing_fraction"), ".3f"),
                      "z_sink [cm]": d("z_sink_m", 100, ".2f"), "t_sink [s]": d("t_sink_s", 1, ".3f"),
                      "kappa [N/m]": d("kappa_N_m", 1, ".4g"),
