@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
-from orchestrator.decks.variables import deck_context, throughput_table  # noqa: F401 (re-exported)
+from orchestrator.scene.numbers import throughput_table  # noqa: F401 (re-exported)
 
 
 @dataclass
@@ -37,24 +37,23 @@ class Estimate:
 
 def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
     tab = throughput_table()[backend]
-    bed = deck_context(scene, "bed", backend=backend)
-    sink = deck_context(scene, "sink", backend=backend)
-    n = bed["bead_count"] + 1
-    dt = S.timestep_s(scene)
-    bed_steps = int(tab["settle_factor"] * bed["settle_min_steps"])
+    d = S.Derived.of(scene, backend)
+    n = d.bead_count + 1
+    dt = d.timestep_s
+    bed_steps = int(tab["settle_factor"] * d.bed.min_steps)
     if scene.settle.protocol == "target":  # the friction search packs a bed per attempt
         key = "target_attempts" if scene.settle.friction is None else "target_attempts_first_friction"
         bed_steps = int(bed_steps * tab.get(key, tab.get("target_attempts", 1.0)))
-    t_sink = S.expected_sink_time_s(scene)
-    sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
-    sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
+    t_sink = d.expected_sink_time_s
+    sink_steps = int(d.sink.equilibrate_steps + t_sink / dt + 1.5 * d.sink.rest_window_steps)
+    sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
     sink_n = sink_cost_particles(scene, n, tab)
     bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
                     bed_wall_s=bed_wall, sink_wall_s=sink_wall,
                     predicted_wall_s=bed_wall + sink_wall, expected_t_sink_s=t_sink,
-                    Pi=S.stiffness_number_Pi(scene))
+                    Pi=d.Pi)
 
 
 def mobile_fraction(scene: S.Scene) -> float:

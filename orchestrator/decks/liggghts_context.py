@@ -12,7 +12,7 @@ decks ask for; these variables carry the differences (docs/liggghts.md has the m
   asked e. E < 5e6 Pa needs `soft_particles yes`, E > 1e9 Pa `hard_particles yes`.
 - insertion: `fix insert/pack` places beads at random without overlap, which cannot reach the
   LAMMPS lattice's 0.35 packing; the LIGGGHTS column is taller (`liggghts_insert_height_m`), and
-  `settle_min_steps` is the free-fall time of that column.
+  `settle_min_steps` is the free-fall time of that column (both computed in scene/numbers.py).
 - time-step check: `fix check/timestep/gran` reports dt as fractions of the Rayleigh and Hertz
   times; the decks print them on `SINKDEM_TIMESTEP` lines.
 """
@@ -23,8 +23,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 from orchestrator.engines.capabilities import LIGGGHTS_MAX_E_PA, LIGGGHTS_MIN_E_PA
-
-LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
+from orchestrator.scene.numbers import LIGGGHTS_INSERT_FRACTION  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)
@@ -108,47 +107,30 @@ def restitution_of_hertz_damping(beta: float, steps: int = 20000) -> float:
     return 0.0
 
 
-def liggghts_context(scene, kind: str, ctx: dict) -> dict:
-    """Extra variables of a LIGGGHTS deck, computed from the scene and the common context."""
-    r = scene.bead.radius_m
-    R = scene.intruder.radius_m
+def liggghts_context(scene, kind: str, d) -> dict:
+    """Extra variables of a LIGGGHTS deck, formatted from the scene and its `Derived` numbers `d`."""
     e = scene.material.restitution
-    E = ctx["youngs_modulus_Pa"]
-    dt = ctx["timestep_s"]
+    deck = d.bed if kind == "bed" else d.sink
+    E = deck.contact.youngs_modulus_Pa
     out = {
         "liggghts_restitution": e,
         "liggghts_beta": beta_of_restitution(e) if e < 1.0 else 0.0,
         "soft_particles": E < LIGGGHTS_MIN_E_PA,
         "hard_particles": E > LIGGGHTS_MAX_E_PA,
-        "timestep_check_every_steps": max(1, int(round(1e-3 * math.sqrt(9.80665 / scene.g_eff_m_s2) / dt))),
+        "timestep_check_every_steps": deck.timestep_check_every_steps,
         # the intruder's free-fall speed over one intruder radius: a floor for the Hertz estimate
-        "timestep_check_vmax_m_s": math.sqrt(2.0 * scene.g_eff_m_s2 * R),
+        "timestep_check_vmax_m_s": d.timestep_check_vmax_m_s,
         "rayleigh_warn_fraction": 0.5,
         "hertz_warn_fraction": 0.1,
     }
     if kind in ("bed", "sink"):
-        from orchestrator.scene.derived import lattice_fill
-
-        fill = lattice_fill(scene)
-        n = fill.count
-        v_bead = 4.0 / 3.0 * math.pi * r ** 3
-        # all_in yes: centres live in (R_ins - r) x (height - 2r); size the column on that volume
-        rho_c = fill.insert_radius_m - r
-        bottom = 0.5 * r
-        height = bottom + 2 * r + n * v_bead / (LIGGGHTS_INSERT_FRACTION * math.pi * rho_c ** 2)
-        height = max(height, fill.height_m)
-        top = max(ctx["box_top_m"], height + 8 * r)
-        out["liggghts_box_top_m"] = top
-        if kind == "bed":
-            # no rest test before the free fall of the (taller) LIGGGHTS column is over
-            t_fall = math.sqrt(2.0 * height / ctx["settle_gravity_m_s2"])
-            out["settle_min_steps"] = min(ctx["settle_max_steps"], max(ctx["settle_min_steps"],
-                                                                       int(round(t_fall / dt))))
-            out.update({
-                "liggghts_insert_bottom_m": bottom,
-                "liggghts_insert_height_m": height,
-                "liggghts_insert_fraction": LIGGGHTS_INSERT_FRACTION,
-                "liggghts_insert_vel_sigma_m_s": ctx["initial_speed_m_s"] / math.sqrt(3.0),
-                "liggghts_insert_attempts": 1000,
-            })
+        out["liggghts_box_top_m"] = d.liggghts_box_top_m
+    if kind == "bed":  # settle_min_steps (Derived.bed.min_steps) already waits for the taller column's fall
+        out.update({
+            "liggghts_insert_bottom_m": d.bed.liggghts_insert_bottom_m,
+            "liggghts_insert_height_m": d.bed.liggghts_insert_height_m,
+            "liggghts_insert_fraction": LIGGGHTS_INSERT_FRACTION,
+            "liggghts_insert_vel_sigma_m_s": d.bed.initial_speed_m_s / math.sqrt(3.0),
+            "liggghts_insert_attempts": 1000,
+        })
     return out

@@ -3,21 +3,20 @@
 Every variable handed to a template is declared here once, with its unit,
 meaning and where it comes from (``VARIABLES``); docs/templates.md is
 generated from this table (``sinkdem templates doc``) and a test checks that
-every variable a shipped template uses is declared here. Values are computed
-from the validated scene only: numbers, booleans, and strings that are fixed
+every variable a shipped template uses is declared here. Values are formatted
+from the target's `Derived` numbers (scene/numbers.py, where each is computed
+once) and the validated scene: numbers, booleans, and strings that are fixed
 tokens of this module (file names, enum values), never free user text.
 """
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
 
 from orchestrator import __version__
 from orchestrator import scene as S
 from orchestrator.scene.derived import lattice_fill  # noqa: F401 (re-exported)
+from orchestrator.scene.numbers import (PROGRESS_WALL_S, Contact, DeckNumbers, Derived,  # noqa: F401 (re-exported)
+                                        linear_tangential_N_m, progress_cap_steps, throughput_table)
 
 
 @dataclass(frozen=True)
@@ -149,7 +148,6 @@ REST_DUMP_FILE = "dump.rest.gz"          # every atom at the end of the sink (ou
 CONTACTS_DUMP_FILE = "dump.contacts.gz"  # every contact at the end of the sink (output.contact_forces)
 MAX_OVERLAP_FRACTION = 0.1
 ENERGY_GUARD_EVERY_STEPS = 10
-BOLTZMANN_J_K = 1.380649e-23
 
 
 def _is_prime(n: int) -> bool:
@@ -179,86 +177,35 @@ def derived_seeds(seed: int) -> dict:
             "seed_primes": primes}
 
 
-PROGRESS_WALL_S = 4.0
-"""Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
-
-
-@lru_cache(maxsize=1)
-def throughput_table() -> dict:
-    """Measured cost per particle-step of each backend on this machine (data/throughput.json)."""
-    return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
-
-
-def progress_cap_steps(particles: int, backend: str = "lammps") -> int:
-    """Most steps between two thermo lines so that progress refreshes every PROGRESS_WALL_S of wall
-    time on one core: PROGRESS_WALL_S / (per_step_s + per_particle_step_s N), at least 10.
-    Small scenes never reach the cap (their thermo interval is set by simulated time)."""
-    tab = throughput_table().get(backend, throughput_table()["lammps"])
-    per_step = tab["per_step_s"] + tab.get("sink_per_particle_step_s", tab["per_particle_step_s"]) * particles
-    return max(10, int(PROGRESS_WALL_S / max(per_step, 1e-12)))
-
-
-def _steps(t_s: float, dt: float, minimum: int = 1) -> int:
-    return max(minimum, int(round(t_s / dt)))
-
-
-def contact_constants(s: S.Scene, g_m_s2: float | None = None, youngs_modulus_Pa: float | None = None) -> dict:
-    """Stiffness constants of the LAMMPS Hertz/Mindlin model and the legacy gran/hertz/history,
-    with the stiffness used at gravity g (default g_eff) unless E is given."""
-    E = S.youngs_modulus_used_Pa(s, g_m_s2) if youngs_modulus_Pa is None else youngs_modulus_Pa
-    nu = s.material.poisson_ratio
-    kn = 4.0 / 3.0 * E / (2.0 * (1.0 - nu * nu))
-    kt = s.material.kt_over_kn * kn
-    # gran/hertz/history: F = sqrt(delta) sqrt(Reff) (kn delta - meff gamma_n v_n); e depends on speed.
-    # Pick gamma_n so that a bead-bead impact at the expected speed sqrt(g R) has restitution e
-    # (linear-damping estimate for the Hertz spring at that impact).
-    r = s.bead.radius_m
-    m_eff = S.bead_mass_kg(s) / 2.0
-    r_eff = r / 2.0
-    v_imp = math.sqrt((s.g_eff_m_s2 if g_m_s2 is None else g_m_s2) * s.intruder.radius_m)
-    d_max = (15.0 * m_eff * v_imp ** 2 / (16.0 * (kn * 0.75) * math.sqrt(r_eff))) ** 0.4
-    k_lin = kn * math.sqrt(r_eff * d_max)  # effective linear stiffness at the peak overlap
-    ln_e = math.log(s.material.restitution)
-    gamma_lin = -2.0 * ln_e * math.sqrt(k_lin / m_eff) / math.sqrt(math.pi ** 2 + ln_e ** 2)  # 1/s
-    gamma_n = gamma_lin / math.sqrt(r_eff * d_max)  # per (m s) in the sqrt(Reff delta) convention
-    return {"kn_Pa": kn, "kt_Pa": kt, "legacy_kn_N_m": kn, "legacy_kt_N_m": kt,
-            "legacy_gamman_1_ms": gamma_n,
-            "legacy_gammat_1_ms": s.material.gammat_over_gamman * gamma_n}
-
-
-def linear_tangential_N_m(s: S.Scene) -> float:
-    """Constant k_t [N/m] equal to Mindlin's k_t a at a typical bead contact: a = sqrt(R_eff delta), with
-    delta the Hertz overlap (F = kn sqrt(R_eff) delta^3/2) under the weight of half the bed's depth
-    on one bead, F = rho phi g (H/2) (2 r)^2 (R_eff = r/2, kn and kt of contact_constants)."""
-    c = contact_constants(s)
-    r = s.bead.radius_m
-    r_eff = r / 2.0
-    force_N = s.bead.density_kg_m3 * s.container.packing_fraction * s.g_eff_m_s2 * 0.5 * \
-        s.container.bed_depth_m * (2 * r) ** 2
-    delta = (force_N / (c["kn_Pa"] * math.sqrt(r_eff))) ** (2.0 / 3.0)
-    return c["kt_Pa"] * math.sqrt(r_eff * delta)
+def contact_vars(c: Contact) -> dict:
+    """The contact constants of one deck as template variables."""
+    return {"youngs_modulus_Pa": c.youngs_modulus_Pa, "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa,
+            "legacy_kn_N_m": c.kn_Pa, "legacy_kt_N_m": c.kt_Pa,
+            "legacy_gamman_1_ms": c.legacy_gamman_1_ms, "legacy_gammat_1_ms": c.legacy_gammat_1_ms}
 
 
 def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_dir=None, **extra) -> dict:
-    """All variables of one deck, computed from a validated scene."""
-    g_deck = S.settle_gravity_m_s2(s) if kind == "bed" else s.g_eff_m_s2  # the bed settles with its own stiffness
-    E_deck = S.bed_youngs_modulus_Pa(s) if kind == "bed" else S.youngs_modulus_used_Pa(s, g_deck)
-    dt = S.bed_timestep_s(s) if kind == "bed" else S.timestep_s(s, g_deck)
-    fill = lattice_fill(s)
-    ctx = _geometry_context(s, kind, backend, E_deck, dt, fill)
-    ctx.update(contact_constants(s, g_deck, E_deck))
+    """All variables of one deck of a scene (thin form of `target_context`: tests, the collide check)."""
+    return target_context(S.Target.of(s, backend, templates_dir), kind, **extra)
+
+
+def target_context(target: S.Target, kind: str, **extra) -> dict:
+    """All variables of one deck, formatted from the target's `Derived` numbers."""
+    s, backend, d = target.scene, target.backend, target.derived
+    deck = d.bed if kind == "bed" else d.sink  # the collide deck has the sink's stiffness and timestep
+    ctx = _geometry_context(s, kind, backend, d, deck)
+    ctx.update(contact_vars(deck.contact))
     if kind in ("bed", "sink"):
-        target = S.Target.of(s, backend, templates_dir)
         ctx.update({"spec_hash": target.spec_hash, "bed_key": target.bed_key,
-                    "seed": s.seed, "bead_count": fill.count, "bed_data_file": BED_DATA_FILE,
+                    "seed": s.seed, "bead_count": d.bead_count, "bed_data_file": BED_DATA_FILE,
                     **derived_seeds(s.seed)})
     if kind == "bed":
-        ctx.update(_bed_context(s, fill, dt, backend))
+        ctx.update(_bed_context(s, d))
     elif kind == "sink":
-        ctx.update(_sink_context(s, fill, dt, backend))
+        ctx.update(_sink_context(s, d))
     # kind "collide": filled by collide.collide_context
     if backend == "liggghts":
-        ctx.update(liggghts_context(s, kind, ctx))
+        ctx.update(liggghts_context(s, kind, d))
     ctx.update(extra)
     unknown = set(ctx) - VAR_NAMES
     if unknown:
@@ -266,124 +213,77 @@ def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_di
     return ctx
 
 
-def _geometry_context(s: S.Scene, kind: str, backend: str, E_deck: float, dt: float, fill) -> dict:
+def _geometry_context(s: S.Scene, kind: str, backend: str, d: Derived, deck: DeckNumbers) -> dict:
     """Variables of every deck: beads, material, box, neighbour lists and the timestep."""
     r = s.bead.radius_m
-    R = s.intruder.radius_m
     return {
         "sinkdem_version": __version__, "deck": kind, "backend": backend, "scene_name": s.name,
         "bead_radius_m": r, "bead_diameter_m": 2 * r, "bead_density_kg_m3": s.bead.density_kg_m3,
-        "bead_mass_kg": S.bead_mass_kg(s),
-        "youngs_modulus_Pa": E_deck, "poisson_ratio": s.material.poisson_ratio,
+        "bead_mass_kg": d.bead_mass_kg, "poisson_ratio": s.material.poisson_ratio,
         "restitution": s.material.restitution, "friction": s.material.friction,
         "kt_over_kn": s.material.kt_over_kn, "gammat_over_gamman": s.material.gammat_over_gamman,
         "rolling_friction": s.material.rolling_friction, "pair_variant": s.numerics.pair_variant,
         "container_radius_m": s.container.radius_m,
-        "box_half_width_m": s.container.radius_m + 4 * r,
-        "box_bottom_m": -4 * r,
-        "box_top_m": fill.height_m + 2 * R + s.intruder.release_gap_m + 8 * r,
-        "neighbor_skin_m": s.numerics.neighbor_skin_over_radius * r,
+        "box_half_width_m": d.box_half_width_m, "box_bottom_m": d.box_bottom_m, "box_top_m": d.box_top_m,
+        "neighbor_skin_m": d.neighbor_skin_m,
         "neighbor_every_steps": s.numerics.neighbor_every_steps,
         "neighbor_delay_steps": s.numerics.neighbor_delay_steps,
-        "timestep_s": dt,
+        "timestep_s": deck.timestep_s,
     }
 
 
-def _bed_context(s: S.Scene, fill, dt: float, backend: str) -> dict:
+def _bed_context(s: S.Scene, d: Derived) -> dict:
     """Variables of the bed deck: insertion lattice, settling gravity and the settle rule."""
-    r = s.bead.radius_m
-    ctx = {}
-    g_settle = S.settle_gravity_m_s2(s)
-    t_fall = math.sqrt(2.0 * fill.height_m / g_settle)
-    t_max = s.settle.max_time_s if s.settle.max_time_s is not None else 20.0 * t_fall
-    if s.settle.friction is not None:
-        ctx["friction"] = s.settle.friction
-    ctx.update({
-        "lattice_spacing_m": fill.spacing_m, "insert_radius_m": fill.insert_radius_m,
-        "insert_height_m": fill.height_m, "insert_layers": fill.layers,
-        "jitter_m": 0.45 * (fill.spacing_m - 2 * r),
-        "initial_speed_m_s": 0.1 * math.sqrt(g_settle * r),
-        "initial_temperature_K": S.bead_mass_kg(s) * 0.01 * g_settle * r / (3.0 * BOLTZMANN_J_K),
-        "gravity_m_s2": g_settle,
-        "settle_gravity_m_s2": g_settle,
-        "settle_min_steps": _steps(t_fall, dt),
-        "settle_max_steps": _steps(t_max, dt),
-        "settle_check_steps": _steps(t_fall / 20.0, dt),
-        "settle_ke_per_bead_J": s.settle.ke_per_bead_threshold * S.bead_mass_kg(s) * g_settle * r,
-        "thermo_every_steps": min(_steps(t_fall / 10.0, dt), progress_cap_steps(fill.count + 1, backend)),
-    })
-    return ctx
+    b = d.bed
+    return {
+        "friction": b.friction,
+        "lattice_spacing_m": d.fill.spacing_m, "insert_radius_m": d.fill.insert_radius_m,
+        "insert_height_m": d.fill.height_m, "insert_layers": d.fill.layers,
+        "jitter_m": b.jitter_m, "initial_speed_m_s": b.initial_speed_m_s,
+        "initial_temperature_K": b.initial_temperature_K,
+        "gravity_m_s2": b.gravity_m_s2, "settle_gravity_m_s2": b.gravity_m_s2,
+        "settle_min_steps": b.min_steps, "settle_max_steps": b.max_steps,
+        "settle_check_steps": b.check_steps, "settle_ke_per_bead_J": b.ke_per_bead_J,
+        "thermo_every_steps": b.thermo_every_steps,
+    }
 
 
-def _sink_contact_and_snapshot(s: S.Scene) -> dict:
+def _sink_contact_and_snapshot(s: S.Scene, d: Derived) -> dict:
     """The sink's own contact options (wall friction, tangential law) and the opt-in snapshot at rest."""
     return {
         "rest_dump": s.output.rest_snapshot, "contact_dump": s.output.contact_forces,
         "rest_dump_file": REST_DUMP_FILE, "contacts_dump_file": CONTACTS_DUMP_FILE,
-        "wall_friction": (s.material.wall_friction if s.material.wall_friction is not None
-                          else s.material.friction),
+        "wall_friction": d.sink.wall_friction,
         "wall_friction_override": s.material.wall_friction is not None,
         "tangential_model": s.material.tangential_model,
-        "kt_linear_N_m": linear_tangential_N_m(s),
+        "kt_linear_N_m": d.sink.kt_linear_N_m,
     }
 
 
-def _sink_context(s: S.Scene, fill, dt: float, backend: str) -> dict:
+def _sink_context(s: S.Scene, d: Derived) -> dict:
     """Variables of the sink deck: re-equilibration, intruder, outputs, stop rule, guards, far field."""
-    r = s.bead.radius_m
+    k = d.sink
     R = s.intruder.radius_m
-    g = s.g_eff_m_s2
-    t_expect = S.expected_sink_time_s(s)
-    ctx = {}
-    t_scale = S.sink_time_scale_s(s)
-    depth = s.container.bed_depth_m
-    if s.settle.equilibrate_time_s is not None:
-        t_eq = s.settle.equilibrate_time_s
-    else:
-        t_eq = 0.0 if s.settle.gravity == "g_eff" else 0.25 * math.sqrt(depth / g)
-    t_max = (s.stop.max_time_s if s.stop.max_time_s is not None
-             else 20.0 * t_scale + 6.0 * math.sqrt(depth / g))
-    traj_dt = (s.output.trajectory_interval_s if s.output.trajectory_interval_s is not None
-               else 1e-4 * math.sqrt(9.80665 / g))
-    window = _steps(s.stop.rest_window_factor * t_scale, dt, minimum=10)
-    sample = max(1, window // 200)
-    window = sample * (window // sample)  # fix ave/time wants a whole number of samples
-    thermo_dt = (s.output.thermo_interval_s if s.output.thermo_interval_s is not None
-                 else t_expect / 100.0)
-    ctx.update({
-        "g_eff_m_s2": g, "gravity_m_s2": g, "equilibrate_steps": _steps(t_eq, dt, minimum=0),
+    return {
+        "g_eff_m_s2": k.gravity_m_s2, "gravity_m_s2": k.gravity_m_s2, "equilibrate_steps": k.equilibrate_steps,
         "intruder_radius_m": R, "intruder_diameter_m": 2 * R,
-        "intruder_density_kg_m3": s.intruder.density_kg_m3, "intruder_mass_kg": S.intruder_mass_kg(s),
-        "release_gap_m": s.intruder.release_gap_m, "touch_reach_m": R + r,
-        "traj_every_steps": _steps(traj_dt, dt), "traj_file": TRAJ_FILE,
-        "thermo_every_steps": (_steps(thermo_dt, dt) if s.output.thermo_interval_s is not None
-                               else min(_steps(thermo_dt, dt), progress_cap_steps(fill.count + 1, backend))),
-        "rest_window_steps": window, "rest_sample_steps": sample,
-        "guard_every_steps": max(1, window // 20), "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
-        "rest_speed_m_s": s.stop.rest_speed_fraction * math.sqrt(g * R),
-        "floor_margin_m": s.stop.floor_margin_m if s.stop.floor_margin_m is not None else 2 * r,
-        "sink_max_steps": _steps(t_max, dt, minimum=window),
-        "fixed_run": s.stop.fixed_run,
+        "intruder_density_kg_m3": s.intruder.density_kg_m3, "intruder_mass_kg": d.intruder_mass_kg,
+        "release_gap_m": s.intruder.release_gap_m, "touch_reach_m": R + s.bead.radius_m,
+        "traj_every_steps": k.traj_every_steps, "traj_file": TRAJ_FILE,
+        "thermo_every_steps": k.thermo_every_steps,
+        "rest_window_steps": k.rest_window_steps, "rest_sample_steps": k.rest_sample_steps,
+        "guard_every_steps": k.guard_every_steps, "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
+        "rest_speed_m_s": k.rest_speed_m_s, "floor_margin_m": k.floor_margin_m,
+        "sink_max_steps": k.max_steps, "fixed_run": s.stop.fixed_run,
         "max_overlap_fraction": MAX_OVERLAP_FRACTION,
-        "bed_dump_every_steps": (_steps(s.output.bed_dump_interval_s, dt)
-                                 if s.output.bed_dump_interval_s else 0),
-        "checkpoint_every_steps": (_steps(s.output.checkpoint_interval_s, dt)
-                                   if s.output.checkpoint_interval_s else 0),
-        **_sink_contact_and_snapshot(s),
-        "quench_bed": S.bed_has_own_numerics(s),
-        "bed_youngs_modulus_Pa": S.bed_youngs_modulus_Pa(s),
-        "quench_time_s": max(t_eq, 10 * dt) / 10.0,
-        "quench_gamma_kg_s": S.bead_mass_kg(s) / (max(t_eq, 10 * dt) / 10.0),
+        "bed_dump_every_steps": k.bed_dump_every_steps, "checkpoint_every_steps": k.checkpoint_every_steps,
+        **_sink_contact_and_snapshot(s, d),
+        "quench_bed": S.bed_has_own_numerics(s), "bed_youngs_modulus_Pa": d.bed_youngs_modulus_Pa,
+        "quench_time_s": k.quench_time_s, "quench_gamma_kg_s": k.quench_gamma_kg_s,
         "farfield": s.farfield.active,
-        "farfield_radius_m": (s.farfield.frozen_outside_radius_m if s.farfield.frozen_outside_radius_m
-                              is not None else s.container.radius_m + 4 * r),
-        "farfield_floor_m": s.farfield.frozen_below_m if s.farfield.frozen_below_m is not None else -4 * r,
+        "farfield_radius_m": k.farfield_radius_m, "farfield_floor_m": k.farfield_floor_m,
         "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0,
-    })
-    # the check interval must divide the checkpoint interval so a resumed run checks at the same steps
-    if ctx["checkpoint_every_steps"]:
-        ctx["checkpoint_every_steps"] = max(1, round(ctx["checkpoint_every_steps"] / window)) * window
-    return ctx
+    }
 
 
 def templates_doc() -> str:

@@ -15,7 +15,6 @@ from typing import Callable, Optional
 
 from orchestrator import __version__
 from orchestrator import scene as S
-from orchestrator.decks.variables import contact_constants, deck_context
 from orchestrator.engines.capabilities import liggghts_ratios
 from orchestrator.engines.process import engine_version
 
@@ -49,10 +48,10 @@ def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dic
 
 def needed_bytes(scene: S.Scene, backend: str) -> int:
     """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs, restarts."""
-    ctx = deck_context(scene, "sink", backend=backend)
-    rows = ctx["sink_max_steps"] // max(ctx["traj_every_steps"], 1)
-    restarts = 2 * ctx["bead_count"] * 400 if ctx["checkpoint_every_steps"] else 0
-    return 2 * ctx["bead_count"] * 120 + rows * 2 * 90 + restarts + 2_000_000
+    d = S.Derived.of(scene, backend)
+    rows = d.sink.max_steps // max(d.sink.traj_every_steps, 1)
+    restarts = 2 * d.bead_count * 400 if d.sink.checkpoint_every_steps else 0
+    return 2 * d.bead_count * 120 + rows * 2 * 90 + restarts + 2_000_000
 
 
 def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
@@ -65,35 +64,36 @@ def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
 
 
 def derived(scene: S.Scene, backend: str) -> dict:
-    ctx = deck_context(scene, "sink", backend=backend)
-    return {"bead_mass_kg": S.bead_mass_kg(scene), "intruder_mass_kg": S.intruder_mass_kg(scene),
-            "bead_count_target": S.bead_count(scene), "bead_count": ctx["bead_count"],
-            "youngs_modulus_used_Pa": S.youngs_modulus_used_Pa(scene),
-            "Pi": S.stiffness_number_Pi(scene), "rayleigh_time_s": S.rayleigh_time_s(scene),
-            "timestep_s": S.timestep_s(scene), "lambda_m": S.lambda_m(scene),
-            "rest_speed_m_s": ctx["rest_speed_m_s"], "rest_window_steps": ctx["rest_window_steps"],
-            "sink_max_steps": ctx["sink_max_steps"], "equilibrate_steps": ctx["equilibrate_steps"]}
+    """spec.json's `derived`: the headline numbers of `Derived` (scene/numbers.py)."""
+    d = S.Derived.of(scene, backend)
+    return {"bead_mass_kg": d.bead_mass_kg, "intruder_mass_kg": d.intruder_mass_kg,
+            "bead_count_target": d.bead_count_target, "bead_count": d.bead_count,
+            "youngs_modulus_used_Pa": d.youngs_modulus_used_Pa,
+            "Pi": d.Pi, "rayleigh_time_s": d.rayleigh_time_s,
+            "timestep_s": d.timestep_s, "lambda_m": d.lambda_m,
+            "rest_speed_m_s": d.sink.rest_speed_m_s, "rest_window_steps": d.sink.rest_window_steps,
+            "sink_max_steps": d.sink.max_steps, "equilibrate_steps": d.sink.equilibrate_steps}
 
 
 def effective_contact(scene: S.Scene, backend: str) -> dict:
     """The contact parameters the engine really uses (LIGGGHTS fixes the ratios from nu)."""
-    c = contact_constants(scene)
+    c = S.Derived.of(scene, backend).sink.contact
     nu = scene.material.poisson_ratio
     if backend == "lammps":
         if scene.numerics.pair_variant == "granular":
             return {"model": "granular hertz/material + mindlin + coeff_restitution",
-                    "kn_Pa": c["kn_Pa"], "kt_Pa": c["kt_Pa"], "kt_over_kn": scene.material.kt_over_kn,
+                    "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": scene.material.kt_over_kn,
                     "gammat_over_gamman": scene.material.gammat_over_gamman,
                     "restitution": scene.material.restitution, "restitution_speed_independent": True}
         return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
-                "kn_Pa": c["legacy_kn_N_m"], "kt_Pa": c["legacy_kt_N_m"],
+                "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa,
                 "kt_over_kn": scene.material.kt_over_kn,
                 "gammat_over_gamman": scene.material.gammat_over_gamman,
                 "restitution_speed_independent": False}
     # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
     kt_over_kn, gt_over_gn = liggghts_ratios(nu)
     return {"model": "liggghts gran model hertz tangential history",
-            "kn_Pa": c["kn_Pa"], "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c["kn_Pa"],
+            "kn_Pa": c.kn_Pa, "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c.kn_Pa,
             "gammat_over_gamman": gt_over_gn, "restitution": scene.material.restitution,
             "restitution_speed_independent": True}
 

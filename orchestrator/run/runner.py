@@ -15,7 +15,6 @@ from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.core.io import write_json_atomic
 from orchestrator.decks.render import render_scene
-from orchestrator.decks.variables import deck_context
 from orchestrator.engines.process import get_engine
 from orchestrator.run.beds import BedInfo, ensure_bed, link_bed
 from orchestrator.run.facts import (RunOptions, base_result, check_free_space, default_run_dir, derived,
@@ -122,9 +121,8 @@ def _sink_stage(scene: S.Scene, run_dir: Path, opts: RunOptions, bar, bed: BedIn
 
 def expected_bed_steps(scene: S.Scene, backend: str) -> int:
     """Steps a bed is expected to settle in (the estimator's settle_factor x the free-fall steps)."""
-    from orchestrator.decks.variables import throughput_table
-    factor = throughput_table().get(backend, {}).get("settle_factor", 1.8)
-    return int(factor * deck_context(scene, "bed", backend=backend)["settle_min_steps"])
+    factor = S.throughput_table().get(backend, {}).get("settle_factor", 1.8)
+    return int(factor * S.Derived.of(scene, backend).bed.min_steps)
 
 
 

@@ -145,7 +145,7 @@ class Settle(_Strict):
     max_time_s: Optional[float] = Field(None, gt=0.0, le=1e3,
                                         description="settling time limit (None = 20 free-fall times of the insertion column)")
     equilibrate_time_s: Optional[float] = Field(None, ge=0.0, le=1e3,
-                                                description="re-equilibration at g_eff before release (None = 0.25 sqrt(depth/g_eff))")
+                                                description="re-equilibration at g_eff before release (None = 0.25 sqrt(depth/g_eff), 0 when settled at g_eff)")
     protocol: Literal["poured", "target"] = Field(
         "poured", description="poured: settle once with settle.friction and keep the packing it gives; "
         "target: settle with a friction searched so that the core packing fraction is "
@@ -214,7 +214,7 @@ class Stop(_Strict):
     rest_window_factor: float = Field(2.0, gt=0.0, le=100.0,
                                       description="rest window length in units of sqrt(R/g_eff)")
     max_time_s: Optional[float] = Field(None, gt=0.0, le=1e4,
-                                        description="sink-phase time limit (None = 40 sqrt(R/g_eff) + 12 sqrt(depth/g_eff))")
+                                        description="sink-phase time limit (None = 20 sqrt(R/g_eff) + 6 sqrt(depth/g_eff))")
     floor_margin_m: Optional[float] = Field(None, ge=0.0, le=1.0,
                                             description="reached_floor when the intruder's lowest point is this close to the floor (None = 2 r)")
     fixed_run: bool = Field(False, description="ignore the rest criterion and run to max_time_s")

@@ -16,6 +16,7 @@ from orchestrator.scene.derived import (bed_has_own_numerics, bed_timestep_s, be
                                         settle_gravity_m_s2)
 from orchestrator.scene.fingerprint import templates_fingerprint
 from orchestrator.scene.model import SINK_ONLY_MATERIAL, Scene
+from orchestrator.scene.numbers import Derived
 
 
 def canonical_json(obj: Any) -> str:
@@ -95,3 +96,8 @@ class Target:
     def bed_key(self) -> str:
         """The name of the bed in a bed cache."""
         return bed_key(self.scene, self.backend, self.templates)
+
+    @cached_property
+    def derived(self) -> Derived:
+        """Every derived number of this scene on this backend (computed once)."""
+        return Derived.of(self.scene, self.backend)
