@@ -33,7 +33,7 @@ from orchestrator import scene as S  # noqa: E402
 from orchestrator.ladder.execution import log_costs  # noqa: E402
 from orchestrator.ladder.report import machine_info, write_doc_block  # noqa: E402
 from orchestrator.campaign.estimate import estimate_scene, phase_walls  # noqa: E402
-from orchestrator.decks.variables import deck_context  # noqa: E402
+from orchestrator.scene.numbers import Derived  # noqa: E402
 
 TABLE = ROOT / "orchestrator" / "data" / "throughput.json"
 SINKDEM = [sys.executable, "-m", "orchestrator.cli"]
@@ -70,7 +70,7 @@ def measure(preset: str, out: Path, fresh: bool) -> dict:
             "sink_loop_s": sink["loop_s"], "sink_steps": sink["steps"], "sink_cpu_use": sink["cpu_use"],
             "sink_particle_steps": sink["particle_steps"], "status": res["status"],
             "t_sink_s": res.get("t_sink_s"), "bed_reused": res.get("bed_reused"),
-            "settle_min_steps": deck_context(scene, "bed")["settle_min_steps"]}
+            "settle_min_steps": Derived.of(scene).bed.min_steps}
     meta_f.write_text(json.dumps(meta, indent=2))
     return meta
 
@@ -98,7 +98,7 @@ def fit_per_particle(points: list[tuple[float, float, float]], per_step_s: float
 def predict(tab: dict, scene: S.Scene) -> dict:
     """The estimate of orchestrator.estimate with the constants in `tab` (no cached table)."""
     e = estimate_scene(scene)
-    bed_steps = int(tab["settle_factor"] * deck_context(scene, "bed")["settle_min_steps"])
+    bed_steps = int(tab["settle_factor"] * Derived.of(scene).bed.min_steps)
     bed_s, sink_s = phase_walls(tab, e.particles, bed_steps, e.sink_steps)
     return {"bed_steps": bed_steps, "sink_steps": e.sink_steps, "bed_wall_s": bed_s,
             "sink_wall_s": sink_s, "wall_s": bed_s + sink_s, "particles": e.particles}

@@ -28,11 +28,11 @@ def test_estimate_campaign_counts_each_bed_once(tmp_path):
     one = [estimate_scene(r.scene) for r in c.runs]
     beds = {r.scene.seed: e.bed_wall_s for r, e in zip(c.runs, one)}   # ci beds settle at 1 g: one per seed
     want = sum(beds.values()) + sum(e.sink_wall_s for e in one)
-    est = estimate_campaign(c.runs, jobs=2, cores=2)
+    est = estimate_campaign([c.target(r) for r in c.runs], jobs=2, cores=2)
     assert (est.runs, est.beds) == (6, 2)
     assert est.one_core_s == pytest.approx(want)
     assert est.predicted_wall_s == pytest.approx(want / 2)
-    assert estimate_campaign(c.runs, jobs=4, cores=2).predicted_wall_s == pytest.approx(want / 2)
+    assert estimate_campaign([c.target(r) for r in c.runs], jobs=4, cores=2).predicted_wall_s == pytest.approx(want / 2)
     p = sinkdem("estimate", str(f), "--json")
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["beds"] == 2

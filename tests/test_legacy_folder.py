@@ -41,6 +41,6 @@ def test_legacy_bed_cache_is_found_without_an_engine(tmp_path):
     shutil.copytree(LEGACY / "out" / "beds", tmp_path / "beds")
     scene = S.load_scene("ci", g_eff="jupiter", seed=1)
     assert S.bed_key(scene, "lammps") == BED and S.spec_hash(scene, "lammps") == RUN_ID
-    info = ensure_bed(scene, backend="lammps", cache_dir=tmp_path / "beds")
+    info = ensure_bed(S.Target.of(scene, "lammps"), cache_dir=tmp_path / "beds")
     assert info.reused and info.key == BED and info.settle_steps == 53613
     assert sorted(x.name for x in (tmp_path / "beds").iterdir() if x.is_dir()) == [BED]

@@ -37,7 +37,7 @@ def module_cache(tmp_path_factory):
 def test_target_packing_is_reached(target, module_cache):
     tmp_path = module_cache
     attempts = []
-    bed = ensure_bed(tiny(target), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
+    bed = ensure_bed(S.Target.of(tiny(target)), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
     assert abs(bed.packing_fraction - target) <= 0.02, bed.attempts
     assert bed.protocol == "target" and bed.target_packing_fraction == target
     assert bed.settle_friction == bed.attempts[-1]["friction"]
@@ -46,7 +46,7 @@ def test_target_packing_is_reached(target, module_cache):
     assert meta["target_packing_fraction"] == target and meta["attempts"]
     assert (tmp_path / bed.key / "attempt-1" / "log.bed").exists()
     # the cached bed is reused, not packed again
-    assert ensure_bed(tiny(target), cache_dir=tmp_path).reused
+    assert ensure_bed(S.Target.of(tiny(target)), cache_dir=tmp_path).reused
 
 
 def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path):
@@ -63,7 +63,7 @@ def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path)
 
 def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
     with pytest.raises(PackingError) as exc:
-        ensure_bed(tiny(0.70), cache_dir=tmp_path)
+        ensure_bed(S.Target.of(tiny(0.70)), cache_dir=tmp_path)
     msg = str(exc.value)
     assert "container.packing_fraction = 0.7" in msg and "achieved" in msg and "closest reachable" in msg
     assert exc.value.achieved is not None and exc.value.achieved < 0.66

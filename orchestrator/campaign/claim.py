@@ -60,10 +60,11 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
 
 
 def beds_needed(c: Campaign, todo: list[RunEntry]) -> dict:
-    """bed key -> a scene that needs it, one entry per distinct bed of the pending runs."""
+    """bed key -> the target of a run that needs it, one entry per distinct bed of the pending runs."""
     beds = {}
     for r in todo:
-        beds.setdefault(c.target(r).bed_key, r.scene)
+        t = c.target(r)
+        beds.setdefault(t.bed_key, t)
     return beds
 
 

@@ -36,8 +36,14 @@ class Estimate:
 
 
 def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
+    """Thin form of `estimate` (tests, bench, the paper report): the target of the scene on `backend`."""
+    return estimate(S.Target.of(scene, backend))
+
+
+def estimate(target: S.Target) -> Estimate:
+    """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
+    scene, backend, d = target.scene, target.backend, target.derived
     tab = throughput_table()[backend]
-    d = S.Derived.of(scene, backend)
     n = d.bead_count + 1
     dt = d.timestep_s
     bed_steps = int(tab["settle_factor"] * d.bed.min_steps)
@@ -112,17 +118,17 @@ def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
     return float(tab[str(top)]) * (1.0 + 0.85 * (np_ranks - top) / top) if np_ranks > top else 1.0
 
 
-def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templates_dir=None,
-                      cores: int | None = None, np_ranks: int = 1) -> CampaignEstimate:
-    """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
-    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
+def estimate_campaign(targets: list, jobs: int = 1, cores: int | None = None,
+                      np_ranks: int = 1) -> CampaignEstimate:
+    """Sum of the per-run estimates of `targets` (Campaign.target of each run), each distinct bed
+    (bed_key) counted once: wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
-    for r in runs:
-        scene = getattr(r, "scene", r)
-        e = estimate_scene(scene, backend)
-        key = S.bed_key(scene, backend, templates_dir)
+    backend = targets[0].backend if targets else "lammps"
+    for t in targets:
+        e = estimate(t)
+        key = t.bed_key
         if key not in beds:
             beds[key] = e.bed_wall_s
             psteps += e.particles * e.bed_steps
@@ -132,7 +138,7 @@ def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templa
     one_core = sum(beds.values()) + sink_s
     par = max(1, min(jobs, cores // max(1, np_ranks)))
     sp = mpi_speedup(np_ranks, backend)
-    return CampaignEstimate(runs=len(runs), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
+    return CampaignEstimate(runs=len(targets), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
                             jobs=jobs, predicted_wall_s=max(longest, one_core / par) / sp)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.campaign.estimate import estimate_scene
+from orchestrator.campaign.estimate import estimate
 from orchestrator.campaign.local import run_local
 from orchestrator.campaign.model import Campaign, campaign_presence, run_state
 from orchestrator.run.progress import Board
@@ -23,7 +23,7 @@ from orchestrator.run.progress import Board
 
 def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool) -> list[dict]:
     todo = [r for r in c.runs if run_state(cdir, r.run_id) in ("pending", "failed", "interrupted", "queued")]
-    est = sum(estimate_scene(r.scene, c.backend).sink_wall_s for r in todo)
+    est = sum(estimate(c.target(r)).sink_wall_s for r in todo)
     board = Board(len(todo), est, jobs, enabled=progress)
     if not todo:
         return []

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from orchestrator import scene as S
 from orchestrator.campaign.claim import beds_needed, counts_as_done, execute_run, ran_to_the_end
-from orchestrator.campaign.estimate import estimate_scene
+from orchestrator.campaign.estimate import estimate
 from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.run.beds import ensure_bed
@@ -19,13 +19,12 @@ def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: 
     beds = beds_needed(c, todo)
     errors = {}
 
-    def pack(key, scene):
+    def pack(key, target):
         label = f"bed {key[:8]}"
         bar = Progress(enabled=board.enabled, label=label, sink=board.run_update)
-        watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(scene, c.backend))
+        watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(target))
         try:
-            ensure_bed(scene, backend=c.backend, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
-                       templates_dir=c.templates, on_log=watch.feed,
+            ensure_bed(target, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks, on_log=watch.feed,
                        on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1 else "bed"))
         except Interrupted as exc:  # each of its runs records "interrupted" (its bed stage stops at once)
             errors[key] = str(exc)
@@ -57,7 +56,7 @@ def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
                 out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             outs.append(out)
             board.finished(label, counts_as_done(out),
-                           estimate_scene(r.scene, c.backend).sink_wall_s, ran=ran_to_the_end(out))
+                           estimate(c.target(r)).sink_wall_s, ran=ran_to_the_end(out))
     return outs
 
 

@@ -66,8 +66,8 @@ def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, tem
     from orchestrator.core.errors import SinkdemError
     install_stop_handlers()  # SIGTERM to the worker (walltime): the bed's engine stops, its scratch goes
     try:
-        ensure_bed(_S.validate_scene(scene_data), backend=backend, cache_dir=_P(cache), np_ranks=np_ranks,
-                   templates_dir=_P(templates) if templates else None)
+        target = _S.Target.of(_S.validate_scene(scene_data), backend, _P(templates) if templates else None)
+        ensure_bed(target, cache_dir=_P(cache), np_ranks=np_ranks)
         return None
     except SinkdemError as exc:
         return str(exc)
@@ -95,8 +95,8 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         run_app = python_app(_run_app_body, data_flow_kernel=dfk)
         tdir = str(c.templates) if c.templates else None
         beds = beds_needed(c, todo)
-        for fut in [bed_app(S.scene_dict(s), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
-                    for s in beds.values()]:
+        for fut in [bed_app(S.scene_dict(t.scene), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
+                    for t in beds.values()]:
             try:
                 _result_unless_stopped(fut)
             except _Stopped:
@@ -109,7 +109,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
             futs.append((r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend,
                                     c.np_ranks, tdir, r.run_id[:8])))
         outs = []
-        from orchestrator.campaign.estimate import estimate_scene
+        from orchestrator.campaign.estimate import estimate
         for r, fut in futs:
             try:
                 out = _result_unless_stopped(fut)
@@ -122,7 +122,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
             unmark_queued(cdir, r.run_id)
             outs.append(out)
             board.finished(r.run_id[:8], counts_as_done(out),
-                           estimate_scene(r.scene, c.backend).sink_wall_s, ran=ran_to_the_end(out))
+                           estimate(c.target(r)).sink_wall_s, ran=ran_to_the_end(out))
         return outs
     finally:
         for r in todo:

@@ -15,7 +15,7 @@ from orchestrator import scene as S
 from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, SpecError
 from orchestrator.decks.render import render_deck
-from orchestrator.decks.variables import deck_context
+from orchestrator.decks.variables import target_context
 from orchestrator.readers.markers import COLLIDE_RE
 
 STEPS_PER_CONTACT = 500
@@ -54,7 +54,7 @@ def collide_context(scene: S.Scene, speed_m_s: float, backend: str) -> dict:
     """The collision deck's variables: the sink's contact in a box of two beads and a wall."""
     c = collide_numbers(scene, speed_m_s, backend)
     r = scene.bead.radius_m
-    return deck_context(scene, "collide", backend=backend, timestep_s=c.timestep_s,
+    return target_context(S.Target.of(scene, backend), "collide", timestep_s=c.timestep_s,
                         collide_speed_m_s=float(speed_m_s), collide_steps=c.steps, collide_gap_m=c.gap_m,
                         collide_box_m=40 * r, container_radius_m=20 * r, box_half_width_m=24 * r,
                         box_bottom_m=-4 * r, box_top_m=40 * r, seed_primes=[10007, 10009, 10037])

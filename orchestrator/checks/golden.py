@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from orchestrator.decks.render import BACKENDS, render_scene, shipped_dir
-from orchestrator.scene import load_scene, preset_names
+from orchestrator.decks.render import BACKENDS, render_target, shipped_dir
+from orchestrator.scene import Target, load_scene, preset_names
 
 DECK_KINDS = ("bed", "sink")
 
@@ -24,7 +24,7 @@ def golden_decks() -> dict[Path, str]:
             if not (shipped_dir() / backend / "sink.in.j2").is_file():
                 continue
             for kind in DECK_KINDS:
-                out[Path(name) / backend / f"{kind}.in"] = render_scene(scene, kind, backend).text
+                out[Path(name) / backend / f"{kind}.in"] = render_target(Target.of(scene, backend), kind).text
     return out
 
 

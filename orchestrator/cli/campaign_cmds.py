@@ -35,7 +35,7 @@ def cmd_campaign(args) -> int:
         from orchestrator.campaign.estimate import estimate_campaign
         from orchestrator.run.progress import fmt_duration
         todo = [r for r in c.runs if run_state(cdir, r.run_id) != "done"]
-        est = estimate_campaign(todo, c.backend, jobs, c.templates, np_ranks=c.np_ranks)
+        est = estimate_campaign([c.target(r) for r in todo], jobs, np_ranks=c.np_ranks)
         print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
               f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
     outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress)

@@ -32,13 +32,13 @@ def cmd_presets(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from orchestrator.decks.render import render_scene
+    from orchestrator.decks.render import render_target
     from orchestrator.run.runner import effective_contact
-    from orchestrator.scene import scene_dict
+    from orchestrator.scene import Target, scene_dict
     from orchestrator.engines.capabilities import engine_warnings
     scene = _scene(args, g_eff=args.g_eff, seed=args.seed)
-    tdir = _templates_arg(args)
-    decks = {k: render_scene(scene, k, args.backend, tdir) for k in ("bed", "sink")}
+    target = Target.of(scene, args.backend, _templates_arg(args))
+    decks = {k: render_target(target, k) for k in ("bed", "sink")}
     warns = engine_warnings(scene, args.backend)
     for w in warns:
         print(f"warning: {w}", file=sys.stderr)
@@ -48,7 +48,7 @@ def cmd_render(args) -> int:
         for k, d in decks.items():
             (out / f"{k}.in").write_text(d.text)
         (out / "spec.json").write_text(json.dumps({"scene": scene_dict(scene),
-                                                   "effective_contact": effective_contact(scene, args.backend)},
+                                                   "effective_contact": effective_contact(target)},
                                                   indent=2) + "\n")
     if args.json:
         _print_json({"decks": {k: d.text for k, d in decks.items()}, "warnings": warns,
@@ -218,7 +218,8 @@ def cmd_templates(args) -> int:
 
 
 def cmd_estimate(args) -> int:
-    from orchestrator.campaign.estimate import _is_campaign_file, estimate_campaign, estimate_scene
+    from orchestrator.campaign.estimate import _is_campaign_file, estimate, estimate_campaign
+    from orchestrator.scene import Target
     from orchestrator.run.progress import fmt_duration as _fmt_time
     if _is_campaign_file(args.scene):
         from orchestrator.campaign.model import load_campaign
@@ -229,7 +230,7 @@ def cmd_estimate(args) -> int:
                             valid="a scene")
         # --backend given on the command line wins; else the campaign file's own backend
         c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
-        ce = estimate_campaign(c.runs, c.backend, c.jobs, c.templates, np_ranks=c.np_ranks)
+        ce = estimate_campaign([c.target(r) for r in c.runs], c.jobs, np_ranks=c.np_ranks)
         if args.json:
             _print_json(ce.to_dict())
             return 0
@@ -240,7 +241,7 @@ def cmd_estimate(args) -> int:
         return 0
     scene = _scene(args, g_eff=args.g_eff)
     args.backend = args.backend or "lammps"
-    e = estimate_scene(scene, args.backend)
+    e = estimate(Target.of(scene, args.backend))
     if args.json:
         _print_json(e.to_dict())
         return 0

@@ -25,7 +25,8 @@ from jinja2.sandbox import SandboxedEnvironment
 
 from orchestrator import __version__
 from orchestrator.core.errors import RenderError
-from orchestrator.decks.variables import deck_context
+from orchestrator import scene as S
+from orchestrator.decks.variables import target_context
 
 BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
@@ -190,11 +191,14 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
     return RenderedDeck(kind, text, sorted(loader.used.values(), key=lambda u: u.name))
 
 
+def render_target(target: S.Target, kind: str, **extra) -> RenderedDeck:
+    """Render one deck of a target (scene, backend and the user templates Target.of resolved)."""
+    return render_deck(kind, target_context(target, kind, **extra), target.backend, target.templates)
+
+
 def render_scene(scene, kind: str, backend: str = "lammps", templates_dir=None, **extra) -> RenderedDeck:
-    """Render a deck straight from a validated scene."""
-    templates_dir = scene.templates if templates_dir is None else templates_dir
-    return render_deck(kind, deck_context(scene, kind, backend=backend, templates_dir=templates_dir, **extra),
-                       backend, templates_dir)
+    """Thin form of `render_target` for tests and one-off renders: the target of these three."""
+    return render_target(S.Target.of(scene, backend, templates_dir), kind, **extra)
 
 
 def list_templates(templates_dir: Path | str | None = None) -> list[dict]:
@@ -226,5 +230,5 @@ def copy_template(name: str, dest_dir: Path | str) -> Path:
     return dest
 
 
-__all__ = ["render_deck", "render_scene", "list_templates", "copy_template", "format_value",
+__all__ = ["render_deck", "render_target", "render_scene", "list_templates", "copy_template", "format_value",
            "shipped_dir", "BACKENDS", "__version__"]

@@ -63,7 +63,7 @@ def collect(ladder: Ladder, out: Path, tdir: Optional[Path]) -> tuple[list[dict]
                 records.append(record_of(ladder, rung, seed, out, res))
         if rung.bed != "own" and rung.np == 1 and rung.threads == 1 and rung.concurrent == 1:
             scene = rung.scene(ladder.source, rung.seeds[0])
-            bdir = Path(out) / "beds" / S.bed_key(scene, "lammps", tdir)
+            bdir = Path(out) / "beds" / S.Target.of(scene, "lammps", tdir).bed_key
             if (bdir / "bed.json").exists():
                 beds.append(_bed_cost_record(rung, rung.seeds[0], bdir))
     return records, beds

@@ -200,7 +200,7 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
         else:
             src = source_bed_dir(ladder, rung, seed, cfg)
             cache = Path(cfg.out) / "beds-paired"
-            key = S.bed_key(scene, "lammps", cfg.templates)
+            key = S.Target.of(scene, "lammps", cfg.templates).bed_key
             if (cache / key / "bed.json").exists():
                 old = json.loads(_aliases_file(cfg.out).read_text()).get(key) if _aliases_file(cfg.out).exists() else None
                 if old != src.name:   # an alias to another bed (a source run was redone): replace it
@@ -237,10 +237,10 @@ def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) ->
     from orchestrator.run.beds import ensure_bed
     scene = rung.scene(ladder.source, seed)
     cache = Path(cfg.out) / "beds"
-    key = S.bed_key(scene, "lammps", cfg.templates)
-    if not (cache / key / "bed.json").exists():
+    target = S.Target.of(scene, "lammps", cfg.templates)
+    if not (cache / target.bed_key / "bed.json").exists():
         _log(cfg, f"pack the own bed of {rung.id} seed {seed}")
-    info = ensure_bed(scene, cache_dir=cache, np_ranks=1, templates_dir=cfg.templates)
+    info = ensure_bed(target, cache_dir=cache, np_ranks=1)
     return _bed_cost_record(rung, seed, Path(info.path))
 
 

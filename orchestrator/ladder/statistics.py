@@ -93,7 +93,7 @@ def summarize(ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optio
         if rung.bed == "own":
             own = [r for r in recs if r.get("bed_loop_s") is not None]
         else:
-            key = S.bed_key(rung.scene(ladder.source, rung.seeds[0]), "lammps", tdir)
+            key = S.Target.of(rung.scene(ladder.source, rung.seeds[0]), "lammps", tdir).bed_key
             own = [bed_cost[key]] if key in bed_cost else []
             if own:
                 row["own_bed_packing_fraction"] = own[0].get("packing_fraction")

@@ -126,19 +126,20 @@ def _removes_scratch(fn):
 
 
 @_removes_scratch
-def ensure_bed(scene: S.Scene, *, backend: str = "lammps", cache_dir: Path | str | None = None,
-               np_ranks: int = 1, threads: int = 1, templates_dir=None,
+def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_ranks: int = 1, threads: int = 1,
                on_log: Optional[Callable[[str], None]] = None,
                on_attempt: Optional[Callable[[int, float], None]] = None) -> BedInfo:
-    """The settled bed of `scene`: from the cache, or packed now (once, under a lock).
+    """The settled bed of `target` (its scene on its backend with its templates): from the cache, or
+    packed now (once, under a lock).
 
     Protocol `poured`: one settling at settle.friction (or the material's). Protocol `target`: beds
     are packed with the settling friction of the search in packing.py until the core packing
     fraction is container.packing_fraction within settle.target_tolerance; a target the search
     shows unreachable raises PackingError (no bed is cached)."""
+    scene, backend, templates_dir = target.scene, target.backend, target.templates
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
-    key = S.bed_key(scene, backend, templates_dir)
+    key = target.bed_key
     final = cache / key
     meta = final / "bed.json"
     if meta.exists():
@@ -182,7 +183,7 @@ def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, n
     """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
     extra = {} if friction is None else {"friction": friction}
-    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir None: the scene's own)
+    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir: as Target.of resolved it)
     (tmp / "bed.in").write_text(deck.text)
     engine = get_engine(backend)
     res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)

@@ -34,7 +34,8 @@ class RunOptions:
 
 
 def default_run_dir(scene: S.Scene, backend: str) -> Path:
-    stamp = f"{scene.name}-{S.spec_hash(scene, backend, scene.templates)[:10]}"
+    """runs/<name>-<spec hash> of the scene with its own templates entry (not --templates: as before)."""
+    stamp = f"{scene.name}-{S.Target.of(scene, backend).spec_hash[:10]}"
     return Path("runs") / stamp
 
 
@@ -46,26 +47,26 @@ def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dic
     }
 
 
-def needed_bytes(scene: S.Scene, backend: str) -> int:
+def needed_bytes(target: S.Target) -> int:
     """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs, restarts."""
-    d = S.Derived.of(scene, backend)
+    d = target.derived
     rows = d.sink.max_steps // max(d.sink.traj_every_steps, 1)
     restarts = 2 * d.bead_count * 400 if d.sink.checkpoint_every_steps else 0
     return 2 * d.bead_count * 120 + rows * 2 * 90 + restarts + 2_000_000
 
 
-def check_free_space(scene: S.Scene, run_dir: Path, backend: str) -> None:
+def check_free_space(target: S.Target, run_dir: Path) -> None:
     """Refuse to start a run the disk cannot hold (a clear error instead of a truncated run)."""
-    need = needed_bytes(scene, backend)
+    need = needed_bytes(target)
     free = shutil.disk_usage(run_dir).free
     if free < need:
         raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
-                                    f"{scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))
+                                    f"{target.scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))
 
 
-def derived(scene: S.Scene, backend: str) -> dict:
+def derived(target: S.Target) -> dict:
     """spec.json's `derived`: the headline numbers of `Derived` (scene/numbers.py)."""
-    d = S.Derived.of(scene, backend)
+    d = target.derived
     return {"bead_mass_kg": d.bead_mass_kg, "intruder_mass_kg": d.intruder_mass_kg,
             "bead_count_target": d.bead_count_target, "bead_count": d.bead_count,
             "youngs_modulus_used_Pa": d.youngs_modulus_used_Pa,
@@ -75,9 +76,10 @@ def derived(scene: S.Scene, backend: str) -> dict:
             "sink_max_steps": d.sink.max_steps, "equilibrate_steps": d.sink.equilibrate_steps}
 
 
-def effective_contact(scene: S.Scene, backend: str) -> dict:
+def effective_contact(target: S.Target) -> dict:
     """The contact parameters the engine really uses (LIGGGHTS fixes the ratios from nu)."""
-    c = S.Derived.of(scene, backend).sink.contact
+    scene, backend = target.scene, target.backend
+    c = target.derived.sink.contact
     nu = scene.material.poisson_ratio
     if backend == "lammps":
         if scene.numerics.pair_variant == "granular":
@@ -98,13 +100,13 @@ def effective_contact(scene: S.Scene, backend: str) -> dict:
             "restitution_speed_independent": True}
 
 
-def base_result(scene: S.Scene, h: str, engine_version: str, opts: RunOptions) -> dict:
-    backend = opts.backend
-    return {"spec_hash": h, "backend": backend, "engine_version": engine_version,
-            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": S.intruder_mass_kg(scene),
-            "lambda_m": S.lambda_m(scene), "seed": scene.seed, "scene": scene.name,
-            "label": scene.label, "Pi": S.stiffness_number_Pi(scene),
-            "timestep_s": S.timestep_s(scene),
-            "timestep_rayleigh_fraction": S.timestep_s(scene) / S.rayleigh_time_s(scene),
-            "effective_contact": effective_contact(scene, backend), "np": opts.np_ranks,
+def base_result(target: S.Target, engine_version: str, opts: RunOptions) -> dict:
+    """The first keys of result.json: what the run is, before anything ran."""
+    scene, backend, d = target.scene, target.backend, target.derived
+    return {"spec_hash": target.spec_hash, "backend": backend, "engine_version": engine_version,
+            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": d.intruder_mass_kg,
+            "lambda_m": d.lambda_m, "seed": scene.seed, "scene": scene.name,
+            "label": scene.label, "Pi": d.Pi, "timestep_s": d.timestep_s,
+            "timestep_rayleigh_fraction": d.timestep_s / d.rayleigh_time_s,
+            "effective_contact": effective_contact(target), "np": opts.np_ranks,
             "omp_threads": opts.threads}

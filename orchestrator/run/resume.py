@@ -14,7 +14,7 @@ from typing import Optional
 from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted
 from orchestrator.core.io import write_atomic, write_json_atomic
-from orchestrator.decks.render import render_scene
+from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.engines.process import get_engine
 from orchestrator.readers.markers import RELEASE_RE
@@ -54,15 +54,14 @@ def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
     return ResumePoint(files, float(rel.group(2)), float(rel.group(3)), attempt)
 
 
-def resume_run(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
+def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
     """Continue a killed sink run from its newest readable restart point."""
-    backend = opts.backend
+    scene, backend = target.scene, target.backend
     spec_doc = json.loads((run_dir / "spec.json").read_text())
-    base = base_result(scene, spec_doc["spec_hash"], spec_doc["provenance"]["engine_version"], opts)
+    base = base_result(target, spec_doc["provenance"]["engine_version"], opts)
     t_start = time.perf_counter()
     try:
-        bed = ensure_bed(scene, backend=backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                         threads=opts.threads, templates_dir=opts.templates_dir)
+        bed = ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads)
     except Interrupted as exc:
         return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
     res = None
@@ -72,14 +71,14 @@ def resume_run(scene: S.Scene, run_dir: Path, rp: ResumePoint, opts: RunOptions)
             lines = raw.read_text().splitlines(keepends=True)
             keep = [ln for ln in lines if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)]
             write_atomic(raw, "".join(keep))
-        deck = render_scene(scene, "sink", backend, opts.templates_dir, resume=True, resume_file=path.name,
-                            resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J)
+        deck = render_target(target, "sink", resume=True, resume_file=path.name,
+                             resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J)
         name = f"sink.resume{rp.attempt}.in"
         (run_dir / name).write_text(deck.text)
         log_name = f"log.sink.resume{rp.attempt}"
         bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
                        sink=opts.progress_sink)
-        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
+        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s)
         try:
             res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
                                                             threads=opts.threads, on_log=watch.feed,

@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.core.io import write_json_atomic
-from orchestrator.decks.render import render_scene
+from orchestrator.decks.render import render_target
 from orchestrator.engines.process import get_engine
 from orchestrator.run.beds import BedInfo, ensure_bed, link_bed
 from orchestrator.run.facts import (RunOptions, base_result, check_free_space, default_run_dir, derived,
@@ -39,41 +38,41 @@ def _warm_imports() -> None:
 
 
 def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
-    """Run one scene; returns result.json's content. Engine failures give status 'failed'."""
+    """Run one scene (on opts.backend with opts.templates_dir: its Target, formed here once); returns
+    result.json's content. Engine failures give status 'failed'."""
     opts = opts or RunOptions()
     threading.Thread(target=_warm_imports, name="sinkdem-warm-imports", daemon=True).start()
     target = S.Target.of(scene, opts.backend, opts.templates_dir)
-    opts = replace(opts, templates_dir=target.templates)
     run_dir = Path(run_dir) if run_dir else default_run_dir(scene, opts.backend)
     run_dir.mkdir(parents=True, exist_ok=True)
     if (run_dir / "result.json").exists():  # a rerun: the old result must not outlive the new run
         (run_dir / "result.json").unlink()
-    check_free_space(scene, run_dir, opts.backend)
+    check_free_space(target, run_dir)
     resume = resume_point(run_dir, target.spec_hash)
     if resume is not None:
-        return resume_run(scene, run_dir, resume, opts)
+        return resume_run(target, run_dir, resume, opts)
     prov = _write_spec(target, run_dir, opts)
     bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {opts.backend}",
                    sink=opts.progress_sink)
     t_start = time.perf_counter()
-    base = base_result(scene, target.spec_hash, prov["engine_version"], opts)
+    base = base_result(target, prov["engine_version"], opts)
     bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
     if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
         return bed
     link_bed(bed, run_dir)
-    return _sink_stage(scene, run_dir, opts, bar, bed, base, t_start)
+    return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
 
 
 def _write_spec(target: S.Target, run_dir: Path, opts: RunOptions) -> dict:
     """spec.json (the run folder's first file) and sink.in; returns the provenance."""
     scene, backend = target.scene, target.backend
     prov = provenance(scene, backend, opts.np_ranks, opts.threads)
-    sink_deck = render_scene(scene, "sink", backend, target.templates)
-    bed_deck = render_scene(scene, "bed", backend, target.templates)
+    sink_deck = render_target(target, "sink")
+    bed_deck = render_target(target, "bed")
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
-        "scene": S.scene_dict(scene), "derived": derived(scene, backend), "provenance": prov,
+        "scene": S.scene_dict(scene), "derived": derived(target), "provenance": prov,
         "templates": [vars(t) for t in sorted(templates.values(), key=lambda t: t.name)],
         "templates_mixed": len({t.origin for t in templates.values()}) > 1 or
                            any(t.origin == "user" for t in templates.values()),
@@ -87,14 +86,13 @@ def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dic
     """The bed from the cache or packed now; on failure or interruption the run's result instead."""
     try:
         bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
-                                  x_total=expected_bed_steps(target.scene, target.backend))
+                                  x_total=expected_bed_steps(target))
 
         def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
             bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
 
-        return ensure_bed(target.scene, backend=target.backend, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                          threads=opts.threads, templates_dir=target.templates, on_log=bed_watch.feed,
-                          on_attempt=on_attempt)
+        return ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads,
+                          on_log=bed_watch.feed, on_attempt=on_attempt)
     except Interrupted as exc:
         bar.close()
         return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
@@ -105,10 +103,10 @@ def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dic
                                       "message": str(exc), "wall_s": time.perf_counter() - t_start})
 
 
-def _sink_stage(scene: S.Scene, run_dir: Path, opts: RunOptions, bar, bed: BedInfo, base: dict,
+def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: BedInfo, base: dict,
                 t_start: float) -> dict:
-    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=S.expected_sink_time_s(scene))
-    engine = get_engine(opts.backend, opts.engine_mode)
+    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s)
+    engine = get_engine(target.backend, opts.engine_mode)
     try:
         res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks, threads=opts.threads,
                          on_log=watch.feed, timeout_s=opts.timeout_s)
@@ -116,13 +114,13 @@ def _sink_stage(scene: S.Scene, run_dir: Path, opts: RunOptions, bar, bed: BedIn
         return interrupted(run_dir, base, "sink", exc, time.perf_counter() - t_start)
     finally:
         bar.close()
-    return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start)
+    return finish_sink(target.scene, run_dir, res, bed, base, time.perf_counter() - t_start)
 
 
-def expected_bed_steps(scene: S.Scene, backend: str) -> int:
+def expected_bed_steps(target: S.Target) -> int:
     """Steps a bed is expected to settle in (the estimator's settle_factor x the free-fall steps)."""
-    factor = S.throughput_table().get(backend, {}).get("settle_factor", 1.8)
-    return int(factor * S.Derived.of(scene, backend).bed.min_steps)
+    factor = S.throughput_table().get(target.backend, {}).get("settle_factor", 1.8)
+    return int(factor * target.derived.bed.min_steps)
 
 
 

@@ -28,7 +28,8 @@ def scene_dict(s: Scene) -> dict:
 
 
 def templates_dir_of(s: Scene, templates_dir=None):
-    """The user template folder of a run: given explicitly, else the scene's `templates` entry."""
+    """The user template folder of a run: given explicitly, else the scene's `templates` entry (the
+    fallback; applied by Target.of only)."""
     return templates_dir if templates_dir is not None else s.templates
 
 
@@ -38,16 +39,26 @@ def opt_in_templates(s: Scene) -> tuple[str, ...]:
 
 
 def spec_hash(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
-    """Hash of everything that shapes the result: the resolved scene (minus free text), the
-    backend, and the content of the templates the decks are rendered from."""
-    d = scene_dict(s)
-    for k in ("description", "label", "templates"):
-        d.pop(k, None)
-    fp = templates_fingerprint(backend, templates_dir_of(s, templates_dir), opt_in=opt_in_templates(s))
-    return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
+    """The run id of (scene, backend, templates): `Target.of(...).spec_hash`."""
+    return Target.of(s, backend, templates_dir).spec_hash
 
 
 def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
+    """The bed key of (scene, backend, templates): `Target.of(...).bed_key`."""
+    return Target.of(s, backend, templates_dir).bed_key
+
+
+def _spec_hash(s: Scene, backend: str, templates: Optional[Path]) -> str:
+    """Hash of everything that shapes the result: the resolved scene (minus free text), the
+    backend, and the content of the templates the decks are rendered from (`templates` resolved)."""
+    d = scene_dict(s)
+    for k in ("description", "label", "templates"):
+        d.pop(k, None)
+    fp = templates_fingerprint(backend, templates, opt_in=opt_in_templates(s))
+    return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
+
+
+def _bed_key(s: Scene, backend: str, templates: Optional[Path]) -> str:
     """Hash of what shapes the bed: beads, material, container, settling, numerics, seed, and the
     stiffness the bed settles with; not g_eff unless the bed is settled at g_eff."""
     d = {
@@ -68,7 +79,7 @@ def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
         "dt_bed_s": bed_timestep_s(s),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
         # only the bed deck's templates: an edited sink template keeps the cached beds
-        "templates": templates_fingerprint(backend, templates_dir_of(s, templates_dir), deck_file="bed.in.j2"),
+        "templates": templates_fingerprint(backend, templates, deck_file="bed.in.j2"),
     }
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]
 
@@ -90,12 +101,12 @@ class Target:
     @cached_property
     def spec_hash(self) -> str:
         """The run id."""
-        return spec_hash(self.scene, self.backend, self.templates)
+        return _spec_hash(self.scene, self.backend, self.templates)
 
     @cached_property
     def bed_key(self) -> str:
         """The name of the bed in a bed cache."""
-        return bed_key(self.scene, self.backend, self.templates)
+        return _bed_key(self.scene, self.backend, self.templates)
 
     @cached_property
     def derived(self) -> Derived:
