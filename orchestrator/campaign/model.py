@@ -35,7 +35,7 @@ from filelock import FileLock, Timeout
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
-from orchestrator.run.result import is_finished
+from orchestrator.run.result import RunStatus, is_finished, read_result
 from orchestrator.scene.gravity import parse_g_eff
 
 CAMPAIGN_KEYS = {"name", "description", "scene", "backend", "templates", "set", "sweep", "executor",
@@ -246,14 +246,11 @@ def run_state(cdir: Path, run_id: str) -> str:
     the campaign started again continues it) or failed; without one a run is running while a
     process holds its lock, queued while it is submitted and a campaign process is alive, else
     pending."""
-    res = run_dir(cdir, run_id) / "result.json"
-    if res.exists():
-        try:
-            status = json.loads(res.read_text()).get("status")
-        except (OSError, json.JSONDecodeError):
-            status = None
+    if (run_dir(cdir, run_id) / "result.json").exists():
+        res = read_result(run_dir(cdir, run_id))  # unreadable: failed
+        status = res.status if res is not None else None
         return ("done" if is_finished(status) else
-                "interrupted" if status == "interrupted" else "failed")
+                "interrupted" if status is RunStatus.interrupted else "failed")
     if (Path(cdir) / "runs" / f"{run_id}.lock").exists():
         lock = run_lock(cdir, run_id)
         try:
@@ -358,11 +355,9 @@ def campaign_status(cdir: Path) -> dict:
                 row["slurm_step_id"] = next((sid for name, sid in steps.items()
                                              if name.startswith(f"sinkdem-{r['run_id'][:24]}-")), None)
         elif st in ("failed", "interrupted"):
-            try:
-                res = json.loads((run_dir(cdir, r["run_id"]) / "result.json").read_text())
-            except (OSError, json.JSONDecodeError):
-                res = {}
-            row.update({"stage": res.get("stage"), "error": res.get("error") or res.get("message")})
+            res = read_result(run_dir(cdir, r["run_id"]))
+            row.update({"stage": res.stage, "error": res.error or res.message} if res is not None
+                       else {"stage": None, "error": None})
         per_run.append(row)
     return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run}
 

@@ -25,6 +25,7 @@ from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_ka
 from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.analysis.solver import solve_z_sink
 from orchestrator.core.io import clean_json as _clean
+from orchestrator.run.result import read_result
 
 REFIT_SEED = 20261215
 
@@ -45,11 +46,11 @@ def collect(cdir: Path) -> pd.DataFrame:
     doc = json.loads((cdir / "campaign.json").read_text())
     rows = []
     for r in doc["runs"]:
-        res = cdir / "runs" / r["run_id"] / "result.json"
-        if not res.exists():
+        res = read_result(cdir / "runs" / r["run_id"])
+        if res is None:
             continue
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
-        row.update(_flat(json.loads(res.read_text())))
+        row.update(_flat(res.to_dict()))
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:  # sweep columns mix numbers and body names: keep them as text

@@ -28,6 +28,7 @@ from orchestrator import __version__
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.readers.parse import parse_log
+from orchestrator.run.result import RunStatus, as_result, read_result
 
 RTOL = 1e-9
 COLLIDE_SPEEDS = (0.1, 1.0)
@@ -94,8 +95,7 @@ def compare(reference: Path, candidate_run: Path, candidate_collide: dict[float,
     ta, tb = pd.read_csv(run / "trajectory.csv"), pd.read_csv(Path(candidate_run) / "trajectory.csv")
     for col in ta.columns:
         drifts.append(_cmp(f"trajectory {col}", ta[col].to_numpy(), tb[col].to_numpy() if col in tb else np.array([])))
-    ra = json.loads((run / "result.json").read_text())
-    rb = json.loads((Path(candidate_run) / "result.json").read_text())
+    ra, rb = (_result_doc(d) for d in (run, Path(candidate_run)))
     for key in RESULT_KEYS:
         if ra.get(key) is None and rb.get(key) is None:
             continue
@@ -111,12 +111,20 @@ def compare(reference: Path, candidate_run: Path, candidate_collide: dict[float,
     return drifts
 
 
+def _result_doc(run_dir: Path) -> dict:
+    res = read_result(run_dir)
+    if res is None:
+        raise SpecError(f"{run_dir}: no readable result.json", path="run", value=str(run_dir),
+                        valid="a finished run folder")
+    return res.to_dict()
+
+
 def _run_candidate(backend: str, work: Path) -> tuple[Path, dict[float, Path]]:
     from orchestrator.checks.collide import run_collision
     from orchestrator.run.runner import RunOptions, run_scene
     scene = S.load_scene("ci", g_eff="earth", seed=1)
     result = run_scene(scene, work / "ci", RunOptions(backend=backend, bed_cache=work / "beds", progress=False))
-    if result["status"] != "ok":
+    if as_result(result).status is not RunStatus.ok:
         raise RuntimeError(f"the ci run failed: {result.get('error')}")
     coll = {}
     for v in COLLIDE_SPEEDS:
@@ -141,7 +149,7 @@ def update_reference(backend: str, reference: Path) -> Path:
             (dest / f"collide-v{v:g}").mkdir()
             for name in ("log.collide", "collision.json", "collide.in"):
                 shutil.copy2(cdir / name, dest / f"collide-v{v:g}" / name)
-        result = json.loads((run / "result.json").read_text())
+        result = _result_doc(run)
     meta = {"backend": backend, "engine_version": engine_version(backend),
             "engine_log_version": result.get("engine_version"), "np": 1, "scene": "ci", "g_eff": "earth",
             "seed": 1, "spec_hash": result.get("spec_hash"), "sinkdem_version": __version__,

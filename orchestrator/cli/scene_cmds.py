@@ -79,11 +79,12 @@ def cmd_run(args) -> int:
         _print_json(result)
     else:
         _print_result(result)
-    if result["status"] == "interrupted":
-        print(f"sinkdem: {result['message']}", file=sys.stderr)
+    from orchestrator.run.result import RunStatus, as_result
+    typed = as_result(result)
+    if typed.status is RunStatus.interrupted:
+        print(f"sinkdem: {typed.message}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    from orchestrator.run.result import is_finished
-    ok = is_finished(result["status"])
+    ok = typed.finished
     if not ok:
         print(f"error: {result.get('message') or result.get('error')} (run folder {result.get('run_dir')})",
               file=sys.stderr)

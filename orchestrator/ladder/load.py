@@ -36,6 +36,7 @@ import numpy as np
 from orchestrator import scene as S
 from orchestrator.ladder.report import machine_info, write_doc_section
 from orchestrator.ladder.statistics import mean_se, pareto_front
+from orchestrator.run.result import RunStatus, as_result, read_result
 from orchestrator.run.runner import RunOptions, run_scene
 
 FIXED_TIMES_S = (0.02, 0.04, 0.06, 0.08)
@@ -155,11 +156,9 @@ def run_dir_of(out: Path, ladder: str, rung: LoadRung, seed: int) -> Path:
 
 
 def _done(run_dir: Path, scene: S.Scene) -> Optional[dict]:
-    f = run_dir / "result.json"
-    if not f.exists():
-        return None
-    res = json.loads(f.read_text())
-    return res if res.get("spec_hash") == S.spec_hash(scene) else None
+    """result.json of a complete run (any status) of this scene's target, else None."""
+    res = read_result(run_dir)
+    return res.to_dict() if res is not None and res.spec_hash == S.Target.of(scene).spec_hash else None
 
 
 def run_one(out: Path, ladder: str, base: dict, rung: LoadRung, seed: int, np_ranks: int = 1) -> dict:
@@ -179,7 +178,7 @@ def run_one(out: Path, ladder: str, base: dict, rung: LoadRung, seed: int, np_ra
            "bed_wall_s": res.get("bed_wall_s"), "particle_steps_per_s": res.get("particle_steps_per_s"),
            "timestep_s": res.get("timestep_s"), "E_Pa": scene.material.youngs_modulus_Pa}
     traj = rdir / "trajectory.csv"
-    if res.get("status") in ("ok", "reached_floor", "failed") and traj.exists():
+    if as_result(res).status is not RunStatus.interrupted and traj.exists():  # ran to an end
         rec.update(trajectory_metrics(traj, scene.g_eff_m_s2, S.intruder_mass_kg(scene), S.lambda_m(scene)))
     return rec
 

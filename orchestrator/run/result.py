@@ -109,7 +109,12 @@ class RunResult(BaseModel):
 
     @property
     def finished(self) -> bool:
+        """ok or reached_floor: nothing to run again (`is_finished`)."""
         return is_finished(self.status)
+
+    def to_dict(self) -> dict:
+        """The document as written (the keys the file has, extra keys included; status as text)."""
+        return self.model_dump(mode="json", exclude_unset=True)
 
 
 def _finite(x: Any) -> Any:
@@ -132,11 +137,17 @@ def write_result(run_dir: Path, result: dict) -> dict:
 
 
 def read_result(run_dir: Path) -> Optional[RunResult]:
-    """RUN_DIR/result.json, or None when there is none or it cannot be read."""
+    """RUN_DIR/result.json, or None when there is none or it cannot be read: the one reader of the
+    file (campaign state and tables, regress, ladders, snapshot)."""
     try:
         return RunResult.model_validate(json.loads((Path(run_dir) / "result.json").read_text()))
     except (OSError, ValueError):
         return None
+
+
+def as_result(doc: dict) -> RunResult:
+    """The typed form of a result document `run_scene` returned (validated when it was written)."""
+    return RunResult.model_validate(doc)
 
 
 def schema_doc() -> str:
