@@ -16,7 +16,7 @@ from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, SpecError
 from orchestrator.decks.render import render_deck
 from orchestrator.decks.variables import target_context
-from orchestrator.readers.markers import COLLIDE_RE
+from orchestrator.readers.markers import collide_speeds
 
 STEPS_PER_CONTACT = 500
 
@@ -86,7 +86,7 @@ def run_collision(scene: S.Scene, speed_m_s: float, run_dir: Path, backend: str 
     if not res.ok:
         raise EngineError(f"collision run failed: {res.error_line} (log: {res.log_path})",
                           error_line=res.error_line, log_path=str(res.log_path))
-    vals = {(a, b): float(v) for a, b, v in COLLIDE_RE.findall(res.log_path.read_text(errors="replace"))}
+    vals = collide_speeds(res.log_path.read_text(errors="replace"))
     try:
         e_pair = -vals[("pair", "after")] / vals[("pair", "before")]
         e_wall = -vals[("wall", "after")] / vals[("wall", "before")]

@@ -22,7 +22,6 @@ itself sent SIGTERM, is ``Interrupted`` too; one killed otherwise is a failed ru
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import signal
 import subprocess
@@ -36,12 +35,12 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from orchestrator.core.errors import EngineError, Interrupted
+from orchestrator.readers.markers import cancelled_line, first_error_line  # noqa: F401 (re-exported)
 
 STOP = threading.Event()
 """Set by SIGTERM/SIGINT (``install_stop_handlers``): every engine of this process stops."""
 STOP_GRACE_S = 5.0  # within Slurm's KillWait (30 s by default) between SIGTERM and SIGKILL
 _STOP_SIGNAL = ["SIGTERM"]
-CANCELLED_RE = re.compile(r"^.*\*\*\* (?:STEP|JOB) \S+ ON \S+ CANCELLED AT .*$", re.M)
 
 
 def request_stop(signum: int = signal.SIGTERM, frame=None) -> None:
@@ -90,7 +89,6 @@ def srun_prefix(srun: str, np: int, threads: int, name: str) -> list[str]:
             f"--job-name={name}", *extra]
 
 
-ERROR_RE = re.compile(r"^(ERROR(?: on proc \d+)?:.*)$", re.M)
 LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
                          "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
                          "to the path of a liggghts binary")
@@ -142,11 +140,6 @@ class EngineResult:
     version: str = ""
     stderr_tail: str = ""
     command: list[str] = field(default_factory=list)
-
-
-def first_error_line(text: str) -> Optional[str]:
-    m = ERROR_RE.search(text)
-    return m.group(1).strip() if m else None
 
 
 def _version_from_log(log: Path) -> str:
@@ -226,12 +219,12 @@ class _Engine:
         log_text = log.read_text(errors="replace") if log.exists() else ""
         err_line = first_error_line(log_text) or first_error_line(stderr_text)
         rc = proc.returncode if proc.returncode is not None else -9
-        cancelled = CANCELLED_RE.search(stderr_text)
+        cancelled = cancelled_line(stderr_text)
         # stopped, not failed: its Slurm step cancelled, SIGTERM to the engine (srun reports a task
         # "Terminated" with 143), or the engine ended while this process was being stopped (a job
         # cancelled at walltime signals sinkdem and its engine step at once)
         if rc != 0 and (cancelled or rc in (-signal.SIGTERM, 128 + signal.SIGTERM) or STOP.is_set()):
-            why = (cancelled.group(0).strip() if cancelled else f"stopped by {stop_signal()}" if STOP.is_set()
+            why = (cancelled if cancelled else f"stopped by {stop_signal()}" if STOP.is_set()
                    else "the engine was sent SIGTERM")
             raise Interrupted(f"{log_name} stopped: {why}", signal_name=stop_signal() or "SIGTERM", detail=why)
         if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:

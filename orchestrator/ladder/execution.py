@@ -8,7 +8,6 @@ import datetime as dt
 import hashlib
 import json
 import os
-import re
 import shutil
 import sys
 import time
@@ -19,22 +18,9 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.ladder.definition import Ladder, Rung, check_ladder
-from orchestrator.readers.markers import LOOP_RE  # one regex for every `Loop time` line, both engines
+from orchestrator.readers.markers import NLOCAL_RE, loop_sections, neighbor_builds  # noqa: F401 (re-exported)
+from orchestrator.run.result import read_result
 
-NLOCAL_RE = re.compile(r"^Nlocal:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", re.M)   # atoms per MPI rank
-DANGEROUS_RE = re.compile(r"^Dangerous builds = (\d+)", re.M)
-BUILDS_RE = re.compile(r"^Neighbor list builds = (\d+)", re.M)
-
-
-
-
-def loop_sections(log_text: str) -> list[dict]:
-    """Every `Loop time` section of a LAMMPS log: seconds, procs, steps, atoms, CPU use [%]."""
-    out = []
-    for m in LOOP_RE.finditer(log_text):
-        out.append({"loop_s": float(m.group(1)), "procs": int(m.group(2)), "steps": int(m.group(3)),
-                    "atoms": int(m.group(4)), "cpu_pct": float(m.group(5)) if m.group(5) else None})
-    return out
 
 
 def log_costs(path: Path) -> dict:
@@ -48,10 +34,9 @@ def log_costs(path: Path) -> dict:
     cpu = sum(s["loop_s"] * (s["cpu_pct"] if s["cpu_pct"] is not None else 100.0) / 100.0 for s in secs)
     steps = sum(s["steps"] for s in secs)
     psteps = float(sum(s["steps"] * s["atoms"] for s in secs))
+    builds, dangerous = neighbor_builds(text)
     return {"loop_s": loop, "cpu_s": cpu, "steps": steps, "particle_steps": psteps,
-            "cpu_use": cpu / loop if loop > 0 else None,
-            "neighbor_builds": sum(int(x) for x in BUILDS_RE.findall(text)),
-            "dangerous_builds": sum(int(x) for x in DANGEROUS_RE.findall(text))}
+            "cpu_use": cpu / loop if loop > 0 else None, "neighbor_builds": builds, "dangerous_builds": dangerous}
 
 
 def templates_digest(spec_json: Path) -> str:
@@ -102,15 +87,17 @@ def template_shas(tdir: Optional[Path], backend: str = "lammps") -> dict:
 
 
 def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optional[dict]:
-    """result.json of a finished run of this scene rendered from these templates, else None.
+    """result.json of a complete run (any status: a failed rung is not rerun) of this scene rendered
+    from these templates, else None.
 
     Compared by content (the scene's fields and the sha256 of every template spec.json lists), not by
     spec_hash, so that a run stays valid when only the way hashes are formed changes."""
-    f, sf = run_dir / "result.json", run_dir / "spec.json"
-    if not (f.exists() and sf.exists()):
+    sf = run_dir / "spec.json"
+    res = read_result(run_dir)
+    if res is None or not sf.exists():
         return None
     try:
-        res, spec_doc = json.loads(f.read_text()), json.loads(sf.read_text())
+        spec_doc = json.loads(sf.read_text())
     except (OSError, json.JSONDecodeError):
         return None
     if _scene_key(spec_doc.get("scene", {})) != _scene_key(S.scene_dict(scene)):
@@ -119,7 +106,7 @@ def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optiona
     used = {x["name"]: x.get("sha256") for x in spec_doc.get("templates", [])}
     if any(now.get(name) != sha for name, sha in used.items()):
         return None
-    return res
+    return res.to_dict()
 
 
 def snapshot_templates(out: Path) -> Path:
@@ -296,8 +283,8 @@ def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
                 d = json.loads(f.read_text())
                 d["batch_elapsed_s"] = elapsed
                 f.write_text(json.dumps(d))
-            got = [record_of(ladder, rung, s, cfg.out, json.loads(
-                (run_dir_of(cfg.out, rung, s) / "result.json").read_text())) for s in batch]
+            got = [record_of(ladder, rung, s, cfg.out, read_result(run_dir_of(cfg.out, rung, s)).to_dict())
+                   for s in batch]
         recs += got
     return recs
 

@@ -17,7 +17,7 @@ from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.engines.process import get_engine
-from orchestrator.readers.markers import RELEASE_RE
+from orchestrator.readers.markers import release_line
 from orchestrator.run.beds import ensure_bed
 from orchestrator.run.facts import RunOptions, base_result
 from orchestrator.run.progress import Progress, ThermoWatcher
@@ -45,13 +45,13 @@ def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
             return None
     except (OSError, json.JSONDecodeError):
         return None
-    rel = RELEASE_RE.search(log.read_text(errors="replace"))
+    rel = release_line(log.read_text(errors="replace"))
     files = sorted(((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
                    reverse=True)
     if rel is None or not files:
         return None
     attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
-    return ResumePoint(files, float(rel.group(2)), float(rel.group(3)), attempt)
+    return ResumePoint(files, rel.t_release_s, rel.energy_bound_J, attempt)
 
 
 def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
@@ -96,7 +96,7 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
                                                    timespec="seconds")})
     write_json_atomic(run_dir / "spec.json", spec_doc)
     base["resumed_from_step"] = step
-    return finish_sink(scene, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
+    return finish_sink(target, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
 
 
 def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:

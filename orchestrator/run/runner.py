@@ -114,7 +114,7 @@ def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: Bed
         return interrupted(run_dir, base, "sink", exc, time.perf_counter() - t_start)
     finally:
         bar.close()
-    return finish_sink(target.scene, run_dir, res, bed, base, time.perf_counter() - t_start)
+    return finish_sink(target, run_dir, res, bed, base, time.perf_counter() - t_start)
 
 
 def expected_bed_steps(target: S.Target) -> int:

@@ -13,7 +13,7 @@ from orchestrator import scene as S
 from orchestrator.core.errors import EngineError, FitError
 from orchestrator.core.io import write_atomic
 from orchestrator.decks.variables import TRAJ_FILE
-from orchestrator.readers.markers import END_RE, RELEASE_RE, STOP_REASONS, TIMESTEP_RE, loop_stats, stop_code
+from orchestrator.readers.markers import STOP_REASONS, end_line, loop_stats, release_line, stop_code, timestep_check
 from orchestrator.readers.trajectory import raw_to_trajectory
 from orchestrator.run.beds import BedInfo
 from orchestrator.run.result import _finite, write_result as _finish
@@ -25,49 +25,47 @@ BLOWUP_REASONS = {
 RELEASE_CONTACT_TOLERANCE = 0.5  # |a(0) - g_eff| above this fraction of g_eff: released in contact
 
 
-def finish_sink(scene: S.Scene, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float,
+def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float,
                 release_log: Optional[Path] = None) -> dict:
     """Turn the sink log and intruder output into trajectory.csv and result.json."""
+    scene, d = target.scene, target.derived
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
     common = _run_facts(scene, res, bed, base, log_text, total_wall_s)
     if not res.ok:
-        contact = _release_contact(scene, run_dir)
+        contact = _release_contact(scene, d, run_dir)
         if contact:
             return _finish(run_dir, {**common, "status": "failed", "stage": "release",
                                      "error": f"{contact}; then the engine failed: {res.error_line}"})
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "error": res.error_line,
                                  "message": f"engine failed: {res.error_line} (log: {res.log_path})"})
-    end = END_RE.search(log_text)
-    rel = RELEASE_RE.search(release_log.read_text(errors="replace") if release_log else log_text)
+    end = end_line(log_text)
+    rel = release_line(release_log.read_text(errors="replace") if release_log else log_text)
     if end is None or rel is None:
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
                                  "error": "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
                                  "message": f"incomplete sink log {res.log_path}"})
     code, halt_fix = stop_code(log_text, end)
     try:
-        traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, S.intruder_mass_kg(scene))
+        traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, d.intruder_mass_kg)
     except (OSError, ValueError, EngineError) as exc:
         return _finish(run_dir, {**common, "status": "failed", "stage": "trajectory", "error": str(exc)})
     write_atomic(run_dir / "trajectory.csv", traj.to_csv(index=False, float_format="%.10g"))
-    if rel.group(4) is not None:  # a bed packed at another E: how still it was when the intruder was released
-        common["bed_ke_per_bead_at_release_J"] = float(rel.group(4)) / max(bed.bead_count, 1)
+    if rel.ke_bed_J is not None:  # a bed packed at another E: how still it was when the intruder was released
+        common["bed_ke_per_bead_at_release_J"] = rel.ke_bed_J / max(bed.bead_count, 1)
     common.update({"release_height_m": zc0, "stop_code": code,
                    "floor_gap_m": zc0 - scene.intruder.radius_m - float(traj["z_m"].max())})
-    failed = _unusable_trajectory(scene, run_dir, traj, code, halt_fix)
+    failed = _unusable_trajectory(scene, d, run_dir, traj, code, halt_fix)
     if failed is not None:
         return _finish(run_dir, {**common, **failed})
-    return _finish(run_dir, _analysed(scene, traj, zc0, code, common))
+    return _finish(run_dir, _analysed(scene, d, traj, zc0, code, common))
 
 
 def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, total_wall_s: float) -> dict:
     """The keys of every sink result: cost, bed, packing and the engine's timestep check."""
     steps, loop_s, psteps = loop_stats(log_text)
-    ts = TIMESTEP_RE.search(log_text)  # LIGGGHTS fix check/timestep/gran, when the deck has it
+    ts = timestep_check(log_text)  # LIGGGHTS fix check/timestep/gran, when the deck has it
     if ts:
-        base = {**base, "timestep_check": {"phase": ts.group(1), "step": int(ts.group(2)),
-                                           "rayleigh_fraction": float(ts.group(3)),
-                                           "hertz_fraction": float(ts.group(4)),
-                                           "skin_fraction": float(ts.group(5))}}
+        base = {**base, "timestep_check": ts}
     return {**base, "particles": bed.bead_count + 1, "bead_count": bed.bead_count, "steps": steps,
             "wall_s": res.wall_s, "total_wall_s": total_wall_s, "loop_s": loop_s,
             "particle_steps": psteps,
@@ -80,7 +78,8 @@ def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, tot
             "engine_version": res.version or base["engine_version"]}
 
 
-def _unusable_trajectory(scene: S.Scene, run_dir: Path, traj, code: int, halt_fix: str) -> Optional[dict]:
+def _unusable_trajectory(scene: S.Scene, d: S.Derived, run_dir: Path, traj, code: int,
+                         halt_fix: str) -> Optional[dict]:
     """The failure keys of a trajectory that cannot be analysed (NaN, blow-up, released in contact)."""
     if not np.isfinite(traj.to_numpy()).all():
         return {"status": "failed", "stage": "sink",
@@ -89,15 +88,14 @@ def _unusable_trajectory(scene: S.Scene, run_dir: Path, traj, code: int, halt_fi
         why = BLOWUP_REASONS.get(halt_fix, "energy bound or overlap guard")
         return {"status": "failed", "stage": "sink", "stop_reason": "blow-up", "blowup_guard": halt_fix or None,
                 "error": f"numerical blow-up: {why}; reduce the timestep "
-                         f"(dt = {S.timestep_s(scene):.4g} s = "
-                         f"{S.timestep_s(scene) / S.rayleigh_time_s(scene):.3g} T_R)"}
-    contact = _release_contact(scene, run_dir)
+                         f"(dt = {d.timestep_s:.4g} s = {d.timestep_s / d.rayleigh_time_s:.3g} T_R)"}
+    contact = _release_contact(scene, d, run_dir)
     if contact:
         return {"status": "failed", "stage": "release", "error": contact}
     return None
 
 
-def _analysed(scene: S.Scene, traj, zc0: float, code: int, common: dict) -> dict:
+def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common: dict) -> dict:
     """Kinematics and kappa of a usable trajectory: ok, reached_floor, or failed (not at rest)."""
     from orchestrator.analysis.fit import fit_kappa
     from orchestrator.analysis.kinematics import sink_kinematics
@@ -119,7 +117,7 @@ def _analysed(scene: S.Scene, traj, zc0: float, code: int, common: dict) -> dict
            "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s, "z_rest_m": kin.z_rest_m,
            "floor_gap_m": zc0 - scene.intruder.radius_m - (kin.z_rest_m or kin.z_sink_m)}
     try:
-        kf = fit_kappa(traj, scene.g_eff_m_s2, S.intruder_mass_kg(scene), S.lambda_m(scene))
+        kf = fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)
         out.update({"kappa_N_m": kf.kappa_az_N_m, "kappa_se_N_m": kf.kappa_az_se_N_m,
                     "kappa_energy_N_m": kf.kappa_energy_N_m, "kappa_energy_se_N_m": kf.kappa_energy_se_N_m,
                     "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points})
@@ -139,12 +137,12 @@ def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
             "(which sized the bead count only); set settle.protocol = \"target\" to pack to it"]
 
 
-def _release_contact(scene: S.Scene, run_dir: Path) -> Optional[str]:
+def _release_contact(scene: S.Scene, d: S.Derived, run_dir: Path) -> Optional[str]:
     """A message if the intruder felt a contact force at release (a(0) far from g_eff), else None."""
     try:
         with open(run_dir / TRAJ_FILE) as fh:
             first = next(ln for ln in fh if ln.strip() and not ln.startswith("#"))
-        a0 = -float(first.split()[4]) / S.intruder_mass_kg(scene)
+        a0 = -float(first.split()[4]) / d.intruder_mass_kg
     except (OSError, StopIteration, IndexError, ValueError):
         return None
     g = scene.g_eff_m_s2
