@@ -183,7 +183,7 @@ def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, n
     """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
     extra = {} if friction is None else {"friction": friction}
-    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir: as Target.of resolved it)
+    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir None: the scene's own)
     (tmp / "bed.in").write_text(deck.text)
     engine = get_engine(backend)
     res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
