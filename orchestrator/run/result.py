@@ -145,6 +145,18 @@ def read_result(run_dir: Path) -> Optional[RunResult]:
         return None
 
 
+def result_doc(run_dir: Path) -> Optional[dict]:
+    """RUN_DIR/result.json as written, not validated (a picture of a run draws partial results too);
+    None when there is none; ValueError when it is not JSON."""
+    f = Path(run_dir) / "result.json"
+    if not f.is_file():
+        return None
+    try:
+        return json.loads(f.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{f}: {exc}") from None
+
+
 def as_result(doc: dict) -> RunResult:
     """The typed form of a result document `run_scene` returned (validated when it was written)."""
     return RunResult.model_validate(doc)

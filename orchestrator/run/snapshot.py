@@ -32,7 +32,7 @@ import pandas as pd
 
 from orchestrator.core.errors import ParseError, SpecError
 from orchestrator.decks.variables import CONTACTS_DUMP_FILE, REST_DUMP_FILE
-from orchestrator.run.result import RunStatus, read_result
+from orchestrator.run.result import RunStatus, result_doc
 
 BED_DUMP_FILE = "dump.bed.gz"
 INTRUDER_TYPE = 2
@@ -101,10 +101,10 @@ def load_run(run_dir: Path | str) -> RunInfo:
         spec = json.loads(spec_f.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ParseError(f"{run_dir}: cannot read spec.json: {exc}") from None
-    res = read_result(run_dir)
-    if res is None and (run_dir / "result.json").is_file():
-        raise ParseError(f"{run_dir}: cannot read result.json")
-    result = res.to_dict() if res is not None else {}
+    try:
+        result = result_doc(run_dir) or {}
+    except ValueError as exc:
+        raise ParseError(f"{run_dir}: cannot read result.json: {exc}") from None
     sc = spec["scene"]
     dt = spec.get("derived", {}).get("timestep_s") or result.get("timestep_s")
     return RunInfo(run_dir, sc, result, float(dt), float(sc["bead"]["radius_m"]),
@@ -401,11 +401,14 @@ def campaign_rest_slices(campaign_dir: Path | str, out_dir: Path | str | None = 
     out = Path(out_dir) if out_dir is not None else cdir / "figures"
     by_g: dict[float, list] = {}
     for rf in sorted((cdir / "runs").glob("*/result.json")):
-        res = read_result(rf.parent)
-        if res is None or res.status is not RunStatus.ok or res.g_eff_m_s2 is None:
+        try:
+            res = result_doc(rf.parent) or {}
+        except ValueError:
+            continue
+        if res.get("status") != RunStatus.ok.value or res.get("g_eff_m_s2") is None:
             continue
         has_dump = (rf.parent / REST_DUMP_FILE).is_file()
-        by_g.setdefault(float(res.g_eff_m_s2), []).append((not has_dump, res.seed or 0, rf.parent))
+        by_g.setdefault(float(res["g_eff_m_s2"]), []).append((not has_dump, res.get("seed") or 0, rf.parent))
     slices = []
     for g in sorted(by_g):
         _, _, rd = min(by_g[g])
