@@ -220,7 +220,8 @@ def test_a_failure_the_same_inputs_repeat_is_not_rerun(tmp_path):
                    (killed, {"status": "failed", "stage": "sink", "error": "engine Killed (signal 9)"})):
         d = run_dir(cdir, r.run_id)
         d.mkdir(parents=True)
-        (d / "result.json").write_text(json.dumps({"spec_hash": r.run_id, **res}))
+        (d / "result.json").write_text(json.dumps({"spec_hash": r.run_id, "backend": "lammps", "run_dir": str(d),
+                                                   **res}))
     assert [run_state(cdir, r.run_id) for r in c.runs] == ["failed", "failed", "pending"]
     assert [r.run_id for r in runs_to_run(c, cdir)] == [killed.run_id, c.runs[2].run_id]
     assert [r.run_id for r in runs_to_run(c, cdir, retry_failed=True)] == [r.run_id for r in c.runs]

@@ -38,7 +38,7 @@ def module_cache(tmp_path_factory):
 def test_target_packing_is_reached(target, module_cache):
     tmp_path = module_cache
     attempts = []
-    bed = ensure_bed(tiny(target), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
+    bed = ensure_bed(S.Target.of(tiny(target)), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append((n, mu)))
     assert abs(bed.packing_fraction - target) <= 0.02, bed.attempts
     assert bed.packing_measure == "volume" and bed.packing_fraction == bed.packing_fraction_volume
     # the centre count of the same core reads lower next to the ordered wall (both are recorded)
@@ -50,7 +50,7 @@ def test_target_packing_is_reached(target, module_cache):
     assert meta["target_packing_fraction"] == target and meta["attempts"]
     assert (tmp_path / bed.key / "attempt-1" / "log.bed").exists()
     # the cached bed is reused, not packed again
-    assert ensure_bed(tiny(target), cache_dir=tmp_path).reused
+    assert ensure_bed(S.Target.of(tiny(target)), cache_dir=tmp_path).reused
 
 
 def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path):
@@ -68,7 +68,7 @@ def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path)
 
 def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
     with pytest.raises(PackingError) as exc:
-        ensure_bed(tiny(0.70), cache_dir=tmp_path)
+        ensure_bed(S.Target.of(tiny(0.70)), cache_dir=tmp_path)
     msg = str(exc.value)
     assert "container.packing_fraction = 0.7" in msg and "achieved" in msg and "closest reachable" in msg
     assert exc.value.achieved is not None and exc.value.achieved < 0.66
@@ -131,13 +131,13 @@ def test_a_stopped_search_continues_from_its_attempts(tmp_path):
         if n == 2:
             raise _Stop()
     with pytest.raises(_Stop):
-        ensure_bed(scene, cache_dir=tmp_path, on_attempt=stop_at_2)
+        ensure_bed(S.Target.of(scene), cache_dir=tmp_path, on_attempt=stop_at_2)
     key = S.bed_key(scene)
     saved = json.loads((tmp_path / f".{key}.attempts" / "attempt-1" / "attempt.json").read_text())
     assert saved["friction"] == 0.05
     seen = []
     try:  # attempt 2 may land within the 0.001 (it did once: 0.6204) or not: either way it is attempt 2
-        bed = ensure_bed(scene, cache_dir=tmp_path, on_attempt=lambda n, mu: seen.append(n))
+        bed = ensure_bed(S.Target.of(scene), cache_dir=tmp_path, on_attempt=lambda n, mu: seen.append(n))
         assert [a["friction"] for a in bed.attempts][0] == 0.05 and len(bed.attempts) >= 2
         assert (tmp_path / key / "attempt-1" / "log.bed").exists() and (tmp_path / key / "attempt-2").exists()
     except PackingError as exc:

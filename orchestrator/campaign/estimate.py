@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
-from orchestrator.decks.variables import deck_context, throughput_table  # noqa: F401 (re-exported)
+from orchestrator.scene.numbers import throughput_table  # noqa: F401 (re-exported)
 
 
 @dataclass
@@ -36,25 +36,30 @@ class Estimate:
 
 
 def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
+    """Thin form of `estimate` (tests, bench, the paper report): the target of the scene on `backend`."""
+    return estimate(S.Target.of(scene, backend))
+
+
+def estimate(target: S.Target) -> Estimate:
+    """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
+    scene, backend, d = target.scene, target.backend, target.derived
     tab = throughput_table()[backend]
-    bed = deck_context(scene, "bed", backend=backend)
-    sink = deck_context(scene, "sink", backend=backend)
-    n = bed["bead_count"] + 1
-    dt = S.timestep_s(scene)
-    bed_steps = int(tab["settle_factor"] * bed["settle_min_steps"])
+    n = d.bead_count + 1
+    dt = d.timestep_s
+    bed_steps = int(tab["settle_factor"] * d.bed.min_steps)
     if scene.settle.protocol == "target":  # the friction search packs a bed per attempt
         key = "target_attempts" if scene.settle.friction is None else "target_attempts_first_friction"
         bed_steps = int(bed_steps * tab.get(key, tab.get("target_attempts", 1.0)))
-    t_sink = S.expected_sink_time_s(scene)
-    sink_steps = int(sink["equilibrate_steps"] + t_sink / dt + 1.5 * sink["rest_window_steps"])
-    sink_steps = min(sink_steps, sink["equilibrate_steps"] + sink["sink_max_steps"])
+    t_sink = d.expected_sink_time_s
+    sink_steps = int(d.sink.equilibrate_steps + t_sink / dt + 1.5 * d.sink.rest_window_steps)
+    sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
     sink_n = sink_cost_particles(scene, n, tab)
     bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
                     bed_wall_s=bed_wall, sink_wall_s=sink_wall,
                     predicted_wall_s=bed_wall + sink_wall, expected_t_sink_s=t_sink,
-                    Pi=S.stiffness_number_Pi(scene))
+                    Pi=d.Pi)
 
 
 def mobile_fraction(scene: S.Scene) -> float:
@@ -113,17 +118,17 @@ def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
     return float(tab[str(top)]) * (1.0 + 0.85 * (np_ranks - top) / top) if np_ranks > top else 1.0
 
 
-def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templates_dir=None,
-                      cores: int | None = None, np_ranks: int = 1) -> CampaignEstimate:
-    """Sum of the per-run estimates, each distinct bed (bed_key) counted once:
-    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
+def estimate_campaign(targets: list, jobs: int = 1, cores: int | None = None,
+                      np_ranks: int = 1) -> CampaignEstimate:
+    """Sum of the per-run estimates of `targets` (Campaign.target of each run), each distinct bed
+    (bed_key) counted once: wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
-    for r in runs:
-        scene = getattr(r, "scene", r)
-        e = estimate_scene(scene, backend)
-        key = S.bed_key(scene, backend, templates_dir)
+    backend = targets[0].backend if targets else "lammps"
+    for t in targets:
+        e = estimate(t)
+        key = t.bed_key
         if key not in beds:
             beds[key] = e.bed_wall_s
             psteps += e.particles * e.bed_steps
@@ -133,7 +138,7 @@ def estimate_campaign(runs: list, backend: str = "lammps", jobs: int = 1, templa
     one_core = sum(beds.values()) + sink_s
     par = max(1, min(jobs, cores // max(1, np_ranks)))
     sp = mpi_speedup(np_ranks, backend)
-    return CampaignEstimate(runs=len(runs), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
+    return CampaignEstimate(runs=len(targets), beds=len(beds), particle_steps=psteps, one_core_s=one_core,
                             jobs=jobs, predicted_wall_s=max(longest, one_core / par) / sp)
 
 

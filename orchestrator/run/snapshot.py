@@ -32,6 +32,7 @@ import pandas as pd
 
 from orchestrator.core.errors import ParseError, SpecError
 from orchestrator.decks.variables import CONTACTS_DUMP_FILE, REST_DUMP_FILE
+from orchestrator.run.result import RunStatus, result_doc
 
 BED_DUMP_FILE = "dump.bed.gz"
 INTRUDER_TYPE = 2
@@ -98,9 +99,12 @@ def load_run(run_dir: Path | str) -> RunInfo:
                         path="RUN_DIR", value=str(run_dir), valid="a run folder with spec.json")
     try:
         spec = json.loads(spec_f.read_text())
-        result = json.loads((run_dir / "result.json").read_text()) if (run_dir / "result.json").is_file() else {}
     except (OSError, json.JSONDecodeError) as exc:
-        raise ParseError(f"{run_dir}: cannot read spec.json/result.json: {exc}") from None
+        raise ParseError(f"{run_dir}: cannot read spec.json: {exc}") from None
+    try:
+        result = result_doc(run_dir) or {}
+    except ValueError as exc:
+        raise ParseError(f"{run_dir}: cannot read result.json: {exc}") from None
     sc = spec["scene"]
     dt = spec.get("derived", {}).get("timestep_s") or result.get("timestep_s")
     return RunInfo(run_dir, sc, result, float(dt), float(sc["bead"]["radius_m"]),
@@ -398,10 +402,10 @@ def campaign_rest_slices(campaign_dir: Path | str, out_dir: Path | str | None = 
     by_g: dict[float, list] = {}
     for rf in sorted((cdir / "runs").glob("*/result.json")):
         try:
-            res = json.loads(rf.read_text())
-        except (OSError, json.JSONDecodeError):
+            res = result_doc(rf.parent) or {}
+        except ValueError:
             continue
-        if res.get("status") != "ok" or res.get("g_eff_m_s2") is None:
+        if res.get("status") != RunStatus.ok.value or res.get("g_eff_m_s2") is None:
             continue
         has_dump = (rf.parent / REST_DUMP_FILE).is_file()
         by_g.setdefault(float(res["g_eff_m_s2"]), []).append((not has_dump, res.get("seed") or 0, rf.parent))
