@@ -26,9 +26,9 @@ from orchestrator.readers.datafile import read_atoms
 from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, PackingError
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
-from orchestrator.decks.render import render_scene
+from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
-from orchestrator.readers.markers import SETTLE_RE, loop_stats
+from orchestrator.readers.markers import loop_stats, settle_line
 from orchestrator.scene.derived import lattice_fill
 from orchestrator.analysis.bed_core import CorePacking, core_packing
 
@@ -146,7 +146,7 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
     are packed with the settling friction of the search in packing.py until the core packing
     fraction is container.packing_fraction within settle.target_tolerance; a target the search
     shows unreachable raises PackingError (no bed is cached)."""
-    scene, backend, templates_dir = target.scene, target.backend, target.templates
+    scene, backend = target.scene, target.backend
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     key = target.bed_key
@@ -161,10 +161,9 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
         _scratch(tmp)
         try:
             if scene.settle.protocol == "target":
-                info = _pack_to_target(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir,
-                                       on_log, on_attempt)
+                info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
             else:
-                packed = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log)
+                packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log)
                 info = _bed_info(scene, key, backend, final, [packed], packed)
             (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
             tmp.rename(final)
@@ -190,14 +189,14 @@ class _Packed:
     packing_fraction_volume: float
 
 
-def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int, threads: int,
-               templates_dir, on_log, friction: Optional[float] = None) -> _Packed:
+def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
+               friction: Optional[float] = None) -> _Packed:
     """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+    scene, key = target.scene, target.bed_key
     extra = {} if friction is None else {"friction": friction}
-    deck = render_scene(scene, "bed", backend, templates_dir, **extra)  # (templates_dir None: the scene's own)
-    (tmp / "bed.in").write_text(deck.text)
-    engine = get_engine(backend)
+    (tmp / "bed.in").write_text(render_target(target, "bed", **extra).text)
+    engine = get_engine(target.backend)
     res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
     keep = cache / f".{key}.failed"
@@ -206,12 +205,12 @@ def _pack_once(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, n
         tmp.rename(keep)
         raise EngineError(f"bed packing failed: {res.error_line} (deck and log in {keep})",
                           error_line=res.error_line, log_path=str(keep / "log.bed"))
-    m = SETTLE_RE.search(log_text)
-    if m is None or not (tmp / BED_DATA_FILE).exists():
+    settle = settle_line(log_text)
+    if settle is None or not (tmp / BED_DATA_FILE).exists():
         raise EngineError(f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
                           f"(log in {tmp / 'log.bed'})", log_path=str(tmp / "log.bed"))
-    settle_steps, ke, settled = int(m.group(1)), float(m.group(2)), m.group(3).startswith("1")
-    if not settled:
+    settle_steps, ke = settle.steps, settle.ke_per_bead_J
+    if not settle.settled:
         shutil.rmtree(keep, ignore_errors=True)
         tmp.rename(keep)
         threshold = scene.settle.ke_per_bead_threshold
@@ -246,42 +245,42 @@ def _saved_attempts(adir: Path) -> list[_Packed]:
     return out
 
 
-def _pack_to_target(scene: S.Scene, tmp: Path, cache: Path, key: str, backend: str, np_ranks: int,
-                    threads: int, templates_dir, on_log, on_attempt) -> BedInfo:
+def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
+                    on_attempt) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
     Each attempt's deck, log and result are kept in the cache (`_attempts_dir`) as soon as it is
     packed, so a stopped search continues with the next attempt; they end in the bed folder
     (attempt-N/), whose bed is the accepted attempt's."""
-    target = scene.container.packing_fraction
+    scene, key = target.scene, target.bed_key
+    phi_target = scene.container.packing_fraction
     tol = scene.settle.target_tolerance
     adir = _attempts_dir(cache, key)
     packed = _saved_attempts(adir)
     attempts = [Attempt(p.friction, p.packing_fraction) for p in packed]
-    verdict = next_step(target, tol, attempts, scene.settle.max_attempts) if attempts else None
-    mu = first_friction(target, scene.settle.friction) if verdict is None else verdict.next_friction
+    verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts) if attempts else None
+    mu = first_friction(phi_target, scene.settle.friction) if verdict is None else verdict.next_friction
     chosen = None
     while verdict is None or not verdict.done:
         if on_attempt is not None:
             on_attempt(len(packed) + 1, mu)
-        p = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log, friction=mu)
+        p = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
         packed.append(p)
         attempts.append(Attempt(mu, p.packing_fraction))
         _keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
-        verdict = next_step(target, tol, attempts, scene.settle.max_attempts)
+        verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts)
         chosen = p
         mu = verdict.next_friction
     if verdict.accepted is None:
         shutil.rmtree(adir, ignore_errors=True)
-        raise _unreachable(scene, target, tol, attempts, verdict)
+        raise _unreachable(scene, phi_target, tol, attempts, verdict)
     accepted = packed[attempts.index(verdict.accepted)]
     if accepted is not chosen:  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
-        accepted = _pack_once(scene, tmp, cache, key, backend, np_ranks, threads, templates_dir, on_log,
-                              friction=accepted.friction)
+        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction)
         packed.append(accepted)
     for d in sorted(adir.glob("attempt-*")):
         shutil.move(str(d), str(tmp / d.name))
     shutil.rmtree(adir, ignore_errors=True)
-    return _bed_info(scene, key, backend, cache / key, packed, accepted)
+    return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
 def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
