@@ -246,3 +246,14 @@ def test_campaign_cli_names_the_failed_runs_it_leaves(tmp_path):
     assert p.returncode == 1, p.stderr
     assert f"not rerun: 1 failed run(s) whose failure the same inputs repeat ({run_id};" in p.stderr
     assert "attempts.log" not in {f.name for f in d.iterdir()}   # nothing was started
+
+
+def test_results_say_which_result_json_they_leave_out(tmp_path, capsys):
+    """A result.json that does not validate (docs/result.md) is left out of results.csv, and said."""
+    from orchestrator.campaign.results import collect
+    (tmp_path / "campaign.json").write_text(json.dumps({"name": "x", "scene": "ci", "backend": "lammps",
+                                                        "runs": [{"run_id": "a", "sweep": {"seed": 1}}]}))
+    (tmp_path / "runs" / "a").mkdir(parents=True)
+    (tmp_path / "runs" / "a" / "result.json").write_text(json.dumps({"status": "ok"}))  # no spec_hash, run_dir
+    assert collect(tmp_path).empty
+    assert "runs/a/result.json: not a valid result.json" in capsys.readouterr().err

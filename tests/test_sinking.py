@@ -312,7 +312,7 @@ def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10
         df.to_csv(rd / "trajectory.csv", index=False)
         kin = K.sink_kinematics(df, g)
         kf = F.fit_kappa(df, g, m, LAM)
-        res = {"status": "ok", "g_eff_m_s2": g, "intruder_mass_kg": m, "lambda_m": LAM, "seed": 1,
+        res = {"spec_hash": rid, "backend": "lammps", "run_dir": str(rd), "status": "ok", "g_eff_m_s2": g, "intruder_mass_kg": m, "lambda_m": LAM, "seed": 1,
                "Pi": 3e6 if g <= G0 else 3e7 / g, "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s,
                "v_max_m_s": kin.v_max_m_s, "kappa_N_m": kf.kappa_az_N_m,
                "kappa_energy_N_m": kf.kappa_energy_N_m, "wall_s": 1.0, "particle_steps": 1.0,

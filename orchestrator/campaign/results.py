@@ -13,6 +13,7 @@ the runs, per mass and per container radius), the cost of the campaign and what 
 from __future__ import annotations
 
 import json
+import sys
 import math
 from pathlib import Path
 
@@ -48,6 +49,10 @@ def collect(cdir: Path) -> pd.DataFrame:
     for r in doc["runs"]:
         res = read_result(cdir / "runs" / r["run_id"])
         if res is None:
+            f = cdir / "runs" / r["run_id"] / "result.json"
+            if f.exists():  # said, not silently dropped: a table that misses a run misleads
+                print(f"sinkdem: {f}: not a valid result.json (docs/result.md); left out of the results",
+                      file=sys.stderr)
             continue
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
         row.update(_flat(res.to_dict()))
