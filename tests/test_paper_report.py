@@ -80,3 +80,11 @@ def test_a_variant_without_a_sink_depth_says_how_it_ended():
     (row,) = side_by_side(base, other, lambda r: "phi 0.58")
     assert row["status"] == "failed (blow-up, 0.88 cm above the floor)"
     assert row["z_sink [cm]"] == "-" and row["baseline z_sink [cm]"] == "15.00"
+
+
+def test_gaps_point_to_where_they_are_measured():
+    from orchestrator.campaign.paper_report import _gap_pointer
+    rows = [{"quantity": "alpha", "verdict": "gap (+9 %)"}, {"quantity": "phi", "verdict": "agrees"}]
+    assert "taken up by measurement below" in _gap_pointer(rows, ["gaps-dir"], None)[0]
+    assert _gap_pointer(rows, None, None) == []                       # nothing below to point to
+    assert _gap_pointer(rows[1:], ["gaps-dir"], "notes.md") == []     # no gap

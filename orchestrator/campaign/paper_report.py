@@ -344,7 +344,7 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     L += ["## Paper against this tool", "",
           "`agrees`: the difference is within the combined error bar (the paper's and this tool's, in "
           "quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is not.", "",
-          _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""]
+          _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""] + _gap_pointer(rows, gaps, notes)
     L += [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
     L += ["## Figures", ""]
     if f_dyn:
@@ -366,6 +366,14 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     out_md.write_text("\n".join(L) + "\n")
     return out_md
 
+
+
+def _gap_pointer(rows: list[dict], gaps, notes) -> list[str]:
+    """Where a `gap` of the table is taken up: the one-knob runs and the notes, when the report has them."""
+    if not any(str(r.get("verdict", "")).startswith("gap") for r in rows) or not (gaps or notes):
+        return []
+    return ["Each `gap` is taken up by measurement below: the one-knob runs (\"Where the numbers differ from "
+            "the paper, measured\") and what they explain (\"Status of this study and of its gaps\").", ""]
 
 
 def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
