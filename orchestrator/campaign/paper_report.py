@@ -265,12 +265,15 @@ def bed_volume_fraction(ok: pd.DataFrame, cdir: Path, scene: Optional[dict]) -> 
     if scene is None:
         return None
     from orchestrator.run.beds import bed_geometry
+    by_bed: dict = {}   # runs that share a bed (its key) are measured once: 1 s a bed at full scale
     vols = []
-    for run_id in ok["run_id"]:
+    for run_id, key in zip(ok["run_id"], ok.get("bed_key", ok["run_id"])):
         data = cdir / "runs" / run_id / "bed.data"
         if not data.exists():
             return None
-        vols.append(bed_geometry(data, scene["container"]["radius_m"], scene["bead"]["radius_m"])[1].volume)
+        if key not in by_bed:
+            by_bed[key] = bed_geometry(data, scene["container"]["radius_m"], scene["bead"]["radius_m"])[1].volume
+        vols.append(by_bed[key])
     return float(np.mean(vols)) if vols else None
 
 
