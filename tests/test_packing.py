@@ -82,3 +82,23 @@ def test_estimator_prices_the_target_protocol_and_paper_fast():
     assert 1.7 * v1_poured.bed_steps < searched.bed_steps < 1.8 * v1_poured.bed_steps
     paper = estimate_scene(S.load_scene("paper"))
     assert paper.predicted_wall_s / target.predicted_wall_s >= 30  # docs/scenes.md: 37x (33x at 1.75 beds)
+
+
+def test_search_from_high_friction_does_not_leap_to_zero():
+    """From mu = 0.5 the prior is flat: its local slope would send the next bed to mu = 0, the
+    slowest to settle and the farthest from the target. The prior shifted through the measured
+    point lands near the answer (model: mu = 0.088 gives 0.60)."""
+    v, attempts = search(0.60, tol=0.005, first=0.5)
+    assert v.accepted is not None, attempts
+    assert 0.03 < attempts[1].friction < 0.2, attempts
+
+
+def test_weak_friction_response_is_followed_by_its_measured_slope():
+    """A bed whose packing responds to friction five times more weakly than the prior says (as
+    LIGGGHTS's full-scale bed does: 0.635 at mu 0.025, 0.632 at 0.053) is found in three beds,
+    not crept up on along the prior's slope."""
+    def weak(mu):
+        return model_phi(mu, dense=0.6365, loose=0.58, scale=0.5)
+    v, attempts = search(0.62, tol=0.005, model=weak)
+    assert v.accepted is not None, attempts
+    assert len(attempts) <= 3, attempts

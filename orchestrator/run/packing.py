@@ -72,8 +72,8 @@ def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_
     """Accept, stop, or name the next friction, from the attempts made so far.
 
     Bracketed secant on phi(mu), which falls with mu: the lowest mu whose phi is below the target
-    and the highest whose phi is above it bound the answer; with one side only, the prior's slope
-    through the nearest point extrapolates (clipped to [0, mu_max]). The densest bed is the one at
+    and the highest whose phi is above it bound the answer; with one side only, `_extrapolate`
+    (clipped to [0, mu_max]). The densest bed is the one at
     mu = 0 and the loosest the one at mu_max: a target beyond either is unreachable.
     """
     lo_mu = min(a.friction for a in attempts)
@@ -105,16 +105,28 @@ def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_
             mu = min(max(mu, a.friction + 0.1 * (b.friction - a.friction)),
                      b.friction - 0.1 * (b.friction - a.friction))
     else:
-        near = best
-        # local slope of the prior at the nearest point, shifted to pass through it
-        d = 1e-3
-        slope = (phi_prior(near.friction + d) - phi_prior(max(near.friction - d, 0.0))) / (
-            near.friction + d - max(near.friction - d, 0.0))
-        mu = near.friction + (phi_target - near.packing_fraction) / slope
-        mu = min(max(mu, 0.0), mu_max)
+        mu = _extrapolate(phi_target, best, above or below, mu_max)
         if not above:   # every bed too loose: only lower friction helps
             mu = min(mu, lo_mu * 0.999)
         else:           # every bed too dense
             mu = max(mu, hi_mu * 1.001 + 1e-4)
     mu = round(min(max(mu, 0.0), mu_max), 4)
     return Verdict(False, None, mu, loose, dense, "")
+
+
+def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt], mu_max: float) -> float:
+    """The next friction when every attempt so far lies on one side of the target.
+
+    Two or more attempts at different frictions: the measured secant through the nearest one and
+    the one farthest from it in friction, mu = mu_near + (phi_target - phi_near) / slope, when the
+    slope falls with mu as phi(mu) does. Otherwise the prior shifted in phi to pass through the
+    nearest attempt: phi_prior(mu) = phi_target - (phi_near - phi_prior(mu_near)). (The prior's
+    local slope through the nearest point would be flat at high friction and leap to mu = 0.)
+    """
+    far = max(side, key=lambda a: abs(a.friction - near.friction))
+    if far.friction != near.friction:
+        slope = (far.packing_fraction - near.packing_fraction) / (far.friction - near.friction)
+        if slope < 0.0:
+            return min(max(near.friction + (phi_target - near.packing_fraction) / slope, 0.0), mu_max)
+    shift = near.packing_fraction - phi_prior(near.friction)
+    return min(mu_prior(phi_target - shift), mu_max)
