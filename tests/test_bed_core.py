@@ -77,9 +77,9 @@ def test_centre_count_misses_the_layer_on_the_boundary():
     assert 0.3 < share / V1 < 0.5
 
 
-def test_a_bed_of_an_earlier_version_gets_its_volume_measured(tmp_path):
+def test_a_bed_of_an_earlier_version_gets_its_volume_measured(tmp_path, monkeypatch):
     """A bed.json written before settle.packing_measure (centres only) loads with its centre count
-    kept and its volume measured from its data file."""
+    kept and its volume measured from its data file, once: the next reuse reads bed.volume.json."""
     xyz = _cubic_lattice(0.005, 0.03, 0.05)
     xyz = xyz[np.hypot(xyz[:, 0], xyz[:, 1]) < 0.035]
     rows = "\n".join(f"{i + 1} 1 0.005 14.0 {x:.6f} {y:.6f} {z:.6f}" for i, (x, y, z) in enumerate(xyz))
@@ -93,3 +93,10 @@ def test_a_bed_of_an_earlier_version_gets_its_volume_measured(tmp_path):
     info = B._with_volume(B._load(tmp_path / "bed.json", reused=True), scene)
     assert info.packing_by("centres") == 0.5
     assert info.packing_by("volume") == pytest.approx(math.pi / 6, abs=0.03)
+    assert (tmp_path / B.VOLUME_FILE).exists() and json.loads((tmp_path / "bed.json").read_text()) == old
+
+    def must_not_measure(*a, **k):
+        raise AssertionError("the volume of a bed already measured is read from bed.volume.json")
+    monkeypatch.setattr(B, "bed_geometry", must_not_measure)
+    again = B._with_volume(B._load(tmp_path / "bed.json", reused=True), scene)
+    assert again.packing_by("volume") == info.packing_by("volume")

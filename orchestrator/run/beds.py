@@ -347,15 +347,34 @@ def _load(meta: Path, reused: bool) -> BedInfo:
     return BedInfo(**{k: v for k, v in d.items() if k in known})
 
 
+VOLUME_FILE = "bed.volume.json"
+"""Beside an earlier version's bed.json: its solid-volume packing, measured once on first reuse."""
+
+
 def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
     """A bed of an earlier version, whose bed.json counted centres only: its volume figure is
-    measured now from the data file (bed.json is left as it was)."""
+    measured from the data file on first reuse and kept in bed.volume.json beside it (bed.json is
+    left as it was, so its readers never see it change; the side file is written whole, atomically,
+    and a cache that cannot be written only means measuring again next time)."""
     if info.packing_fraction_volume is not None or not info.data_file.exists():
         return info
-    _, core = bed_geometry(info.data_file, scene.container.radius_m, scene.bead.radius_m)
     if info.packing_fraction_centres is None:
         info.packing_fraction_centres = info.packing_fraction
+    side = Path(info.path) / VOLUME_FILE
+    try:
+        info.packing_fraction_volume = float(json.loads(side.read_text())["packing_fraction_volume"])
+        return info
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    _, core = bed_geometry(info.data_file, scene.container.radius_m, scene.bead.radius_m)
     info.packing_fraction_volume = float(core.volume)
+    part = side.with_name(f".{VOLUME_FILE}.{os.getpid()}")
+    try:
+        part.write_text(json.dumps({"packing_fraction_volume": info.packing_fraction_volume,
+                                    "measured_from": BED_DATA_FILE}, indent=2))
+        os.replace(part, side)
+    except OSError:
+        part.unlink(missing_ok=True)
     return info
 
 
