@@ -47,3 +47,14 @@ def test_the_real_cli_prints_the_reason(tmp_path):
     assert p.returncode == 1 and "sinkdem predict: error:" in p.stderr
     p = sinkdem("run", "no-such-preset", cwd=tmp_path)
     assert p.returncode == 2 and "sinkdem: error:" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("argv", [["run", "no-such-preset"], ["campaign", "/nonexistent/missing.toml"]])
+def test_an_in_process_command_gives_the_signal_handlers_back(argv, capsys):
+    """run and campaign turn SIGTERM/SIGINT into "stop the engines" while they run; called
+    in-process (tests, notebooks) they leave the caller's handlers as they were, so a Ctrl-C after
+    them still interrupts."""
+    import signal
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(argv) == 2
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

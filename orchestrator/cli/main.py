@@ -68,8 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: 2 on usage errors (its message on stderr), 0 on --help
         return int(exc.code or 0)
     if args.command in ("run", "campaign"):  # SIGTERM/SIGINT: stop the engines, record "interrupted"
-        from orchestrator.engines.process import install_stop_handlers
-        install_stop_handlers()
+        from orchestrator.engines.process import stop_handlers
+        with stop_handlers():
+            return run_command(args.func, args, args.command)
     return run_command(args.func, args, args.command)
 
 

@@ -21,6 +21,7 @@ itself sent SIGTERM, is ``Interrupted`` too; one killed otherwise is a failed ru
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -64,6 +65,20 @@ def install_stop_handlers() -> bool:
     for s in (signal.SIGTERM, signal.SIGINT):
         signal.signal(s, request_stop)
     return True
+
+
+@contextlib.contextmanager
+def stop_handlers():
+    """``install_stop_handlers`` for the duration of a command, the process's own handlers back
+    after it (a command called in-process, as tests and notebooks do, leaves no trace)."""
+    before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    installed = install_stop_handlers()
+    try:
+        yield installed
+    finally:
+        if installed:
+            for s, handler in before.items():
+                signal.signal(s, handler)
 
 
 def slurm_launcher() -> Optional[str]:
