@@ -88,3 +88,17 @@ def test_gaps_point_to_where_they_are_measured():
     assert "taken up by measurement below" in _gap_pointer(rows, ["gaps-dir"], None)[0]
     assert _gap_pointer(rows, None, None) == []                       # nothing below to point to
     assert _gap_pointer(rows[1:], ["gaps-dir"], "notes.md") == []     # no gap
+
+
+def test_a_comparison_campaign_names_its_runs_not_yet_finished(tmp_path):
+    """A LIGGGHTS or gap campaign still packing its bed has no result to tabulate: the document says
+    which of its runs are still to come, rather than leaving an empty table unexplained."""
+    from orchestrator.campaign.paper_report import _unfinished
+    doc = {"name": "g", "runs": [{"run_id": "a" * 16, "sweep": {"g_eff": "earth", "seed": 1}, "bed_key": "b"},
+                                 {"run_id": "c" * 16, "sweep": {"g_eff": "mars", "seed": 1}, "bed_key": "b"}]}
+    (tmp_path / "campaign.json").write_text(json.dumps(doc))
+    lines = _unfinished(tmp_path)
+    assert "g_eff = earth, seed = 1 (pending)" in lines[-1] and "g_eff = mars, seed = 1 (pending)" in lines[-1]
+    doc["runs"] = []
+    (tmp_path / "campaign.json").write_text(json.dumps(doc))
+    assert _unfinished(tmp_path) == []

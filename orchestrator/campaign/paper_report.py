@@ -404,7 +404,7 @@ def _comparison_sections(df: pd.DataFrame, liggghts: Optional[Path], gaps: list[
               "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", "",
               _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
                         ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
-                         "baseline z_sink [cm]"]), ""]
+                         "baseline z_sink [cm]"]), *_unfinished(Path(liggghts)), ""]
     if gaps:
         L += ["## Where the numbers differ from the paper, measured", "",
               "One-knob variants of the 1 g run (each its own campaign); percentages against the baseline run "
@@ -416,5 +416,16 @@ def _comparison_sections(df: pd.DataFrame, liggghts: Optional[Path], gaps: list[
             L += [f"### {Path(gdir).name}", "",
                   _md_table(side_by_side(df, gdf, _sweep_label),
                             ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
-                             "baseline z_sink [cm]"]), ""]
+                             "baseline z_sink [cm]"]), *_unfinished(Path(gdir)), ""]
     return L
+
+
+def _unfinished(cdir: Path) -> list[str]:
+    """One line naming the runs of a comparison campaign that have no result yet (none: no line)."""
+    from orchestrator.campaign.model import campaign_status
+    open_runs = [r for r in campaign_status(cdir)["runs"] if r["state"] in ("pending", "running")]
+    if not open_runs:
+        return []
+    what = "; ".join(f"{', '.join(f'{k[6:]} = {v}' for k, v in r.items() if k.startswith('sweep.')) or r['run_id']}"
+                     f" ({r['state']})" for r in open_runs)
+    return ["", f"Not finished yet: {what}. `sinkdem campaign` on `{cdir.name}` continues it."]
