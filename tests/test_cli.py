@@ -38,6 +38,26 @@ def test_estimate_campaign_counts_each_bed_once(tmp_path):
     assert json.loads(p.stdout)["beds"] == 2
 
 
+
+def test_estimate_prices_the_ranks_it_is_given():
+    """`--np N` prices N MPI ranks per run by the measured speed-up (data/throughput.json): for a
+    scene beside the one-core figure, for a campaign in place of its executor.np."""
+    from orchestrator.campaign.estimate import mpi_speedup
+    p = sinkdem("estimate", "ci", "--np", "2", "--json")
+    assert p.returncode == 0, p.stderr
+    e = json.loads(p.stdout)
+    assert e["np_ranks"] == 2 and e["predicted_wall_np_s"] == pytest.approx(e["predicted_wall_s"] / mpi_speedup(2))
+    assert mpi_speedup(2) > 1.0
+    walls = {}
+    for n in ("1", "2"):
+        p = sinkdem("estimate", "examples/paper_full_gaps.toml", "--np", n, "--json")
+        assert p.returncode == 0, p.stderr
+        walls[n] = json.loads(p.stdout)["predicted_wall_s"]
+    assert walls["1"] / walls["2"] == pytest.approx(mpi_speedup(2))
+    p = sinkdem("estimate", "ci", "--np", "0")
+    assert p.returncode == 2 and "--np = 0" in p.stderr
+
+
 def test_predict_paper_numbers():
     p = sinkdem("predict", "--alpha", "0.415", "--lambda", "0.15", "--mass", "0.023")
     assert p.returncode == 0

@@ -152,6 +152,8 @@ def _tools(sub) -> None:
     _common(sp)
     sp.set_defaults(backend=None)  # a campaign file's own backend unless --backend is given
     sp.add_argument("--g-eff", dest="g_eff")
+    sp.add_argument("--np", type=int, default=None,
+                    help="MPI ranks per run (a campaign file's own executor.np unless given)")
     sp.set_defaults(func=_command("scene_cmds", "cmd_estimate"))
 
     sp = sub.add_parser("bench", help="speed against error: the fidelity ladder")

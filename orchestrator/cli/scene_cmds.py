@@ -219,9 +219,12 @@ def cmd_templates(args) -> int:
 
 
 def cmd_estimate(args) -> int:
-    from orchestrator.campaign.estimate import _is_campaign_file, estimate, estimate_campaign
+    from orchestrator.campaign.estimate import _is_campaign_file, estimate, estimate_campaign, mpi_speedup
     from orchestrator.scene import Target
     from orchestrator.run.progress import fmt_duration as _fmt_time
+    if args.np is not None and args.np < 1:
+        from orchestrator.core.errors import SpecError
+        raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")
     if _is_campaign_file(args.scene):
         from orchestrator.campaign.model import load_campaign
         if args.set or args.g_eff is not None:
@@ -231,6 +234,8 @@ def cmd_estimate(args) -> int:
                             valid="a scene")
         # --backend given on the command line wins; else the campaign file's own backend
         c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
+        if args.np is not None:
+            c.np_ranks = args.np
         ce = estimate_campaign([c.target(r) for r in c.runs], c.jobs, np_ranks=c.np_ranks)
         if args.json:
             _print_json(ce.to_dict())
@@ -243,8 +248,10 @@ def cmd_estimate(args) -> int:
     scene = _scene(args, g_eff=args.g_eff)
     args.backend = args.backend or "lammps"
     e = estimate(Target.of(scene, args.backend))
+    np_ranks = args.np or 1
+    on_np = e.predicted_wall_s / mpi_speedup(np_ranks, args.backend)
     if args.json:
-        _print_json(e.to_dict())
+        _print_json({**e.to_dict(), "np_ranks": np_ranks, "predicted_wall_np_s": on_np})
         return 0
     print(f"scene            {scene.name} ({args.backend}, g_eff = {scene.g_eff_m_s2:g} m/s2, Pi = {e.Pi:.3g})")
     print(f"particles        {e.particles}")
@@ -253,6 +260,9 @@ def cmd_estimate(args) -> int:
     print(f"particle-steps   {e.particle_steps:.4g}")
     print(f"predicted wall   {_fmt_time(e.predicted_wall_s)} (bed {_fmt_time(e.bed_wall_s)} once per bed, "
           f"sink {_fmt_time(e.sink_wall_s)}) on one core")
+    if np_ranks > 1:
+        print(f"{f'on {np_ranks} ranks':<17}{_fmt_time(on_np)} (measured MPI speed-up "
+              f"{mpi_speedup(np_ranks, args.backend):.2f}, data/throughput.json)")
     return 0
 
 
