@@ -166,6 +166,23 @@ def test_blow_up_guard_stops_the_sink_within_one_piece(ci_liggghts, tmp_path):
     assert ctx["guard_every_steps"] < ctx["rest_window_steps"]
 
 
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_a_bed_packed_soft_is_quenched_and_released_on_liggghts(liggghts, tmp_path):
+    """A bed packed at its own E (settle.youngs_modulus_Pa, as paper-fast's is) takes the sink deck's
+    quench path: viscous damping while its overlaps relax to the sink's E, then the bed's KE is read
+    for the release line. The first full-scale LIGGGHTS run stopped there on `$(c_ke:%.6e)`, a
+    format LIGGGHTS 3.8 has not got."""
+    from helpers import sinkdem
+    p = sinkdem("run", "ci", "--backend", "liggghts", "--set", "settle.youngs_modulus_Pa=2e6", "--json",
+                "--no-progress", "-o", tmp_path / "run", timeout=900)
+    assert p.returncode == 0, p.stderr + p.stdout
+    r = json.loads(p.stdout)
+    assert r["status"] == "ok", r
+    assert r["bed_ke_per_bead_at_release_J"] is not None and r["bed_ke_per_bead_at_release_J"] >= 0.0
+    assert "fix             quench all viscous" in (tmp_path / "run" / "sink.in").read_text()
+
+
 # ---------------------------------------------------------------- no engine needed
 
 
@@ -226,6 +243,13 @@ def test_liggghts_decks_avoid_the_known_traps():
     seeds = [int(x) for x in re.findall(r"(?:particletemplate/sphere|discrete|seed) (\d+)", bed_commands)]
     assert len(seeds) == 3 and all(p > 10000 and _is_prime(p) for p in seeds)
     assert "read_data       bed.data" in sink and "SINKDEM_END" in sink and "check/timestep/gran" in sink
+    # no `$(expr:%fmt)`: LIGGGHTS 3.8 stops on it ("Invalid syntax in variable formula"), in every
+    # path of the decks: a bed packed at its own E, the paper's scene, a soft and a hard material
+    for variant in (S.load_scene("ci", g_eff="mars"), S.load_scene("ci", sets=["settle.youngs_modulus_Pa=2e6"]),
+                    S.load_scene("paper-fast"), S.load_scene("ci", sets=["material.youngs_modulus_Pa=1e6"])):
+        for kind in ("bed", "sink"):
+            deck = render_scene(variant, kind, "liggghts").text
+            assert not re.search(r"\$\([^)]*:%", deck), (variant.name, kind, re.findall(r"\$\([^)]*:%[^)]*\)", deck))
     soft = render_scene(S.load_scene("ci", sets=["material.youngs_modulus_Pa=1e6"]), "sink", "liggghts").text
     assert "soft_particles  yes" in soft
     hard = render_scene(S.load_scene("ci", sets=["material.youngs_modulus_Pa=5e9"]), "sink", "liggghts").text
