@@ -102,3 +102,14 @@ def test_weak_friction_response_is_followed_by_its_measured_slope():
     v, attempts = search(0.62, tol=0.005, model=weak)
     assert v.accepted is not None, attempts
     assert len(attempts) <= 3, attempts
+
+
+def test_search_toward_a_looser_bed_does_not_leap_to_the_highest_friction():
+    """From a bed denser than the prior says (0.61 at mu 0.14), the prior shifted through it runs
+    out below its loose end and would send the next bed to mu_max; the prior's local slope takes a
+    measured step instead (the tiny target bed of tests/test_packing_target.py went 0.14 -> 1.0)."""
+    def dense(mu):
+        return model_phi(mu, dense=0.64, loose=0.56, scale=0.3)
+    v, attempts = search(0.58, tol=0.005, model=dense)
+    assert v.accepted is not None, attempts
+    assert attempts[1].friction < 0.5, attempts

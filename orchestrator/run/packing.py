@@ -119,9 +119,12 @@ def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt], mu_max: 
 
     Two or more attempts at different frictions: the measured secant through the nearest one and
     the one farthest from it in friction, mu = mu_near + (phi_target - phi_near) / slope, when the
-    slope falls with mu as phi(mu) does. Otherwise the prior shifted in phi to pass through the
-    nearest attempt: phi_prior(mu) = phi_target - (phi_near - phi_prior(mu_near)). (The prior's
-    local slope through the nearest point would be flat at high friction and leap to mu = 0.)
+    slope falls with mu as phi(mu) does. Otherwise the shorter of two steps from the prior: along
+    the prior shifted in phi to pass through the nearest attempt, phi_prior(mu) = phi_target -
+    (phi_near - phi_prior(mu_near)), and along the prior's local slope at it. Each alone leaps where
+    the other does not: the local slope is flat at high friction (mu 0.5 -> 0 for a denser target),
+    the shifted curve runs out below PHI_LOOSE (mu 0.14 -> mu_max for a looser one). A step short of
+    the target brings a second point, and with it the measured secant.
     """
     far = max(side, key=lambda a: abs(a.friction - near.friction))
     if far.friction != near.friction:
@@ -129,4 +132,9 @@ def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt], mu_max: 
         if slope < 0.0:
             return min(max(near.friction + (phi_target - near.packing_fraction) / slope, 0.0), mu_max)
     shift = near.packing_fraction - phi_prior(near.friction)
-    return min(mu_prior(phi_target - shift), mu_max)
+    shifted = min(mu_prior(phi_target - shift), mu_max)
+    d = 1e-3
+    lo = max(near.friction - d, 0.0)
+    local_slope = (phi_prior(near.friction + d) - phi_prior(lo)) / (near.friction + d - lo)
+    local = min(max(near.friction + (phi_target - near.packing_fraction) / local_slope, 0.0), mu_max)
+    return min(shifted, local, key=lambda mu: abs(mu - near.friction))
