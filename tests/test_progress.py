@@ -96,3 +96,17 @@ def test_campaign_eta_moves_while_the_first_run_sinks():
     late = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
     late._t0 -= 1000.0
     assert late.eta_s() is None          # past the estimate with nothing measured: no ETA
+
+
+def test_campaign_eta_does_not_count_the_bed_search_as_sink_work():
+    """The campaign estimate is of the sinks; the beds are packed first. A run whose sink is half
+    done in 50 s after a 1500 s bed search has 150 s left, not the 3000 s that dividing its work by
+    the whole elapsed time gave (a full-scale run after a 25-min search read 2.3 h for 20 min)."""
+    import io
+    from orchestrator.run.progress import Board
+    b = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
+    b._t0 -= 1500.0                     # the bed search
+    b.runs_start()
+    b._t0 -= 50.0
+    b.run_update("a", "sink", 0.5, "")
+    assert abs(b.eta_s() - 150.0) < 1.0

@@ -40,6 +40,7 @@ def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: 
 
 def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> list[dict]:
     _pack_beds(c, cdir, todo, jobs, board)  # a bed failure is recorded by each of its runs
+    board.runs_start()
     outs = []
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futs = {}

@@ -103,6 +103,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
                 break
             except Exception:  # a bed app lost with its worker: each run packs (or waits for) its bed
                 pass
+        board.runs_start()
         futs = []
         for r in ([] if STOP.is_set() else todo):  # stopped while the beds were packed: submit nothing
             mark_queued(cdir, r.run_id, "parsl")

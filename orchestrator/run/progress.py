@@ -124,6 +124,13 @@ class Board:
         self._lines = 0
         self._last = 0.0
 
+    def runs_start(self) -> None:
+        """The beds are ready and the sinks start: the rate of work is measured from here (the
+        estimate is of the sinks alone; counting the beds' packing time as time spent on it put a
+        run that followed a 25-min bed search at 2.3 h left instead of 20 min)."""
+        with self._lock:
+            self._t0 = time.monotonic()
+
     def eta_s(self) -> Optional[float]:
         """Estimated work left over the rate work is done: work = the estimates of the finished runs
         plus, for each run in its sink, its fraction times a mean run's estimate. Before any work is
