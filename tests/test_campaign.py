@@ -186,7 +186,8 @@ def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
     # sink template lost its `$(c_ke:%.6e)` (none of its runs had finished)
     gaps = load_campaign(root / "examples" / "paper_full_gaps.toml")
     assert [r.run_id for r in gaps.runs] == ["add4cf991a3de3b6", "d94e0e110f5d4576", "386c34100ccf9b18",
-                                           "376e3844e84bcf46"]   # phi = 0.60, added later
+                                           "376e3844e84bcf46",   # phi = 0.60, added later
+                                           "4d27a955e206aaac"]   # phi = 0.64, added last
     lig = load_campaign(root / "examples" / "paper_full_liggghts.toml")
     assert [r.run_id for r in lig.runs] == ["e79ccaff73b49c0d", "36d7c32a3eac9f59"]
 
