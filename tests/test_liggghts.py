@@ -186,6 +186,15 @@ def test_a_bed_packed_soft_is_quenched_and_released_on_liggghts(liggghts, tmp_pa
 # ---------------------------------------------------------------- no engine needed
 
 
+@pytest.mark.liggghts
+def test_the_version_probe_leaves_no_log_behind(liggghts, tmp_path, monkeypatch):
+    """`liggghts -h` writes log.liggghts into the folder it is called from (the user's): the probe
+    that names the engine in every result.json must not."""
+    monkeypatch.chdir(tmp_path)
+    assert Liggghts.version().startswith("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_missing_binary_skips_locally_and_fails_in_ci(monkeypatch):
     monkeypatch.setenv("SINKDEM_LIGGGHTS", "/nonexistent/liggghts")
     try:

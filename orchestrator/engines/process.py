@@ -360,7 +360,8 @@ class Liggghts(_Engine):
         path = liggghts_path()
         if path is None:
             raise EngineError(LIGGGHTS_INSTALL_HINT)
-        out = subprocess.run([path, "-h"], capture_output=True, text=True, timeout=30).stdout
+        # -log none: `liggghts -h` alone writes log.liggghts into the caller's folder
+        out = subprocess.run([path, "-log", "none", "-h"], capture_output=True, text=True, timeout=30).stdout
         first = out.strip().splitlines()[0] if out.strip() else "LIGGGHTS (unknown version)"
         return first
 
