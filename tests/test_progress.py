@@ -110,3 +110,21 @@ def test_campaign_eta_does_not_count_the_bed_search_as_sink_work():
     b._t0 -= 50.0
     b.run_update("a", "sink", 0.5, "")
     assert abs(b.eta_s() - 150.0) < 1.0
+
+
+def test_the_local_executor_starts_the_eta_clock_after_the_beds(monkeypatch, tmp_path):
+    """run_local packs the beds, then calls Board.runs_start, then starts the runs (the wiring of
+    the ETA fix; the beds and runs are stand-ins here, the engines are tested elsewhere)."""
+    import io
+    from pathlib import Path
+    from orchestrator.campaign import local
+    from orchestrator.campaign.model import load_campaign
+    from orchestrator.run.progress import Board
+    order = []
+    monkeypatch.setattr(local, "_pack_beds", lambda *a, **k: order.append("beds") or {})
+    monkeypatch.setattr(local, "execute_run", lambda *a, **k: order.append("run") or {"status": "ok"})
+    board = Board(total=1, estimated_total_s=1.0, jobs=1, stream=io.StringIO())
+    monkeypatch.setattr(board, "runs_start", lambda: order.append("clock"))
+    c = load_campaign(Path(__file__).resolve().parents[1] / "examples" / "demo.toml")
+    local.run_local(c, tmp_path, c.runs[:2], 1, board)
+    assert order == ["beds", "clock", "run", "run"]
