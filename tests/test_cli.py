@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from helpers import sinkdem
+from helpers import ROOT, sinkdem
 
 
 def test_presets_lists_every_preset_with_its_cost():
@@ -50,7 +50,7 @@ def test_estimate_prices_the_ranks_it_is_given():
     assert mpi_speedup(2) > 1.0
     walls = {}
     for n in ("1", "2"):
-        p = sinkdem("estimate", "examples/paper_full_gaps.toml", "--np", n, "--json")
+        p = sinkdem("estimate", ROOT / "examples" / "paper_full_gaps.toml", "--np", n, "--json")
         assert p.returncode == 0, p.stderr
         walls[n] = json.loads(p.stdout)["predicted_wall_s"]
     assert walls["1"] / walls["2"] == pytest.approx(mpi_speedup(2))
