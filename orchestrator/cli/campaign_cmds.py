@@ -7,7 +7,8 @@ import time
 from pathlib import Path
 
 from orchestrator.campaign.model import campaign_status, load_campaign, write_campaign_json
-from orchestrator.core.errors import EXIT_INTERRUPTED, SpecError
+from orchestrator.cli.output import _at_least_one
+from orchestrator.core.errors import EXIT_INTERRUPTED
 
 
 def cmd_campaign(args) -> int:
@@ -15,13 +16,9 @@ def cmd_campaign(args) -> int:
     from orchestrator.campaign.executors import run_campaign_runs
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
-    if args.np is not None:
-        if args.np < 1:
-            raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")
+    if _at_least_one("--np", args.np) is not None:
         c.np_ranks = args.np
-    jobs = args.jobs if args.jobs is not None else c.jobs
-    if jobs < 1:
-        raise SpecError(f"--jobs = {jobs}: valid: an integer >= 1", path="--jobs", value=jobs, valid=">= 1")
+    jobs = _at_least_one("--jobs", args.jobs if args.jobs is not None else c.jobs)
     executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
     cdir = Path(args.output) if args.output else Path("runs") / c.name
     write_campaign_json(c, cdir)

@@ -7,6 +7,13 @@ from pathlib import Path
 from orchestrator.core.errors import SpecError
 
 
+def _at_least_one(flag: str, value):
+    """`value` of a count option (--np, --jobs) when it is None or >= 1; else SpecError naming it."""
+    if value is not None and value < 1:
+        raise SpecError(f"{flag} = {value}: valid: an integer >= 1", path=flag, value=value, valid=">= 1")
+    return value
+
+
 def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2, allow_nan=False, default=str))
 

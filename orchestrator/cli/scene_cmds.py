@@ -5,7 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from orchestrator.cli.output import _print_json, _scene, _templates_arg
+from orchestrator.cli.output import _at_least_one, _print_json, _scene, _templates_arg
 from orchestrator.core.errors import EXIT_INTERRUPTED, SpecError
 
 
@@ -222,9 +222,7 @@ def cmd_estimate(args) -> int:
     from orchestrator.campaign.estimate import _is_campaign_file, estimate, estimate_campaign, mpi_speedup
     from orchestrator.scene import Target
     from orchestrator.run.progress import fmt_duration as _fmt_time
-    if args.np is not None and args.np < 1:
-        from orchestrator.core.errors import SpecError
-        raise SpecError(f"--np = {args.np}: valid: an integer >= 1", path="--np", value=args.np, valid=">= 1")
+    _at_least_one("--np", args.np)
     if _is_campaign_file(args.scene):
         from orchestrator.campaign.model import load_campaign
         if args.set or args.g_eff is not None:
@@ -249,7 +247,8 @@ def cmd_estimate(args) -> int:
     args.backend = args.backend or "lammps"
     e = estimate(Target.of(scene, args.backend))
     np_ranks = args.np or 1
-    on_np = e.predicted_wall_s / mpi_speedup(np_ranks, args.backend)
+    speedup = mpi_speedup(np_ranks, args.backend)
+    on_np = e.predicted_wall_s / speedup
     if args.json:
         _print_json({**e.to_dict(), "np_ranks": np_ranks, "predicted_wall_np_s": on_np})
         return 0
@@ -262,7 +261,7 @@ def cmd_estimate(args) -> int:
           f"sink {_fmt_time(e.sink_wall_s)}) on one core")
     if np_ranks > 1:
         print(f"{f'on {np_ranks} ranks':<17}{_fmt_time(on_np)} (measured MPI speed-up "
-              f"{mpi_speedup(np_ranks, args.backend):.2f}, data/throughput.json)")
+              f"{speedup:.2f}, data/throughput.json)")
     return 0
 
 
