@@ -18,7 +18,7 @@ mkdir -p "$STUDY"
 L=$STUDY/chain.log
 cd "$WT" || exit 1
 while pgrep -f "sinkdem campaign examples/" >/dev/null; do sleep 20; done
-for c in ${CAMPAIGNS:-paper_full_liggghts paper_full_gaps paper_full}; do
+for c in ${CAMPAIGNS:-paper_full_liggghts_nodamp paper_full_liggghts paper_full_gaps paper_full}; do
   out=$STUDY/${c//_/-}
   echo "=== $(date -u +%FT%TZ) $c -> $out (np $NP, $(git -C "$WT" rev-parse --short HEAD))" >> "$L"
   .venv/bin/sinkdem campaign "examples/$c.toml" -o "$out" --jobs 1 --np "$NP" >> "$STUDY/${c//_/-}.log" 2>&1

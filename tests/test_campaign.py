@@ -183,15 +183,17 @@ def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
     assert S.spec_hash(S.load_scene("paper-fast")) != "84a47b700b71f799"
     # the gap variants: the ids commit 049f7ec gave them, which their folders hold; the LIGGGHTS pair:
     # re-pinned when its campaign set its settling threshold and first friction, and when the LIGGGHTS
-    # sink template lost its `$(c_ke:%.6e)` (none of its runs had finished); Mars re-pinned when it
-    # took the 1.0 r neighbour skin (1 g keeps its id and its bed key)
+    # sink template lost its `$(c_ke:%.6e)` (none of its runs had finished); then 1 g only (its Mars
+    # moved to the campaign without tangential damping), keeping its id and its bed key
     gaps = load_campaign(root / "examples" / "paper_full_gaps.toml")
     assert [r.run_id for r in gaps.runs] == ["add4cf991a3de3b6", "d94e0e110f5d4576", "386c34100ccf9b18",
                                            "376e3844e84bcf46",   # phi = 0.60, added later
                                            "4d27a955e206aaac"]   # phi = 0.64, added last
     lig = load_campaign(root / "examples" / "paper_full_liggghts.toml")
-    assert [r.run_id for r in lig.runs] == ["e79ccaff73b49c0d", "4bd5eed151596b12"]
+    assert [r.run_id for r in lig.runs] == ["e79ccaff73b49c0d"]
     assert S.bed_key(lig.runs[0].scene, lig.backend, lig.templates) == "95f56bc103b16d07"
+    nodamp = load_campaign(root / "examples" / "paper_full_liggghts_nodamp.toml")
+    assert [r.run_id for r in nodamp.runs] == ["30187d4a1fa40cb0", "f618f3936c542afc"]
 
 
 def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):

@@ -191,15 +191,18 @@ def _status_text(r: pd.Series) -> str:
 
 
 def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
-    """Each ok run of `other` beside the baseline run at the same g_eff (z_sink, t_sink, kappa)."""
+    """Each run of `other` beside the baseline run at the same g_eff: z_sink and t_sink of an ok run;
+    v_max and kappa of any run that has them (a reached_floor run keeps the kappa of its penetration
+    phase when the bed slowed it, run/sink.py::_kappa_above_floor). Percentages: against the baseline."""
     rows = []
     b_ok = base[base["status"] == "ok"]
     for _, r in other.iterrows():
         b = b_ok[np.isclose(b_ok["g_eff_m_s2"], r["g_eff_m_s2"])]
         b0 = b.iloc[0] if len(b) else None
 
-        def d(col, scale=1.0, fmt=".3g"):
-            v = r.get(col) if r["status"] == "ok" else None
+        def d(col, scale=1.0, fmt=".3g", ok_only=True):
+            v = r.get(col) if r["status"] == "ok" or not ok_only else None
+            v = None if v is None or pd.isna(v) else v
             w = b0.get(col) if b0 is not None else None
             if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
                 return _f(v, fmt, scale)
@@ -207,7 +210,8 @@ def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict
         rows.append({"run": label_of(r), "g_eff": f"{r['g_eff_m_s2']:.3g}", "status": _status_text(r),
                      "packing": _f(r.get("packing_fraction"), ".3f"),
                      "z_sink [cm]": d("z_sink_m", 100, ".2f"), "t_sink [s]": d("t_sink_s", 1, ".3f"),
-                     "kappa [N/m]": d("kappa_N_m", 1, ".4g"),
+                     "v_max [m/s]": d("v_max_m_s", 1, ".3g", ok_only=False),
+                     "kappa [N/m]": d("kappa_N_m", 1, ".4g", ok_only=False),
                      "baseline z_sink [cm]": _f(b0["z_sink_m"] if b0 is not None else None, ".2f", 100)})
     return rows
 

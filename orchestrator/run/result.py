@@ -114,6 +114,8 @@ class RunResult(BaseModel):
     kappa_energy_se_N_m: _F = Field(None, description="standard error of kappa_energy_N_m")
     alpha_N_s2_m2: _F = Field(None, description="kappa / g_eff")
     fit_points: Optional[int] = Field(None, description="trajectory points in the kappa fit")
+    fit_z_end_m: _F = Field(None, description="depth where the kappa fit's penetration phase ends (v < 0.1 v_max); "
+                                              "a reached_floor run has kappa only if it ends R above the floor")
     kappa_fit_error: Optional[str] = Field(None, description="why kappa could not be fitted")
     blowup_guard: Optional[str] = Field(None, description="blow-up: the guard that stopped the run")
     timestep_check: Optional[dict] = Field(None, description="LIGGGHTS check/timestep/gran fractions")

@@ -110,7 +110,8 @@ def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common:
               "a_min_m_s2": kin.a_min_m_s2, "z_final_m": kin.z_final_m, "z_max_m": kin.z_max_m}
     if code & 2:
         return {**common, "status": "reached_floor", "stop_reason": "reached floor", "z_sink_m": None,
-                "t_sink_s": None, "message": "the intruder reached the floor: no sink depth"}
+                "t_sink_s": None, "message": "the intruder reached the floor: no sink depth",
+                **_kappa_above_floor(scene, d, traj, zc0)}
     if code == 0 and not scene.stop.fixed_run:
         return {**common, "status": "failed", "stop_reason": "time limit",
                 "error": f"intruder not at rest at the time limit t = {traj['t_s'].iloc[-1]:.4g} s "
@@ -123,13 +124,37 @@ def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common:
            "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s, "z_rest_m": kin.z_rest_m,
            "floor_gap_m": zc0 - scene.intruder.radius_m - (kin.z_rest_m or kin.z_sink_m)}
     try:
-        kf = fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)
-        out.update({"kappa_N_m": kf.kappa_az_N_m, "kappa_se_N_m": kf.kappa_az_se_N_m,
-                    "kappa_energy_N_m": kf.kappa_energy_N_m, "kappa_energy_se_N_m": kf.kappa_energy_se_N_m,
-                    "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points})
+        out.update(_kappa_keys(fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)))
     except (FitError, ValueError) as exc:
         out.update({"kappa_N_m": None, "kappa_fit_error": str(exc)})
     return out
+
+
+def _kappa_keys(kf) -> dict:
+    """The result keys of one kappa fit (analysis.fit.KappaFit)."""
+    return {"kappa_N_m": kf.kappa_az_N_m, "kappa_se_N_m": kf.kappa_az_se_N_m,
+            "kappa_energy_N_m": kf.kappa_energy_N_m, "kappa_energy_se_N_m": kf.kappa_energy_se_N_m,
+            "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points, "fit_z_end_m": kf.z_end_m}
+
+
+def _kappa_above_floor(scene: S.Scene, d: S.Derived, traj, zc0: float) -> dict:
+    """kappa of a run that reached the floor, from its penetration phase (Eq. 2, as for an ok run),
+    when that phase ended (v below kinematics.OFF_FRAC v_max) at least one intruder radius R above
+    the floor: the bed slowed the intruder and it crept on to the floor afterwards (LIGGGHTS's beds
+    that never come to rest, docs/liggghts.md). The floor is at depth z = zc0 - R (the intruder's
+    lowest point on it). A phase that ends closer is the floor stopping it: no kappa, and why."""
+    from orchestrator.analysis.fit import fit_kappa
+    try:
+        kf = fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)
+    except (FitError, ValueError) as exc:
+        return {"kappa_N_m": None, "kappa_fit_error": str(exc)}
+    radius_m = scene.intruder.radius_m
+    gap_m = zc0 - radius_m - kf.z_end_m
+    if gap_m < radius_m:
+        return {"kappa_N_m": None,
+                "kappa_fit_error": f"the penetration phase ended {gap_m * 100:.3g} cm above the floor, less than "
+                                   f"the intruder radius ({radius_m * 100:.3g} cm): the floor stopped it, not the bed"}
+    return _kappa_keys(kf)
 
 
 def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:

@@ -99,6 +99,8 @@ def test_heavy_intruder_reaches_the_floor(tmp_path):
     code, r, err = run(tmp_path, "--set", "intruder.density_kg_m3=7000.0")  # 500 x the bead density
     assert code == 0, err
     assert r["status"] == "reached_floor" and r["z_sink_m"] is None and r["t_sink_s"] is None
+    # it was still fast when it met the floor: no kappa, since the floor, not the bed, stopped it
+    assert r["kappa_N_m"] is None and "the floor stopped it" in r["kappa_fit_error"]
 
 
 def test_intruder_released_overlapping_the_bed_is_failed_not_a_number(tmp_path):
