@@ -10,6 +10,7 @@ import json
 import math
 import os
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -183,6 +184,31 @@ def test_a_bed_packed_soft_is_quenched_and_released_on_liggghts(liggghts, tmp_pa
     assert "fix             quench all viscous" in (tmp_path / "run" / "sink.in").read_text()
 
 
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_tangential_damping_keeps_a_frictional_liggghts_bed_moving(liggghts, tmp_path):
+    """LIGGGHTS's Hertz model damps the tangential spring with gamma_t = 0.91 gamma_n (LAMMPS's
+    decks: 0.1). At dt = 0.3 T_R that keeps a bed poured at friction 0.5 moving: on this 1 360-bead
+    bed its KE per bead stays at ~2e-4 m_b g r from step ~9 000 on, above the scene's 1e-4. The
+    user templates of examples/templates/liggghts-no-tangential-damping switch it off, and the same
+    bed comes to rest (docs/liggghts.md, "Tangential damping"; measured 2026-12-15)."""
+    from helpers import sinkdem
+    root = Path(__file__).resolve().parents[1]
+    scene = [str(root / "examples" / "scenes" / "paper-fast-v1.toml"), "--backend", "liggghts",
+             "--set", "container.radius_m=0.03", "--set", "container.bed_depth_m=0.05",
+             "--set", "intruder.radius_m=0.01", "--set", "settle.protocol=poured", "--set", "settle.friction=0.5",
+             "--set", "settle.max_time_s=0.8", "--set", "stop.fixed_run=true", "--set", "stop.max_time_s=0.01",
+             "--json", "--no-progress"]
+    damped = sinkdem("run", *scene, "-o", tmp_path / "damped", timeout=900)
+    r = json.loads(damped.stdout)
+    assert r["status"] == "failed" and r["stage"] == "bed" and "did not settle" in r["error"], r
+    free = sinkdem("run", *scene, "--templates", root / "examples" / "templates" / "liggghts-no-tangential-damping",
+                   "-o", tmp_path / "free", timeout=900)
+    r = json.loads(free.stdout)
+    assert r.get("stage") != "bed" and r["bed_key"] and r["particles"] > 1000, r
+    assert "tangential_damping off" in (tmp_path / "free" / "sink.in").read_text()
+
+
 # ---------------------------------------------------------------- no engine needed
 
 
@@ -281,3 +307,22 @@ def test_liggghts_ratios_follow_its_hertz_source(nu):
 def test_hertz_damping_of_liggghts_gives_exactly_the_asked_restitution(e):
     """The dimensionless contact x'' = -x^1.5 - sqrt(5)|beta| x^0.25 x' returns e for beta(e)."""
     assert restitution_of_hertz_damping(beta_of_restitution(e)) == pytest.approx(e, abs=1e-5)
+
+
+def test_a_frictional_liggghts_scene_above_the_damped_timestep_is_warned():
+    """The trap of the full-scale LIGGGHTS run (its intruder crept to the floor) is named before a
+    run, and not when the scene or its templates avoid it."""
+    from orchestrator.engines.capabilities import engine_warnings
+    root = Path(__file__).resolve().parents[1]
+    path = root / "examples" / "scenes" / "paper-fast-v1.toml"
+
+    def warned(*sets, templates=None):
+        scene = S.load_scene(path, sets=list(sets))
+        return any("tangential damping" in w for w in engine_warnings(scene, "liggghts", templates))
+    assert warned()                                                       # 0.3 T_R, friction 0.5
+    assert not warned(templates=root / "examples" / "templates" / "liggghts-no-tangential-damping")
+    assert not warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.15")
+    assert not warned("numerics.timestep_rayleigh_fraction=0.15")        # the bed takes the sink's fraction
+    assert warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.3")
+    assert not warned("material.friction=0", "settle.friction=0")
+    assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(path), "lammps"))

@@ -82,6 +82,25 @@ def test_a_variant_without_a_sink_depth_says_how_it_ended():
     assert row["z_sink [cm]"] == "-" and row["baseline z_sink [cm]"] == "15.00"
 
 
+def test_a_run_that_crept_to_the_floor_shows_its_peak_speed_and_kappa():
+    """LIGGGHTS's 1 g run crept to the floor after the bed had slowed it: it has no sink depth, but
+    its v_max and the kappa of its penetration phase stand beside LAMMPS's (a failed run shows none)."""
+    import pandas as pd
+    from orchestrator.campaign.paper_report import side_by_side
+    base = pd.DataFrame([{"status": "ok", "g_eff_m_s2": 9.80665, "z_sink_m": 0.15, "t_sink_s": 0.28,
+                          "v_max_m_s": 0.88, "kappa_N_m": 4.0, "packing_fraction": 0.629}])
+    other = pd.DataFrame([{"status": "reached_floor", "stop_reason": "reached floor", "floor_gap_m": 0.005,
+                           "g_eff_m_s2": 9.80665, "packing_fraction": 0.626, "z_sink_m": None, "t_sink_s": None,
+                           "v_max_m_s": 0.924, "kappa_N_m": 3.0},
+                          {"status": "failed", "stop_reason": "blow-up", "floor_gap_m": 0.01, "g_eff_m_s2": 9.80665,
+                           "packing_fraction": 0.62, "z_sink_m": None, "t_sink_s": None, "v_max_m_s": 2.0,
+                           "kappa_N_m": None}])
+    crept, failed = side_by_side(base, other, lambda r: "liggghts earth")
+    assert crept["z_sink [cm]"] == "-" and crept["t_sink [s]"] == "-"
+    assert crept["v_max [m/s]"] == "0.924 (+5.0 %)" and crept["kappa [N/m]"] == "3 (-25.0 %)"
+    assert failed["kappa [N/m]"] == "-" and failed["v_max [m/s]"] == "-"   # a blow-up's speeds mean nothing
+
+
 def test_gaps_point_to_where_they_are_measured():
     from orchestrator.campaign.paper_report import _gap_pointer
     rows = [{"quantity": "alpha", "verdict": "gap (+9 %)"}, {"quantity": "phi", "verdict": "agrees"}]

@@ -7,7 +7,7 @@
   fitted alpha, the deepest deceleration a/g_eff and v_max against g_eff), each marked `agrees` or `gap` (the difference
   is larger than the combined error bar); the paper's Figs. 2-4 redrawn from the runs; engine,
   versions, settings, packing fraction, machine, wall time and particle-steps; and, for each
-  `--gaps DIR` campaign (one-knob variants at 1 g) and the `--liggghts DIR` campaign, its runs side
+  `--gaps DIR` campaign (one-knob variants at 1 g) and each `--liggghts DIR` campaign, its runs side
   by side with the baseline run at the same g_eff;
 - DATA/results.csv and DATA/summary.json (copies of the campaign's), FIGURES/*.png.
 
@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
+from orchestrator.run.result import FINISHED
 
 PAPER = {
     "z_sink_m": (0.140, 0.006),
@@ -192,7 +193,7 @@ def _status_text(r: pd.Series) -> str:
 
 def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
     """Each run of `other` beside the baseline run at the same g_eff: z_sink and t_sink of an ok run;
-    v_max and kappa of any run that has them (a reached_floor run keeps the kappa of its penetration
+    v_max and kappa of any finished run (a reached_floor run keeps the kappa of its penetration
     phase when the bed slowed it, run/sink.py::_kappa_above_floor). Percentages: against the baseline."""
     rows = []
     b_ok = base[base["status"] == "ok"]
@@ -201,7 +202,7 @@ def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict
         b0 = b.iloc[0] if len(b) else None
 
         def d(col, scale=1.0, fmt=".3g", ok_only=True):
-            v = r.get(col) if r["status"] == "ok" or not ok_only else None
+            v = r.get(col) if r["status"] == "ok" or (not ok_only and r["status"] in FINISHED) else None
             v = None if v is None or pd.isna(v) else v
             w = b0.get(col) if b0 is not None else None
             if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
@@ -317,7 +318,7 @@ def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
 
 
 def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
-                       gaps: list[Path] | None = None, liggghts: Optional[Path] = None,
+                       gaps: list[Path] | None = None, liggghts: list[Path] | None = None,
                        notes: Optional[Path] = None) -> Path:
     """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
     from orchestrator.campaign.report import fig_dynamics, fig_scaling
@@ -398,17 +399,21 @@ def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
     return L
 
 
-def _comparison_sections(df: pd.DataFrame, liggghts: Optional[Path], gaps: list[Path] | None) -> list[str]:
+def _comparison_sections(df: pd.DataFrame, liggghts: list[Path] | None, gaps: list[Path] | None) -> list[str]:
     """The LIGGGHTS study and the one-knob variants, each beside the baseline runs."""
     L: list[str] = []
-    if liggghts is not None and Path(liggghts, "campaign.json").exists():
-        ldf, _ = _load(Path(liggghts))
+    lig = [Path(d) for d in liggghts or [] if Path(d, "campaign.json").exists()]
+    if lig:
         L += ["## LIGGGHTS 3.8 beside LAMMPS", "",
               "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio from "
-              "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", "",
-              _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
-                        ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
-                         "baseline z_sink [cm]"]), *_unfinished(Path(liggghts)), ""]
+              "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", ""]
+        for ldir in lig:
+            ldf, _ = _load(ldir)
+            doc = json.loads((ldir / "campaign.json").read_text())
+            L += [f"### {doc['name']}", "", f"{doc.get('description') or ''}", "",
+                  _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
+                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "v_max [m/s]",
+                             "kappa [N/m]", "baseline z_sink [cm]"]), *_unfinished(ldir), ""]
     if gaps:
         L += ["## Where the numbers differ from the paper, measured", "",
               "One-knob variants of the 1 g run (each its own campaign); percentages against the baseline run "
@@ -419,8 +424,8 @@ def _comparison_sections(df: pd.DataFrame, liggghts: Optional[Path], gaps: list[
             gdf, _ = _load(Path(gdir))
             L += [f"### {Path(gdir).name}", "",
                   _md_table(side_by_side(df, gdf, _sweep_label),
-                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "kappa [N/m]",
-                             "baseline z_sink [cm]"]), *_unfinished(Path(gdir)), ""]
+                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "v_max [m/s]",
+                             "kappa [N/m]", "baseline z_sink [cm]"]), *_unfinished(Path(gdir)), ""]
     return L
 
 

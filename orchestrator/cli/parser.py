@@ -87,7 +87,8 @@ def _campaigns(sub) -> None:
                     help="with --paper: where its figures go (default: OUT's folder/figures/CAMPAIGN)")
     sp.add_argument("--gaps", metavar="DIR", type=Path, action="append",
                     help="with --paper: a campaign of one-knob variants to put beside the baseline (repeatable)")
-    sp.add_argument("--liggghts", metavar="DIR", type=Path, help="with --paper: the same study on LIGGGHTS")
+    sp.add_argument("--liggghts", metavar="DIR", type=Path, action="append",
+                    help="with --paper: the same study on LIGGGHTS (repeatable: one table per campaign)")
     sp.add_argument("--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
 

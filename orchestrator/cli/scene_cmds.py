@@ -39,7 +39,7 @@ def cmd_render(args) -> int:
     scene = _scene(args, g_eff=args.g_eff, seed=args.seed)
     target = Target.of(scene, args.backend, _templates_arg(args))
     decks = {k: render_target(target, k) for k in ("bed", "sink")}
-    warns = engine_warnings(scene, args.backend)
+    warns = engine_warnings(scene, args.backend, _templates_arg(args))
     for w in warns:
         print(f"warning: {w}", file=sys.stderr)
     if args.output:
@@ -70,7 +70,7 @@ def cmd_run(args) -> int:
                       templates_dir=tdir, bed_cache=args.bed_cache,
                       progress=not args.no_progress, timeout_s=args.timeout)
     from orchestrator.engines.capabilities import engine_warnings
-    for w in engine_warnings(scene, args.backend):
+    for w in engine_warnings(scene, args.backend, tdir):
         print(f"warning: {w}", file=sys.stderr)
     result = run_scene(scene, args.output, opts)
     if result.get("warning"):

@@ -21,6 +21,8 @@ HONOURS = {
 }
 LIGGGHTS_MIN_E_PA = 5e6  # below this LIGGGHTS (SI) refuses E unless `soft_particles yes`
 LIGGGHTS_MAX_E_PA = 1e9  # above this LIGGGHTS (SI) refuses E unless `hard_particles yes`
+LIGGGHTS_DAMPED_DT_MAX = 0.15  # dt / T_R above which LIGGGHTS's tangential damping keeps frictional beds
+#                                moving (measured: 0.3 never settles, 0.15 settles; docs/liggghts.md)
 
 
 def liggghts_ratios(poisson_ratio: float) -> tuple[float, float]:
@@ -35,11 +37,37 @@ def liggghts_ratios(poisson_ratio: float) -> tuple[float, float]:
     return kt_kn, math.sqrt(2.0 * (1.0 - poisson_ratio) / (2.0 - poisson_ratio))
 
 
-def engine_warnings(scene: S.Scene, backend: str) -> list[str]:
-    """What the chosen engine cannot do of what the scene asks."""
+def liggghts_tangential_damping_off(templates_dir=None) -> bool:
+    """True when the contact template LIGGGHTS's decks load (a user folder's first) switches its
+    tangential damping off (examples/templates/liggghts-no-tangential-damping)."""
+    from orchestrator.scene.fingerprint import template_path
+    p = template_path("liggghts", "contact.j2", templates_dir)
+    return p is not None and "tangential_damping off" in p.read_text(errors="replace")
+
+
+def _damped_timestep_warning(scene: S.Scene, templates_dir) -> list[str]:
+    """LIGGGHTS's tangential damping (gamma_t = 0.91 gamma_n at nu = 0.3) with friction and
+    dt above LIGGGHTS_DAMPED_DT_MAX T_R (sink or bed): beds that never come to rest."""
+    fractions = [scene.numerics.timestep_rayleigh_fraction if scene.numerics.timestep_s is None else None,
+                 scene.settle.timestep_rayleigh_fraction]
+    worst = max((f for f in fractions if f is not None), default=0.0)
+    frictions = (scene.material.friction, scene.settle.friction or 0.0)
+    if worst <= LIGGGHTS_DAMPED_DT_MAX or max(frictions) <= 0 or liggghts_tangential_damping_off(templates_dir):
+        return []
+    return [f"dt = {worst:g} T_R with friction: LIGGGHTS's tangential damping (gamma_t = 0.91 gamma_n) keeps "
+            f"frictional beds moving above {LIGGGHTS_DAMPED_DT_MAX:g} T_R (at 0.3 T_R a bed never came to rest "
+            "and the intruder crept); use numerics.timestep_rayleigh_fraction and "
+            f"settle.timestep_rayleigh_fraction <= {LIGGGHTS_DAMPED_DT_MAX:g} or the templates "
+            "examples/templates/liggghts-no-tangential-damping (docs/liggghts.md, \"Tangential damping\")"]
+
+
+def engine_warnings(scene: S.Scene, backend: str, templates_dir=None) -> list[str]:
+    """What the chosen engine cannot do of what the scene asks (templates_dir: the user template
+    folder the decks load first, else the scene's own)."""
     out = []
     m = scene.material
     if backend == "liggghts":
+        out += _damped_timestep_warning(scene, S.templates_dir_of(scene, templates_dir))
         kt_kn, gt_gn = liggghts_ratios(m.poisson_ratio)
         if not math.isclose(m.kt_over_kn, kt_kn, rel_tol=1e-6):
             out.append(f"material.kt_over_kn = {m.kt_over_kn:.4g} cannot be set on LIGGGHTS (hertz model): "

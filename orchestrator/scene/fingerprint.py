@@ -33,6 +33,11 @@ INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']
 ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")
 
 
+def template_path(backend: str, name: str, user_dir: Path | str | None = None) -> Path | None:
+    """The file a deck loads for template `name` (a user folder's over the shipped one), or None."""
+    return _template_paths(backend, str(user_dir) if user_dir else None).get(name)
+
+
 def _template_paths(backend: str, user_dir: str | None) -> dict[str, Path]:
     paths: dict[str, Path] = {}
     shipped = Path(str(resources.files("orchestrator.templates"))) / backend
