@@ -326,3 +326,19 @@ def test_a_frictional_liggghts_scene_above_the_damped_timestep_is_warned():
     assert warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.3")
     assert not warned("material.friction=0", "settle.friction=0")
     assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(path), "lammps"))
+
+
+def test_the_undamped_templates_are_what_the_run_records():
+    """A run with examples/templates/liggghts-no-tangential-damping records gamma_t = 0 in
+    result.json's effective_contact (it recorded LIGGGHTS's 0.91 before), and says so in the warning."""
+    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator.run.facts import effective_contact
+    root = Path(__file__).resolve().parents[1]
+    scene = S.load_scene(root / "examples" / "scenes" / "paper-fast-v1.toml")
+    tdir = root / "examples" / "templates" / "liggghts-no-tangential-damping"
+    shipped = effective_contact(S.Target.of(scene, "liggghts"))
+    undamped = effective_contact(S.Target.of(scene, "liggghts", tdir))
+    assert shipped["gammat_over_gamman"] == pytest.approx(0.9075, abs=1e-4)
+    assert undamped["gammat_over_gamman"] == 0.0 and undamped["model"].endswith("tangential_damping off")
+    assert undamped["kt_over_kn"] == shipped["kt_over_kn"]
+    assert any("gamma_t = 0" in w for w in engine_warnings(scene, "liggghts", tdir))

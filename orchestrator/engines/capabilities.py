@@ -67,14 +67,17 @@ def engine_warnings(scene: S.Scene, backend: str, templates_dir=None) -> list[st
     out = []
     m = scene.material
     if backend == "liggghts":
-        out += _damped_timestep_warning(scene, S.templates_dir_of(scene, templates_dir))
+        tdir = S.templates_dir_of(scene, templates_dir)
+        out += _damped_timestep_warning(scene, tdir)
         kt_kn, gt_gn = liggghts_ratios(m.poisson_ratio)
+        gt_gn = 0.0 if liggghts_tangential_damping_off(tdir) else gt_gn
         if not math.isclose(m.kt_over_kn, kt_kn, rel_tol=1e-6):
             out.append(f"material.kt_over_kn = {m.kt_over_kn:.4g} cannot be set on LIGGGHTS (hertz model): "
                        f"it uses kt/kn = 3(1-nu)/(2-nu) = {kt_kn:.4g} for nu = {m.poisson_ratio:g}")
         if not math.isclose(m.gammat_over_gamman, gt_gn, rel_tol=1e-6):
             out.append(f"material.gammat_over_gamman = {m.gammat_over_gamman:.4g} cannot be set on LIGGGHTS: "
-                       f"it uses gamma_t/gamma_n = sqrt(2(1-nu)/(2-nu)) = {gt_gn:.4g}")
+                       + (f"it uses gamma_t/gamma_n = sqrt(2(1-nu)/(2-nu)) = {gt_gn:.4g}" if gt_gn else
+                          "its templates switch tangential_damping off (gamma_t = 0)"))
         if scene.numerics.pair_variant != "granular":
             out.append("numerics.pair_variant applies to LAMMPS only; LIGGGHTS uses gran model hertz")
         if m.restitution <= 0.05:

@@ -15,7 +15,7 @@ from typing import Callable, Optional
 
 from orchestrator import __version__
 from orchestrator import scene as S
-from orchestrator.engines.capabilities import liggghts_ratios
+from orchestrator.engines.capabilities import liggghts_ratios, liggghts_tangential_damping_off
 from orchestrator.engines.process import engine_version
 
 
@@ -93,10 +93,12 @@ def effective_contact(target: S.Target) -> dict:
                 "gammat_over_gamman": scene.material.gammat_over_gamman,
                 "restitution_speed_independent": False}
     # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
+    # (gamma_t = 0 when the contact template switches tangential_damping off)
     kt_over_kn, gt_over_gn = liggghts_ratios(nu)
-    return {"model": "liggghts gran model hertz tangential history",
+    damping_off = liggghts_tangential_damping_off(target.templates)
+    return {"model": "liggghts gran model hertz tangential history" + (" tangential_damping off" if damping_off else ""),
             "kn_Pa": c.kn_Pa, "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c.kn_Pa,
-            "gammat_over_gamman": gt_over_gn, "restitution": scene.material.restitution,
+            "gammat_over_gamman": 0.0 if damping_off else gt_over_gn, "restitution": scene.material.restitution,
             "restitution_speed_independent": True}
 
 
