@@ -342,3 +342,18 @@ def test_the_undamped_templates_are_what_the_run_records():
     assert undamped["gammat_over_gamman"] == 0.0 and undamped["model"].endswith("tangential_damping off")
     assert undamped["kt_over_kn"] == shipped["kt_over_kn"]
     assert any("gamma_t = 0" in w for w in engine_warnings(scene, "liggghts", tdir))
+
+
+def test_a_campaign_names_the_damping_trap_once_before_it_runs():
+    """`sinkdem estimate` (and `sinkdem campaign`, which shares the call) of a LIGGGHTS campaign
+    print each engine warning once, whatever the number of runs; the undamped campaign has none."""
+    from helpers import sinkdem
+    root = Path(__file__).resolve().parents[1]
+    p = sinkdem("estimate", root / "examples" / "paper_full_liggghts.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    json.loads(p.stdout)                                         # the warnings stay off stdout
+    assert p.stderr.count("tangential damping (gamma_t = 0.91 gamma_n)") == 1
+    p = sinkdem("estimate", root / "examples" / "paper_full_liggghts_nodamp.toml")   # two runs
+    assert p.returncode == 0, p.stderr
+    assert "keeps frictional beds moving" not in p.stderr
+    assert p.stderr.count("tangential_damping off (gamma_t = 0)") == 1

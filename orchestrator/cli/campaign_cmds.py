@@ -7,12 +7,13 @@ import time
 from pathlib import Path
 
 from orchestrator.campaign.model import campaign_status, load_campaign, write_campaign_json
-from orchestrator.cli.output import _at_least_one
+from orchestrator.cli.output import _at_least_one, _campaign_warnings
 from orchestrator.core.errors import EXIT_INTERRUPTED
 
 
 def cmd_campaign(args) -> int:
     c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)  # validate first
+    _campaign_warnings(c)
     from orchestrator.campaign.executors import run_campaign_runs
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from orchestrator.core.errors import SpecError
@@ -12,6 +13,19 @@ def _at_least_one(flag: str, value):
     if value is not None and value < 1:
         raise SpecError(f"{flag} = {value}: valid: an integer >= 1", path=flag, value=value, valid=">= 1")
     return value
+
+
+def _campaign_warnings(c) -> list[str]:
+    """What the engine cannot do of what a campaign's runs ask (engines.capabilities.engine_warnings
+    of each run), each distinct warning printed once to stderr; returned for the caller."""
+    from orchestrator.engines.capabilities import engine_warnings
+    seen: list[str] = []
+    for r in c.runs:
+        for w in engine_warnings(r.scene, c.backend, c.templates):
+            if w not in seen:
+                seen.append(w)
+                print(f"warning: {w}", file=sys.stderr)
+    return seen
 
 
 def _print_json(obj) -> None:

@@ -5,7 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from orchestrator.cli.output import _at_least_one, _print_json, _scene, _templates_arg
+from orchestrator.cli.output import _at_least_one, _campaign_warnings, _print_json, _scene, _templates_arg
 from orchestrator.core.errors import EXIT_INTERRUPTED, SpecError
 
 
@@ -234,6 +234,7 @@ def cmd_estimate(args) -> int:
         c = load_campaign(args.scene, backend=args.backend, templates=getattr(args, "templates", None))
         if args.np is not None:
             c.np_ranks = args.np
+        _campaign_warnings(c)
         ce = estimate_campaign([c.target(r) for r in c.runs], c.jobs, np_ranks=c.np_ranks)
         if args.json:
             _print_json(ce.to_dict())
