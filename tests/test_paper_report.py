@@ -44,8 +44,9 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     for fragment in ("## Paper against this tool", "z_sink at jupiter", "alpha [N s2/m2]", "t_sink ~ g_eff^b",
                      "Eq. 7 with the fitted alpha", "Eq. 1 with the fitted alpha and drag eta", "v_max ~ g_eff^s", "## Provenance", "particle-steps", "## Cost: the estimate against the runs",
                      "## LIGGGHTS 3.8 beside LAMMPS", "## Where the numbers differ", "hand-written explanation",
-                     "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png"):
+                     "figures/camp/fig_dynamics.png", "figures/camp/fig_scaling.png", "figures/camp/fig_engines.png"):
         assert fragment in text, fragment
+    assert (doc.parent / "figures" / "camp" / "fig_engines.png").stat().st_size > 10_000
     # one slice at rest per g_eff, in the paper document and in the campaign's own report
     assert text.count("![slice at rest, g_eff =") == 3
     assert len(list((doc.parent / "figures" / "camp").glob("slice_g*.png"))) == 3

@@ -367,7 +367,7 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     L += rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""]
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
     L += _cost_section(df, cdir)
-    L += _comparison_sections(df, liggghts, gaps)
+    L += _comparison_sections(df, liggghts, gaps, cdir, fig_dir, rel)
     if notes is not None and Path(notes).exists():
         L += [Path(notes).read_text().rstrip(), ""]
     out_md.parent.mkdir(parents=True, exist_ok=True)
@@ -399,21 +399,30 @@ def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
     return L
 
 
-def _comparison_sections(df: pd.DataFrame, liggghts: list[Path] | None, gaps: list[Path] | None) -> list[str]:
-    """The LIGGGHTS study and the one-knob variants, each beside the baseline runs."""
+def _comparison_sections(df: pd.DataFrame, liggghts: list[Path] | None, gaps: list[Path] | None,
+                         cdir: Path, fig_dir: Path, rel) -> list[str]:
+    """The LIGGGHTS study and the one-knob variants, each beside the baseline runs (and a figure of
+    the LIGGGHTS runs' depth and speed beside the baseline's)."""
+    from orchestrator.campaign.report import fig_engines
     L: list[str] = []
     lig = [Path(d) for d in liggghts or [] if Path(d, "campaign.json").exists()]
     if lig:
         L += ["## LIGGGHTS 3.8 beside LAMMPS", "",
               "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio from "
               "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", ""]
+        groups = [(f"lammps ({cdir.name})", df, cdir)]
         for ldir in lig:
             ldf, _ = _load(ldir)
             doc = json.loads((ldir / "campaign.json").read_text())
+            groups.append((f"liggghts ({doc['name']})", ldf, ldir))
             L += [f"### {doc['name']}", "", f"{doc.get('description') or ''}", "",
                   _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
                             ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "v_max [m/s]",
                              "kappa [N/m]", "baseline z_sink [cm]"]), *_unfinished(ldir), ""]
+        f_eng = fig_engines(groups, fig_dir / "fig_engines.png")
+        if f_eng:
+            L += [f"![Depth and speed against time on LAMMPS and LIGGGHTS]({rel(f_eng)})", "",
+                  "Each engine's run at each g_eff that a LIGGGHTS campaign has finished (ok or reached the floor).", ""]
     if gaps:
         L += ["## Where the numbers differ from the paper, measured", "",
               "One-knob variants of the 1 g run (each its own campaign); percentages against the baseline run "

@@ -88,6 +88,43 @@ def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
     return _save(fig, path)
 
 
+def fig_engines(groups: list[tuple[str, pd.DataFrame, Path]], path: Path) -> Path | None:
+    """Depth and speed against time, several campaigns side by side at each g_eff of the later ones.
+
+    groups: (label, results table, campaign folder), the first the baseline. Columns: each g_eff
+    that a later group has a finished run at (ok or reached_floor); rows: z(t) and v(t). Each
+    group draws its finished run of lowest seed at that g_eff."""
+    def runs_at(df, cdir, g):
+        fin = df[df["status"].isin(["ok", "reached_floor"]) & np.isclose(df["g_eff_m_s2"], g)]
+        for _, r in fin.sort_values("seed").iterrows():
+            f = Path(cdir) / "runs" / r["run_id"] / "trajectory.csv"
+            if f.exists():
+                return pd.read_csv(f)
+        return None
+    gs = sorted({float(g) for _, df, _ in groups[1:]
+                 for g in df[df["status"].isin(["ok", "reached_floor"])]["g_eff_m_s2"]}, reverse=True)
+    if not gs:
+        return None
+    fig, ax = plt.subplots(2, len(gs), figsize=(5.2 * len(gs), 7), squeeze=False)
+    styles = ["-", "--", ":", "-."]
+    for j, g in enumerate(gs):
+        for k, (label, df, cdir) in enumerate(groups):
+            t = runs_at(df, cdir, g)
+            if t is None:
+                continue
+            kw = dict(color=f"C{k}", ls=styles[k % len(styles)], lw=1.4, label=label)
+            ax[0, j].plot(t["t_s"], t["z_m"] * 100, **kw)
+            ax[1, j].plot(t["t_s"], t["v_m_s"], **kw)
+        ax[0, j].set(xlabel="t [s]", ylabel="z [cm]", title=f"{describe_g(g)} ({g:.3g} m/s$^2$): depth")
+        ax[1, j].set(xlabel="t [s]", ylabel="v [m/s]", title=f"{describe_g(g)}: speed")
+        ax[0, j].invert_yaxis()
+        for a in ax[:, j]:
+            a.grid(alpha=0.3)
+        ax[0, j].legend(fontsize=7, loc="upper right")
+    fig.suptitle("The same scene on each engine: the intruder's depth and speed (positive down)", fontsize=10)
+    return _save(fig, path)
+
+
 def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     ok = df[df["status"] == "ok"]
     if ok.empty:
