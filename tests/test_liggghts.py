@@ -357,3 +357,18 @@ def test_a_campaign_names_the_damping_trap_once_before_it_runs():
     assert p.returncode == 0, p.stderr
     assert "keeps frictional beds moving" not in p.stderr
     assert p.stderr.count("tangential_damping off (gamma_t = 0)") == 1
+
+
+def test_the_undamped_templates_follow_the_shipped_ones():
+    """examples/templates/liggghts-no-tangential-damping is the shipped contact.j2 and walls.j2 with
+    `tangential_damping off` added and a header: a change to the shipped ones must reach them."""
+    root = Path(__file__).resolve().parents[1]
+    for name in ("contact.j2", "walls.j2"):
+        user = (root / "examples" / "templates" / "liggghts-no-tangential-damping" / "liggghts" / name).read_text()
+        lines = user.splitlines()
+        start = next(i for i, ln in enumerate(lines) if ln.startswith("# ---- user template"))
+        end = next(i for i in range(start + 1, len(lines)) if not lines[i].startswith("#      "))
+        body = "\n".join(lines[:start] + lines[end:]).replace(" tangential_damping off", "")
+        shipped = (root / "templates" / "liggghts" / name).read_text()
+        assert body.strip() == shipped.strip(), name
+        assert user.count("tangential_damping off") == (1 if name == "contact.j2" else 2)
