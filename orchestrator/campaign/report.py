@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from orchestrator.campaign.report_sinking import sinking_lines
+from orchestrator.run.result import FINISHED  # noqa: E402
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g  # noqa: E402
 
 
@@ -95,14 +96,14 @@ def fig_engines(groups: list[tuple[str, pd.DataFrame, Path]], path: Path) -> Pat
     that a later group has a finished run at (ok or reached_floor); rows: z(t) and v(t). Each
     group draws its finished run of lowest seed at that g_eff."""
     def runs_at(df, cdir, g):
-        fin = df[df["status"].isin(["ok", "reached_floor"]) & np.isclose(df["g_eff_m_s2"], g)]
+        fin = df[df["status"].isin(FINISHED) & np.isclose(df["g_eff_m_s2"], g)]
         for _, r in fin.sort_values("seed").iterrows():
             f = Path(cdir) / "runs" / r["run_id"] / "trajectory.csv"
             if f.exists():
                 return pd.read_csv(f)
         return None
     gs = sorted({float(g) for _, df, _ in groups[1:]
-                 for g in df[df["status"].isin(["ok", "reached_floor"])]["g_eff_m_s2"]}, reverse=True)
+                 for g in df[df["status"].isin(FINISHED)]["g_eff_m_s2"]}, reverse=True)
     if not gs:
         return None
     fig, ax = plt.subplots(2, len(gs), figsize=(5.2 * len(gs), 7), squeeze=False)

@@ -37,9 +37,10 @@ def cmd_render(args) -> int:
     from orchestrator.scene import Target, scene_dict
     from orchestrator.engines.capabilities import engine_warnings
     scene = _scene(args, g_eff=args.g_eff, seed=args.seed)
-    target = Target.of(scene, args.backend, _templates_arg(args))
+    tdir = _templates_arg(args)
+    target = Target.of(scene, args.backend, tdir)
     decks = {k: render_target(target, k) for k in ("bed", "sink")}
-    warns = engine_warnings(scene, args.backend, _templates_arg(args))
+    warns = engine_warnings(scene, args.backend, tdir)
     for w in warns:
         print(f"warning: {w}", file=sys.stderr)
     if args.output:

@@ -45,14 +45,14 @@ def liggghts_tangential_damping_off(templates_dir=None) -> bool:
     return p is not None and "tangential_damping off" in p.read_text(errors="replace")
 
 
-def _damped_timestep_warning(scene: S.Scene, templates_dir) -> list[str]:
+def _damped_timestep_warning(scene: S.Scene, damping_off: bool) -> list[str]:
     """LIGGGHTS's tangential damping (gamma_t = 0.91 gamma_n at nu = 0.3) with friction and
     dt above LIGGGHTS_DAMPED_DT_MAX T_R (sink or bed): beds that never come to rest."""
     fractions = [scene.numerics.timestep_rayleigh_fraction if scene.numerics.timestep_s is None else None,
                  scene.settle.timestep_rayleigh_fraction]
     worst = max((f for f in fractions if f is not None), default=0.0)
     frictions = (scene.material.friction, scene.settle.friction or 0.0)
-    if worst <= LIGGGHTS_DAMPED_DT_MAX or max(frictions) <= 0 or liggghts_tangential_damping_off(templates_dir):
+    if worst <= LIGGGHTS_DAMPED_DT_MAX or max(frictions) <= 0 or damping_off:
         return []
     return [f"dt = {worst:g} T_R with friction: LIGGGHTS's tangential damping (gamma_t = 0.91 gamma_n) keeps "
             f"frictional beds moving above {LIGGGHTS_DAMPED_DT_MAX:g} T_R (at 0.3 T_R a bed never came to rest "
@@ -67,10 +67,10 @@ def engine_warnings(scene: S.Scene, backend: str, templates_dir=None) -> list[st
     out = []
     m = scene.material
     if backend == "liggghts":
-        tdir = S.templates_dir_of(scene, templates_dir)
-        out += _damped_timestep_warning(scene, tdir)
+        damping_off = liggghts_tangential_damping_off(S.templates_dir_of(scene, templates_dir))
+        out += _damped_timestep_warning(scene, damping_off)
         kt_kn, gt_gn = liggghts_ratios(m.poisson_ratio)
-        gt_gn = 0.0 if liggghts_tangential_damping_off(tdir) else gt_gn
+        gt_gn = 0.0 if damping_off else gt_gn
         if not math.isclose(m.kt_over_kn, kt_kn, rel_tol=1e-6):
             out.append(f"material.kt_over_kn = {m.kt_over_kn:.4g} cannot be set on LIGGGHTS (hertz model): "
                        f"it uses kt/kn = 3(1-nu)/(2-nu) = {kt_kn:.4g} for nu = {m.poisson_ratio:g}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
@@ -17,6 +17,9 @@ from orchestrator.readers.markers import STOP_REASONS, end_line, loop_stats, rel
 from orchestrator.readers.trajectory import raw_to_trajectory
 from orchestrator.run.beds import BedInfo
 from orchestrator.run.result import _finite, write_result as _finish
+
+if TYPE_CHECKING:
+    from orchestrator.analysis.fit import KappaFit
 
 BLOWUP_REASONS = {
     "guard": "kinetic energy above the potential energy available at release (energy bound)",
@@ -103,7 +106,6 @@ def _unusable_trajectory(scene: S.Scene, d: S.Derived, run_dir: Path, traj, code
 
 def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common: dict) -> dict:
     """Kinematics and kappa of a usable trajectory: ok, reached_floor, or failed (not at rest)."""
-    from orchestrator.analysis.fit import fit_kappa
     from orchestrator.analysis.kinematics import sink_kinematics
     kin = sink_kinematics(traj, scene.g_eff_m_s2)
     common = {**common, "v_max_m_s": kin.v_max_m_s, "a_peak_m_s2": kin.a_peak_m_s2,
@@ -123,18 +125,21 @@ def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common:
     out = {**common, "status": "ok", "stop_reason": STOP_REASONS.get(code, "fixed run"),
            "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s, "z_rest_m": kin.z_rest_m,
            "floor_gap_m": zc0 - scene.intruder.radius_m - (kin.z_rest_m or kin.z_sink_m)}
-    try:
-        out.update(_kappa_keys(fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)))
-    except (FitError, ValueError) as exc:
-        out.update({"kappa_N_m": None, "kappa_fit_error": str(exc)})
+    out.update(_kappa_fit(scene, d, traj)[0])
     return out
 
 
-def _kappa_keys(kf) -> dict:
-    """The result keys of one kappa fit (analysis.fit.KappaFit)."""
+def _kappa_fit(scene: S.Scene, d: S.Derived, traj) -> tuple[dict, Optional["KappaFit"]]:
+    """(result keys, analysis.fit.KappaFit) of Eq. 2 fitted on the penetration phase; when it
+    cannot be fitted, (kappa None and why, None)."""
+    from orchestrator.analysis.fit import fit_kappa
+    try:
+        kf = fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)
+    except (FitError, ValueError) as exc:
+        return {"kappa_N_m": None, "kappa_fit_error": str(exc)}, None
     return {"kappa_N_m": kf.kappa_az_N_m, "kappa_se_N_m": kf.kappa_az_se_N_m,
             "kappa_energy_N_m": kf.kappa_energy_N_m, "kappa_energy_se_N_m": kf.kappa_energy_se_N_m,
-            "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points, "fit_z_end_m": kf.z_end_m}
+            "alpha_N_s2_m2": kf.alpha_az_N_s2_m2, "fit_points": kf.n_points, "fit_z_end_m": kf.z_end_m}, kf
 
 
 def _kappa_above_floor(scene: S.Scene, d: S.Derived, traj, zc0: float) -> dict:
@@ -143,18 +148,16 @@ def _kappa_above_floor(scene: S.Scene, d: S.Derived, traj, zc0: float) -> dict:
     the floor: the bed slowed the intruder and it crept on to the floor afterwards (LIGGGHTS's beds
     that never come to rest, docs/liggghts.md). The floor is at depth z = zc0 - R (the intruder's
     lowest point on it). A phase that ends closer is the floor stopping it: no kappa, and why."""
-    from orchestrator.analysis.fit import fit_kappa
-    try:
-        kf = fit_kappa(traj, scene.g_eff_m_s2, d.intruder_mass_kg, d.lambda_m)
-    except (FitError, ValueError) as exc:
-        return {"kappa_N_m": None, "kappa_fit_error": str(exc)}
+    keys, kf = _kappa_fit(scene, d, traj)
+    if kf is None:
+        return keys
     radius_m = scene.intruder.radius_m
     gap_m = zc0 - radius_m - kf.z_end_m
     if gap_m < radius_m:
         return {"kappa_N_m": None,
                 "kappa_fit_error": f"the penetration phase ended {gap_m * 100:.3g} cm above the floor, less than "
                                    f"the intruder radius ({radius_m * 100:.3g} cm): the floor stopped it, not the bed"}
-    return _kappa_keys(kf)
+    return keys
 
 
 def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
