@@ -24,10 +24,11 @@ import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
 from orchestrator.core.io import clean_json as jsonable  # noqa: F401 (used by fit and stats)
+from orchestrator.scene.derived import REST_HOLD_FRAC, REST_V_FRAC
 
 COLUMNS = ("t_s", "z_m", "v_m_s", "a_m_s2")
-V_FRAC = 0.02        # rest: |v| <= V_FRAC * sqrt(g L) ...
-HOLD_FRAC = 0.25     # ... for HOLD_FRAC * sqrt(L / g)
+V_FRAC = REST_V_FRAC        # rest: |v| <= V_FRAC * sqrt(g L) ... (the sink deck's stop rule uses
+HOLD_FRAC = REST_HOLD_FRAC  # ... for HOLD_FRAC * sqrt(L / g)      the same two: scene/derived.py)
 DEPTH_FRAC = 0.02    # t_sink: first stop of v within DEPTH_FRAC * L of the resting depth
 SMOOTH_FRAC = 0.05   # a is smoothed over SMOOTH_FRAC * sqrt(L / g) for its extremes
 ON_FRAC = 0.1        # penetration phase: from v >= ON_FRAC * v_max ...

@@ -366,7 +366,9 @@ def campaign_status(cdir: Path) -> dict:
             row.update({"stage": res.stage, "error": res.error or res.message} if res is not None
                        else {"stage": None, "error": None})
         per_run.append(row)
-    return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run}
+    earlier = [rid for rid in doc.get("runs_not_in_this_version", []) if run_state(cdir, rid) == "done"]
+    return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run,
+            "earlier_done": earlier}
 
 
 def write_campaign_json(c: Campaign, cdir: Path) -> None:
@@ -377,7 +379,9 @@ def write_campaign_json(c: Campaign, cdir: Path) -> None:
     doc["bed_cache"] = str(bed_cache_dir(cdir))
     old = cdir / "campaign.json"
     if old.exists():
-        prev = {r["run_id"] for r in json.loads(old.read_text()).get("runs", [])}
+        prev_doc = json.loads(old.read_text())
+        prev = {r["run_id"] for r in prev_doc.get("runs", [])}
+        prev |= set(prev_doc.get("runs_not_in_this_version", []))  # kept over every later version
         stale = sorted(prev - {r["run_id"] for r in doc["runs"]})
         if stale:
             doc["runs_not_in_this_version"] = stale

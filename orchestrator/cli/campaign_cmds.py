@@ -27,7 +27,8 @@ def cmd_campaign(args) -> int:
     before = campaign_status(cdir)
     print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
           f"{before['pending'] + before['failed']} to run, {before['running']} running elsewhere "
-          f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}", file=sys.stderr)
+          f"({executor}, {jobs} job(s) x {c.np_ranks} rank(s)) -> {cdir}{_earlier(before)}",
+          file=sys.stderr)
     _announce_todo(c, cdir, before, executor, jobs, args.retry_failed)
     outs = run_campaign_runs(c, cdir, jobs=jobs, executor=executor, progress=not args.no_progress,
                              retry_failed=args.retry_failed)
@@ -80,6 +81,13 @@ def _announce_todo(c, cdir: Path, before: dict, executor: str, jobs: int, retry_
               f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
 
 
+def _earlier(st: dict) -> str:
+    """The finished runs of an earlier version of the campaign (other templates or sweep), kept."""
+    n = len(st.get("earlier_done", []))
+    return (f"; {n} finished run(s) made by earlier templates or an earlier sweep kept in runs/ "
+            "(campaign.json runs_not_in_this_version)") if n else ""
+
+
 def cmd_status(args) -> int:
     st = campaign_status(Path(args.campaign_dir))
     if args.json:
@@ -87,7 +95,7 @@ def cmd_status(args) -> int:
     else:
         print(f"{st['campaign']}: {st['total']} runs: {st['done']} done, {st['running']} running, "
               f"{st['queued']} queued, {st['interrupted']} interrupted, {st['failed']} failed, "
-              f"{st['pending']} pending")
+              f"{st['pending']} pending{_earlier(st)}")
         for r in st["runs"]:
             sweep = " ".join(f"{k.split('.')[-1]}={v}" for k, v in r.items() if k.startswith("sweep."))
             where = ""

@@ -100,7 +100,11 @@ VARIABLES: list[Var] = [
     _v("traj_every_steps", "steps", "intruder output interval", "output.trajectory_interval_s", "sink"),
     _v("traj_file", "-", "raw intruder output file (step t_rel zc vz fz)", "fixed", "sink"),
     _v("thermo_every_steps", "steps", "thermo output interval", "output.thermo_interval_s", "sink,bed"),
-    _v("rest_window_steps", "steps", "window of the at-rest test; also the stop-check interval", "stop.rest_window_factor", "sink"),
+    _v("rest_window_steps", "steps", "window of the at-rest test (its mean speed)", "stop.rest_window_factor", "sink"),
+    _v("rest_check_steps", "steps", "interval of the at-rest tests: the window slides on by this", "stop.rest_window_factor", "sink"),
+    _v("rest_hold_samples", "samples", "hold test: trajectory samples that must all be slow", "bed depth", "sink"),
+    _v("rest_hold_speed_fraction", "1", "hold test: slow is speed <= this sqrt(g_eff z)", "fixed", "sink"),
+    _v("resume_zc0_m", "m", "intruder's release height, carried over to a resumed run", "runner", "sink"),
     _v("guard_every_steps", "steps", "overlap blow-up guard interval", "stop.rest_window_factor", "sink"),
     _v("energy_guard_every_steps", "steps", "energy-bound blow-up guard interval", "fixed", "sink"),
     _v("rest_sample_steps", "steps", "sampling interval of the speed inside the window", "stop", "sink"),
@@ -272,6 +276,8 @@ def _sink_context(s: S.Scene, d: Derived) -> dict:
         "traj_every_steps": k.traj_every_steps, "traj_file": TRAJ_FILE,
         "thermo_every_steps": k.thermo_every_steps,
         "rest_window_steps": k.rest_window_steps, "rest_sample_steps": k.rest_sample_steps,
+        "rest_check_steps": k.rest_check_steps, "rest_hold_samples": k.rest_hold_samples,
+        "rest_hold_speed_fraction": k.rest_hold_speed_fraction,
         "guard_every_steps": k.guard_every_steps, "energy_guard_every_steps": ENERGY_GUARD_EVERY_STEPS,
         "rest_speed_m_s": k.rest_speed_m_s, "floor_margin_m": k.floor_margin_m,
         "sink_max_steps": k.max_steps, "fixed_run": s.stop.fixed_run,
@@ -282,7 +288,7 @@ def _sink_context(s: S.Scene, d: Derived) -> dict:
         "quench_time_s": k.quench_time_s, "quench_gamma_kg_s": k.quench_gamma_kg_s,
         "farfield": s.farfield.active,
         "farfield_radius_m": k.farfield_radius_m, "farfield_floor_m": k.farfield_floor_m,
-        "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0,
+        "resume": False, "resume_file": "", "resume_t_release_s": 0.0, "resume_energy_bound_J": 0.0, "resume_zc0_m": 0.0,
     }
 
 

@@ -73,6 +73,7 @@ def derived(target: S.Target) -> dict:
             "Pi": d.Pi, "rayleigh_time_s": d.rayleigh_time_s,
             "timestep_s": d.timestep_s, "lambda_m": d.lambda_m,
             "rest_speed_m_s": d.sink.rest_speed_m_s, "rest_window_steps": d.sink.rest_window_steps,
+            "rest_check_steps": d.sink.rest_check_steps, "rest_hold_samples": d.sink.rest_hold_samples,
             "sink_max_steps": d.sink.max_steps, "equilibrate_steps": d.sink.equilibrate_steps}
 
 

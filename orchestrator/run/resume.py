@@ -33,6 +33,7 @@ class ResumePoint:
     t_release_s: float
     energy_bound_J: float
     attempt: int
+    zc0_m: float = 0.0
 
 
 def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
@@ -51,7 +52,7 @@ def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
     if rel is None or not files:
         return None
     attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
-    return ResumePoint(files, rel.t_release_s, rel.energy_bound_J, attempt)
+    return ResumePoint(files, rel.t_release_s, rel.energy_bound_J, attempt, rel.zc0_m)
 
 
 def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
@@ -72,7 +73,8 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
             keep = [ln for ln in lines if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)]
             write_atomic(raw, "".join(keep))
         deck = render_target(target, "sink", resume=True, resume_file=path.name,
-                             resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J)
+                             resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J,
+                             resume_zc0_m=rp.zc0_m)
         name = f"sink.resume{rp.attempt}.in"
         (run_dir / name).write_text(deck.text)
         log_name = f"log.sink.resume{rp.attempt}"

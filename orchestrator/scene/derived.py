@@ -99,6 +99,10 @@ def lambda_m(s: Scene) -> float:
     return s.fit.lambda_m if s.fit.lambda_m is not None else s.container.radius_m
 
 
+REST_V_FRAC = 0.02     # the trajectory's rest: |v| <= REST_V_FRAC sqrt(g L) ...
+REST_HOLD_FRAC = 0.25  # ... for REST_HOLD_FRAC sqrt(L / g), L the depth reached (analysis.kinematics)
+
+
 def sink_time_scale_s(s: Scene) -> float:
     """sqrt(R / g_eff): the intruder's free-fall time over its own radius."""
     return math.sqrt(s.intruder.radius_m / s.g_eff_m_s2)

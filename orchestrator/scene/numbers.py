@@ -113,8 +113,11 @@ class SinkNumbers(DeckNumbers):
     traj_every_steps: int          # steps(trajectory_interval_s)
     thermo_interval_s: float     # output.thermo_interval_s, else expected t_sink / 100
     thermo_every_steps: int        # steps(thermo_interval_s), capped by progress_cap_steps(N + 1) unless given
-    rest_window_steps: int         # s (w // s), w = max(10, round(rest_window_factor sqrt(R / g_eff) / dt))
+    rest_window_steps: int         # c (w // c), w = max(10, round(rest_window_factor sqrt(R / g_eff) / dt))
     rest_sample_steps: int         # s = max(1, w // 200)
+    rest_check_steps: int          # c = l max(1, round(w / (REST_CHECKS_PER_WINDOW l))), l = lcm(s, traj_every_steps)
+    rest_hold_samples: int         # 2 + ceil(REST_HOLD_FRAC sqrt(H / g_eff) / (traj_every_steps dt)), H bed depth
+    rest_hold_speed_fraction: float  # REST_V_FRAC: hold rule |v| <= REST_V_FRAC sqrt(g_eff z), z depth reached
     guard_every_steps: int         # max(1, rest_window_steps // 20)
     rest_speed_m_s: float        # rest_speed_fraction sqrt(g_eff R)
     floor_margin_m: float        # stop.floor_margin_m, else 2 r
@@ -233,13 +236,31 @@ def _sink_times(s) -> tuple[float, float, float, float]:
     return t_eq, t_max, traj_dt, thermo_dt
 
 
+REST_CHECKS_PER_WINDOW = 10
+"""The at-rest tests run every tenth of the rest window (issue 29): a run stops at most that long
+after its rule is met, where it was tested once per window before."""
+
+
+def rest_window_steps(window_s: float, dt_s: float, traj_every_steps: int) -> tuple[int, int, int]:
+    """(window w, sample s, check c) in steps of the at-rest tests: the speed sampled every s steps
+    and averaged over blocks of c steps, the window-mean test over the last w // c blocks (w a
+    multiple of c), both tests evaluated every c steps; c is a multiple of s and of the trajectory's
+    interval (the hold test samples the speed where the trajectory does), about w / 10."""
+    w = steps_of(window_s, dt_s, minimum=10)
+    sample = max(1, w // 200)
+    lcm = math.lcm(sample, traj_every_steps)
+    check = lcm * max(1, round(w / (REST_CHECKS_PER_WINDOW * lcm)))
+    return check * max(1, round(w / check)), sample, check
+
+
 def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
     r, R, g = s.bead.radius_m, s.intruder.radius_m, s.g_eff_m_s2
     dt = D.timestep_s(s, g)
     t_eq, t_max, traj_dt, thermo_dt = _sink_times(s)
-    window = steps_of(s.stop.rest_window_factor * D.sink_time_scale_s(s), dt, minimum=10)
-    sample = max(1, window // 200)
-    window = sample * (window // sample)  # fix ave/time wants a whole number of samples
+    traj_every = steps_of(traj_dt, dt)
+    window, sample, check = rest_window_steps(s.stop.rest_window_factor * D.sink_time_scale_s(s), dt,
+                                              traj_every)
+    hold = 2 + math.ceil(D.REST_HOLD_FRAC * math.sqrt(s.container.bed_depth_m / g) / (traj_every * dt))
     thermo = steps_of(thermo_dt, dt)
     if s.output.thermo_interval_s is None:
         thermo = min(thermo, progress_cap_steps(fill.count + 1, backend))
@@ -251,9 +272,11 @@ def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
     return SinkNumbers(
         **deck, equilibrate_time_s=t_eq, equilibrate_steps=steps_of(t_eq, dt, minimum=0),
         max_time_s=t_max, max_steps=steps_of(t_max, dt, minimum=window),
-        trajectory_interval_s=traj_dt, traj_every_steps=steps_of(traj_dt, dt),
+        trajectory_interval_s=traj_dt, traj_every_steps=traj_every,
         thermo_interval_s=thermo_dt, thermo_every_steps=thermo,
-        rest_window_steps=window, rest_sample_steps=sample, guard_every_steps=max(1, window // 20),
+        rest_window_steps=window, rest_sample_steps=sample, rest_check_steps=check,
+        rest_hold_samples=hold, rest_hold_speed_fraction=D.REST_V_FRAC,
+        guard_every_steps=max(1, window // 20),
         rest_speed_m_s=s.stop.rest_speed_fraction * math.sqrt(g * R),
         floor_margin_m=s.stop.floor_margin_m if s.stop.floor_margin_m is not None else 2 * r,
         bed_dump_every_steps=steps_of(s.output.bed_dump_interval_s, dt) if s.output.bed_dump_interval_s else 0,
