@@ -165,35 +165,36 @@ def test_parsl_executor_on_loopback(tmp_path):
     assert (out / "parsl").is_dir()
 
 
-def test_full_scale_study_keeps_its_run_ids_when_the_preset_moves():
+def test_full_scale_study_keeps_its_bed_and_its_run_ids_when_the_preset_moves():
     """examples/paper_full*.toml name examples/scenes/paper-fast-v1.toml, the paper-fast the study was
-    started with (2026-12-15): their run ids and bed key are those of the campaign folder made then
-    (~/sinkdem-study/paper-full, docs/data/paper-full/results.csv), whatever the preset has become."""
+    started with (2026-12-15): its bed key is that of the bed made then, whatever the preset has
+    become. Its run ids moved on once, on purpose, with the sliding at-rest test (templates/*/stop.j2,
+    issue 29): the runs in docs/data were made by the earlier templates (their bed key is today's);
+    the ids below are today's, so a later accidental change shows here."""
     from orchestrator.campaign.model import load_campaign
     root = Path(__file__).resolve().parents[1]
     c = load_campaign(root / "examples" / "paper_full.toml")
-    assert [r.run_id for r in c.runs][:6] == ["84a47b700b71f799", "fe4fcd29a0a9158e", "b1f19195303d03b7",
-                                               "22cf88d581afc397", "e9db6a1a6c64f42c", "2d78d46cc2628fc9"]
-    assert [r.run_id for r in c.runs][6:] == ["73d1167c3512a4c0",   # Jupiter at E = 2.5e6 Pa, added later
-                                               "7f0eb6fcf26d682e"]   # Vesta, added last
+    assert [r.run_id for r in c.runs] == ["6ec71d55cb4567ff", "bb123b293d6971c9", "9292e7504155995c",
+                                          "c83340a0d0678816", "da2d02417e822c6d", "0830a76468777c97",
+                                          "64f0840a7322da61",   # Jupiter at E = 2.5e6 Pa, added later
+                                          "60c97dd3e7381a18"]   # Vesta, added last
     assert {S.bed_key(r.scene, c.backend, c.templates) for r in c.runs} == {"397837f7cb558264"}
     committed = pd.read_csv(root / "docs" / "data" / "paper-full" / "results.csv")
-    assert set(committed["run_id"]) <= {r.run_id for r in c.runs}
+    assert set(committed["bed_key"].dropna()) == {"397837f7cb558264"}
     # the preset itself has moved on: a run of it is a different run
-    assert S.spec_hash(S.load_scene("paper-fast")) != "84a47b700b71f799"
-    # the gap variants: the ids commit 049f7ec gave them, which their folders hold; the LIGGGHTS pair:
-    # re-pinned when its campaign set its settling threshold and first friction, and when the LIGGGHTS
-    # sink template lost its `$(c_ke:%.6e)` (none of its runs had finished); then 1 g only (its Mars
-    # moved to the campaign without tangential damping), keeping its id and its bed key
+    assert S.spec_hash(S.load_scene("paper-fast")) not in {r.run_id for r in c.runs}
     gaps = load_campaign(root / "examples" / "paper_full_gaps.toml")
-    assert [r.run_id for r in gaps.runs] == ["add4cf991a3de3b6", "d94e0e110f5d4576", "386c34100ccf9b18",
-                                           "376e3844e84bcf46",   # phi = 0.60, added later
-                                           "4d27a955e206aaac"]   # phi = 0.64, added last
+    assert [r.run_id for r in gaps.runs] == ["51f9d49a81215d3f", "95ff22cda78300bc", "0ecdbc6b1f8d5e41",
+                                           "effb8d6aa7d493fd",   # phi = 0.60, added later
+                                           "459f7d7ddd93f7ad"]   # phi = 0.64, added last
+    committed = pd.read_csv(root / "docs" / "data" / "paper-full-gaps" / "results.csv")
+    assert set(committed["bed_key"].dropna()) <= {S.bed_key(r.scene, gaps.backend, gaps.templates)
+                                                  for r in gaps.runs}
     lig = load_campaign(root / "examples" / "paper_full_liggghts.toml")
-    assert [r.run_id for r in lig.runs] == ["e79ccaff73b49c0d"]
+    assert [r.run_id for r in lig.runs] == ["82f5dd1d618c6c8c"]
     assert S.bed_key(lig.runs[0].scene, lig.backend, lig.templates) == "95f56bc103b16d07"
     nodamp = load_campaign(root / "examples" / "paper_full_liggghts_nodamp.toml")
-    assert [r.run_id for r in nodamp.runs] == ["30187d4a1fa40cb0", "f618f3936c542afc"]
+    assert [r.run_id for r in nodamp.runs] == ["78d686ca3e067626", "4591b463cc95a809"]
 
 
 def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):

@@ -64,9 +64,16 @@ def test_bed_settling_numbers(moon):
 def test_rest_window_contact_and_linear_tangential(moon):
     d = S.Derived.of(moon)
     R, r, g = moon.intruder.radius_m, moon.bead.radius_m, moon.g_eff_m_s2
-    w, s = d.sink.rest_window_steps, d.sink.rest_sample_steps
+    w, s, c = d.sink.rest_window_steps, d.sink.rest_sample_steps, d.sink.rest_check_steps
+    n_traj = d.sink.traj_every_steps
     raw = round(moon.stop.rest_window_factor * math.sqrt(R / g) / d.sink.timestep_s)
-    assert w % s == 0 and raw - s < w <= raw
+    # the tests run every c steps: c a multiple of the sample and of the trajectory's interval, about
+    # a tenth of the window; the window a whole number of checks, within half a check of its length
+    assert c % s == 0 and c % n_traj == 0 and w % c == 0 and abs(w - raw) <= c / 2
+    assert abs(c - raw / 10) <= math.lcm(s, n_traj)
+    hold_s = 0.25 * math.sqrt(moon.container.bed_depth_m / g)  # the kinematic rule's t_hold at L = H
+    assert (d.sink.rest_hold_samples - 2) * n_traj * d.sink.timestep_s == pytest.approx(hold_s, abs=n_traj
+                                                                                         * d.sink.timestep_s)
     assert d.sink.rest_speed_m_s == pytest.approx(moon.stop.rest_speed_fraction * math.sqrt(g * R), rel=1e-12)
     E, nu = S.youngs_modulus_used_Pa(moon), moon.material.poisson_ratio
     kn = 4 / 3 * E / (2 * (1 - nu ** 2))
