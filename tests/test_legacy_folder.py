@@ -60,3 +60,17 @@ def test_legacy_bed_cache_is_found_without_an_engine(tmp_path):
     info = ensure_bed(S.Target.of(scene, "lammps"), cache_dir=tmp_path / "beds")
     assert info.reused and info.key == BED and info.settle_steps == 53613
     assert sorted(x.name for x in (tmp_path / "beds").iterdir() if x.is_dir()) == [BED]
+
+
+def test_results_name_run_folders_relative_to_the_campaign_folder(tmp_path):
+    """results.csv says where each run is relative to its campaign folder (a folder moved elsewhere,
+    or committed to docs/data, points inside itself), whatever path its result.json was written at;
+    the committed tables hold no machine path."""
+    from orchestrator.campaign.results import collect
+    shutil.copytree(LEGACY / "out", tmp_path / "moved")
+    written = json.loads((tmp_path / "moved" / "runs" / RUN_ID / "result.json").read_text())["run_dir"]
+    assert written.startswith("/")  # the machine it was made on
+    assert list(collect(tmp_path / "moved")["run_dir"]) == [f"runs/{RUN_ID}"]
+    for table in sorted((ROOT / "docs" / "data").glob("*/results.csv")):
+        text = table.read_text()
+        assert "/root/" not in text and "/home/" not in text, table

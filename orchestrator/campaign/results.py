@@ -56,6 +56,7 @@ def collect(cdir: Path) -> pd.DataFrame:
             continue
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
         row.update(_flat(res.to_dict()))
+        row["run_dir"] = f"runs/{r['run_id']}"  # relative to the campaign folder, which may move
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:  # sweep columns mix numbers and body names: keep them as text
