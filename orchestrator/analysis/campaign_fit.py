@@ -13,6 +13,7 @@ import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
 from orchestrator.analysis.kinematics import jsonable
+from orchestrator.scene.gravity import G_EARTH_M_S2
 from orchestrator.analysis.stats import (Equivalence, PowerLaw, RelativeAlphaFit, _t975, equivalence_trend,
                                          fit_alpha_relative, fit_power_law)
 
@@ -104,7 +105,7 @@ class PowerLawFit:
     exponent_ci95_low: float
     exponent_ci95_high: float
     prefactor_s: float            # A: t_sink at g_eff = 1 m/s^2 [s]
-    t_sink_at_earth_g_s: float    # A * 9.80665^b [s]
+    t_sink_at_earth_g_s: float    # A * G_EARTH_M_S2^b [s]
     r2: float
     dof: int
     n_used: int
@@ -126,7 +127,7 @@ def fit_t_sink_power_law(g_eff_m_s2: Sequence[float], t_sink_s: Sequence[float])
     b, se, lnA, _, r2, dof = _line(np.log(d["g_eff_m_s2"]), np.log(d["t_sink_s"]))
     q = _t975(dof)
     return PowerLawFit(b, se, b - q * se, b + q * se, math.exp(lnA),
-                       math.exp(lnA + b * math.log(9.80665)), r2, dof, n, nd)
+                       math.exp(lnA + b * math.log(G_EARTH_M_S2)), r2, dof, n, nd)
 
 
 @dataclass(frozen=True)

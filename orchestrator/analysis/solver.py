@@ -23,6 +23,7 @@ import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
 from orchestrator.core.io import clean_json as _jsonable
+from orchestrator.scene.gravity import G_EARTH_M_S2
 
 _SERIES_MAX = 0.5  # |u| below which phi(u) is summed as a series (no cancellation)
 _N_SERIES = 20     # terms: 0.5**22/22! ~ 2e-28, far below one ulp of phi(0.5)
@@ -397,7 +398,7 @@ def predict(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, *, eta_kg_m: 
             g_eff_m_s2: float | None = None) -> Prediction:
     """z_sink from Eq. 7; with g: t_sink (Eq. 6) and v_max (Eq. 4 at a = 0, u* = -ln(1 - 1/c));
     with eta > 0: z_sink and t_sink from the ODE of Eq. 1 (z_sink does not depend on g: v^2 is
-    g times a function of z, docs/physics.md; g = 9.80665 m/s^2 is used when none is given).
+    g times a function of z, docs/physics.md; g = G_EARTH_M_S2 is used when none is given).
     """
     eta = _check("eta_kg_m", eta_kg_m, allow_zero=True)
     g = None if g_eff_m_s2 is None else _check("g_eff_m_s2", g_eff_m_s2)
@@ -410,7 +411,7 @@ def predict(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, *, eta_kg_m: 
         u_star = -math.log1p(-1.0 / c)
         vmax = math.sqrt(2.0 * g * lam * _e_over_lambda(u_star, zr.u_sink - u_star, c, zr.u_sink))
     if eta > 0 and (zr.finite or g is not None):
-        mr = integrate_motion(alpha_N_s2_m2, lam, m, 9.80665 if g is None else g, eta_kg_m=eta)
+        mr = integrate_motion(alpha_N_s2_m2, lam, m, G_EARTH_M_S2 if g is None else g, eta_kg_m=eta)
         if mr.status == "stopped":
             z_ode, t_ode = mr.z_sink_m, (mr.t_sink_s if g is not None else None)
             msg += f"; with eta = {eta:.6g} kg/m: z_sink = {z_ode:.6g} m"

@@ -15,6 +15,7 @@ from importlib import resources
 from typing import Optional
 
 from orchestrator.scene import derived as D
+from orchestrator.scene.gravity import G_EARTH_M_S2
 
 BOLTZMANN_J_K = 1.380649e-23
 LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
@@ -183,7 +184,7 @@ class Derived:
 
 def _deck_numbers(s, g: float, E: float, dt: float) -> dict:
     return {"gravity_m_s2": g, "timestep_s": dt, "contact": Contact.of(s, g, E),
-            "timestep_check_every_steps": max(1, int(round(1e-3 * math.sqrt(9.80665 / s.g_eff_m_s2) / dt)))}
+            "timestep_check_every_steps": max(1, int(round(1e-3 * math.sqrt(G_EARTH_M_S2 / s.g_eff_m_s2) / dt)))}
 
 
 def liggghts_insert_height_m(s, fill: D.LatticeFill) -> float:
@@ -230,7 +231,7 @@ def _sink_times(s) -> tuple[float, float, float, float]:
     t_max = (s.stop.max_time_s if s.stop.max_time_s is not None
              else 20.0 * D.sink_time_scale_s(s) + 6.0 * math.sqrt(depth / g))
     traj_dt = (s.output.trajectory_interval_s if s.output.trajectory_interval_s is not None
-               else 1e-4 * math.sqrt(9.80665 / g))
+               else 1e-4 * math.sqrt(G_EARTH_M_S2 / g))
     thermo_dt = (s.output.thermo_interval_s if s.output.thermo_interval_s is not None
                  else D.expected_sink_time_s(s) / 100.0)
     return t_eq, t_max, traj_dt, thermo_dt
