@@ -11,8 +11,8 @@
   by side with the baseline run at the same g_eff;
 - DATA/results.csv and DATA/summary.json (copies of the campaign's), FIGURES/*.png.
 
-The paper's numbers (Altshuler et al., PNAS; DEM and experiment): z_sink = 14.0 +- 0.6 cm at every
-g_eff; t_sink ~ g_eff^-1/2; kappa = alpha g_eff with alpha = 0.415 +- 0.004 N s2/m2 (a(z) fits
+The paper's numbers (Altshuler et al., PNAS; fitted from its experiments, its DEM drawn in the same
+figures): z_sink = 14.0 +- 0.6 cm at every g_eff; t_sink ~ g_eff^-1/2; kappa = alpha g_eff with alpha = 0.415 +- 0.004 N s2/m2 (a(z) fits
 with lambda = 0.15 m); Eq. 7 with that alpha: z_sink ~ 0.15 m; packing 0.62 +- 0.02.
 """
 from __future__ import annotations
@@ -350,6 +350,10 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     rows = comparison_rows(df, summary)
     problems = (summary.get("fit") or {}).get("problems") or ([summary["error"]] if summary.get("error") else [])
     L += ["## Paper against this tool", "",
+          "The paper's z_sink (14.0 +- 0.6 cm, the mean of its Fig. 2C) and alpha (0.415 +- 0.004 N s2/m2, "
+          "from a(z) fits to its Fig. 2D) are the values fitted from its experiments; its DEM is drawn in "
+          "the same figures (Fig. 4: open diamonds) without numbers of its own. So the column `paper` holds "
+          "experimental values, which its DEM was shown to match.", "",
           "`agrees`: the difference is within the combined error bar (the paper's and this tool's, in "
           "quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is not.", "",
           _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""] + _gap_pointer(rows, gaps, notes)
