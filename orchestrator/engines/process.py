@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from orchestrator.core.errors import EngineError, Interrupted
+from orchestrator.core.io import naming
 from orchestrator.readers.markers import cancelled_line, first_error_line  # noqa: F401 (re-exported)
 
 STOP = threading.Event()
@@ -190,7 +191,9 @@ class _Engine:
         self.step_name = f"sinkdem-{cwd.name.lstrip('.')[:24]}-{log_name}"
         cmd = with_parent_death_signal(self.command(Path(deck).name, log_name, np, threads))
         t0 = time.perf_counter()
-        with open(cwd / f"{log_name}.stderr", "w") as err:
+        with naming(cwd / f"{log_name}.stderr"):
+            err = open(cwd / f"{log_name}.stderr", "w")
+        with err:
             proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
                                     stderr=err, start_new_session=True)
             try:

@@ -62,3 +62,40 @@ def read_atoms(path: Path | str) -> Atoms:
         raise ParseError(f"{path}: Atoms rows have {ncol} columns; expected id type diameter density x y z")
     arr = np.array([r[:7] for r in rows], dtype=float)
     return Atoms(arr[:, 0].astype(np.int64), arr[:, 1].astype(np.int64), arr[:, 2], arr[:, 3], arr[:, 4:7])
+
+
+ATOM_SECTIONS = ("Atoms", "Velocities")
+
+
+def complete_atoms(path: Path | str) -> int:
+    """The atom count of a data file written whole: its header's `N atoms`, with N rows in its Atoms
+    and its Velocities section and a newline at its end (write_data writes both sections for
+    atom_style sphere / granular). ParseError naming the file and what is missing when it was cut
+    short (a full disk, a truncation)."""
+    path = Path(path)
+    try:
+        text = path.read_text(errors="replace")
+    except OSError as exc:
+        raise ParseError(f"{path}: cannot read data file: {exc.strerror or exc}") from None
+    natoms, section, counts = None, None, {}
+    for line in text.splitlines():
+        s = line.split("#", 1)[0].strip()
+        if not s:
+            continue
+        words = s.split()
+        if len(words) == 1 and words[0] in ATOM_SECTIONS + SECTION_HEADERS:
+            section = words[0]
+            counts[section] = 0
+        elif section is not None:
+            counts[section] += 1
+        elif natoms is None and len(words) == 2 and words[1] == "atoms" and words[0].isdigit():
+            natoms = int(words[0])
+    if natoms is None:
+        raise ParseError(f"{path}: no 'N atoms' header ({len(text)} bytes)")
+    short = [f"{name} has {counts.get(name, 0)} of {natoms} rows" for name in ATOM_SECTIONS
+             if counts.get(name, 0) != natoms]
+    if not text.endswith("\n"):
+        short.append("its last line is cut")
+    if short:
+        raise ParseError(f"{path}: cut short ({len(text)} bytes): {'; '.join(short)}")
+    return natoms

@@ -11,7 +11,7 @@ import numpy as np
 
 from orchestrator import scene as S
 from orchestrator.core.errors import EngineError, FitError
-from orchestrator.core.io import write_atomic
+from orchestrator.core.io import cut_short, no_space, write_atomic
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.readers.markers import STOP_REASONS, end_line, loop_stats, release_line, stop_code, timestep_check
 from orchestrator.readers.trajectory import raw_to_trajectory
@@ -33,6 +33,9 @@ def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, 
     """Turn the sink log and intruder output into trajectory.csv and result.json."""
     scene, d = target.scene, target.derived
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
+    full = _cut_by_full_disk(run_dir, res.log_path, log_text)
+    if full is not None:
+        raise full
     common = _run_facts(scene, res, bed, base, log_text, total_wall_s)
     if not res.ok:
         contact = _release_contact(scene, d, run_dir)
@@ -61,6 +64,26 @@ def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, 
     if failed is not None:
         return _finish(run_dir, {**common, **failed})
     return _finish(run_dir, _analysed(scene, d, traj, zc0, code, common))
+
+
+def _cut_by_full_disk(run_dir: Path, log_path: Path, log_text: str) -> Optional[OSError]:
+    """On a full disk (core.io.no_space), the engine output it cut short, as the write that failed
+    (`cannot write <file>: No space left on device ...`): the log without its SINKDEM_END line, or
+    traj.raw empty or ending mid-line. None when the disk has room or the output is whole."""
+    if no_space(run_dir) is None:
+        return None
+    if end_line(log_text) is None:
+        return cut_short(log_path, f"the engine's {log_path.name} ends without its SINKDEM_END "
+                                   "line")
+    raw = run_dir / TRAJ_FILE
+    tail = b""
+    if raw.is_file() and raw.stat().st_size:
+        with open(raw, "rb") as fh:
+            fh.seek(-1, 2)
+            tail = fh.read(1)
+    if tail != b"\n":
+        return cut_short(raw, f"the engine's {TRAJ_FILE} is empty or ends mid-line")
+    return None
 
 
 def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, total_wall_s: float) -> dict:
