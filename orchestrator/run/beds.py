@@ -5,7 +5,9 @@ settling, numerics, seed and backend, not g_eff (unless the bed is settled at
 g_eff or its stiffness follows g_eff). The cache folder holds one folder per
 key with the deck as run, the engine log, the data file and ``bed.json``; it
 is built in a temporary folder under a file lock and renamed into place, so
-concurrent runs never pack the same bed twice and never see half a bed.
+concurrent runs never pack the same bed twice and never see half a bed. bed.json records the
+checksum of bed.data, which is checked before each reuse; a damaged entry is set aside and packed
+again, and run folders hold their own copy of the bed (run/bedcache.py).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import numpy as np
 from filelock import FileLock
 
 from orchestrator import scene as S
+from orchestrator.core.io import write_text
 from orchestrator.readers.datafile import read_atoms
 from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, PackingError
@@ -31,6 +34,7 @@ from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.markers import loop_stats, settle_line
 from orchestrator.scene.derived import lattice_fill
 from orchestrator.analysis.bed_core import CorePacking, core_packing
+from orchestrator.run import bedcache
 
 
 
@@ -67,6 +71,12 @@ class BedInfo:
     packing_measure: str = "centres"
     packing_fraction_centres: Optional[float] = None
     packing_fraction_volume: Optional[float] = None
+    # added with the checking cache (run/bedcache.py): bed.data as packed; an earlier version's
+    # entry has none (its figures are measured once, into bed.check.json)
+    data_sha256: Optional[str] = None
+    data_size_bytes: Optional[int] = None
+    data_atoms: Optional[int] = None
+    repacked_because: Optional[str] = None
 
     def packing_by(self, measure: str) -> Optional[float]:
         """The core packing fraction by `measure` ("centres" or "volume"; analysis/bed_core.py)."""
@@ -135,6 +145,7 @@ def _removes_scratch(fn):
     return wrapper
 
 
+@bedcache.names_cache_writes(default_cache_dir)
 @_removes_scratch
 def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_ranks: int = 1, threads: int = 1,
                on_log: Optional[Callable[[str], None]] = None,
@@ -152,10 +163,13 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
     key = target.bed_key
     final = cache / key
     meta = final / "bed.json"
-    if meta.exists():
-        return _with_volume(_load(meta, reused=True), scene)
+    if meta.exists():  # checked (bedcache.damage) before it is reused; a damaged entry: below
+        found = _load(meta, reused=True)
+        if bedcache.damage(found) is None:
+            return _with_volume(found, scene)
     with FileLock(str(cache / f"{key}.lock")):
-        if meta.exists():
+        damaged = _damaged_entry(meta)
+        if damaged is None and meta.exists():
             return _with_volume(_load(meta, reused=True), scene)
         tmp = cache / f".{key}.tmp-{os.getpid()}"
         _scratch(tmp)
@@ -165,12 +179,26 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
             else:
                 packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log)
                 info = _bed_info(scene, key, backend, final, [packed], packed)
-            (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
+            bedcache.stamp(info, tmp / BED_DATA_FILE)
+            info.repacked_because = damaged
+            write_text(tmp / "bed.json", json.dumps(asdict(info), indent=2))
             tmp.rename(final)
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
         return info
+
+
+def _damaged_entry(meta: Path) -> Optional[str]:
+    """Under the key's lock: why the entry of bed.json `meta` is damaged, the entry set aside
+    (bedcache.set_aside); None when there is no entry or it is sound."""
+    if not meta.exists():
+        return None
+    why = bedcache.damage(_load(meta, reused=True))
+    if why is not None:
+        moved = bedcache.set_aside(meta.parent, why, locked=True)
+        why = f"{why}; the damaged entry is {moved}"
+    return why
 
 
 @dataclass
@@ -189,13 +217,14 @@ class _Packed:
     packing_fraction_volume: float
 
 
+@bedcache.names_full_disk
 def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
                friction: Optional[float] = None) -> _Packed:
     """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
     scene, key = target.scene, target.bed_key
     extra = {} if friction is None else {"friction": friction}
-    (tmp / "bed.in").write_text(render_target(target, "bed", **extra).text)
+    write_text(tmp / "bed.in", render_target(target, "bed", **extra).text)
     engine = get_engine(target.backend)
     res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
@@ -379,15 +408,8 @@ def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:
-    """Put the bed's data file, deck and log into a run folder (hard link, else copy)."""
-    for name in (BED_DATA_FILE, "bed.in", "log.bed"):
-        src = Path(info.path) / name
-        dst = run_dir / name
-        if dst.exists():
-            dst.unlink()
-        try:
-            os.link(src, dst)
-        except OSError:
-            shutil.copy2(src, dst)
+    """Put the bed's data file, deck and log into a run folder: a copy of its own, checked against
+    bed.json (bedcache.place; DamagedBed when the cache entry does not match)."""
+    bedcache.place(info, run_dir)
 
 
