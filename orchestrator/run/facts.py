@@ -5,6 +5,7 @@ space it needs.
 from __future__ import annotations
 
 import errno
+import math
 import shutil
 import socket
 import sys
@@ -15,6 +16,7 @@ from typing import Callable, Optional
 
 from orchestrator import __version__
 from orchestrator import scene as S
+from orchestrator.core.errors import SpecError
 from orchestrator.engines.capabilities import liggghts_ratios, liggghts_tangential_damping_off
 from orchestrator.engines.process import engine_version
 
@@ -31,6 +33,20 @@ class RunOptions:
     engine_mode: str = "module"
     label: Optional[str] = None
     progress_sink: Optional[Callable[[str, str, float, str], None]] = None
+
+
+def check_options(opts: RunOptions) -> None:
+    """The run options a command line gives (--np, --threads, --timeout): SpecError naming the
+    option, its value and the valid range, before anything is written."""
+    for flag, value in (("--np", opts.np_ranks), ("--threads", opts.threads)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise SpecError(f"{flag} = {value!r}: valid: an integer >= 1", path=flag, value=value,
+                            valid=">= 1")
+    t = opts.timeout_s
+    if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float))
+                          or not math.isfinite(t) or t <= 0):
+        raise SpecError(f"--timeout = {t!r}: valid: a wall time in seconds > 0 (or no --timeout)",
+                        path="--timeout", value=t, valid="> 0")
 
 
 def default_run_dir(scene: S.Scene, backend: str) -> Path:
@@ -58,7 +74,10 @@ def needed_bytes(target: S.Target) -> int:
 def check_free_space(target: S.Target, run_dir: Path) -> None:
     """Refuse to start a run the disk cannot hold (a clear error instead of a truncated run)."""
     need = needed_bytes(target)
-    free = shutil.disk_usage(run_dir).free
+    where = Path(run_dir)
+    while not where.exists() and where != where.parent:  # a folder not made yet: where it will be
+        where = where.parent
+    free = shutil.disk_usage(where).free
     if free < need:
         raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
                                     f"{target.scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))

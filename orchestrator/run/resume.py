@@ -13,7 +13,7 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted
-from orchestrator.core.io import write_atomic, write_json_atomic
+from orchestrator.core.io import write_atomic, write_json_atomic, write_text
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.engines.process import get_engine
@@ -21,7 +21,7 @@ from orchestrator.readers.markers import release_line
 from orchestrator.run.beds import ensure_bed
 from orchestrator.run.facts import RunOptions, base_result
 from orchestrator.run.progress import Progress, ThermoWatcher
-from orchestrator.run.result import write_result as _finish
+from orchestrator.run.result import read_result, write_result as _finish
 from orchestrator.run.sink import finish_sink
 
 RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
@@ -37,9 +37,18 @@ class ResumePoint:
 
 
 def resume_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
-    """A run folder to continue: same spec, no result, a release line and restart points on disk."""
+    """A run folder to continue: same spec, no finished result (none, or one that says interrupted
+    or failed), a release line and restart points on disk."""
+    done = read_result(run_dir)
+    if done is not None and done.finished:
+        return None
+    return _restart_point(run_dir, spec_hash_)
+
+
+def _restart_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
+    """The newest restart points of a sink of this spec in `run_dir`, whatever result.json says."""
     spec_f, log = run_dir / "spec.json", run_dir / "log.sink"
-    if (run_dir / "result.json").exists() or not spec_f.exists() or not log.exists():
+    if not spec_f.exists() or not log.exists():
         return None
     try:
         if json.loads(spec_f.read_text()).get("spec_hash") != spec_hash_:
@@ -76,7 +85,7 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
                              resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J,
                              resume_zc0_m=rp.zc0_m)
         name = f"sink.resume{rp.attempt}.in"
-        (run_dir / name).write_text(deck.text)
+        write_text(run_dir / name, deck.text)
         log_name = f"log.sink.resume{rp.attempt}"
         bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
                        sink=opts.progress_sink)
@@ -104,7 +113,7 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
 def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:
     """result.json of a run stopped by a signal or a cancelled Slurm step: where it stopped and
     where running it again continues (the newest restart point of the sink, else the stage's start)."""
-    rp = resume_point(run_dir, base["spec_hash"]) if stage == "sink" else None
+    rp = _restart_point(run_dir, base["spec_hash"]) if stage == "sink" else None
     if stage == "bed":
         resume = {"stage": "bed", "from_step": 0, "restart_file": None,
                   "from": "bed packing starts again (a bed has no restart points)"}

@@ -1,29 +1,36 @@
 """One sink run, end to end: spec -> bed (cached) -> sink deck -> engine -> trajectory -> result.
 
-Files written into RUN_DIR (docs/design.md, the run-folder contract): spec.json (first), bed.in /
-log.bed / bed.data (the bed as packed, linked from the cache), sink.in, log.sink, traj.raw,
-trajectory.csv, and result.json last and atomically: a run is complete when result.json exists.
+Every check that can refuse a run (its options, the target and its templates, both decks rendered,
+what the backend can do, the engine, the free disk space: `prepare_run`) passes before RUN_DIR is
+created or changed. Files written into RUN_DIR then (docs/design.md, the run-folder contract):
+spec.json (first), sink.in, bed.in / log.bed / bed.data (the bed as packed, the run folder's own
+copy from the cache), log.sink, traj.raw, trajectory.csv, and result.json last and atomically: a
+run is complete when result.json exists, and the result of an earlier run in the folder stays
+until the new one replaces it.
 """
 from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted, SinkdemError
-from orchestrator.core.io import write_json_atomic
-from orchestrator.decks.render import render_target
+from orchestrator.core.io import write_json_atomic, write_text
+from orchestrator.decks.render import RenderedDeck, render_target
 from orchestrator.engines.process import get_engine
+from orchestrator.run.bedcache import DamagedBed, set_aside
 from orchestrator.run.beds import BedInfo, ensure_bed, link_bed
-from orchestrator.run.facts import (RunOptions, base_result, check_free_space, default_run_dir, derived,
-                                    effective_contact, provenance)
+from orchestrator.run.facts import (RunOptions, base_result, check_free_space, check_options,
+                                    default_run_dir, derived, effective_contact, provenance)
 from orchestrator.run.progress import Progress, ThermoWatcher
 from orchestrator.run.result import write_result
 from orchestrator.run.resume import interrupted, resume_point, resume_run
 from orchestrator.run.sink import finish_sink
 
-__all__ = ["RunOptions", "run_scene", "expected_bed_steps", "effective_contact"]
+__all__ = ["RunOptions", "run_scene", "prepare_run", "check_target", "expected_bed_steps",
+           "effective_contact"]
 
 
 def _warm_imports() -> None:
@@ -37,38 +44,30 @@ def _warm_imports() -> None:
         pass
 
 
-def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
-    """Run one scene (on opts.backend with opts.templates_dir: its Target, formed here once); returns
-    result.json's content. Engine failures give status 'failed'."""
-    opts = opts or RunOptions()
-    threading.Thread(target=_warm_imports, name="sinkdem-warm-imports", daemon=True).start()
+@dataclass
+class PreparedRun:
+    """A run that passed every check (`prepare_run`): what it writes first, nothing written yet."""
+    target: S.Target
+    run_dir: Path
+    spec_doc: dict
+    sink_text: str
+
+
+def check_target(target: S.Target) -> tuple[RenderedDeck, RenderedDeck]:
+    """(bed deck, sink deck) of a target, rendered: a template that is missing, will not parse or
+    refuses the input, and what the backend cannot do (render.render_deck), raise RenderError."""
+    return render_target(target, "bed"), render_target(target, "sink")
+
+
+def prepare_run(scene: S.Scene, run_dir: Path | str | None, opts: RunOptions) -> PreparedRun:
+    """Every check that can refuse the run, before its folder is created or changed: the options
+    (--np, --threads, --timeout), both decks (`check_target`), the engine's version (EngineError
+    when it is not installed) and the free disk space (OSError naming the folder)."""
+    check_options(opts)
     target = S.Target.of(scene, opts.backend, opts.templates_dir)
     run_dir = Path(run_dir) if run_dir else default_run_dir(scene, opts.backend)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if (run_dir / "result.json").exists():  # a rerun: the old result must not outlive the new run
-        (run_dir / "result.json").unlink()
-    check_free_space(target, run_dir)
-    resume = resume_point(run_dir, target.spec_hash)
-    if resume is not None:
-        return resume_run(target, run_dir, resume, opts)
-    prov = _write_spec(target, run_dir, opts)
-    bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {opts.backend}",
-                   sink=opts.progress_sink)
-    t_start = time.perf_counter()
-    base = base_result(target, prov["engine_version"], opts)
-    bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
-    if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
-        return bed
-    link_bed(bed, run_dir)
-    return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
-
-
-def _write_spec(target: S.Target, run_dir: Path, opts: RunOptions) -> dict:
-    """spec.json (the run folder's first file) and sink.in; returns the provenance."""
-    scene, backend = target.scene, target.backend
-    prov = provenance(scene, backend, opts.np_ranks, opts.threads)
-    sink_deck = render_target(target, "sink")
-    bed_deck = render_target(target, "bed")
+    bed_deck, sink_deck = check_target(target)
+    prov = provenance(scene, opts.backend, opts.np_ranks, opts.threads)
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
@@ -77,9 +76,48 @@ def _write_spec(target: S.Target, run_dir: Path, opts: RunOptions) -> dict:
         "templates_mixed": len({t.origin for t in templates.values()}) > 1 or
                            any(t.origin == "user" for t in templates.values()),
     }
-    write_json_atomic(run_dir / "spec.json", spec_doc)
-    (run_dir / "sink.in").write_text(sink_deck.text)
-    return prov
+    check_free_space(target, run_dir)
+    return PreparedRun(target, run_dir, spec_doc, sink_deck.text)
+
+
+def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
+    """Run one scene (on opts.backend with opts.templates_dir: its Target, formed here once); returns
+    result.json's content. Engine failures give status 'failed'; invalid input raises (SpecError,
+    RenderError) with the run folder as it was."""
+    opts = opts or RunOptions()
+    prep = prepare_run(scene, run_dir, opts)
+    target, run_dir = prep.target, prep.run_dir
+    threading.Thread(target=_warm_imports, name="sinkdem-warm-imports", daemon=True).start()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resume = resume_point(run_dir, target.spec_hash)
+    if resume is not None:
+        return resume_run(target, run_dir, resume, opts)
+    write_json_atomic(run_dir / "spec.json", prep.spec_doc)  # the run folder's first file
+    write_text(run_dir / "sink.in", prep.sink_text)
+    bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {opts.backend}",
+                   sink=opts.progress_sink)
+    t_start = time.perf_counter()
+    base = base_result(target, prep.spec_doc["provenance"]["engine_version"], opts)
+    bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
+    if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
+        return bed
+    return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
+
+
+def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> BedInfo:
+    """The bed from the cache (or packed) and its own copy in the run folder; a cache entry found
+    damaged while it is copied is set aside and the bed packed again, once."""
+    for attempt in (1, 2):
+        bed = ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+                         threads=opts.threads, **watch)
+        try:
+            link_bed(bed, run_dir)
+            return bed
+        except DamagedBed as exc:
+            if attempt == 2:
+                raise
+            set_aside(exc.entry, exc.reason)
+    raise AssertionError("unreachable")
 
 
 def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dict, t_start: float):
@@ -91,8 +129,7 @@ def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dic
         def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
             bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
 
-        return ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads,
-                          on_log=bed_watch.feed, on_attempt=on_attempt)
+        return _bed_into(target, run_dir, opts, on_log=bed_watch.feed, on_attempt=on_attempt)
     except Interrupted as exc:
         bar.close()
         return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
