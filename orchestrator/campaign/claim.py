@@ -14,10 +14,11 @@ from filelock import Timeout
 from orchestrator import scene as S
 from orchestrator.campaign.model import (Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state,
                                          running_info, unmark_queued)
-from orchestrator.core.io import write_json_atomic
+from orchestrator.core.errors import RenderError
+from orchestrator.core.io import naming, write_json_atomic
 from orchestrator.engines.process import STOP
 from orchestrator.run.result import is_finished
-from orchestrator.run.runner import RunOptions, run_scene
+from orchestrator.run.runner import RunOptions, check_target, run_scene
 
 
 def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int,
@@ -39,7 +40,8 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
         rdir = run_dir(cdir_p, run_id)
         rdir.mkdir(parents=True, exist_ok=True)
         where = running_info()
-        with open(rdir / "attempts.log", "a") as fh:  # one line per start: audits "never run twice"
+        # one line per start: audits "never run twice"
+        with naming(rdir / "attempts.log"), open(rdir / "attempts.log", "a") as fh:
             slurm = f" slurm job {where['slurm_job_id']}" if where.get("slurm_job_id") else ""
             fh.write(f"{time.time():.3f} pid {os.getpid()} start{slurm}\n")
         write_json_atomic(rdir / "running.json", where)
@@ -57,6 +59,18 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
                 "message": result.get("message")}
     finally:
         lock.release()
+
+
+def check_runs(c: Campaign) -> None:
+    """Every run's decks rendered before the campaign folder is created or changed (run.runner.
+    check_target): a --templates folder with a bad include or a syntax error, a template that
+    refuses a run, what the backend cannot do raise RenderError (exit 2), naming the run."""
+    for i, r in enumerate(c.runs):
+        try:
+            check_target(c.target(r))
+        except RenderError as exc:
+            sweep = ", ".join(f"{k}={v}" for k, v in r.sweep.items())
+            raise RenderError(f"run {i + 1} of the sweep ({sweep}): {exc}") from None
 
 
 def beds_needed(c: Campaign, todo: list[RunEntry]) -> dict:

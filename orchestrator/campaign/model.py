@@ -35,7 +35,7 @@ from filelock import FileLock, Timeout
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
-from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result
+from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result, result_problem
 from orchestrator.scene.gravity import parse_g_eff
 
 CAMPAIGN_KEYS = {"name", "description", "scene", "backend", "templates", "set", "sweep", "executor",
@@ -364,11 +364,19 @@ def campaign_status(cdir: Path) -> dict:
         elif st in ("failed", "interrupted"):
             res = read_result(run_dir(cdir, r["run_id"]))
             row.update({"stage": res.stage, "error": res.error or res.message} if res is not None
-                       else {"stage": None, "error": None})
+                       else {"stage": None, "error": unreadable_result(run_dir(cdir, r["run_id"]))})
         per_run.append(row)
     earlier = [rid for rid in doc.get("runs_not_in_this_version", []) if run_state(cdir, rid) == "done"]
     return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run,
             "earlier_done": earlier}
+
+
+def unreadable_result(rdir: Path) -> str:
+    """What `status` says of a run whose result.json cannot be read (half-written, not a result):
+    a failed run, which the campaign started again runs again (the file kept as
+    result.previous.json)."""
+    f = Path(rdir) / "result.json"
+    return f"result.json unreadable: {result_problem(rdir)}; the run will be redone ({f})"
 
 
 def write_campaign_json(c: Campaign, cdir: Path) -> None:

@@ -8,12 +8,14 @@ from pathlib import Path
 
 from orchestrator.campaign.model import campaign_status, load_campaign, write_campaign_json
 from orchestrator.cli.output import _at_least_one, _campaign_warnings
-from orchestrator.core.errors import EXIT_INTERRUPTED
+from orchestrator.core.errors import EXIT_HELD_ELSEWHERE, EXIT_INTERRUPTED
 
 
 def cmd_campaign(args) -> int:
+    """Every check first (the campaign file, --np, --jobs, every run's decks), then the folder."""
     c = load_campaign(args.campaign, backend=args.backend, templates=args.templates)  # validate first
     _campaign_warnings(c)
+    from orchestrator.campaign.claim import check_runs
     from orchestrator.campaign.executors import run_campaign_runs
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
@@ -21,6 +23,7 @@ def cmd_campaign(args) -> int:
         c.np_ranks = args.np
     jobs = _at_least_one("--jobs", args.jobs if args.jobs is not None else c.jobs)
     executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
+    check_runs(c)
     cdir = Path(args.output) if args.output else Path("runs") / c.name
     write_campaign_json(c, cdir)
     t0 = time.perf_counter()
@@ -54,12 +57,33 @@ def cmd_campaign(args) -> int:
             print(f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]")
         if report:
             print(f"report: {report}")
+    return _exit_code(cdir, after)
+
+
+def _exit_code(cdir: Path, after: dict) -> int:
+    """3 stopped by a signal, 1 runs not finished, 4 runs held by another process (named), else 0."""
+    held = _say_who_holds(cdir, after)
     from orchestrator.engines.process import stop_signal
     if stop_signal():
         print(f"sinkdem: campaign stopped by {stop_signal()}: run it again to continue", file=sys.stderr)
         return EXIT_INTERRUPTED
-    unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"] + after["running"]
-    return 0 if unfinished == 0 else 1
+    unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"]
+    return 1 if unfinished else EXIT_HELD_ELSEWHERE if held else 0
+
+
+def _say_who_holds(cdir: Path, st: dict) -> int:
+    """On stderr, each run another process holds (its lock) with that process's pid and host (its
+    running.json); returns how many."""
+    held = [r for r in st["runs"] if r["state"] == "running"]
+    for r in held:
+        who = (f"pid {r['pid']} on {r['host']}" if r.get("pid") else
+               "a process that has not written its running.json yet")
+        slurm = f", slurm job {r['slurm_job_id']}" if r.get("slurm_job_id") else ""
+        lock = cdir / "runs" / f"{r['run_id']}.lock"
+        print(f"sinkdem: campaign folder {cdir} is in use: run {r['run_id']} is held by {who}"
+              f"{slurm} (lock {lock}); left to it (`sinkdem status {cdir}` follows it; exit "
+              f"{EXIT_HELD_ELSEWHERE})", file=sys.stderr)
+    return len(held)
 
 
 def _announce_todo(c, cdir: Path, before: dict, executor: str, jobs: int, retry_failed: bool) -> None:
@@ -106,7 +130,8 @@ def cmd_status(args) -> int:
                     if r.get("slurm_step_id"):
                         where += f" step {r['slurm_step_id']}"
             elif r["state"] in ("failed", "interrupted"):
-                where = f"  ({r.get('stage')}): {r.get('error')}"
+                stage = f"({r['stage']}): " if r.get("stage") else ""
+                where = f"  {stage}{r.get('error')}"
             print(f"  {r['run_id'][:12]}  {r['state']:11s}  {sweep}{where}")
     return 0
 

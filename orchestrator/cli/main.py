@@ -3,7 +3,8 @@
 Exit codes (docs/design.md): 0 ok, 1 the simulation or fit failed, 2 invalid input
 (the message names the field, the value and the valid range; nothing is written), 3 interrupted
 by SIGTERM or SIGINT (result.json: status "interrupted", the stage and the resume point; the same
-command again continues). Every non-zero exit prints its reason on stderr (`run_command`).
+command again continues), 4 a campaign whose other runs another process holds (named on stderr).
+Every non-zero exit prints its reason on stderr (`run_command`); a failed write names its file.
 """
 from __future__ import annotations
 

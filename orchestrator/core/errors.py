@@ -2,7 +2,8 @@
 
 Exit codes (docs/design.md): 0 ok, 1 the simulation or fit failed, 2 invalid input, 3 interrupted
 (SIGTERM or SIGINT: result.json says status "interrupted", the stage and the resume point; the same
-command started again continues).
+command started again continues), 4 a campaign whose other runs are held by another process (the
+message names its pid and host; nothing of this process failed).
 """
 from __future__ import annotations
 
@@ -55,6 +56,9 @@ class FitError(SinkdemError, ValueError):
 
 
 EXIT_INTERRUPTED = 3
+EXIT_HELD_ELSEWHERE = 4
+"""`sinkdem campaign`: every run this process could take finished, but runs of the folder are held
+(their lock) by another process, named on stderr by pid and host; they are left to it."""
 
 
 class Interrupted(SinkdemError):

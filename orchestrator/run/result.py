@@ -162,6 +162,23 @@ def read_result(run_dir: Path) -> Optional[RunResult]:
         return None
 
 
+def result_problem(run_dir: Path) -> Optional[str]:
+    """Why RUN_DIR/result.json cannot be read (half-written, not JSON, not a result document:
+    `read_result` gives None for it), or None when it reads or there is none."""
+    f = Path(run_dir) / "result.json"
+    try:
+        RunResult.model_validate(json.loads(f.read_text()))
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    except ValueError as exc:  # json.JSONDecodeError and pydantic's ValidationError
+        first = str(exc).strip().splitlines()
+        return f"{type(exc).__name__}: {first[0] if first else exc}" + (
+            f" ({' '.join(first[1:3]).strip()})" if len(first) > 1 else "")
+    return None
+
+
 def result_doc(run_dir: Path) -> Optional[dict]:
     """RUN_DIR/result.json as written, not validated (a picture of a run draws partial results too);
     None when there is none; ValueError when it is not JSON."""
