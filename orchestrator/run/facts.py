@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import errno
 import math
+import os
 import shutil
 import socket
 import sys
@@ -71,12 +72,23 @@ def needed_bytes(target: S.Target) -> int:
     return 2 * d.bead_count * 120 + rows * 2 * 90 + restarts + 2_000_000
 
 
-def check_free_space(target: S.Target, run_dir: Path) -> None:
-    """Refuse to start a run the disk cannot hold (a clear error instead of a truncated run)."""
-    need = needed_bytes(target)
-    where = Path(run_dir)
-    while not where.exists() and where != where.parent:  # a folder not made yet: where it will be
+def _existing(folder: Path) -> Path:
+    """`folder`, or the nearest of its parents that exists (where a folder not made yet will be)."""
+    where = Path(folder)
+    while not where.exists() and where != where.parent:
         where = where.parent
+    return where
+
+
+def check_free_space(target: S.Target, run_dir: Path) -> None:
+    """Refuse to start a run in a folder that cannot be written (a read-only file system, no
+    permission) or on a disk that cannot hold it: a clear error instead of a truncated run."""
+    where = _existing(run_dir)
+    if not os.access(where, os.W_OK | os.X_OK):
+        read_only = bool(os.statvfs(where).f_flag & os.ST_RDONLY)
+        code = errno.EROFS if read_only else errno.EACCES
+        raise OSError(code, os.strerror(code), str(run_dir))
+    need = needed_bytes(target)
     free = shutil.disk_usage(where).free
     if free < need:
         raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
