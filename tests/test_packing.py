@@ -113,3 +113,78 @@ def test_search_toward_a_looser_bed_does_not_leap_to_the_highest_friction():
     v, attempts = search(0.58, tol=0.005, model=dense)
     assert v.accepted is not None, attempts
     assert attempts[1].friction < 0.5, attempts
+
+
+def _frictions_distinct(attempts, tol):
+    step = P.min_friction_step(tol)
+    mus = sorted(a.friction for a in attempts)
+    return all(b - a >= step - 1e-9 for a, b in zip(mus, mus[1:]))
+
+
+def test_the_ci_search_of_issue_29_goes_to_zero_friction_not_back_to_0_0309():
+    """`sinkdem run ci --set settle.protocol=target --set container.packing_fraction=0.59` packed
+    mu 0.0992 -> 0.5632, then mu 0.0309 -> 0.5626 four times: the two beds do not respond to
+    friction (the looser one is at the lower friction), so only the frictionless bed can show
+    whether 0.59 is reachable; it is the third attempt, and a third bed as loose ends the search."""
+    tried = [P.Attempt(0.0992, 0.5632), P.Attempt(0.0309, 0.5626)]
+    v = P.next_step(0.59, 0.02, tried, 5)
+    assert not v.done and v.next_friction == 0.0
+    v = P.next_step(0.59, 0.02, tried + [P.Attempt(0.0, 0.5650)], 5)
+    assert v.done and v.accepted is None and v.unreachable and v.tried_lowest
+    assert (v.reachable_min, v.reachable_max) == (0.5626, 0.5650)
+    assert "densest" in v.reason
+
+
+def flat(level, noise, seed):
+    """A bed whose packing does not respond to friction: `level`, uniform scatter of +- noise."""
+    import random
+    rng = random.Random(seed)
+    return lambda mu: level + rng.uniform(-noise, noise)
+
+
+@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("target", [0.54, 0.59, 0.62])
+def test_search_never_repeats_a_friction_and_stops_when_out_of_reach(seed, target):
+    """On flat beds (0.563 +- 0.003 whatever the friction, like ci by centres) every target more
+    than the tolerance away is out of reach: the search never packs the same friction twice and
+    stops after the end of the range that would have to reach it, within 4 attempts of 20."""
+    v, attempts = search(target, tol=0.01, max_attempts=20, model=flat(0.563, 0.003, seed))
+    assert v.done and v.accepted is None and v.unreachable, (v, attempts)
+    assert _frictions_distinct(attempts, 0.01), attempts
+    assert len(attempts) <= 4, attempts
+    end = 0.0 if target > 0.563 else P.MU_MAX
+    assert any(a.friction == end for a in attempts), attempts
+
+
+@pytest.mark.parametrize("seed", range(30))
+@pytest.mark.parametrize("target", [0.56, 0.58, 0.60, 0.62])
+def test_noisy_beds_are_searched_without_repeats(seed, target):
+    """The model bed with a scatter of +- 0.004 per bed (what one seed to another gives): reached
+    within 0.005 or stopped, never at a friction tried before, within the attempt budget."""
+    import random
+    rng = random.Random(1000 * seed + int(1000 * target))
+    v, attempts = search(target, tol=0.005, max_attempts=8,
+                         model=lambda mu: model_phi(mu) + rng.uniform(-0.004, 0.004))
+    assert v.done and len(attempts) <= 8
+    assert _frictions_distinct(attempts, 0.005), attempts
+    if v.accepted is not None:
+        assert abs(v.accepted.packing_fraction - target) <= 0.005
+
+
+def test_a_jump_across_the_target_stops_once_the_bracket_is_below_the_step():
+    """Packing that jumps from 0.62 to 0.58 at mu = 0.1 (no friction gives 0.60 +- 0.005): the
+    bracket closes on the jump and the search stops there, naming both sides, well before its
+    attempt budget."""
+    v, attempts = search(0.60, tol=0.005, max_attempts=20,
+                         model=lambda mu: 0.62 if mu < 0.1 else 0.58)
+    assert v.done and v.accepted is None and v.unreachable, attempts
+    assert "minimum step" in v.reason and len(attempts) < 20
+    assert _frictions_distinct(attempts, 0.005)
+    lo = max(a.friction for a in attempts if a.packing_fraction > 0.6)
+    hi = min(a.friction for a in attempts if a.packing_fraction < 0.6)
+    assert hi - lo < 2 * P.min_friction_step(0.005) and lo < 0.1 <= hi
+
+
+def test_minimum_friction_step_follows_the_tolerance():
+    assert P.min_friction_step(0.02) == pytest.approx(0.0075)
+    assert P.min_friction_step(0.0001) == P.MU_STEP_FLOOR

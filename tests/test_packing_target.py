@@ -72,6 +72,10 @@ def test_unreachable_target_fails_with_the_achieved_and_closest_value(tmp_path):
     msg = str(exc.value)
     assert "container.packing_fraction = 0.7" in msg and "achieved" in msg and "closest reachable" in msg
     assert exc.value.achieved is not None and exc.value.achieved < 0.66
+    # the prior's first friction for 0.70 is 0, the densest end: one bed shows it out of reach
+    assert "(no settling friction from 0 to 1 reaches it, 1 attempt(s))" in msg
+    assert f"reachable: at most {exc.value.achieved:.4f}" in msg
+    assert exc.value.reachable == (exc.value.achieved, exc.value.achieved)
     assert not any(p.name.startswith(".") and "tmp" in p.name for p in tmp_path.iterdir())
     assert not any((p / "bed.json").exists() for p in tmp_path.iterdir() if p.is_dir())
 

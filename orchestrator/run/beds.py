@@ -296,24 +296,31 @@ def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
 
 
 def _unreachable(scene: S.Scene, target: float, tol: float, attempts: list[Attempt], verdict) -> PackingError:
-    """The error of a target the search showed out of reach: achieved, closest reachable, attempts."""
+    """The error of a target the search did not reach: the achieved value, the reachable range the
+    attempts show (the packing at the lowest and at the highest friction tried, and whether those
+    are the ends of the search's range, 0 and MU_MAX), the closest reachable value, the attempts."""
     best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
     reach = (verdict.reachable_min, verdict.reachable_max)
-    closest = min(max(target, reach[0] if reach[0] is not None else target),
-                  reach[1] if reach[1] is not None else target)
+    closest = min(max(target, reach[0]), reach[1])
     tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
-    lo_end = min(a.friction for a in attempts) <= 0.0
-    hi_end = max(a.friction for a in attempts) >= MU_MAX
-    rng = (f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f}" if lo_end and hi_end else
-           f"at most {verdict.reachable_max:.3f}" if lo_end else
-           f"at least {verdict.reachable_min:.3f}" if hi_end else
-           f"{verdict.reachable_min:.3f} to {verdict.reachable_max:.3f} measured so far")
+    lo = min(attempts, key=lambda a: a.friction)
+    hi = max(attempts, key=lambda a: a.friction)
+    lo_end, hi_end = verdict.tried_lowest, verdict.tried_highest
+    rng = (f"{reach[0]:.4f} to {reach[1]:.4f}" if lo_end and hi_end else
+           f"at most {reach[1]:.4f}" if lo_end else
+           f"at least {reach[0]:.4f}" if hi_end else
+           f"{reach[0]:.4f} to {reach[1]:.4f} measured so far")
+    ends = (f"settling friction {lo.friction:g} -> {lo.packing_fraction:.4f}, {hi.friction:g} -> "
+            f"{hi.packing_fraction:.4f}; the search's range is 0 to {MU_MAX:g}")
+    why = (f"no settling friction from 0 to {MU_MAX:g} reaches it" if verdict.unreachable else
+           "the search stopped short")
     return PackingError(
         f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
-        f"settle.packing_measure) not reached within {tol:g}: achieved "
+        f"settle.packing_measure) not reached within {tol:g} ({why}, {len(attempts)} attempt(s)): "
+        f"achieved "
         f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
-        f"{closest:.4f} ({verdict.reason}); attempts: {tried}; valid: a target within {tol:g} of "
-        f"what this scene packs to ({rng})",
+        f"{closest:.4f} ({verdict.reason}); reachable: {rng} ({ends}); attempts: {tried}; valid: a "
+        f"target within {tol:g} of what this scene packs to ({rng})",
         target=target, achieved=best.packing_fraction, reachable=reach)
 
 

@@ -4,13 +4,17 @@ A bed poured under gravity packs looser the higher the friction it settles with:
 beads reach random close packing (phi ~ 0.63-0.64 in the core), beads with mu = 0.5 about 0.55-0.57.
 The `target` protocol settles the bed with a friction mu_s chosen so that the core packing fraction
 (beds.bed_geometry) is the scene's ``container.packing_fraction``; the scene's own friction is
-restored when the sink deck re-equilibrates the bed. phi(mu_s) is monotone and smooth, so the
-search is a bracketed secant on measured points, started from a prior curve measured on this
-project's beds (docs/scenes.md, "Packing to a target"):
+restored when the sink deck re-equilibrates the bed. phi(mu_s) falls with mu_s, so the attempts
+bound the answer: a friction below every attempt that packed too loose and above every attempt that
+packed too dense. The search works on the measured (mu, phi) pairs only, started from a prior curve
+measured on this project's beds (docs/scenes.md, "Packing to a target"):
 
     phi_prior(mu) = PHI_LOOSE + (PHI_DENSE - PHI_LOOSE) exp(-mu / MU_SCALE)
 
-The prior only picks the first friction; every later guess comes from the measured attempts.
+It never packs twice at the same friction (frictions closer than `min_friction_step` count as the
+same), and it stops as soon as the attempts show that no friction in [0, mu_max] reaches the target:
+the densest end (mu ~ 0) too loose, the loosest end (mu ~ mu_max) too dense, or a bracket narrower
+than the minimum step (the packing scatters by more than the tolerance at one friction).
 """
 from __future__ import annotations
 
@@ -26,6 +30,10 @@ MU_SCALE = 0.12
 """Prior: friction over which the packing falls by 1/e of the dense-to-loose span."""
 MU_MAX = 1.0
 """Highest settling friction the search tries (the loosest bed it can make)."""
+MU_STEP_FLOOR = 1e-3
+"""Smallest minimum friction step (frictions are rounded to 1e-4)."""
+PRIOR_MAX_SLOPE = (PHI_DENSE - PHI_LOOSE) / MU_SCALE
+"""|d phi_prior / d mu| at mu = 0, the prior's steepest (0.67)."""
 
 
 def phi_prior(mu: float) -> float:
@@ -44,6 +52,13 @@ def mu_prior(phi_target: float) -> float:
     return min(MU_MAX, max(0.0, -MU_SCALE * math.log(x)))
 
 
+def min_friction_step(tolerance: float) -> float:
+    """Two settling frictions closer than this count as the same bed: over it the prior's steepest
+    slope moves the packing by a quarter of the tolerance, d_mu = tol / (4 PRIOR_MAX_SLOPE), and at
+    least MU_STEP_FLOOR (tolerance 0.02 -> 0.0075, 0.01 -> 0.0038, 0.005 -> 0.0019)."""
+    return max(MU_STEP_FLOOR, tolerance / (4.0 * PRIOR_MAX_SLOPE))
+
+
 @dataclass(frozen=True)
 class Attempt:
     """One packed bed of the search: the settling friction and the core packing it gave."""
@@ -57,9 +72,12 @@ class Verdict:
     done: bool                      # accepted, or no further attempt can help
     accepted: Optional[Attempt]     # the attempt within tolerance (None if none)
     next_friction: Optional[float]  # the friction to try next (None when done)
-    reachable_min: Optional[float]  # loosest packing shown reachable (phi at the highest mu tried)
-    reachable_max: Optional[float]  # densest packing shown reachable (phi at the lowest mu tried)
+    reachable_min: Optional[float]  # loosest packing measured (the loosest bed shown reachable)
+    reachable_max: Optional[float]  # densest packing measured (the densest bed shown reachable)
     reason: str = ""
+    unreachable: bool = False       # the attempts show that no friction in [0, mu_max] reaches it
+    tried_lowest: bool = False      # a friction within the minimum step of 0 was tried
+    tried_highest: bool = False     # a friction within the minimum step of mu_max was tried
 
 
 def first_friction(phi_target: float, given: Optional[float] = None) -> float:
@@ -68,69 +86,134 @@ def first_friction(phi_target: float, given: Optional[float] = None) -> float:
 
 
 def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_attempts: int,
-              mu_max: float = MU_MAX) -> Verdict:
+              mu_max: float = MU_MAX, min_step: Optional[float] = None) -> Verdict:
     """Accept, stop, or name the next friction, from the attempts made so far.
 
-    Bracketed secant on phi(mu), which falls with mu: the lowest mu whose phi is below the target
-    and the highest whose phi is above it bound the answer; with one side only, `_extrapolate`
-    (clipped to [0, mu_max]). The densest bed is the one at
-    mu = 0 and the loosest the one at mu_max: a target beyond either is unreachable.
+    phi(mu) falls with mu: the highest friction that packed too dense and the lowest that packed too
+    loose bound the answer (secant inside the bracket, `_in_bracket`); with one side only, a step
+    beyond the attempts (`_beyond`), toward 0 or mu_max. The next friction differs from every
+    attempt by `min_step` (default `min_friction_step(tolerance)`) or the search stops.
     """
+    step = min_friction_step(tolerance) if min_step is None else min_step
     lo_mu = min(a.friction for a in attempts)
     hi_mu = max(a.friction for a in attempts)
-    dense = min(attempts, key=lambda a: a.friction).packing_fraction
-    loose = max(attempts, key=lambda a: a.friction).packing_fraction
+    phis = [a.packing_fraction for a in attempts]
+    ends = {"tried_lowest": lo_mu <= step, "tried_highest": hi_mu >= mu_max - step}
+    shown = dict(reachable_min=min(phis), reachable_max=max(phis), **ends)
     best = min(attempts, key=lambda a: abs(a.packing_fraction - phi_target))
     if abs(best.packing_fraction - phi_target) <= tolerance:
-        return Verdict(True, best, None, loose, dense, "within tolerance")
+        return Verdict(True, best, None, reason="within tolerance", **shown)
     above = [a for a in attempts if a.packing_fraction > phi_target]   # too dense: need more friction
     below = [a for a in attempts if a.packing_fraction < phi_target]   # too loose: need less friction
-    if not above and lo_mu <= 0.0:
-        return Verdict(True, None, None, loose, dense,
-                       f"the densest bed (settling friction 0) packs to {dense:.4f}")
-    if not below and hi_mu >= mu_max:
-        return Verdict(True, None, None, loose, dense,
-                       f"the loosest bed (settling friction {mu_max:g}) packs to {loose:.4f}")
+    at_lo = min(attempts, key=lambda a: a.friction).packing_fraction
+    at_hi = max(attempts, key=lambda a: a.friction).packing_fraction
+    if not above and ends["tried_lowest"]:
+        why = (f"the densest end, settling friction {lo_mu:g}, packs to {at_lo:.4f}, and no bed "
+               f"packed denser than {max(phis):.4f}")
+        return Verdict(True, None, None, reason=why, unreachable=True, **shown)
+    if not below and ends["tried_highest"]:
+        why = (f"the loosest end, settling friction {hi_mu:g}, packs to {at_hi:.4f}, and no bed "
+               f"packed looser than {min(phis):.4f}")
+        return Verdict(True, None, None, reason=why, unreachable=True, **shown)
     if len(attempts) >= max_attempts:
-        return Verdict(True, None, None, loose, dense, f"{len(attempts)} attempts (settle.max_attempts) used")
+        why = f"{len(attempts)} attempts (settle.max_attempts) used"
+        return Verdict(True, None, None, reason=why, **shown)
     if above and below:
-        a = max(above, key=lambda t: t.friction)     # densest side, highest friction
-        b = min(below, key=lambda t: t.friction)     # loosest side, lowest friction
-        if b.friction <= a.friction:  # noisy, non-monotone points: bisect what is left
-            mu = 0.5 * (a.friction + b.friction)
-        else:
-            f = (a.packing_fraction - phi_target) / (a.packing_fraction - b.packing_fraction)
-            mu = a.friction + f * (b.friction - a.friction)
-            # keep away from the ends so a noisy secant cannot stall on one side
-            mu = min(max(mu, a.friction + 0.1 * (b.friction - a.friction)),
-                     b.friction - 0.1 * (b.friction - a.friction))
+        mu, why = _in_bracket(phi_target, above, below, attempts, step)
     else:
-        mu = _extrapolate(phi_target, best, above or below, mu_max)
-        if not above:   # every bed too loose: only lower friction helps
-            mu = min(mu, lo_mu * 0.999)
-        else:           # every bed too dense
-            mu = max(mu, hi_mu * 1.001 + 1e-4)
+        mu, why = _beyond(phi_target, best, above or below, bool(above), mu_max, step)
+    if mu is None:
+        return Verdict(True, None, None, reason=why, unreachable=True, **shown)
+    return Verdict(False, None, mu, **shown)
+
+
+def _in_bracket(phi_target: float, above: list[Attempt], below: list[Attempt],
+                attempts: list[Attempt], step: float) -> tuple[Optional[float], str]:
+    """The next friction between a = the highest friction that packed too dense and b = the lowest
+    that packed too loose: the secant through them, mu = mu_a + (phi_a - phi_t) / (phi_a - phi_b)
+    (mu_b - mu_a), kept a tenth of the bracket (and a step) from its ends; points out of order (b
+    below a: the packing's scatter exceeds its friction response there) are bisected instead."""
+    a = max(above, key=lambda t: t.friction)
+    b = min(below, key=lambda t: t.friction)
+    if b.friction > a.friction:
+        width = b.friction - a.friction
+        f = (a.packing_fraction - phi_target) / (a.packing_fraction - b.packing_fraction)
+        margin = max(0.1 * width, step)
+        mu = min(max(a.friction + f * width, a.friction + margin), b.friction - margin)
+        mu = round(mu, 4)
+        if width < 2.0 * step or not _distinct(mu, attempts, step):
+            return None, (f"the packing falls from {a.packing_fraction:.4f} (settling "
+                          f"friction {a.friction:g}) to {b.packing_fraction:.4f} ({b.friction:g}), "
+                          f"frictions closer than twice the minimum step {step:.2g}: no friction "
+                          "between them is a distinct bed")
+        return mu, ""
+    mu = _widest_gap(attempts, b.friction, a.friction, step)
+    if mu is None:
+        return None, (f"the beds scatter by more than the tolerance: {a.packing_fraction:.4f} "
+                      f"at settling friction {a.friction:g} but {b.packing_fraction:.4f} at "
+                      f"{b.friction:g} (no untried friction between them, minimum step {step:.2g})")
+    return mu, ""
+
+
+def _beyond(phi_target: float, near: Attempt, side: list[Attempt], too_dense: bool, mu_max: float,
+            step: float) -> tuple[Optional[float], str]:
+    """The next friction when every attempt lies on one side of the target: `_extrapolate`, then at
+    least a minimum step beyond every attempt (above the highest friction when all packed too dense,
+    below the lowest when all packed too loose), within [0, mu_max]. When two attempts' secant does
+    not fall with friction (the packing does not respond there), the end itself (mu_max or 0):
+    the one bed that decides whether the target is reachable at all."""
+    frictions = [a.friction for a in side]
+    mu = _extrapolate(phi_target, near, side, mu_max)
+    if mu is None:
+        mu = mu_max if too_dense else 0.0
+    if too_dense:
+        mu = max(mu, max(frictions) + step)
+    else:
+        mu = min(mu, min(frictions) - step)
     mu = round(min(max(mu, 0.0), mu_max), 4)
-    return Verdict(False, None, mu, loose, dense, "")
+    if not _distinct(mu, side, step):  # cannot happen for a side short of its end; kept as a guard
+        return None, f"no untried friction beyond {frictions} (minimum step {step:.2g})"
+    return mu, ""
 
 
-def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt], mu_max: float) -> float:
-    """The next friction when every attempt so far lies on one side of the target.
+def _distinct(mu: float, attempts: list[Attempt], step: float) -> bool:
+    """True when `mu` differs from every attempt's friction by at least `step` (rounding aside)."""
+    return all(abs(mu - a.friction) >= step - 1e-9 for a in attempts)
+
+
+def _widest_gap(attempts: list[Attempt], lo: float, hi: float, step: float) -> Optional[float]:
+    """The middle of the widest gap between the frictions tried in [lo, hi] (lo and hi included),
+    or None when no gap is twice the step."""
+    pts = sorted({lo, hi, *(a.friction for a in attempts if lo <= a.friction <= hi)})
+    gaps = [(b - a, a, b) for a, b in zip(pts, pts[1:])]
+    if not gaps:
+        return None
+    width, a, b = max(gaps)
+    return round(0.5 * (a + b), 4) if width >= 2.0 * step else None
+
+
+def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt],
+                 mu_max: float) -> Optional[float]:
+    """The next friction when every attempt so far lies on one side of the target (None: go to
+    the end of the range).
 
     Two or more attempts at different frictions: the measured secant through the nearest one and
     the one farthest from it in friction, mu = mu_near + (phi_target - phi_near) / slope, when the
-    slope falls with mu as phi(mu) does. Otherwise the shorter of two steps from the prior: along
-    the prior shifted in phi to pass through the nearest attempt, phi_prior(mu) = phi_target -
-    (phi_near - phi_prior(mu_near)), and along the prior's local slope at it. Each alone leaps where
-    the other does not: the local slope is flat at high friction (mu 0.5 -> 0 for a denser target),
-    the shifted curve runs out below PHI_LOOSE (mu 0.14 -> mu_max for a looser one). A step short of
-    the target brings a second point, and with it the measured secant.
+    slope falls with mu as phi(mu) does; None when it does not (flat or rising: the beds do not
+    respond to friction there, and only the end of the range can show whether any friction does).
+    One attempt: the shorter of two steps from the prior, along the prior shifted in phi to pass
+    through it, phi_prior(mu) = phi_target - (phi_near - phi_prior(mu_near)), and along the prior's
+    local slope at it. Each alone leaps where the other does not: the local slope is flat at high
+    friction (mu 0.5 -> 0 for a denser target), the shifted curve runs out below PHI_LOOSE (mu 0.14
+    -> mu_max for a looser one). A step short of the target brings a second point, and with it the
+    measured secant.
     """
     far = max(side, key=lambda a: abs(a.friction - near.friction))
     if far.friction != near.friction:
         slope = (far.packing_fraction - near.packing_fraction) / (far.friction - near.friction)
-        if slope < 0.0:
-            return min(max(near.friction + (phi_target - near.packing_fraction) / slope, 0.0), mu_max)
+        if slope >= 0.0:
+            return None
+        return min(max(near.friction + (phi_target - near.packing_fraction) / slope, 0.0), mu_max)
     shift = near.packing_fraction - phi_prior(near.friction)
     shifted = min(mu_prior(phi_target - shift), mu_max)
     d = 1e-3
