@@ -8,7 +8,7 @@ import re
 from helpers import ROOT
 from orchestrator.readers import markers as M
 
-PRINTED = re.compile(r'^print\s+"(SINKDEM_[A-Z]+) ', re.M)
+PRINTED = re.compile(r'^print\s+"(SINKDEM_[A-Z_]+) ', re.M)
 # modules outside readers/ that may use `re`, and on what (none reads an engine's output)
 RE_ALLOWED = {"scene/model.py": "scene names", "scene/load.py": "pydantic messages",
               "scene/gravity.py": "gravity values", "scene/fingerprint.py": "template includes",
@@ -33,6 +33,9 @@ def test_marker_readers():
     assert rel == M.Release(0.05, 0.2, 1e-3, 2e-6)
     assert M.release_line("SINKDEM_RELEASE zc0 0.05 t_release 0.2 energy_bound 1e-3\n").ke_bed_J is None
     assert M.settle_line("SINKDEM_SETTLE steps 4000 ke_per_bead 1.5e-12 settled 0\n") == M.Settle(4000, 1.5e-12, False)
+    resumed = M.bed_resume_line("x\nSINKDEM_BED_RESUME step 2898 file bed.restart.2\n")
+    assert resumed == M.BedResume(2898, "bed.restart.2")
+    assert M.bed_resume_line("print \"SINKDEM_BED_RESUME step $(step) file x\"\n") is None
     assert M.collide_speeds("SINKDEM_COLLIDE pair before -2\nSINKDEM_COLLIDE pair after 0.4\n") == {
         ("pair", "before"): -2.0, ("pair", "after"): 0.4}
     assert M.first_error_line("ok\nERROR on proc 0: Lost atoms (src/thermo.cpp:1)\n") == \

@@ -121,7 +121,7 @@ def test_the_local_executor_starts_the_eta_clock_after_the_beds(monkeypatch, tmp
     from orchestrator.campaign.model import load_campaign
     from orchestrator.run.progress import Board
     order = []
-    monkeypatch.setattr(local, "_pack_beds", lambda *a, **k: order.append("beds") or {})
+    monkeypatch.setattr(local, "pack_beds", lambda *a, **k: order.append("beds") or {})
     monkeypatch.setattr(local, "execute_run", lambda *a, **k: order.append("run") or {"status": "ok"})
     board = Board(total=1, estimated_total_s=1.0, jobs=1, stream=io.StringIO())
     monkeypatch.setattr(board, "runs_start", lambda: order.append("clock"))

@@ -14,32 +14,36 @@ from orchestrator.run.progress import Board, Progress, ThermoWatcher
 from orchestrator.run.runner import expected_bed_steps
 
 
-def _pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> dict:
-    """Pack every bed the pending runs need, once each; returns key -> error message for failures."""
+def pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> dict:
+    """Pack every bed the runs `todo` need, once each, `jobs` at a time; returns bed key -> its
+    BedInfo, or the error message of a bed that failed or was interrupted (`sinkdem campaign
+    --beds-only` prints them; run_local lets each run record its bed's failure)."""
     beds = beds_needed(c, todo)
-    errors = {}
+    out: dict = {}
 
     def pack(key, target):
         label = f"bed {key[:8]}"
         bar = Progress(enabled=board.enabled, label=label, sink=board.run_update)
         watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(target))
         try:
-            ensure_bed(target, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks, on_log=watch.feed,
-                       on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1 else "bed"))
+            out[key] = ensure_bed(target, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
+                                  on_log=watch.feed,
+                                  on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1
+                                                                         else "bed"))
         except Interrupted as exc:  # each of its runs records "interrupted" (its bed stage stops at once)
-            errors[key] = str(exc)
+            out[key] = str(exc)
         except SinkdemError as exc:
-            errors[key] = str(exc)
+            out[key] = str(exc)
         finally:
             bar.close()
 
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         list(pool.map(lambda kv: pack(*kv), beds.items()))
-    return errors
+    return {k: out[k] for k in beds}
 
 
 def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: Board) -> list[dict]:
-    _pack_beds(c, cdir, todo, jobs, board)  # a bed failure is recorded by each of its runs
+    pack_beds(c, cdir, todo, jobs, board)  # a bed failure is recorded by each of its runs
     board.runs_start()
     outs = []
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:

@@ -23,6 +23,8 @@ def cmd_campaign(args) -> int:
     executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
     cdir = Path(args.output) if args.output else Path("runs") / c.name
     write_campaign_json(c, cdir)
+    if args.beds_only:
+        return _beds_only(c, cdir, jobs, args)
     t0 = time.perf_counter()
     before = campaign_status(cdir)
     print(f"campaign {c.name}: {before['total']} runs, {before['done']} done, "
@@ -60,6 +62,39 @@ def cmd_campaign(args) -> int:
         return EXIT_INTERRUPTED
     unfinished = after["failed"] + after["interrupted"] + after["pending"] + after["queued"] + after["running"]
     return 0 if unfinished == 0 else 1
+
+
+def _beds_only(c, cdir: Path, jobs: int, args) -> int:
+    """`--beds-only`: every bed of the campaign packed (or found in its bed cache), no sink run; one
+    line per bed (key, packed or reused, packing by centres and by volume, steps, wall time), or
+    the JSON list. Exit 1 when a bed failed, 3 when stopped by a signal."""
+    from orchestrator.campaign.local import pack_beds
+    from orchestrator.campaign.model import bed_cache_dir
+    from orchestrator.cli.output import _print_json, bed_summary
+    from orchestrator.engines.process import stop_signal
+    from orchestrator.run.progress import Board
+    print(f"campaign {c.name}: the beds of {len(c.runs)} runs, {jobs} at a time x {c.np_ranks} "
+          f"rank(s) -> {bed_cache_dir(cdir)}", file=sys.stderr)
+    got = pack_beds(c, cdir, c.runs, jobs, Board(0, 1.0, jobs, enabled=not args.no_progress))
+    docs = [bed_summary(v) if not isinstance(v, str) else {"key": k, "error": v}
+            for k, v in got.items()]
+    if args.json:
+        _print_json({"campaign_dir": str(cdir), "beds": docs})
+    for d in docs if not args.json else []:
+        if "error" in d:
+            print(f"  {d['key']}  failed: {d['error']}")
+            continue
+        print(f"  {d['key']}  {'reused' if d['reused'] else 'packed':6s}  centres "
+              f"{d['packing_fraction_centres']:.4f}  volume {d['packing_fraction_volume']:.4f}  "
+              f"steps {d['settle_steps']}  wall {d['wall_s']:.1f} s")
+    failed = [d for d in docs if "error" in d]
+    if stop_signal():
+        print(f"sinkdem: campaign stopped by {stop_signal()}: run it again to continue",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if failed:
+        print(f"sinkdem campaign: {len(failed)} of {len(docs)} bed(s) failed", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _announce_todo(c, cdir: Path, before: dict, executor: str, jobs: int, retry_failed: bool) -> None:

@@ -67,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 on usage errors (its message on stderr), 0 on --help
         return int(exc.code or 0)
-    if args.command in ("run", "campaign"):  # SIGTERM/SIGINT: stop the engines, record "interrupted"
+    # SIGTERM/SIGINT: stop the engines, record "interrupted" (a bed keeps its restart points)
+    if args.command in ("run", "campaign", "bed"):
         from orchestrator.engines.process import stop_handlers
         with stop_handlers():
             return run_command(args.func, args, args.command)

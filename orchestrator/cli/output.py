@@ -44,3 +44,14 @@ def _templates_arg(args, data_templates=None):
                         "templates (see `sinkdem templates list`)", path="templates", value=str(t),
                         valid="existing directory")
     return Path(t) if t else None
+
+
+def bed_summary(info) -> dict:
+    """What `sinkdem bed` and `sinkdem campaign --beds-only` print of a bed (run.beds.BedInfo): its
+    bed.json fields, with the packing by both measures filled in and the number of beds packed."""
+    from dataclasses import asdict
+    doc = asdict(info)
+    doc["packing_fraction_centres"] = info.packing_by("centres")
+    doc["packing_fraction_volume"] = info.packing_by("volume")
+    doc["beds_packed"] = len(info.attempts) or 1
+    return doc

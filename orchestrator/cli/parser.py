@@ -53,6 +53,21 @@ def _one_scene(sub) -> None:
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_run"))
 
+    sp = sub.add_parser("bed", help="pack (or find in the bed cache) the bed of a scene, no sink")
+    _common(sp)
+    sp.add_argument("--g-eff", dest="g_eff",
+                    help="g_eff (shapes the bed only when it settles at g_eff)")
+    sp.add_argument("--seed", type=int)
+    sp.add_argument("--np", type=int, default=1, help="MPI ranks")
+    sp.add_argument("--threads", type=int, default=1, help="OpenMP threads per rank (LAMMPS)")
+    sp.add_argument("--bed-cache", metavar="DIR",
+                    help="bed cache folder (default $SINKDEM_CACHE/beds)")
+    sp.add_argument("--restart-steps", type=int, default=None, metavar="N",
+                    help="steps between restart points of the packing (default: about 2 min of "
+                         "one core; 0 = none); not part of the bed key")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_bed"))
+
 
 def _campaigns(sub) -> None:
     sp = sub.add_parser("campaign", help="run a campaign TOML (sweeps)")
@@ -68,6 +83,8 @@ def _campaigns(sub) -> None:
     sp.add_argument("--retry-failed", action="store_true",
                     help="also rerun failed runs whose failure the same inputs repeat (blow-up guard, time limit, "
                          "contact at release, unreachable packing); other failed runs are always rerun")
+    sp.add_argument("--beds-only", action="store_true",
+                    help="pack (or find in the bed cache) every bed of the campaign, run no sink")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_campaign"))
 

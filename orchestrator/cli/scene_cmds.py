@@ -1,11 +1,13 @@
-"""`sinkdem presets, render, run, fit, predict, parse-log, templates, estimate`: one scene or one file."""
+"""`sinkdem presets, render, run, bed, fit, predict, parse-log, templates, estimate`: one scene or
+one file."""
 from __future__ import annotations
 
 import json
 import sys
 from pathlib import Path
 
-from orchestrator.cli.output import _at_least_one, _campaign_warnings, _print_json, _scene, _templates_arg
+from orchestrator.cli.output import (_at_least_one, _campaign_warnings, _print_json, _scene,
+                                     _templates_arg, bed_summary)
 from orchestrator.core.errors import EXIT_INTERRUPTED, SpecError
 
 
@@ -279,4 +281,47 @@ def cmd_snapshot(args) -> int:
         t = f"t = {s.time_s:.4g} s" if s.time_s is not None else "t = ?"
         print(f"{s.path}  {s.label} ({t}, {s.source}); intruder centre x = {s.intruder_x_m * MM:.3f} mm, "
               f"z = {s.intruder_z_m * MM:.3f} mm; {s.beads_drawn} beads, {s.contacts_drawn} contacts")
+    return 0
+
+
+def cmd_bed(args) -> int:
+    """The bed of a scene alone: packed now or found in the bed cache (run/beds.py ensure_bed);
+    prints its key, its core packing by centres and by solid volume, its steps and its wall time."""
+    scene = _scene(args, g_eff=args.g_eff, seed=args.seed)  # validate before the heavy imports
+    _at_least_one("--np", args.np)
+    _at_least_one("--threads", args.threads)
+    if args.restart_steps is not None and args.restart_steps < 0:
+        raise SpecError(f"--restart-steps = {args.restart_steps}: valid: an integer >= 0 "
+                        "(0 = none)", path="--restart-steps", value=args.restart_steps,
+                        valid=">= 0")
+    from orchestrator.run.beds import ensure_bed
+    from orchestrator.run.progress import Progress, ThermoWatcher
+    from orchestrator.run.runner import expected_bed_steps
+    from orchestrator.scene import Target
+    target = Target.of(scene, args.backend, _templates_arg(args))
+    bar = Progress(enabled=not args.no_progress and not args.json,
+                   label=f"{scene.name} {args.backend} bed")
+    watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(target))
+    try:
+        info = ensure_bed(target, cache_dir=args.bed_cache, np_ranks=args.np, threads=args.threads,
+                          on_log=watch.feed, restart_every_steps=args.restart_steps,
+                          on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1 else "bed"))
+    finally:
+        bar.close()
+    doc = bed_summary(info)
+    if args.json:
+        _print_json(doc)
+        return 0
+    how = "found in the bed cache" if info.reused else "packed"
+    print(f"bed           {info.key} ({how}: {info.path})")
+    named = (("target", info.target_packing_fraction), ("settling friction", info.settle_friction))
+    extra = "".join(f", {name} {v:g}" for name, v in named if v is not None)
+    print(f"beads         {info.bead_count} ({info.backend}, {info.protocol}{extra})")
+    for k in ("packing_fraction_centres", "packing_fraction_volume"):
+        mark = "  (of record)" if k.endswith(info.packing_measure) else ""
+        print(f"{k[17:]:13s} {doc[k]:.4f}{mark}" if doc[k] is not None else f"{k[17:]:13s} -")
+    print(f"steps         {info.settle_steps} (settling; {len(info.attempts) or 1} bed(s) packed)")
+    print(f"wall          {info.wall_s:.1f} s" + (" (when it was packed)" if info.reused else ""))
+    if info.resumed_from_step is not None:
+        print(f"restart       continued from its restart point at step {info.resumed_from_step}")
     return 0

@@ -30,7 +30,11 @@ from orchestrator.decks.variables import target_context
 
 BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
-DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2"}
+DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2",
+         # opt-in decks of a bed's restart points (run/bed_restart.py), outside every identity
+         "bed_restart": "bed_restart.in.j2", "bed_resume": "bed_resume.in.j2"}
+BED_DECKS = ("bed", "bed_restart", "bed_resume")
+"""The decks rendered with the bed's variables (its stiffness, timestep and settling numbers)."""
 SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
 
 
@@ -193,7 +197,8 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
 
 def render_target(target: S.Target, kind: str, **extra) -> RenderedDeck:
     """Render one deck of a target (scene, backend and the user templates Target.of resolved)."""
-    return render_deck(kind, target_context(target, kind, **extra), target.backend, target.templates)
+    ctx = target_context(target, "bed" if kind in BED_DECKS else kind, **extra)
+    return render_deck(kind, ctx, target.backend, target.templates)
 
 
 def render_scene(scene, kind: str, backend: str = "lammps", templates_dir=None, **extra) -> RenderedDeck:

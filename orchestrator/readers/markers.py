@@ -1,5 +1,6 @@
 """The marker lines of the decks and the engine lines a run reads, one definition each, and the
 functions that read them (the only parsers of these lines): the decks print SINKDEM_SETTLE (bed),
+SINKDEM_BED_RESUME (a bed continued from a restart point),
 SINKDEM_RELEASE / SINKDEM_END / SINKDEM_TIMESTEP (sink), SINKDEM_SNAPSHOT (sink_rest) and
 SINKDEM_COLLIDE (collide); the engines print `Loop time`, `Fix halt`, `ERROR`, neighbour-list and
 `Nlocal` lines, and Slurm its CANCELLED line. The templates print the markers as literal text (their
@@ -13,9 +14,11 @@ from dataclasses import dataclass
 from typing import Optional
 
 MARKERS = ("SINKDEM_SETTLE", "SINKDEM_RELEASE", "SINKDEM_END", "SINKDEM_TIMESTEP", "SINKDEM_SNAPSHOT",
-           "SINKDEM_COLLIDE")
+           "SINKDEM_COLLIDE", "SINKDEM_BED_RESUME")
 """Every marker line a shipped deck prints (SINKDEM_SNAPSHOT is for the reader of the log only)."""
 
+BED_RESUME_RE = re.compile(r"^SINKDEM_BED_RESUME step (\d+) file (\S+)", re.M)
+"""bed_resume.in.j2: the step of the restart point a bed packing continues from."""
 SETTLE_RE = re.compile(r"^SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled (\S+)", re.M)
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms"
                      r"[^\n]*\n\s*\n?(?:(\S+)% CPU use)?", re.M)
@@ -59,6 +62,18 @@ class End:
     step: int
     t_rel_s: float
     stop_code: Optional[int]
+
+
+@dataclass(frozen=True)
+class BedResume:
+    """SINKDEM_BED_RESUME: a bed packing continued from a restart point."""
+    step: int
+    restart_file: str
+
+
+def bed_resume_line(log_text: str) -> Optional[BedResume]:
+    m = BED_RESUME_RE.search(log_text)
+    return None if m is None else BedResume(int(m.group(1)), m.group(2))
 
 
 def settle_line(log_text: str) -> Optional[Settle]:

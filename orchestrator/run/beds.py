@@ -23,8 +23,8 @@ from filelock import FileLock
 
 from orchestrator import scene as S
 from orchestrator.readers.datafile import read_atoms
-from orchestrator.engines.process import get_engine
-from orchestrator.core.errors import EngineError, PackingError
+from orchestrator.core.errors import EngineError, Interrupted, PackingError
+from orchestrator.run import bed_restart
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
@@ -67,6 +67,10 @@ class BedInfo:
     packing_measure: str = "centres"
     packing_fraction_centres: Optional[float] = None
     packing_fraction_volume: Optional[float] = None
+    # added with restart points (run/bed_restart.py): their interval while this bed packed (0 =
+    # none), and the step of the restart point its packing continued from (None: from step 0)
+    restart_every_steps: Optional[int] = None
+    resumed_from_step: Optional[int] = None
 
     def packing_by(self, measure: str) -> Optional[float]:
         """The core packing fraction by `measure` ("centres" or "volume"; analysis/bed_core.py)."""
@@ -138,14 +142,17 @@ def _removes_scratch(fn):
 @_removes_scratch
 def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_ranks: int = 1, threads: int = 1,
                on_log: Optional[Callable[[str], None]] = None,
-               on_attempt: Optional[Callable[[int, float], None]] = None) -> BedInfo:
+               on_attempt: Optional[Callable[[int, float], None]] = None,
+               restart_every_steps: Optional[int] = None) -> BedInfo:
     """The settled bed of `target` (its scene on its backend with its templates): from the cache, or
     packed now (once, under a lock).
 
     Protocol `poured`: one settling at settle.friction (or the material's). Protocol `target`: beds
     are packed with the settling friction of the search in packing.py until the core packing
     fraction is container.packing_fraction within settle.target_tolerance; a target the search
-    shows unreachable raises PackingError (no bed is cached)."""
+    shows unreachable raises PackingError (no bed is cached). Packing writes restart points every
+    `restart_every_steps` (None: bed_restart.restart_every_steps) and continues from those a killed
+    packing of the same bed left (bed_restart.py)."""
     scene, backend = target.scene, target.backend
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
@@ -157,16 +164,22 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
     with FileLock(str(cache / f"{key}.lock")):
         if meta.exists():
             return _with_volume(_load(meta, reused=True), scene)
+        bed_restart.clear_dead(cache, key)
         tmp = cache / f".{key}.tmp-{os.getpid()}"
         _scratch(tmp)
+        every = bed_restart.restart_every_steps(target, restart_every_steps)
         try:
             if scene.settle.protocol == "target":
-                info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
+                info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt,
+                                       every)
             else:
-                packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log)
+                packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
                 info = _bed_info(scene, key, backend, final, [packed], packed)
             (tmp / "bed.json").write_text(json.dumps(asdict(info), indent=2))
             tmp.rename(final)
+        except Interrupted:  # SIGTERM: the restart points wait in .KEY.restart for the next start
+            bed_restart.keep(tmp, cache, key)
+            raise
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -187,17 +200,22 @@ class _Packed:
     packing_fraction: float           # by the scene's settle.packing_measure (what the search reaches)
     packing_fraction_centres: float
     packing_fraction_volume: float
+    restart: dict = field(default_factory=dict)  # bed_restart.piece_facts: interval, continued from
 
 
 def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-               friction: Optional[float] = None) -> _Packed:
-    """Render and run the bed deck in `tmp` (settling friction `friction` if given); a failed or
+               friction: Optional[float] = None, every: int = 0) -> _Packed:
+    """Render and run the bed deck in `tmp` (settling friction `friction` if given; restart points
+    every `every` steps, continued from a killed packing's: bed_restart.run_bed); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
     scene, key = target.scene, target.bed_key
     extra = {} if friction is None else {"friction": friction}
-    (tmp / "bed.in").write_text(render_target(target, "bed", **extra).text)
-    engine = get_engine(target.backend)
-    res = engine.run(tmp / "bed.in", tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
+    deck_text = render_target(target, "bed", **extra).text
+    (tmp / "bed.in").write_text(deck_text)
+    run = bed_restart.run_bed(target, tmp, cache, deck_text, every, extra, np_ranks, threads,
+                              on_log)
+    bed_restart.drop(tmp, cache, key)
+    res = run.result
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
     keep = cache / f".{key}.failed"
     if not res.ok:
@@ -225,7 +243,7 @@ def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
         scene.settle.friction if scene.settle.friction is not None else scene.material.friction)
     phi = core.volume if scene.settle.packing_measure == "volume" else core.centres
     return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, float(phi),
-                   float(core.centres), float(core.volume))
+                   float(core.centres), float(core.volume), bed_restart.piece_facts(run))
 
 
 def _attempts_dir(cache: Path, key: str) -> Path:
@@ -246,7 +264,7 @@ def _saved_attempts(adir: Path) -> list[_Packed]:
 
 
 def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-                    on_attempt) -> BedInfo:
+                    on_attempt, every: int = 0) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
     Each attempt's deck, log and result are kept in the cache (`_attempts_dir`) as soon as it is
     packed, so a stopped search continues with the next attempt; they end in the bed folder
@@ -263,7 +281,7 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
     while verdict is None or not verdict.done:
         if on_attempt is not None:
             on_attempt(len(packed) + 1, mu)
-        p = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
+        p = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu, every=every)
         packed.append(p)
         attempts.append(Attempt(mu, p.packing_fraction))
         _keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
@@ -275,7 +293,8 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
         raise _unreachable(scene, phi_target, tol, attempts, verdict)
     accepted = packed[attempts.index(verdict.accepted)]
     if accepted is not chosen:  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
-        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction)
+        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log,
+                              friction=accepted.friction, every=every)
         packed.append(accepted)
     for d in sorted(adir.glob("attempt-*")):
         shutil.move(str(d), str(tmp / d.name))
@@ -340,10 +359,15 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                    attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
                               "packing_fraction_centres": p.packing_fraction_centres,
                               "packing_fraction_volume": p.packing_fraction_volume,
-                              "settle_steps": p.settle_steps, "wall_s": p.wall_s} for p in packed],
+                              "settle_steps": p.settle_steps, "wall_s": p.wall_s,
+                              **({"resumed_from_step": p.restart["resumed_from_step"]}
+                                 if p.restart.get("resumed_from_step") is not None else {})}
+                             for p in packed],
                    particle_steps=psteps, packing_measure=scene.settle.packing_measure,
                    packing_fraction_centres=chosen.packing_fraction_centres,
-                   packing_fraction_volume=chosen.packing_fraction_volume)
+                   packing_fraction_volume=chosen.packing_fraction_volume,
+                   restart_every_steps=chosen.restart.get("restart_every_steps"),
+                   resumed_from_step=chosen.restart.get("resumed_from_step"))
 
 
 def _load(meta: Path, reused: bool) -> BedInfo:

@@ -107,7 +107,8 @@ def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s:
     rp = resume_point(run_dir, base["spec_hash"]) if stage == "sink" else None
     if stage == "bed":
         resume = {"stage": "bed", "from_step": 0, "restart_file": None,
-                  "from": "bed packing starts again (a bed has no restart points)"}
+                  "from": "bed packing starts again, from its last restart point if it wrote one "
+                          "(docs/scenes.md, restart points of bed packing)"}
     elif rp is not None:
         step, path = rp.restart_files[0]
         resume = {"stage": "sink", "from_step": step, "restart_file": path.name,

@@ -24,10 +24,13 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
     return files
 
 
-OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2"})
+OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2", "bed_restart.in.j2", "bed_resume.in.j2"})
 """Deck files that only scenes with an opt-in option render (sink_rest.in.j2: output.snapshot_at_rest
 or output.contact_forces). The whole-backend fingerprint leaves them out unless the scene names them
-(`opt_in`), so that adding one kept every existing run id; a scene that uses one hashes its content."""
+(`opt_in`), so that adding one kept every existing run id; a scene that uses one hashes its content.
+bed_restart.in.j2 and bed_resume.in.j2 (restart points of bed packing, run/bed_restart.py) are named
+by no scene: the bed is packed by the bed deck either way, so they enter no run id and no bed
+key."""
 
 INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
 ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")
