@@ -11,7 +11,8 @@ particle counts, and the wall time of the whole command. Prints predicted / meas
 Refit: wall = steps x (per_step_s + per_particle_step_s x particles) is fitted by least squares on
 the (steps, particles, loop seconds) of every bed and sink phase measured, relative errors weighted
 equally; settle_factor = bed steps measured / the column's free-fall steps (mean). With --write the
-lammps entry of orchestrator/data/throughput.json is replaced (liggghts is kept as it is), and the
+lammps entry's fitted constants in orchestrator/data/throughput.json are replaced (its other entries
+and liggghts are kept as they are), and the
 predictions are re-evaluated with the new constants. Finished runs in OUT are reused
 (--fresh to run again).
 """
@@ -174,12 +175,13 @@ def main(argv=None) -> int:
     (out / "estimate.md").write_text(text)
     if a.write:
         tab = dict(old)
-        tab["lammps"] = new
+        tab["lammps"] = {**old["lammps"], **new}  # what it does not fit (speed-up, beds) stays
         tab["measured"] = info["date"]
         tab["machine"] = f"{info['cpu']}, {info['cores']} cores (shared)"
-        tab["_about"] = ("Cost model wall = steps * (per_step_s + per_particle_step_s * particles), one core, "
-                         "lammps entry fitted by bench/bench_estimate.py on this machine (docs/benchmarks.md); "
-                         "liggghts entry not refitted")
+        tab["_about"] = old.get("_about") or (
+            "Cost model wall = steps * (per_step_s + per_particle_step_s * particles), one core, "
+            "lammps entry fitted by bench/bench_estimate.py on this machine (docs/benchmarks.md); "
+            "liggghts entry not refitted")
         TABLE.write_text(json.dumps(tab, indent=2) + "\n")
         print(f"wrote {TABLE}", file=sys.stderr)
     if a.doc:

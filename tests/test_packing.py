@@ -68,20 +68,34 @@ def test_given_settle_friction_is_the_first_guess():
     assert attempts[0].friction == 0.25
 
 
-def test_estimator_prices_the_target_protocol_and_paper_fast():
+def test_estimator_prices_each_attempt_of_the_search():
+    """The target protocol is priced at the beds its search packs on the full-scale beds' phi(mu)
+    (packing.phi_full_scale): the study's scene from the prior packs two, at the frictions the
+    study's bed was packed at (0.0249 -> 0.6345, 0.0517 -> 0.6289; docs/data/paper-full); the
+    paper-fast preset's first friction (0.09) one; a frictionless bed settles 4-5x longer."""
     from pathlib import Path
 
     from orchestrator import scene as S
-    from orchestrator.campaign.estimate import estimate_scene
+    from orchestrator.campaign.estimate import bed_frictions, estimate_scene, settle_factor
     v1 = str(Path(__file__).resolve().parents[1] / "examples" / "scenes" / "paper-fast-v1.toml")
-    poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"']))
-    target = estimate_scene(S.load_scene("paper-fast"))            # first friction given: ~1.25 beds
-    searched = estimate_scene(S.load_scene(v1))  # from the prior: ~1.75
-    assert 1.2 * poured.bed_steps < target.bed_steps < 1.3 * poured.bed_steps
-    v1_poured = estimate_scene(S.load_scene(v1, sets=['settle.protocol="poured"']))
-    assert 1.7 * v1_poured.bed_steps < searched.bed_steps < 1.8 * v1_poured.bed_steps
+    tab = S.throughput_table()["lammps"]
+    searched = S.load_scene(v1)
+    mus = bed_frictions(searched)
+    assert len(mus) == 2
+    assert mus[0] == pytest.approx(0.0249, abs=1e-3) and mus[1] == pytest.approx(0.0517, abs=2e-3)
+    min_steps = S.Target.of(searched).derived.bed.min_steps
+    priced = sum(int(settle_factor(tab, m) * min_steps) for m in mus)
+    assert estimate_scene(searched).bed_steps == priced
+    fast = S.load_scene("paper-fast")
+    assert bed_frictions(fast) == [0.09]
+    poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"',
+                                                             "settle.friction=0.09"]))
+    assert estimate_scene(fast).bed_steps == poured.bed_steps
+    dense = S.load_scene(v1, sets=["container.packing_fraction=0.64"])  # the gaps' 0.64 bed
+    assert bed_frictions(dense) == [0.0]
+    assert 4 < estimate_scene(dense).bed_wall_s / poured.bed_wall_s < 6
     paper = estimate_scene(S.load_scene("paper"))
-    assert paper.predicted_wall_s / target.predicted_wall_s >= 30  # docs/scenes.md: 37x (33x at 1.75 beds)
+    assert paper.predicted_wall_s / estimate_scene(fast).predicted_wall_s >= 30
 
 
 def test_search_from_high_friction_does_not_leap_to_zero():

@@ -2,18 +2,24 @@
 
 wall = steps * (per_step_s + per_particle_step_s * particles) + run_overhead_s per phase, with
 the constants of each backend measured on this machine, the sink phase with its own per-particle
-cost (``data/throughput.json``, refitted by bench/bench_estimate.py). Steps: bed settling =
-settle_factor x the column's free-fall steps; sink = re-equilibration + expected sink time +
-1.5 rest windows.
+cost (``data/throughput.json``, refitted by bench/bench_estimate.py). Steps: bed settling = the sum
+over the beds its packing makes (`bed_frictions`: one for a poured bed; for the target protocol the
+attempts the search makes on the full-scale beds' measured phi(mu), packing.replay) of
+settle_factor(mu) x the column's free-fall steps; sink = re-equilibration + expected sink time +
+1.5 rest windows. The bed's per-particle cost grows from the small presets' to the full-scale
+beds' (`bed_particle_step_s`). docs/benchmarks.md ("Bed prices") compares the price with the beds
+measured at full scale (bench/bench_bed_price.py).
 """
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
+from orchestrator.run.packing import phi_full_scale, replay
 from orchestrator.scene.numbers import throughput_table  # noqa: F401 (re-exported)
 
 
@@ -46,20 +52,56 @@ def estimate(target: S.Target) -> Estimate:
     tab = throughput_table()[backend]
     n = d.bead_count + 1
     dt = d.timestep_s
-    bed_steps = int(tab["settle_factor"] * d.bed.min_steps)
-    if scene.settle.protocol == "target":  # the friction search packs a bed per attempt
-        key = "target_attempts" if scene.settle.friction is None else "target_attempts_first_friction"
-        bed_steps = int(bed_steps * tab.get(key, tab.get("target_attempts", 1.0)))
+    frictions = bed_frictions(scene)
+    bed_steps = sum(int(settle_factor(tab, mu) * d.bed.min_steps) for mu in frictions)
     t_sink = d.expected_sink_time_s
     sink_steps = int(d.sink.equilibrate_steps + t_sink / dt + 1.5 * d.sink.rest_window_steps)
     sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
     sink_n = sink_cost_particles(scene, n, tab)
-    bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
+    bed_tab = {**tab, "per_particle_step_s": bed_particle_step_s(tab, n)}
+    bed_wall, sink_wall = phase_walls(bed_tab, n, bed_steps, sink_steps, sink_particles=sink_n)
+    bed_wall += (len(frictions) - 1) * tab.get("run_overhead_s", 0.0)  # an engine start per bed
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
                     bed_wall_s=bed_wall, sink_wall_s=sink_wall,
                     predicted_wall_s=bed_wall + sink_wall, expected_t_sink_s=t_sink,
                     Pi=d.Pi)
+
+
+def bed_frictions(scene: S.Scene) -> list[float]:
+    """The settling frictions of the beds a bed's packing is priced at: a poured bed's one friction
+    (settle.friction, else the material's); for the target protocol the attempts the friction search
+    makes (packing.replay from settle.friction or the prior) on the full-scale beds' measured
+    phi(mu) (packing.phi_full_scale, by the scene's measure), as many as it packs until it stops."""
+    st = scene.settle
+    if st.protocol != "target":
+        return [st.friction if st.friction is not None else scene.material.friction]
+    tried = replay(lambda mu: phi_full_scale(mu, st.packing_measure),
+                   scene.container.packing_fraction, st.target_tolerance, st.friction,
+                   st.max_attempts)
+    return [a.friction for a in tried]
+
+
+def settle_factor(tab: dict, mu: float) -> float:
+    """Settling steps over the column's free-fall steps of one bed at settling friction mu:
+    F + (F0 - F) exp(-mu / mu_F), F = settle_factor (frictional beds), F0 =
+    settle_factor_frictionless (a frictionless bed rattles long after it has fallen), mu_F =
+    settle_factor_mu_scale."""
+    f = tab["settle_factor"]
+    f0 = tab.get("settle_factor_frictionless", f)
+    return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
+
+
+def bed_particle_step_s(tab: dict, particles: int) -> float:
+    """The bed's cost per particle-step on one core: per_particle_step_s (fitted on the small
+    presets, up to small_bed_particles) rising log-linearly in the particle count to
+    bed_per_particle_step_s_full at full_bed_particles (the full-scale beds), constant beyond."""
+    small, full = tab["per_particle_step_s"], tab.get("bed_per_particle_step_s_full")
+    if full is None:
+        return small
+    n0, n1 = tab.get("small_bed_particles", 5825), tab.get("full_bed_particles", 175441)
+    x = min(max(math.log(max(particles, 1) / n0) / math.log(n1 / n0), 0.0), 1.0)
+    return small + (full - small) * x
 
 
 def mobile_fraction(scene: S.Scene) -> float:

@@ -221,3 +221,36 @@ def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt],
     local_slope = (phi_prior(near.friction + d) - phi_prior(lo)) / (near.friction + d - lo)
     local = min(max(near.friction + (phi_target - near.packing_fraction) / local_slope, 0.0), mu_max)
     return min(shifted, local, key=lambda mu: abs(mu - near.friction))
+
+
+FULL_SCALE_DENSE = 0.640
+"""phi(mu_s) of the full-scale beds (1.6-1.8e5 beads, lambda = 0.15 m, by centres), fitted to their
+measured (mu_s, phi) pairs (docs/benchmarks.md, "Bed prices"): frictionless pour."""
+FULL_SCALE_LOOSE = 0.581
+"""The same fit: the packing approached at high settling friction."""
+FULL_SCALE_MU_SCALE = 0.265
+"""The same fit: the friction over which the packing falls by 1/e of its span."""
+FULL_SCALE_VOLUME_SHIFT = 0.006
+"""By solid volume the full-scale core packs 0.005-0.007 above its centre count (docs/scenes.md)."""
+
+
+def phi_full_scale(mu: float, measure: str = "centres") -> float:
+    """phi(mu) = FULL_SCALE_LOOSE + (FULL_SCALE_DENSE - FULL_SCALE_LOOSE) exp(-mu /
+    FULL_SCALE_MU_SCALE), plus FULL_SCALE_VOLUME_SHIFT by volume."""
+    shift = FULL_SCALE_VOLUME_SHIFT if measure == "volume" else 0.0
+    span = FULL_SCALE_DENSE - FULL_SCALE_LOOSE
+    return FULL_SCALE_LOOSE + span * math.exp(-mu / FULL_SCALE_MU_SCALE) + shift
+
+
+def replay(phi_of_mu, phi_target: float, tolerance: float, first: Optional[float],
+           max_attempts: int, mu_max: float = MU_MAX) -> list[Attempt]:
+    """The attempts the search makes on a bed whose packing is exactly phi_of_mu(mu): what the
+    estimator prices a target bed at (campaign/estimate.py), and a model bed for tests."""
+    mu = first_friction(phi_target, first)
+    attempts: list[Attempt] = []
+    while True:
+        attempts.append(Attempt(mu, float(phi_of_mu(mu))))
+        v = next_step(phi_target, tolerance, attempts, max_attempts, mu_max)
+        if v.done:
+            return attempts
+        mu = v.next_friction
