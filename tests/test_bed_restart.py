@@ -21,6 +21,7 @@ from orchestrator.decks.render import render_target
 from orchestrator.readers.datafile import read_atoms
 from orchestrator.readers.markers import bed_resume_line
 from orchestrator.run import bed_restart as R
+from orchestrator.scene.numbers import bed_particle_step_s
 
 EVERY = 2898
 
@@ -66,7 +67,8 @@ def test_restart_points_are_at_most_two_minutes_apart_at_full_scale():
     t = S.Target.of(S.load_scene("paper-fast"))
     tab = S.throughput_table()["lammps"]
     every = R.restart_every_steps(t)
-    per_step_s = tab["per_step_s"] + tab["per_particle_step_s"] * t.derived.bead_count
+    beads = t.derived.bead_count
+    per_step_s = tab["per_step_s"] + bed_particle_step_s(tab, beads) * beads
     assert 0.8 * R.RESTART_WALL_S < every * per_step_s <= R.RESTART_WALL_S
     assert every % t.derived.bed.check_steps == 0
     assert R.restart_every_steps(S.Target.of(S.load_scene("ci"))) == 0

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from orchestrator import scene as S
 from orchestrator.run.packing import phi_full_scale, replay
-from orchestrator.scene.numbers import throughput_table  # noqa: F401 (re-exported)
+from orchestrator.scene.numbers import bed_particle_step_s, throughput_table  # noqa: F401
 
 
 @dataclass
@@ -90,18 +90,6 @@ def settle_factor(tab: dict, mu: float) -> float:
     f = tab["settle_factor"]
     f0 = tab.get("settle_factor_frictionless", f)
     return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
-
-
-def bed_particle_step_s(tab: dict, particles: int) -> float:
-    """The bed's cost per particle-step on one core: per_particle_step_s (fitted on the small
-    presets, up to small_bed_particles) rising log-linearly in the particle count to
-    bed_per_particle_step_s_full at full_bed_particles (the full-scale beds), constant beyond."""
-    small, full = tab["per_particle_step_s"], tab.get("bed_per_particle_step_s_full")
-    if full is None:
-        return small
-    n0, n1 = tab.get("small_bed_particles", 5825), tab.get("full_bed_particles", 175441)
-    x = min(max(math.log(max(particles, 1) / n0) / math.log(n1 / n0), 0.0), 1.0)
-    return small + (full - small) * x
 
 
 def mobile_fraction(scene: S.Scene) -> float:

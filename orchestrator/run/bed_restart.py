@@ -30,6 +30,7 @@ from orchestrator import scene as S
 from orchestrator.decks.render import render_target
 from orchestrator.engines.process import EngineResult, get_engine
 from orchestrator.readers.markers import bed_resume_line
+from orchestrator.scene.numbers import bed_particle_step_s
 
 RESTART_FILES = ("bed.restart.1", "bed.restart.2")
 """The two files bed_restart.in.j2 and bed_resume.in.j2 write in turn (`restart N file1 file2`)."""
@@ -42,7 +43,7 @@ RESUME_DECK = "bed.resume.in"
 def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     """Steps between restart points (0 = none): `given` when not None, else the steps that take
     RESTART_WALL_S on one core by the estimator's bed cost, N = RESTART_WALL_S / (per_step_s +
-    per_particle_step_s x beads), rounded down to a multiple of the rest test's interval when it is
+    bed_particle_step_s(beads) x beads), rounded down to a multiple of the rest test's interval when it is
     longer than that (a continued bed then tests at the same steps); 0 when N reaches the steps the
     bed is expected to settle in (settle_factor x its free-fall steps: it packs in less than
     RESTART_WALL_S anyway, and with no restart point it is packed as it was before they existed)."""
@@ -51,7 +52,7 @@ def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     tab = S.throughput_table().get(target.backend, {})
     bed = target.derived.bed
     beads = target.derived.bead_count
-    per_step = tab.get("per_step_s", 0.0) + tab.get("per_particle_step_s", 3e-7) * beads
+    per_step = tab.get("per_step_s", 0.0) + bed_particle_step_s(tab, beads) * beads
     steps = RESTART_WALL_S / per_step if per_step > 0 else math.inf
     if steps >= min(bed.max_steps, tab.get("settle_factor", 1.8) * bed.min_steps):
         return 0

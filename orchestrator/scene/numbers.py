@@ -29,6 +29,19 @@ def throughput_table() -> dict:
     return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
 
 
+def bed_particle_step_s(tab: dict, particles: int) -> float:
+    """A bed's cost per particle-step on one core (a backend's throughput table `tab`):
+    per_particle_step_s (fitted on the small presets, up to small_bed_particles) rising
+    log-linearly in the particle count to bed_per_particle_step_s_full at full_bed_particles (the
+    full-scale beds), constant beyond."""
+    small, full = tab["per_particle_step_s"], tab.get("bed_per_particle_step_s_full")
+    if full is None:
+        return small
+    n0, n1 = tab.get("small_bed_particles", 5825), tab.get("full_bed_particles", 175441)
+    x = min(max(math.log(max(particles, 1) / n0) / math.log(n1 / n0), 0.0), 1.0)
+    return small + (full - small) * x
+
+
 def progress_cap_steps(particles: int, backend: str = "lammps") -> int:
     """Most steps between two thermo lines so that progress refreshes every PROGRESS_WALL_S of wall
     time on one core: PROGRESS_WALL_S / (per_step_s + per_particle_step_s N), at least 10.
