@@ -43,10 +43,10 @@ RESUME_DECK = "bed.resume.in"
 def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     """Steps between restart points (0 = none): `given` when not None, else the steps that take
     RESTART_WALL_S on one core by the estimator's bed cost, N = RESTART_WALL_S / (per_step_s +
-    bed_particle_step_s(beads) x beads), rounded down to a multiple of the rest test's interval when it is
-    longer than that (a continued bed then tests at the same steps); 0 when N reaches the steps the
-    bed is expected to settle in (settle_factor x its free-fall steps: it packs in less than
-    RESTART_WALL_S anyway, and with no restart point it is packed as it was before they existed)."""
+    bed_particle_step_s(beads) x beads), rounded down to a multiple of the rest test's interval
+    when it is longer than that (a continued bed then tests at the same steps); 0 when N reaches
+    the steps the bed is expected to settle in (settle_factor x its free-fall steps: it packs in
+    less than RESTART_WALL_S anyway, and with no restart point it is packed as before)."""
     if given is not None:
         return max(0, int(given))
     tab = S.throughput_table().get(target.backend, {})
