@@ -55,6 +55,8 @@ def test_the_resume_deck_settles_as_the_bed_deck(backend):
     # the same contacts, walls, gravity and timestep
     assert len(lines) >= 7 and all(ln in resume.splitlines() for ln in lines)
     assert "create_atoms" not in resume and "insert/pack" not in resume
+    assert R.resumable(render_target(target, "bed", friction=0.1), backend)
+    assert not R.resumable(render_target(target, "sink"), backend)
     wrapper = render_target(target, "bed_restart", bed_deck_file="bed.in",
                             bed_restart_every_steps=EVERY).text
     assert f"restart         {EVERY} bed.restart.1 bed.restart.2" in wrapper

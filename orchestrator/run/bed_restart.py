@@ -3,10 +3,11 @@
 The bed deck (bed.in, rendered from bed.in.j2, whose templates the bed key hashes) is run through a
 wrapper deck (`bed.run.in`, from the opt-in template bed_restart.in.j2) that sets `restart N
 bed.restart.1 bed.restart.2` and includes it: the engine writes a restart point every N steps, in
-two files in turn, and the bed is packed by the same deck as without them. N is
-`restart_every_steps`: RESTART_WALL_S of the estimator's one-core throughput at the bed's bead count
-(data/throughput.json), a multiple of the rest test's interval; none when that is beyond the
-settling step limit (small beds).
+two files in turn, and the bed is packed by the same deck as without them (only a bed deck
+rendered from bed.in.j2, the one bed_resume.in.j2 continues: `resumable`). N is
+`restart_every_steps`: RESTART_WALL_S of one core at the estimator's bed cost for the bed's bead
+count (data/throughput.json), a multiple of the rest test's interval; none for a bed expected to
+settle in less (small beds).
 
 A packing stopped by SIGKILL leaves its scratch folder `.KEY.tmp-PID`; one stopped by SIGTERM keeps
 its restart points in `.KEY.restart/` (`keep`). The next start of the same bed, under the bed's
@@ -59,6 +60,12 @@ def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     if steps < bed.check_steps:
         return max(1, int(steps))
     return int(steps // bed.check_steps) * bed.check_steps
+
+
+def resumable(deck, backend: str) -> bool:
+    """True when the rendered bed deck `deck` (decks.render.RenderedDeck) is bed.in.j2's, the deck
+    bed_resume.in.j2 continues; another bed deck (another protocol's) gets no restart points."""
+    return any(t.name == f"{backend}/bed.in.j2" for t in deck.templates)
 
 
 def restart_dir(cache: Path, key: str) -> Path:

@@ -210,9 +210,10 @@ def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
     scene, key = target.scene, target.bed_key
     extra = {} if friction is None else {"friction": friction}
-    deck_text = render_target(target, "bed", **extra).text
-    (tmp / "bed.in").write_text(deck_text)
-    run = bed_restart.run_bed(target, tmp, cache, deck_text, every, extra, np_ranks, threads,
+    deck = render_target(target, "bed", **extra)
+    (tmp / "bed.in").write_text(deck.text)
+    every = every if bed_restart.resumable(deck, target.backend) else 0
+    run = bed_restart.run_bed(target, tmp, cache, deck.text, every, extra, np_ranks, threads,
                               on_log)
     bed_restart.drop(tmp, cache, key)
     res = run.result
