@@ -32,6 +32,7 @@ BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
 DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2"}
 SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
+FAST_BED_DECK = "bed_fast.in.j2"    # the bed deck of settle.protocol = "fast"
 
 
 def shipped_dir() -> Path:
@@ -176,6 +177,11 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
             raise RenderError("output.snapshot_at_rest and output.contact_forces are offered on the lammps "
                               "backend only; valid: --backend lammps, or both false")
         name = f"{backend}/{SINK_REST_DECK}"
+    if kind == "bed" and context.get("fast_bed"):  # opt-in: the fast bed protocol's deck
+        if backend != "lammps":
+            raise RenderError("settle.protocol = 'fast' is offered on the lammps backend only; valid: "
+                              "--backend lammps, or settle.protocol = 'poured' or 'target'")
+        name = f"{backend}/{FAST_BED_DECK}"
     try:
         text = env.get_template(name).render(**context)
     except RenderError as exc:

@@ -142,8 +142,9 @@ VARIABLES: list[Var] = [
 ]
 
 from orchestrator.decks.liggghts_context import LIGGGHTS_VARIABLES, liggghts_context  # noqa: E402
+from orchestrator.decks.fast_context import FAST_VARIABLES, fast_context  # noqa: E402
 
-VARIABLES += LIGGGHTS_VARIABLES
+VARIABLES += LIGGGHTS_VARIABLES + FAST_VARIABLES
 VAR_NAMES = {v.name for v in VARIABLES}
 
 BED_DATA_FILE = "bed.data"
@@ -205,6 +206,7 @@ def target_context(target: S.Target, kind: str, **extra) -> dict:
                     **derived_seeds(s.seed)})
     if kind == "bed":
         ctx.update(_bed_context(s, d))
+        ctx.update(fast_context(s, kind))  # settle.protocol = "fast" only (decks/fast_context.py)
     elif kind == "sink":
         ctx.update(_sink_context(s, d))
     # kind "collide": filled by collide.collide_context

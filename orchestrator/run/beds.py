@@ -25,6 +25,7 @@ from orchestrator import scene as S
 from orchestrator.readers.datafile import read_atoms
 from orchestrator.engines.process import get_engine
 from orchestrator.core.errors import EngineError, PackingError
+from orchestrator.run import fast_packing
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
@@ -162,6 +163,8 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
         try:
             if scene.settle.protocol == "target":
                 info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
+            elif scene.settle.protocol == "fast":
+                info = _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
             else:
                 packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log)
                 info = _bed_info(scene, key, backend, final, [packed], packed)
@@ -283,6 +286,22 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
     return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
+def _pack_fast(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
+               on_attempt) -> BedInfo:
+    """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only on a miss."""
+    scene = target.scene
+    packed, attempts, verdict = fast_packing.search(
+        scene, lambda mu: _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu), on_attempt)
+    if verdict.accepted is None:
+        raise _unreachable(scene, scene.container.packing_fraction, scene.settle.target_tolerance,
+                           attempts, verdict)
+    accepted = packed[attempts.index(verdict.accepted)]
+    if accepted is not packed[-1]:  # an earlier attempt: pack it again (deterministic)
+        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction)
+        packed.append(accepted)
+    return _bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, packed, accepted)
+
+
 def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
     """Copy one attempt's deck and log, with its result, out of the scratch folder (atomically)."""
     part = dest.with_name(dest.name + ".part")
@@ -328,7 +347,7 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                    settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
                    protocol=scene.settle.protocol,
                    target_packing_fraction=(scene.container.packing_fraction
-                                            if scene.settle.protocol == "target" else None),
+                                            if scene.settle.protocol in ("target", "fast") else None),
                    settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
                    attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
                               "packing_fraction_centres": p.packing_fraction_centres,

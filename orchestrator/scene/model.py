@@ -146,10 +146,12 @@ class Settle(_Strict):
                                         description="settling time limit (None = 20 free-fall times of the insertion column)")
     equilibrate_time_s: Optional[float] = Field(None, ge=0.0, le=1e3,
                                                 description="re-equilibration at g_eff before release (None = 0.25 sqrt(depth/g_eff), 0 when settled at g_eff)")
-    protocol: Literal["poured", "target"] = Field(
+    protocol: Literal["poured", "target", "fast"] = Field(
         "poured", description="poured: settle once with settle.friction and keep the packing it gives; "
         "target: settle with a friction searched so that the core packing fraction is "
-        "container.packing_fraction within settle.target_tolerance (beds.py)")
+        "container.packing_fraction within settle.target_tolerance (beds.py); fast: the same target "
+        "from a dense start with a damped end of the pour, at a friction predicted from the scene "
+        "(lammps only; run/fast_packing.py, docs/scenes.md)")
     target_tolerance: float = Field(0.02, gt=0.0, le=0.1,
                                     description="target protocol: accepted |phi_core - container.packing_fraction|")
     max_attempts: int = Field(5, ge=1, le=20, description="target protocol: beds packed at most in the friction search")

@@ -14,6 +14,7 @@ from typing import Any, Optional
 
 from orchestrator.scene.derived import (bed_has_own_numerics, bed_timestep_s, bed_youngs_modulus_Pa,
                                         settle_gravity_m_s2)
+from orchestrator.scene.fast_bed import fast_bed_constants
 from orchestrator.scene.fingerprint import templates_fingerprint
 from orchestrator.scene.model import SINK_ONLY_MATERIAL, Scene
 from orchestrator.scene.numbers import Derived
@@ -35,7 +36,12 @@ def templates_dir_of(s: Scene, templates_dir=None):
 
 def opt_in_templates(s: Scene) -> tuple[str, ...]:
     """Opt-in template files (fingerprint.OPT_IN_TEMPLATES) this scene's decks render from."""
-    return ("sink_rest.in.j2",) if s.output.rest_snapshot else ()
+    return (("sink_rest.in.j2",) if s.output.rest_snapshot else ()) + bed_opt_in_templates(s)
+
+
+def bed_opt_in_templates(s: Scene) -> tuple[str, ...]:
+    """Opt-in template files of the bed deck: bed_fast.in.j2 for settle.protocol = "fast"."""
+    return ("bed_fast.in.j2",) if s.settle.protocol == "fast" else ()
 
 
 def spec_hash(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
@@ -56,6 +62,11 @@ def _spec_hash(s: Scene, backend: str, templates: Optional[Path]) -> str:
         d.pop(k, None)
     fp = templates_fingerprint(backend, templates, opt_in=opt_in_templates(s))
     return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
+
+
+def _bed_deck_file(s: Scene) -> str:
+    """The deck file the bed is packed with."""
+    return "bed_fast.in.j2" if s.settle.protocol == "fast" else "bed.in.j2"
 
 
 def _bed_key(s: Scene, backend: str, templates: Optional[Path]) -> str:
@@ -81,8 +92,11 @@ def _bed_key(s: Scene, backend: str, templates: Optional[Path]) -> str:
         "dt_bed_s": bed_timestep_s(s),
         "settle_gravity_m_s2": settle_gravity_m_s2(s),
         # only the bed deck's templates: an edited sink template keeps the cached beds
-        "templates": templates_fingerprint(backend, templates, deck_file="bed.in.j2"),
+        "templates": templates_fingerprint(backend, templates, deck_file=_bed_deck_file(s),
+                                           opt_in=bed_opt_in_templates(s)),
     }
+    if s.settle.protocol == "fast":  # the fast protocol's constants (a fast bed's key only)
+        d["fast"] = fast_bed_constants()
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()[:16]
 
 
