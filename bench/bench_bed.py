@@ -27,7 +27,8 @@ from orchestrator.scene.derived import bead_mass_kg, settle_gravity_m_s2
 
 SIZES = {
     "quick": ("quick", []),
-    "mid": ("examples/scenes/paper-fast-v1.toml", ["container.radius_m=0.1", "container.bed_depth_m=0.17"]),
+    "mid": ("examples/scenes/paper-fast-v1.toml",
+            ["container.radius_m=0.1", "container.bed_depth_m=0.17"]),
     "full": ("examples/scenes/paper-fast-v1.toml", []),
 }
 ROUTES = {"target": ["settle.protocol=target"], "fast": ["settle.protocol=fast"]}
@@ -50,13 +51,15 @@ def bench_one(size: str, route: str, sets: list[str], out: Path, np_ranks: int) 
     measure = scene.settle.packing_measure
     phi = info.packing_by(measure)
     target = scene.container.packing_fraction
-    threshold_J = scene.settle.ke_per_bead_threshold * bead_mass_kg(scene) * settle_gravity_m_s2(scene) \
-        * scene.bead.radius_m
+    threshold_J = (scene.settle.ke_per_bead_threshold * bead_mass_kg(scene)
+                   * settle_gravity_m_s2(scene) * scene.bead.radius_m)
     return {"size": size, "route": route, "sets": sets, "np": np_ranks, "beads": info.bead_count,
-            "bed_key": info.key, "engine_wall_s": round(info.wall_s, 1), "total_wall_s": round(total_s, 1),
+            "bed_key": info.key, "engine_wall_s": round(info.wall_s, 1),
+            "total_wall_s": round(total_s, 1),
             "attempts": len(info.attempts), "frictions": [a["friction"] for a in info.attempts],
             "settle_steps": [a["settle_steps"] for a in info.attempts], "measure": measure,
-            "target": target, "tolerance": scene.settle.target_tolerance, "packing_fraction": round(phi, 4),
+            "target": target, "tolerance": scene.settle.target_tolerance,
+            "packing_fraction": round(phi, 4),
             "packing_error": round(phi - target, 4),
             "packing_fraction_centres": round(info.packing_fraction_centres, 4),
             "packing_fraction_volume": round(info.packing_fraction_volume, 4),
@@ -66,12 +69,14 @@ def bench_one(size: str, route: str, sets: list[str], out: Path, np_ranks: int) 
 
 def table(rows: list[dict]) -> str:
     """The markdown table of docs/benchmarks.md."""
-    lines = ["| size | route | beads | attempts (mu_s) | settle steps | engine wall s | total wall s | "
-             "packing (measure) | error | at rest |", "|---|---|---:|---|---|---:|---:|---|---:|---|"]
+    lines = ["| size | route | beads | attempts (mu_s) | settle steps | engine wall s | "
+             "total wall s | packing (measure) | error | at rest |",
+             "|---|---|---:|---|---|---:|---:|---|---:|---|"]
     for r in rows:
         mus = ", ".join(f"{m:g}" for m in r["frictions"])
+        steps = ", ".join(map(str, r["settle_steps"]))
         lines.append(f"| {r['size']} | {r['route']} | {r['beads']} | {r['attempts']} ({mus}) | "
-                     f"{', '.join(map(str, r['settle_steps']))} | {r['engine_wall_s']} | {r['total_wall_s']} | "
+                     f"{steps} | {r['engine_wall_s']} | {r['total_wall_s']} | "
                      f"{r['packing_fraction']} ({r['measure']}) | {r['packing_error']:+.4f} | "
                      f"{'yes' if r['at_rest'] else 'no'} |")
     return "\n".join(lines)
@@ -82,7 +87,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", nargs="+", choices=list(SIZES), default=["quick", "mid"],
                     help="quick and mid by default; full (1.75e5 beads) only when named")
     ap.add_argument("--routes", nargs="+", choices=list(ROUTES), default=list(ROUTES))
-    ap.add_argument("--set", action="append", default=[], help="scene overrides for every bed, key=value")
+    ap.add_argument("--set", action="append", default=[],
+                    help="scene overrides for every bed, key=value")
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per bed")
     ap.add_argument("-o", "--out", type=Path, default=Path.home() / "sinkdem-bench" / "beds")
     args = ap.parse_args(argv)

@@ -1,5 +1,5 @@
-"""The `fast` bed protocol (settle.protocol = "fast"): a dense start and a friction predicted from the
-scene (scene/fast_bed.py, run/fast_packing.py, templates/lammps/bed_fast.in.j2).
+"""The `fast` bed protocol (settle.protocol = "fast"): a dense start and a friction predicted from
+the scene (scene/fast_bed.py, run/fast_packing.py, templates/lammps/bed_fast.in.j2).
 
 The engine tests pack the tiny scene of test_packing_target.py (the quick container 16 r deep, soft
 E = 1e5 Pa, about 1900 beads, the target by solid volume) with real LAMMPS.
@@ -19,7 +19,10 @@ from orchestrator.run.beds import ensure_bed
 from orchestrator.run.packing import Attempt
 from orchestrator.scene.fast_bed import START_PACKING_FRACTION, fast_bed_numbers
 
-TINY = {"base": "quick", "name": "tiny-fast", "container": {"bed_depth_m": 0.04, "packing_fraction": 0.6},
+from helpers import ROOT
+
+TINY = {"base": "quick", "name": "tiny-fast",
+        "container": {"bed_depth_m": 0.04, "packing_fraction": 0.6},
         "settle": {"protocol": "fast", "youngs_modulus_Pa": 1.0e5, "friction": None}}
 
 
@@ -57,13 +60,16 @@ def test_a_miss_is_followed_along_the_curve_shifted_through_it():
 
 
 def test_the_start_lattice_holds_the_scenes_beads_without_overlap():
-    for scene in (tiny(), S.load_scene("examples/scenes/paper-fast-v1.toml", sets=["settle.protocol=fast"])):
+    paper = S.load_scene(str(ROOT / "examples/scenes/paper-fast-v1.toml"),
+                         sets=["settle.protocol=fast"])
+    for scene in (tiny(), paper):
         f = fast_bed_numbers(scene)
         assert f.layers * f.per_layer - f.extra_beads == S.lattice_fill(scene).count
         assert 0 <= f.extra_beads < f.per_layer
         assert f.spacing_m - 2 * f.jitter_m > 2 * scene.bead.radius_m
-        assert 4 / 3 * math.pi * scene.bead.radius_m ** 3 / f.spacing_m ** 3 == pytest.approx(START_PACKING_FRACTION)
-        assert f.insert_height_m < S.lattice_fill(scene).height_m   # a shorter column than the poured bed's
+        phi_0 = 4 / 3 * math.pi * scene.bead.radius_m ** 3 / f.spacing_m ** 3
+        assert phi_0 == pytest.approx(START_PACKING_FRACTION)
+        assert f.insert_height_m < S.lattice_fill(scene).height_m   # shorter than the poured column
 
 
 def test_only_a_fast_scene_renders_the_fast_deck_and_only_on_lammps():
@@ -79,11 +85,12 @@ def test_only_a_fast_scene_renders_the_fast_deck_and_only_on_lammps():
 def test_fast_bed_reaches_its_target_at_rest(tmp_path):
     scene = tiny()
     attempts = []
-    bed = ensure_bed(S.Target.of(scene), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append(mu))
+    bed = ensure_bed(S.Target.of(scene), cache_dir=tmp_path,
+                     on_attempt=lambda n, mu: attempts.append(mu))
     assert attempts[0] == F.predicted_friction(scene)
     assert bed.protocol == "fast" and bed.target_packing_fraction == 0.6
     assert abs(bed.packing_fraction_volume - 0.6) <= scene.settle.target_tolerance, bed.attempts
-    # at rest by the scene's own rule: mean KE per bead below threshold m_b g r, from the engine's log
+    # at rest by the scene's own rule: mean KE per bead below threshold m_b g r (the engine's log)
     m_b = 4 / 3 * math.pi * scene.bead.radius_m ** 3 * scene.bead.density_kg_m3
     threshold_J = scene.settle.ke_per_bead_threshold * m_b * 9.80665 * scene.bead.radius_m
     log = (tmp_path / bed.key / "log.bed").read_text()
@@ -92,4 +99,5 @@ def test_fast_bed_reaches_its_target_at_rest(tmp_path):
     # the beads of the scene, poured from the dense lattice
     atoms = read_atoms(tmp_path / bed.key / "bed.data")
     assert (atoms.type == 1).sum() == S.lattice_fill(scene).count == bed.bead_count
-    assert "lattice         sc %r" % fast_bed_numbers(scene).spacing_m in (tmp_path / bed.key / "bed.in").read_text()
+    deck = (tmp_path / bed.key / "bed.in").read_text()
+    assert "lattice         sc %r" % fast_bed_numbers(scene).spacing_m in deck

@@ -1,4 +1,4 @@
-"""Template variables of the fast bed deck (settle.protocol = "fast", templates/lammps/bed_fast.in.j2).
+"""Template variables of the fast bed deck (settle.protocol = "fast"; lammps/bed_fast.in.j2).
 
 Only a fast scene's bed deck gets them (and the flag `fast_bed`, with which render.py picks the deck
 file), so the decks of every other scene, and their ids, are as before. The numbers and their
@@ -21,16 +21,22 @@ class Var:
 
 
 FAST_VARIABLES = [
-    Var("fast_bed", "-", "true when the bed deck is the fast protocol's (bed_fast.in.j2)", "settle.protocol"),
-    Var("fast_start_packing_fraction", "-", "packing fraction of the dense start lattice", "fixed (scene/fast_bed.py)"),
-    Var("fast_lattice_spacing_m", "m", "spacing of the dense start lattice (V_bead / phi_0)^(1/3)", "bead"),
+    Var("fast_bed", "-", "true when the bed deck is the fast protocol's (bed_fast.in.j2)",
+        "settle.protocol"),
+    Var("fast_start_packing_fraction", "-", "packing fraction of the dense start lattice",
+        "fixed (scene/fast_bed.py)"),
+    Var("fast_lattice_spacing_m", "m", "spacing of the dense start lattice (V_bead / phi_0)^(1/3)",
+        "bead"),
     Var("fast_insert_radius_m", "m", "radius of the start column", "container"),
-    Var("fast_insert_height_m", "m", "top of the start column (layers x spacing)", "container, bead"),
-    Var("fast_top_layer_bottom_m", "m", "bottom of the start column's top layer", "container, bead"),
+    Var("fast_insert_height_m", "m", "top of the start column (layers x spacing)", "container"),
+    Var("fast_top_layer_bottom_m", "m", "bottom of the start column's top layer", "container"),
     Var("fast_layers", "-", "lattice layers of the start column", "container, bead"),
-    Var("fast_extra_beads", "-", "beads removed at random from the top layer so that bead_count remain", "container"),
-    Var("fast_jitter_m", "m", "random displacement of the start beads per axis: 0.45 (a - 2r)", "bead"),
-    Var("fast_drop_steps", "steps", "no rest test before the drop time sqrt(2 (h_start - h_bed) / g)", "container, settle"),
+    Var("fast_extra_beads", "-", "beads removed at random from the top layer (bead_count remain)",
+        "container"),
+    Var("fast_jitter_m", "m", "random displacement of the start beads per axis: 0.45 (a - 2r)",
+        "bead"),
+    Var("fast_drop_steps", "steps", "no rest test before the drop time sqrt(2 (h_0 - h_bed) / g)",
+        "container, settle"),
 ]
 
 

@@ -179,8 +179,8 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
         name = f"{backend}/{SINK_REST_DECK}"
     if kind == "bed" and context.get("fast_bed"):  # opt-in: the fast bed protocol's deck
         if backend != "lammps":
-            raise RenderError("settle.protocol = 'fast' is offered on the lammps backend only; valid: "
-                              "--backend lammps, or settle.protocol = 'poured' or 'target'")
+            raise RenderError("settle.protocol = 'fast' is offered on the lammps backend only; "
+                              "valid: --backend lammps, or settle.protocol = 'poured' or 'target'")
         name = f"{backend}/{FAST_BED_DECK}"
     try:
         text = env.get_template(name).render(**context)

@@ -35,6 +35,10 @@ from orchestrator.analysis.bed_core import CorePacking, core_packing
 
 
 
+TARGET_PROTOCOLS = ("target", "fast")
+"""The bed protocols that pack to container.packing_fraction."""
+
+
 def default_cache_dir() -> Path:
     env = os.environ.get("SINKDEM_CACHE")
     base = Path(env) if env else Path.home() / ".cache" / "sinkdem"
@@ -288,18 +292,23 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
 
 def _pack_fast(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
                on_attempt) -> BedInfo:
-    """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only on a miss."""
+    """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only
+    on a miss."""
     scene = target.scene
-    packed, attempts, verdict = fast_packing.search(
-        scene, lambda mu: _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu), on_attempt)
+
+    def pack(mu: float) -> _Packed:
+        return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
+
+    packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
     if verdict.accepted is None:
         raise _unreachable(scene, scene.container.packing_fraction, scene.settle.target_tolerance,
                            attempts, verdict)
     accepted = packed[attempts.index(verdict.accepted)]
     if accepted is not packed[-1]:  # an earlier attempt: pack it again (deterministic)
-        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction)
+        accepted = pack(accepted.friction)
         packed.append(accepted)
-    return _bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, packed, accepted)
+    key = target.bed_key
+    return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
 def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
@@ -346,8 +355,8 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                    surface_height_m=chosen.surface_height_m, packing_fraction=chosen.packing_fraction,
                    settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
                    protocol=scene.settle.protocol,
-                   target_packing_fraction=(scene.container.packing_fraction
-                                            if scene.settle.protocol in ("target", "fast") else None),
+                   target_packing_fraction=(scene.container.packing_fraction if
+                                            scene.settle.protocol in TARGET_PROTOCOLS else None),
                    settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
                    attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
                               "packing_fraction_centres": p.packing_fraction_centres,

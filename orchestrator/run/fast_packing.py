@@ -51,7 +51,8 @@ class Curve:
 @lru_cache(maxsize=1)
 def calibration() -> dict:
     """The calibration table (orchestrator/data/fast_packing.json)."""
-    return json.loads(resources.files("orchestrator").joinpath("data/fast_packing.json").read_text())
+    text = resources.files("orchestrator").joinpath("data/fast_packing.json").read_text()
+    return json.loads(text)
 
 
 def curve_for(r_over_lambda: float, measure: str) -> Curve:
@@ -90,15 +91,19 @@ def next_friction(scene, attempts: list[Attempt]) -> Verdict:
         return verdict
     c = scene_curve(scene)
     a = attempts[0]
-    shifted = Curve(c.r_over_lambda, c.loose + a.packing_fraction - c.phi(a.friction), c.span, c.mu_scale)
+    loose = c.loose + a.packing_fraction - c.phi(a.friction)
+    shifted = Curve(c.r_over_lambda, loose, c.span, c.mu_scale)
     mu = round(shifted.mu(target), 4)
     if mu == a.friction:  # the curve is flat there: the search's own step
         return verdict
     return Verdict(False, None, mu, verdict.reachable_min, verdict.reachable_max, "")
 
 
-def search(scene, pack: Callable[[float], T],
-           on_attempt: Optional[Callable[[int, float], None]] = None) -> tuple[list[T], list[Attempt], Verdict]:
+OnAttempt = Optional[Callable[[int, float], None]]
+
+
+def search(scene, pack: Callable[[float], T], on_attempt: OnAttempt = None
+           ) -> tuple[list[T], list[Attempt], Verdict]:
     """Pack beds (`pack(mu)` -> an object with `packing_fraction`) from the predicted friction until
     the verdict of `next_friction` is done: (packed beds, their attempts, the verdict)."""
     packed: list[T] = []

@@ -94,7 +94,8 @@ class RunResult(BaseModel):
     packing_fraction_centres: _F = Field(None, description="core packing by bead centres")
     packing_fraction_volume: _F = Field(None, description="core packing by solid volume (analysis/bed_core.py)")
     bed_depth_m: _F = Field(None, description="free-surface height of the bed")
-    packing_target: _F = Field(None, description="target packing fraction (protocol target or fast)")
+    packing_target: _F = Field(None,
+                               description="target packing fraction (protocol target or fast)")
     packing_protocol: Optional[str] = Field(None, description="poured, target or fast")
     settle_friction: _F = Field(None, description="friction the bed settled with")
     packing_attempts: Optional[int] = Field(None, description="beds packed to reach the target")

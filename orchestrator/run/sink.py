@@ -165,7 +165,8 @@ def packing_warnings(scene: S.Scene, bed: BedInfo) -> list[str]:
     only sized the bead count (settle.protocol = "target" makes it a target)."""
     phi = bed.packing_by(scene.settle.packing_measure)
     target = scene.container.packing_fraction
-    if bed.protocol in ("target", "fast") or phi is None or not math.isfinite(phi) or abs(phi - target) <= 0.02:
+    packed_to_target = bed.protocol in ("target", "fast")
+    if packed_to_target or phi is None or not math.isfinite(phi) or abs(phi - target) <= 0.02:
         return []
     return [f"the poured bed packs to {phi:.3f} in its core (by {scene.settle.packing_measure}), not container.packing_fraction = {target:g} "
             "(which sized the bead count only); set settle.protocol = \"target\" to pack to it"]

@@ -8,7 +8,7 @@ h_bed) / g), not after the free fall of the whole column. Its friction is predic
 (run/fast_packing.py) instead of searched. Viscous damping of the end of the pour was measured and
 left out (docs/scenes.md, "The fast bed"): it slows the creep that ends a pour.
 
-Functions of the scene's fields only (no engine); the deck variables are formatted in decks/variables.py.
+Functions of the scene's fields only (no engine); decks/fast_context.py formats the deck variables.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 from orchestrator.scene import derived as D
 
 START_PACKING_FRACTION = 0.45
-"""Packing fraction of the start lattice (spacing a = (V_bead / phi_0)^(1/3) = 2.10 r: no overlap)."""
+"""Packing fraction of the start lattice (spacing a = (V_bead / phi_0)^(1/3) = 2.10 r)."""
 
 
 def fast_bed_constants() -> dict:
@@ -38,7 +38,8 @@ class FastBedNumbers:
     insert_height_m: float        # layers x a
     top_layer_bottom_m: float     # (layers - 1) a
     jitter_m: float               # 0.45 (a - 2 r), as the poured bed's lattice
-    drop_time_s: float            # t_drop = sqrt(2 max(h_start - h_bed, 2 r) / g), h_bed = N V_b / (phi pi lambda^2)
+    drop_time_s: float            # t_drop = sqrt(2 max(h_start - h_bed, 2 r) / g),
+    #                               h_bed = N V_b / (phi pi lambda^2)
     drop_steps: int               # steps(t_drop) at the bed's dt
 
     def as_dict(self) -> dict:
@@ -60,12 +61,13 @@ def fast_bed_numbers(s) -> FastBedNumbers:
     t_drop = math.sqrt(2.0 * max(height - h_bed, 2 * r) / g)
     return FastBedNumbers(
         bead_count=n, spacing_m=a, insert_radius_m=rho_ins, per_layer=per_layer, layers=layers,
-        extra_beads=layers * per_layer - n, insert_height_m=height, top_layer_bottom_m=(layers - 1) * a,
+        extra_beads=layers * per_layer - n, insert_height_m=height,
+        top_layer_bottom_m=(layers - 1) * a,
         jitter_m=0.45 * (a - 2 * r), drop_time_s=t_drop, drop_steps=max(1, int(round(t_drop / dt))))
 
 
 def _points_in_disc(a: float, radius_m: float) -> int:
-    """Simple-cubic lattice points (i + 1/2) a, (j + 1/2) a of one layer within `radius_m` of the axis."""
+    """Simple-cubic lattice points ((i + 1/2) a, (j + 1/2) a) within `radius_m` of the axis."""
     n = int(radius_m / a) + 2
     return sum(1 for i in range(-n, n) for j in range(-n, n)
                if math.hypot((i + 0.5) * a, (j + 0.5) * a) <= radius_m)

@@ -26,8 +26,9 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
 
 OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2", "bed_fast.in.j2"})
 """Deck files that only scenes with an opt-in option render (sink_rest.in.j2: output.snapshot_at_rest
-or output.contact_forces; bed_fast.in.j2: settle.protocol = "fast"). The whole-backend fingerprint leaves them out unless the scene names them
-(`opt_in`), so that adding one kept every existing run id; a scene that uses one hashes its content."""
+or output.contact_forces; bed_fast.in.j2: settle.protocol = "fast"). The whole-backend
+fingerprint leaves them out unless the scene names them (`opt_in`), so that adding one kept every
+existing run id; a scene that uses one hashes its content."""
 
 INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
 ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")

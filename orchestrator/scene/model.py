@@ -149,9 +149,9 @@ class Settle(_Strict):
     protocol: Literal["poured", "target", "fast"] = Field(
         "poured", description="poured: settle once with settle.friction and keep the packing it gives; "
         "target: settle with a friction searched so that the core packing fraction is "
-        "container.packing_fraction within settle.target_tolerance (beds.py); fast: the same target "
-        "from a dense start with a damped end of the pour, at a friction predicted from the scene "
-        "(lammps only; run/fast_packing.py, docs/scenes.md)")
+        "container.packing_fraction within settle.target_tolerance (beds.py); fast: the same "
+        "target from a denser start, at a friction predicted from the scene (settle.friction "
+        "unused; lammps only; run/fast_packing.py, docs/scenes.md)")
     target_tolerance: float = Field(0.02, gt=0.0, le=0.1,
                                     description="target protocol: accepted |phi_core - container.packing_fraction|")
     max_attempts: int = Field(5, ge=1, le=20, description="target protocol: beds packed at most in the friction search")
