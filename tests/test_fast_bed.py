@@ -4,6 +4,7 @@ the scene (scene/fast_bed.py, run/fast_packing.py, templates/lammps/bed_fast.in.
 The engine tests pack the tiny scene of test_packing_target.py (the quick container 16 r deep, soft
 E = 1e5 Pa, about 1900 beads, the target by solid volume) with real LAMMPS.
 """
+import importlib.util
 import json
 import math
 import re
@@ -101,3 +102,26 @@ def test_fast_bed_reaches_its_target_at_rest(tmp_path):
     assert (atoms.type == 1).sum() == S.lattice_fill(scene).count == bed.bead_count
     deck = (tmp_path / bed.key / "bed.in").read_text()
     assert "lattice         sc %r" % fast_bed_numbers(scene).spacing_m in deck
+
+
+def _bench_bed():
+    spec = importlib.util.spec_from_file_location("bench_bed", ROOT / "bench" / "bench_bed.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_bed_sizes_and_routes():
+    """bench/bench_bed.py's three sizes are the sizes it says (quick, about 5e4, 1.75e5 beads) and
+    its two routes differ only in the protocol."""
+    bench = _bench_bed()
+    counts = {size: S.lattice_fill(bench.scene_of(size, "fast", [])).count for size in bench.SIZES}
+    assert counts["quick"] == 2880 and 4.5e4 < counts["mid"] < 5.5e4 and counts["full"] == 175440
+    a, b = (bench.scene_of("mid", r, []) for r in ("target", "fast"))
+    assert (a.settle.protocol, b.settle.protocol) == ("target", "fast")
+    assert a.model_dump(exclude={"settle"}) == b.model_dump(exclude={"settle"})
+    row = {"size": "quick", "route": "fast", "beads": 2880, "attempts": 1, "frictions": [0.18],
+           "settle_steps": [17985], "engine_wall_s": 107.8, "total_wall_s": 108.0,
+           "packing_fraction": 0.5977, "measure": "volume", "packing_error": -0.0023, "at_rest": True}
+    assert bench.table([row]).splitlines()[-1] == (
+        "| quick | fast | 2880 | 1 (0.18) | 17985 | 107.8 | 108.0 | 0.5977 (volume) | -0.0023 | yes |")
