@@ -27,7 +27,7 @@ from orchestrator import scene as S
 from orchestrator.core.io import write_text
 from orchestrator.readers.datafile import read_atoms
 from orchestrator.core.errors import EngineError, Interrupted, PackingError
-from orchestrator.run import bed_restart
+from orchestrator.run import bed_restart, fast_packing
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
@@ -36,6 +36,10 @@ from orchestrator.scene.derived import lattice_fill
 from orchestrator.analysis.bed_core import CorePacking, core_packing
 from orchestrator.run import bedcache
 
+
+
+TARGET_PROTOCOLS = ("target", "fast")
+"""The bed protocols that pack to container.packing_fraction."""
 
 
 def default_cache_dir() -> Path:
@@ -186,6 +190,8 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
             if scene.settle.protocol == "target":
                 info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt,
                                        every)
+            elif scene.settle.protocol == "fast":
+                info = _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
             else:
                 packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
                 info = _bed_info(scene, key, backend, final, [packed], packed)
@@ -332,6 +338,27 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
     return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
+def _pack_fast(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
+               on_attempt) -> BedInfo:
+    """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only
+    on a miss."""
+    scene = target.scene
+
+    def pack(mu: float) -> _Packed:
+        return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
+
+    packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
+    if verdict.accepted is None:
+        raise _unreachable(scene, scene.container.packing_fraction, scene.settle.target_tolerance,
+                           attempts, verdict)
+    accepted = packed[attempts.index(verdict.accepted)]
+    if accepted is not packed[-1]:  # an earlier attempt: pack it again (deterministic)
+        accepted = pack(accepted.friction)
+        packed.append(accepted)
+    key = target.bed_key
+    return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
+
+
 def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
     """Copy one attempt's deck and log, with its result, out of the scratch folder (atomically)."""
     part = dest.with_name(dest.name + ".part")
@@ -383,8 +410,8 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                    surface_height_m=chosen.surface_height_m, packing_fraction=chosen.packing_fraction,
                    settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
                    protocol=scene.settle.protocol,
-                   target_packing_fraction=(scene.container.packing_fraction
-                                            if scene.settle.protocol == "target" else None),
+                   target_packing_fraction=(scene.container.packing_fraction if
+                                            scene.settle.protocol in TARGET_PROTOCOLS else None),
                    settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
                    attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
                               "packing_fraction_centres": p.packing_fraction_centres,
