@@ -64,7 +64,8 @@ def beds_needed(c: Campaign, todo: list[RunEntry]) -> dict:
     beds = {}
     for r in todo:
         t = c.target(r)
-        beds.setdefault(t.bed_key, t)
+        if t.bed_packer is not None:  # a bed given by key or folder is not packed here
+            beds.setdefault(t.bed_key, t.bed_packer)
     return beds
 
 

@@ -55,6 +55,10 @@ def estimate(target: S.Target) -> Estimate:
     sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
     sink_n = sink_cost_particles(scene, n, tab)
     bed_wall, sink_wall = phase_walls(tab, n, bed_steps, sink_steps, sink_particles=sink_n)
+    packer = target.bed_packer
+    if packer is not target:  # bed_from: packed on the other engine, or given (nothing to pack)
+        other = estimate(packer) if packer is not None else None
+        bed_steps, bed_wall = (other.bed_steps, other.bed_wall_s) if other else (0, 0.0)
     return Estimate(particles=n, timestep_s=dt, bed_steps=bed_steps, sink_steps=sink_steps,
                     steps=bed_steps + sink_steps, particle_steps=float(n) * (bed_steps + sink_steps),
                     bed_wall_s=bed_wall, sink_wall_s=sink_wall,

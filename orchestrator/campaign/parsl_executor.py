@@ -95,7 +95,7 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         run_app = python_app(_run_app_body, data_flow_kernel=dfk)
         tdir = str(c.templates) if c.templates else None
         beds = beds_needed(c, todo)
-        for fut in [bed_app(S.scene_dict(t.scene), c.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
+        for fut in [bed_app(S.scene_dict(t.scene), t.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
                     for t in beds.values()]:
             try:
                 _result_unless_stopped(fut)

@@ -34,7 +34,8 @@ def _print_json(obj) -> None:
 
 def _scene(args, g_eff=None, seed=None):
     from orchestrator.scene import load_scene
-    return load_scene(args.scene, sets=args.set, g_eff=g_eff, seed=seed)
+    return load_scene(args.scene, sets=args.set, g_eff=g_eff, seed=seed,
+                      bed_from=getattr(args, "bed_from", None))
 
 
 def _templates_arg(args, data_templates=None):

@@ -49,6 +49,9 @@ def _one_scene(sub) -> None:
     sp.add_argument("--threads", type=int, default=1, help="OpenMP threads per rank (LAMMPS)")
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--bed-cache", metavar="DIR", help="bed cache folder (default $SINKDEM_CACHE/beds)")
+    sp.add_argument("--bed-from", dest="bed_from", metavar="BED",
+                    help="sink into another bed: lammps or liggghts (the bed this scene packs on that "
+                    "engine), a bed key, or a bed folder or run folder (scene field bed_from)")
     sp.add_argument("--timeout", type=float, help="wall-time limit of the sink run [s]")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_run"))

@@ -71,6 +71,8 @@ def cmd_run(args) -> int:
                       templates_dir=tdir, bed_cache=args.bed_cache,
                       progress=not args.no_progress, timeout_s=args.timeout)
     from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator.run.bed_from import check_given_bed
+    check_given_bed(scene, args.backend, tdir, args.bed_cache)  # a named bed that is not there: exit 2
     for w in engine_warnings(scene, args.backend, tdir):
         print(f"warning: {w}", file=sys.stderr)
     result = run_scene(scene, args.output, opts)

@@ -53,8 +53,10 @@ VARIABLES: list[Var] = [
     _v("poisson_ratio", "-", "Poisson's ratio nu", "material.poisson_ratio"),
     _v("restitution", "-", "normal coefficient of restitution e", "material.restitution"),
     _v("friction", "-", "Coulomb friction of this deck (bed: settle.friction or material.friction)", "material, settle"),
-    _v("kt_over_kn", "-", "tangential/normal stiffness ratio", "material.kt_over_kn"),
-    _v("gammat_over_gamman", "-", "tangential/normal damping ratio", "material.gammat_over_gamman"),
+    _v("kt_over_kn", "-", "tangential/normal stiffness ratio of this deck (sink, collide: of "
+       "material.tangential_law)", "material.kt_over_kn, material.tangential_law"),
+    _v("gammat_over_gamman", "-", "tangential/normal damping ratio of this deck (sink, collide: of "
+       "material.tangential_law)", "material.gammat_over_gamman, material.tangential_law"),
     _v("rolling_friction", "-", "rolling-resistance coefficient (0 = none emitted)", "material.rolling_friction"),
     _v("kn_Pa", "Pa", "LAMMPS Hertz normal stiffness 4/3 E/(2(1-nu^2)) (F = kn a delta, a = sqrt(R_eff delta))", "material"),
     _v("kt_Pa", "Pa", "Mindlin tangential stiffness kt_over_kn * kn_Pa", "material"),
@@ -184,6 +186,7 @@ def derived_seeds(seed: int) -> dict:
 def contact_vars(c: Contact) -> dict:
     """The contact constants of one deck as template variables."""
     return {"youngs_modulus_Pa": c.youngs_modulus_Pa, "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa,
+            "kt_over_kn": c.kt_over_kn, "gammat_over_gamman": c.gammat_over_gamman,
             "legacy_kn_N_m": c.kn_Pa, "legacy_kt_N_m": c.kt_Pa,
             "legacy_gamman_1_ms": c.legacy_gamman_1_ms, "legacy_gammat_1_ms": c.legacy_gammat_1_ms}
 
@@ -225,7 +228,6 @@ def _geometry_context(s: S.Scene, kind: str, backend: str, d: Derived, deck: Dec
         "bead_radius_m": r, "bead_diameter_m": 2 * r, "bead_density_kg_m3": s.bead.density_kg_m3,
         "bead_mass_kg": d.bead_mass_kg, "poisson_ratio": s.material.poisson_ratio,
         "restitution": s.material.restitution, "friction": s.material.friction,
-        "kt_over_kn": s.material.kt_over_kn, "gammat_over_gamman": s.material.gammat_over_gamman,
         "rolling_friction": s.material.rolling_friction, "pair_variant": s.numerics.pair_variant,
         "container_radius_m": s.container.radius_m,
         "box_half_width_m": d.box_half_width_m, "box_bottom_m": d.box_bottom_m, "box_top_m": d.box_top_m,

@@ -33,8 +33,7 @@ def liggghts_ratios(poisson_ratio: float) -> tuple[float, float]:
     Y* = E / (2(1 - nu^2)), G* = E / (4 (2 - nu)(1 + nu)) (global_properties.cpp). The damping
     ratio is sqrt(S_t / S_n) = sqrt(2/3 kt/kn), not sqrt(kt/kn).
     """
-    kt_kn = 3.0 * (1.0 - poisson_ratio) / (2.0 - poisson_ratio)
-    return kt_kn, math.sqrt(2.0 * (1.0 - poisson_ratio) / (2.0 - poisson_ratio))
+    return S.liggghts_tangential_ratios(poisson_ratio)
 
 
 def liggghts_tangential_damping_off(templates_dir=None) -> bool:
@@ -71,10 +70,12 @@ def engine_warnings(scene: S.Scene, backend: str, templates_dir=None) -> list[st
         out += _damped_timestep_warning(scene, damping_off)
         kt_kn, gt_gn = liggghts_ratios(m.poisson_ratio)
         gt_gn = 0.0 if damping_off else gt_gn
-        if not math.isclose(m.kt_over_kn, kt_kn, rel_tol=1e-6):
+        if m.tangential_law == "liggghts":  # the scene asks for LIGGGHTS's own law
+            pass
+        elif not math.isclose(m.kt_over_kn, kt_kn, rel_tol=1e-6):
             out.append(f"material.kt_over_kn = {m.kt_over_kn:.4g} cannot be set on LIGGGHTS (hertz model): "
                        f"it uses kt/kn = 3(1-nu)/(2-nu) = {kt_kn:.4g} for nu = {m.poisson_ratio:g}")
-        if not math.isclose(m.gammat_over_gamman, gt_gn, rel_tol=1e-6):
+        if m.tangential_law != "liggghts" and not math.isclose(m.gammat_over_gamman, gt_gn, rel_tol=1e-6):
             out.append(f"material.gammat_over_gamman = {m.gammat_over_gamman:.4g} cannot be set on LIGGGHTS: "
                        + (f"it uses gamma_t/gamma_n = sqrt(2(1-nu)/(2-nu)) = {gt_gn:.4g}" if gt_gn else
                           "its templates switch tangential_damping off (gamma_t = 0)"))

@@ -82,17 +82,16 @@ def effective_contact(target: S.Target) -> dict:
     scene, backend = target.scene, target.backend
     c = target.derived.sink.contact
     nu = scene.material.poisson_ratio
-    if backend == "lammps":
+    if backend == "lammps":  # the sink's law (material.tangential_law: the paper's or LIGGGHTS's)
+        law = {"tangential_law": scene.material.tangential_law} if scene.material.tangential_law != "paper" else {}
         if scene.numerics.pair_variant == "granular":
             return {"model": "granular hertz/material + mindlin + coeff_restitution",
-                    "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": scene.material.kt_over_kn,
-                    "gammat_over_gamman": scene.material.gammat_over_gamman,
-                    "restitution": scene.material.restitution, "restitution_speed_independent": True}
+                    "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
+                    "gammat_over_gamman": c.gammat_over_gamman,
+                    "restitution": scene.material.restitution, "restitution_speed_independent": True, **law}
         return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
-                "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa,
-                "kt_over_kn": scene.material.kt_over_kn,
-                "gammat_over_gamman": scene.material.gammat_over_gamman,
-                "restitution_speed_independent": False}
+                "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
+                "gammat_over_gamman": c.gammat_over_gamman, "restitution_speed_independent": False}
     # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
     # (gamma_t = 0 when the contact template switches tangential_damping off)
     kt_over_kn, gt_over_gn = liggghts_ratios(nu)
@@ -112,4 +111,5 @@ def base_result(target: S.Target, engine_version: str, opts: RunOptions) -> dict
             "label": scene.label, "Pi": d.Pi, "timestep_s": d.timestep_s,
             "timestep_rayleigh_fraction": d.timestep_s / d.rayleigh_time_s,
             "effective_contact": effective_contact(target), "np": opts.np_ranks,
-            "omp_threads": opts.threads}
+            "omp_threads": opts.threads,
+            **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {})}

@@ -87,6 +87,8 @@ class RunResult(BaseModel):
     particle_steps: _F = Field(None, description="particles x steps of the sink")
     particle_steps_per_s: _F = Field(None, description="throughput of the sink")
     bed_key: Optional[str] = Field(None, description="the bed's key in the bed cache")
+    bed_origin: Optional[dict] = Field(None, description="a bed packed elsewhere (scene.bed_from): asked, backend "
+                                       "(the engine that packed it), bed_key, folder")
     bed_reused: Optional[bool] = Field(None, description="the bed came from the cache")
     bed_wall_s: _F = Field(None, description="wall time the bed took to pack (when it was packed)")
     packing_fraction: _F = Field(None, description="core packing fraction of the bed, by packing_measure")

@@ -18,7 +18,7 @@ from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.engines.process import get_engine
 from orchestrator.readers.markers import release_line
-from orchestrator.run.beds import ensure_bed
+from orchestrator.run.bed_from import bed_of_run
 from orchestrator.run.facts import RunOptions, base_result
 from orchestrator.run.progress import Progress, ThermoWatcher
 from orchestrator.run.result import write_result as _finish
@@ -62,7 +62,7 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
     base = base_result(target, spec_doc["provenance"]["engine_version"], opts)
     t_start = time.perf_counter()
     try:
-        bed = ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads)
+        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads)
     except Interrupted as exc:
         return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
     res = None

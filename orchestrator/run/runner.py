@@ -15,7 +15,8 @@ from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.core.io import write_json_atomic
 from orchestrator.decks.render import render_target
 from orchestrator.engines.process import get_engine
-from orchestrator.run.beds import BedInfo, ensure_bed, link_bed
+from orchestrator.run.bed_from import bed_of_run, link_run_bed
+from orchestrator.run.beds import BedInfo
 from orchestrator.run.facts import (RunOptions, base_result, check_free_space, default_run_dir, derived,
                                     effective_contact, provenance)
 from orchestrator.run.progress import Progress, ThermoWatcher
@@ -59,7 +60,9 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
     if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
         return bed
-    link_bed(bed, run_dir)
+    link_run_bed(target, bed, run_dir)
+    if target.bed_origin is not None:  # the engine that packed it, as found
+        base["bed_origin"] = target.bed_origin.to_dict(bed.backend)
     return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
 
 
@@ -72,6 +75,7 @@ def _write_spec(target: S.Target, run_dir: Path, opts: RunOptions) -> dict:
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
+        **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {}),
         "scene": S.scene_dict(scene), "derived": derived(target), "provenance": prov,
         "templates": [vars(t) for t in sorted(templates.values(), key=lambda t: t.name)],
         "templates_mixed": len({t.origin for t in templates.values()}) > 1 or
@@ -91,7 +95,7 @@ def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dic
         def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
             bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
 
-        return ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads,
+        return bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads,
                           on_log=bed_watch.feed, on_attempt=on_attempt)
     except Interrupted as exc:
         bar.close()

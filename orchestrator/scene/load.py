@@ -53,6 +53,8 @@ def scene_data(source: str | Path | dict, _depth: int = 0) -> dict:
         data = read_toml(source, "scene", f"a preset name ({', '.join(preset_names())}) or an existing TOML file")
         if isinstance(data.get("templates"), str) and not Path(data["templates"]).is_absolute():
             data["templates"] = str(Path(source).resolve().parent / data["templates"])
+        if isinstance(data.get("bed_from"), str) and _is_relative_folder(data["bed_from"], Path(source)):
+            data["bed_from"] = str(Path(source).resolve().parent / data["bed_from"])
     else:
         raise SpecError(f"scene {str(source)!r}: not a preset or a TOML file; valid: "
                         f"{', '.join(preset_names())} or a path to a .toml file",
@@ -69,6 +71,11 @@ def scene_data(source: str | Path | dict, _depth: int = 0) -> dict:
                             path="g_eff", value=data["g_eff"], valid="one of g_eff, g_eff_m_s2")
         data["g_eff_m_s2"] = data.pop("g_eff")
     return data
+
+
+def _is_relative_folder(value: str, source: Path) -> bool:
+    """A relative path (not a backend name or bed key of `bed_from`) that exists beside the scene file."""
+    return not Path(value).is_absolute() and (Path(source).resolve().parent / value).is_dir()
 
 
 def parse_set(item: str) -> tuple[str, Any]:
@@ -105,14 +112,17 @@ def apply_sets(data: dict, sets: list[tuple[str, Any]]) -> dict:
 
 
 def load_scene(source: str | Path | dict, *, sets: list[str] | None = None,
-               g_eff: object = None, seed: int | None = None) -> Scene:
-    """Resolve a scene: preset or TOML file, then ``--set`` overrides, then --g-eff and --seed."""
+               g_eff: object = None, seed: int | None = None, bed_from: str | None = None) -> Scene:
+    """Resolve a scene: preset or TOML file, then ``--set`` overrides, then --g-eff, --seed and
+    --bed-from (a folder made absolute)."""
     data = scene_data(source)
     pairs = [parse_set(s) for s in (sets or [])]
     if g_eff is not None:
         pairs.append(("g_eff_m_s2", parse_g_eff(g_eff, path="--g-eff")))
     if seed is not None:
         pairs.append(("seed", seed))
+    if bed_from is not None:
+        pairs.append(("bed_from", str(Path(bed_from).resolve()) if Path(bed_from).is_dir() else bed_from))
     data = apply_sets(data, pairs)
     return validate_scene(data)
 

@@ -16,6 +16,7 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_serializer, model_validator
 
 from orchestrator.core.errors import SpecError
+from orchestrator.scene.bed_origin import check_bed_from
 from orchestrator.scene.derived import (bead_count, bed_has_own_numerics, bed_timestep_s, bed_youngs_modulus_Pa,
                                         rayleigh_time_for_E_s, rayleigh_time_s, settle_gravity_m_s2, timestep_s)
 from orchestrator.scene.gravity import G_EARTH_M_S2, parse_g_eff
@@ -61,6 +62,7 @@ def _gravity(v: Any) -> float:
 
 
 Gravity = Annotated[float, BeforeValidator(_gravity)]
+BedFrom = Annotated[str, BeforeValidator(_no_control), Field(max_length=500), AfterValidator(check_bed_from)]
 
 
 def drop_added_defaults(data: Any, added_defaults: dict) -> Any:
@@ -103,6 +105,12 @@ class Material(_Strict):
         "mindlin", description="tangential spring during the sink: mindlin (k_t a, a the contact radius) or "
         "linear_history (a constant k_t, the Mindlin value at the contact radius of a bead loaded by half the "
         "bed's depth; variables.linear_tangential_N_m); the bed packs with mindlin (LAMMPS)")
+    tangential_law: Literal["paper", "liggghts"] = Field(
+        "paper", description="tangential spring and damping of the sink: paper = material.kt_over_kn and "
+        "material.gammat_over_gamman; liggghts = the shipped LIGGGHTS decks' law, kt/kn = 3(1-nu)/(2-nu) "
+        "(1.235 at nu = 0.3) and gamma_t = 0 (scene.derived.sink_tangential_ratios), for LAMMPS to sink "
+        "with LIGGGHTS's contacts; the bed packs with the paper's law (a sink-only knob; what LIGGGHTS "
+        "does anyway)")
 
     @model_serializer(mode="wrap")
     def _hash_stable_dump(self, handler):
@@ -110,8 +118,8 @@ class Material(_Strict):
         return drop_added_defaults(handler(self), _MATERIAL_ADDED_DEFAULTS)
 
 
-_MATERIAL_ADDED_DEFAULTS = {"wall_friction": None, "tangential_model": "mindlin"}
-SINK_ONLY_MATERIAL = ("wall_friction", "tangential_model")
+_MATERIAL_ADDED_DEFAULTS = {"wall_friction": None, "tangential_model": "mindlin", "tangential_law": "paper"}
+SINK_ONLY_MATERIAL = ("wall_friction", "tangential_model", "tangential_law")
 """Material fields that act on the sink deck only: not part of the bed key."""
 
 
@@ -295,12 +303,27 @@ class Scene(_Strict):
     farfield: FarField = FarField()
     templates: Optional[str] = Field(None, description="user template folder searched before the shipped "
                                      "templates (relative to the scene file); --templates overrides it")
+    bed_from: Optional[BedFrom] = Field(
+        None, description="the bed of the run when not the one this scene packs on the run's backend: 'lammps' "
+        "or 'liggghts' (the bed this scene packs on that backend; a sink on the other engine's bed), a bed key "
+        "(16 hex digits, from the bed cache), or a bed folder or run folder (relative to the scene file); "
+        "its bed key is part of the run id (scene/bed_origin.py; --bed-from on the command line)")
 
     @model_serializer(mode="wrap")
     def _hash_stable_dump(self, handler):
         """Tables added after the first release are left out while at their defaults, so spec_hash
         of scenes that do not use them does not change (see Numerics)."""
-        return drop_added_defaults(handler(self), {"farfield": _FARFIELD_DEFAULT})
+        return drop_added_defaults(handler(self), {"farfield": _FARFIELD_DEFAULT, "bed_from": None})
+
+    @model_validator(mode="after")
+    def _contact_law_checks(self) -> "Scene":
+        m = self.material
+        if m.tangential_law == "liggghts" and (m.rolling_friction > 0 or self.numerics.pair_variant != "granular"):
+            raise ValueError(
+                "material.tangential_law = 'liggghts' takes LIGGGHTS's tangential spring and damping into "
+                "LAMMPS's pair granular; it has no rolling (LIGGGHTS's cdt is not LAMMPS's sds) and no legacy "
+                "pair; valid: material.rolling_friction = 0 and numerics.pair_variant = 'granular'")
+        return self
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "Scene":

@@ -52,17 +52,22 @@ class Contact:
     kt_Pa: float                # kt = kt_over_kn kn (Mindlin)
     legacy_gamman_1_ms: float   # gamma_n = gamma_lin / sqrt(R_eff d_max): restitution e at v = sqrt(g R)
     legacy_gammat_1_ms: float   # gamma_t = gammat_over_gamman gamma_n
+    kt_over_kn: float           # kt / kn of this deck (material.kt_over_kn; the sink: sink_tangential_ratios)
+    gammat_over_gamman: float   # gamma_t / gamma_n of this deck (the same)
 
     @classmethod
-    def of(cls, s, g_m_s2: float, youngs_modulus_Pa: float) -> "Contact":
+    def of(cls, s, g_m_s2: float, youngs_modulus_Pa: float, sink: bool = False) -> "Contact":
         """gran/hertz/history: F = sqrt(delta) sqrt(Reff) (kn delta - meff gamma_n v_n); e depends on
         speed, so gamma_n gives restitution e at the expected impact speed v = sqrt(g R): the Hertz peak
         overlap d_max = (15 m_eff v^2 / (16 (3/4 kn) sqrt(R_eff)))^(2/5), the linear stiffness there
         k = kn sqrt(R_eff d_max), gamma_lin = -2 ln e sqrt(k / m_eff) / sqrt(pi^2 + ln^2 e)."""
         E = youngs_modulus_Pa
         nu = s.material.poisson_ratio
+        # the sink's tangential law (material.tangential_law); the bed packs with the paper's
+        kt_kn, gt_gn = (D.sink_tangential_ratios(s) if sink else
+                        (s.material.kt_over_kn, s.material.gammat_over_gamman))
         kn = 4.0 / 3.0 * E / (2.0 * (1.0 - nu * nu))
-        kt = s.material.kt_over_kn * kn
+        kt = kt_kn * kn
         r = s.bead.radius_m
         m_eff = D.bead_mass_kg(s) / 2.0
         r_eff = r / 2.0
@@ -72,7 +77,7 @@ class Contact:
         ln_e = math.log(s.material.restitution)
         gamma_lin = -2.0 * ln_e * math.sqrt(k_lin / m_eff) / math.sqrt(math.pi ** 2 + ln_e ** 2)  # 1/s
         gamma_n = gamma_lin / math.sqrt(r_eff * d_max)  # per (m s) in the sqrt(Reff delta) convention
-        return cls(E, kn, kt, gamma_n, s.material.gammat_over_gamman * gamma_n)
+        return cls(E, kn, kt, gamma_n, gt_gn * gamma_n, kt_kn, gt_gn)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,8 +187,8 @@ class Derived:
             bed=bed, sink=_sink_numbers(s, backend, fill))
 
 
-def _deck_numbers(s, g: float, E: float, dt: float) -> dict:
-    return {"gravity_m_s2": g, "timestep_s": dt, "contact": Contact.of(s, g, E),
+def _deck_numbers(s, g: float, E: float, dt: float, sink: bool = False) -> dict:
+    return {"gravity_m_s2": g, "timestep_s": dt, "contact": Contact.of(s, g, E, sink=sink),
             "timestep_check_every_steps": max(1, int(round(1e-3 * math.sqrt(G_EARTH_M_S2 / s.g_eff_m_s2) / dt)))}
 
 
@@ -268,7 +273,7 @@ def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
     checkpoint = steps_of(s.output.checkpoint_interval_s, dt) if s.output.checkpoint_interval_s else 0
     if checkpoint:  # the check interval divides the checkpoint interval: a resumed run checks at the same steps
         checkpoint = max(1, round(checkpoint / window)) * window
-    deck = _deck_numbers(s, g, D.youngs_modulus_used_Pa(s, g), dt)
+    deck = _deck_numbers(s, g, D.youngs_modulus_used_Pa(s, g), dt, sink=True)
     ff = s.farfield
     return SinkNumbers(
         **deck, equilibrate_time_s=t_eq, equilibrate_steps=steps_of(t_eq, dt, minimum=0),
@@ -295,7 +300,7 @@ def linear_tangential_N_m(s, contact: Optional[Contact] = None) -> float:
     """Constant k_t [N/m] equal to Mindlin's k_t a at a typical bead contact: a = sqrt(R_eff delta), with
     delta the Hertz overlap (F = kn sqrt(R_eff) delta^3/2) under the weight of half the bed's depth
     on one bead, F = rho phi g_eff (H/2) (2 r)^2 (R_eff = r/2; kn, kt of the sink's contact)."""
-    c = contact or Contact.of(s, s.g_eff_m_s2, D.youngs_modulus_used_Pa(s))
+    c = contact or Contact.of(s, s.g_eff_m_s2, D.youngs_modulus_used_Pa(s), sink=True)
     r = s.bead.radius_m
     r_eff = r / 2.0
     force_N = s.bead.density_kg_m3 * s.container.packing_fraction * s.g_eff_m_s2 * 0.5 * \

@@ -12,6 +12,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Optional
 
+from orchestrator.scene.bed_origin import BedOrigin, resolve_bed_origin
 from orchestrator.scene.derived import (bed_has_own_numerics, bed_timestep_s, bed_youngs_modulus_Pa,
                                         settle_gravity_m_s2)
 from orchestrator.scene.fingerprint import templates_fingerprint
@@ -48,14 +49,18 @@ def bed_key(s: Scene, backend: str = "lammps", templates_dir=None) -> str:
     return Target.of(s, backend, templates_dir).bed_key
 
 
-def _spec_hash(s: Scene, backend: str, templates: Optional[Path]) -> str:
+def _spec_hash(s: Scene, backend: str, templates: Optional[Path], bed_from_key: Optional[str] = None) -> str:
     """Hash of everything that shapes the result: the resolved scene (minus free text), the
-    backend, and the content of the templates the decks are rendered from (`templates` resolved)."""
+    backend, the content of the templates the decks are rendered from (`templates` resolved), and,
+    only when the bed comes from elsewhere (`bed_from`), that bed's key instead of how it was named."""
     d = scene_dict(s)
-    for k in ("description", "label", "templates"):
+    for k in ("description", "label", "templates", "bed_from"):
         d.pop(k, None)
     fp = templates_fingerprint(backend, templates, opt_in=opt_in_templates(s))
-    return hashlib.sha256(canonical_json({"scene": d, "backend": backend, "templates": fp}).encode()).hexdigest()[:16]
+    doc = {"scene": d, "backend": backend, "templates": fp}
+    if bed_from_key is not None:
+        doc["bed_from"] = bed_from_key
+    return hashlib.sha256(canonical_json(doc).encode()).hexdigest()[:16]
 
 
 def _bed_key(s: Scene, backend: str, templates: Optional[Path]) -> str:
@@ -103,12 +108,33 @@ class Target:
     @cached_property
     def spec_hash(self) -> str:
         """The run id."""
-        return _spec_hash(self.scene, self.backend, self.templates)
+        origin = self.bed_origin
+        return _spec_hash(self.scene, self.backend, self.templates, origin.bed_key if origin else None)
+
+    @cached_property
+    def own_bed_key(self) -> str:
+        """The key of the bed this scene packs on this backend (the bed deck of this target)."""
+        return _bed_key(self.scene, self.backend, self.templates)
+
+    @cached_property
+    def bed_origin(self) -> Optional[BedOrigin]:
+        """Where the run's bed comes from (scene.bed_from), None when it is its own bed."""
+        return resolve_bed_origin(self.scene.bed_from, self.own_bed_key,
+                                  lambda backend: _bed_key(self.scene, backend, self.templates))
 
     @cached_property
     def bed_key(self) -> str:
-        """The name of the bed in a bed cache."""
-        return _bed_key(self.scene, self.backend, self.templates)
+        """The name of the run's bed in a bed cache: its own, or the one `bed_from` names."""
+        return self.bed_origin.bed_key if self.bed_origin else self.own_bed_key
+
+    @property
+    def bed_packer(self) -> Optional["Target"]:
+        """The target whose bed deck packs the run's bed: this one, the scene on the backend
+        `bed_from` names, or None when the bed is given (a bed key or folder: nothing to pack)."""
+        origin = self.bed_origin
+        if origin is None:
+            return self
+        return Target.of(self.scene, origin.backend, self.templates) if origin.packs else None
 
     @cached_property
     def derived(self) -> Derived:
