@@ -190,11 +190,14 @@ def test_full_scale_study_keeps_its_bed_and_its_run_ids_when_the_preset_moves():
     committed = pd.read_csv(root / "docs" / "data" / "paper-full-gaps" / "results.csv")
     assert set(committed["bed_key"].dropna()) <= {S.bed_key(r.scene, gaps.backend, gaps.templates)
                                                   for r in gaps.runs}
-    lig = load_campaign(root / "examples" / "paper_full_liggghts.toml")
+    lig = load_campaign(root / "examples" / "paper_full_liggghts.toml")   # damping on: templates as shipped then
     assert [r.run_id for r in lig.runs] == ["82f5dd1d618c6c8c"]
     assert S.bed_key(lig.runs[0].scene, lig.backend, lig.templates) == "95f56bc103b16d07"
+    # the pair without damping: made with user templates (ids 30187d4a1fa40cb0, f618f3936c542afc);
+    # since the shipped templates switch the damping off (issue 26) the file names none, and its ids
+    # are the shipped templates' (its folder shows the runs made then as made by earlier templates)
     nodamp = load_campaign(root / "examples" / "paper_full_liggghts_nodamp.toml")
-    assert [r.run_id for r in nodamp.runs] == ["78d686ca3e067626", "4591b463cc95a809"]
+    assert [r.run_id for r in nodamp.runs] == ["8b621243b657515c", "b97ca79d2e45542c"]
 
 
 def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):

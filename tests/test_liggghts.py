@@ -131,6 +131,8 @@ def test_ci_run_on_liggghts_at_earth_gravity(ci_liggghts):
     # what the engine really used
     kt_kn, gt_gn = liggghts_ratios(scene.material.poisson_ratio)
     assert r["effective_contact"]["kt_over_kn"] == pytest.approx(kt_kn)
+    assert r["effective_contact"]["gammat_over_gamman"] == 0.0       # the shipped decks: damping off
+    assert "tangential damping" not in ci_liggghts["stderr"]
 
 
 @pytest.mark.engine
@@ -184,29 +186,38 @@ def test_a_bed_packed_soft_is_quenched_and_released_on_liggghts(liggghts, tmp_pa
     assert "fix             quench all viscous" in (tmp_path / "run" / "sink.in").read_text()
 
 
+DAMPING_ON = Path(__file__).resolve().parents[1] / "examples" / "templates" / "liggghts-tangential-damping-on"
+
+
 @pytest.mark.engine
 @pytest.mark.liggghts
-def test_tangential_damping_keeps_a_frictional_liggghts_bed_moving(liggghts, tmp_path):
-    """LIGGGHTS's Hertz model damps the tangential spring with gamma_t = 0.91 gamma_n (LAMMPS's
-    decks: 0.1). At dt = 0.3 T_R that keeps a bed poured at friction 0.5 moving: on this 1 360-bead
-    bed its KE per bead stays at ~2e-4 m_b g r from step ~9 000 on, above the scene's 1e-4. The
-    user templates of examples/templates/liggghts-no-tangential-damping switch it off, and the same
-    bed comes to rest (docs/liggghts.md, "Tangential damping"; measured 2026-12-15)."""
+def test_the_shipped_decks_bring_a_frictional_bed_and_its_intruder_to_rest(liggghts, tmp_path):
+    """LIGGGHTS's Hertz model damps the tangential spring with gamma_t = 0.91 gamma_n by default. At
+    dt = 0.3 T_R that keeps a bed poured at friction 0.5 moving: on this 1 360-bead bed its KE per bead
+    stays at ~2e-4 m_b g r from step ~9 000 on, above the scene's 1e-4, and the bed never settles (the
+    templates as shipped before, examples/templates/liggghts-tangential-damping-on). The shipped
+    templates switch the damping off: the same bed settles, the intruder comes to rest, and nothing
+    warns of the damping (docs/liggghts.md, "Tangential damping")."""
     from helpers import sinkdem
     root = Path(__file__).resolve().parents[1]
     scene = [str(root / "examples" / "scenes" / "paper-fast-v1.toml"), "--backend", "liggghts",
              "--set", "container.radius_m=0.03", "--set", "container.bed_depth_m=0.05",
-             "--set", "intruder.radius_m=0.01", "--set", "settle.protocol=poured", "--set", "settle.friction=0.5",
-             "--set", "settle.max_time_s=0.8", "--set", "stop.fixed_run=true", "--set", "stop.max_time_s=0.01",
-             "--json", "--no-progress"]
-    damped = sinkdem("run", *scene, "-o", tmp_path / "damped", timeout=900)
+             "--set", "intruder.radius_m=0.01", "--set", "intruder.density_kg_m3=210",
+             "--set", "settle.protocol=poured", "--set", "settle.friction=0.5",
+             "--set", "settle.max_time_s=0.8", "--set", "stop.max_time_s=0.6", "--json", "--no-progress"]
+    shipped = sinkdem("run", *scene, "-o", tmp_path / "shipped", timeout=900)
+    r = json.loads(shipped.stdout)
+    assert r["status"] == "ok" and r["stop_reason"] == "at rest" and r["particles"] == 1361, r
+    assert r["floor_gap_m"] > 0.01 and 0.01 < r["z_sink_m"] < 0.04
+    assert re.search(r"^SINKDEM_SETTLE steps \d+ ke_per_bead \S+ settled 1$",
+                     (tmp_path / "shipped" / "log.bed").read_text(), re.M)
+    assert "tangential damping" not in shipped.stderr and r["effective_contact"]["gammat_over_gamman"] == 0.0
+    assert (tmp_path / "shipped" / "sink.in").read_text().count("tangential_damping off") == 3
+    damped = sinkdem("run", *scene, "--set", "stop.fixed_run=true", "--set", "stop.max_time_s=0.01",
+                     "--templates", DAMPING_ON, "-o", tmp_path / "damped", timeout=900)
     r = json.loads(damped.stdout)
     assert r["status"] == "failed" and r["stage"] == "bed" and "did not settle" in r["error"], r
-    free = sinkdem("run", *scene, "--templates", root / "examples" / "templates" / "liggghts-no-tangential-damping",
-                   "-o", tmp_path / "free", timeout=900)
-    r = json.loads(free.stdout)
-    assert r.get("stage") != "bed" and r["bed_key"] and r["particles"] > 1000, r
-    assert "tangential_damping off" in (tmp_path / "free" / "sink.in").read_text()
+    assert "tangential damping (gamma_t = 0.91 gamma_n)" in damped.stderr
 
 
 # ---------------------------------------------------------------- no engine needed
@@ -271,6 +282,7 @@ def test_liggghts_decks_avoid_the_known_traps():
         assert "wall/gran model hertz tangential history primitive type 1 zcylinder 0.025 0 0" in text
         assert "wall/gran model hertz tangential history primitive type 1 zplane 0" in text
         assert "pair_style      gran model hertz tangential history" in text
+        assert text.count("tangential_damping off") == 3                 # the pair and both walls
     n = lattice_fill(s).count
     assert f"particles_in_region {n}" in bed and "write_data      bed.data" in bed
     assert "gravity 9.80665" in bed and "fix             gravity all gravity 3.71 vector 0 0 -1" in sink
@@ -311,37 +323,40 @@ def test_hertz_damping_of_liggghts_gives_exactly_the_asked_restitution(e):
 
 def test_a_frictional_liggghts_scene_above_the_damped_timestep_is_warned():
     """The trap of the full-scale LIGGGHTS run (its intruder crept to the floor) is named before a
-    run, and not when the scene or its templates avoid it."""
+    run with the templates as shipped before (damping on), and not when the scene or the shipped
+    templates avoid it."""
     from orchestrator.engines.capabilities import engine_warnings
     root = Path(__file__).resolve().parents[1]
     path = root / "examples" / "scenes" / "paper-fast-v1.toml"
 
-    def warned(*sets, templates=None):
+    def warned(*sets, templates=DAMPING_ON):
         scene = S.load_scene(path, sets=list(sets))
         return any("tangential damping" in w for w in engine_warnings(scene, "liggghts", templates))
     assert warned()                                                       # 0.3 T_R, friction 0.5
-    assert not warned(templates=root / "examples" / "templates" / "liggghts-no-tangential-damping")
+    assert not warned(templates=None)                                     # the shipped templates
     assert not warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.15")
     assert not warned("numerics.timestep_rayleigh_fraction=0.15")        # the bed takes the sink's fraction
     assert warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.3")
     assert not warned("material.friction=0", "settle.friction=0")
     assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(path), "lammps"))
+    for preset in S.preset_names():                                       # every preset, as shipped
+        assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(preset), "liggghts"))
 
 
-def test_the_undamped_templates_are_what_the_run_records():
-    """A run with examples/templates/liggghts-no-tangential-damping records gamma_t = 0 in
-    result.json's effective_contact (it recorded LIGGGHTS's 0.91 before), and says so in the warning."""
+def test_the_damping_the_templates_set_is_what_the_run_records():
+    """A run with the shipped templates records gamma_t = 0 in result.json's effective_contact and
+    its warning says so; with the templates as shipped before, LIGGGHTS's 0.91."""
     from orchestrator.engines.capabilities import engine_warnings
     from orchestrator.run.facts import effective_contact
     root = Path(__file__).resolve().parents[1]
     scene = S.load_scene(root / "examples" / "scenes" / "paper-fast-v1.toml")
-    tdir = root / "examples" / "templates" / "liggghts-no-tangential-damping"
     shipped = effective_contact(S.Target.of(scene, "liggghts"))
-    undamped = effective_contact(S.Target.of(scene, "liggghts", tdir))
-    assert shipped["gammat_over_gamman"] == pytest.approx(0.9075, abs=1e-4)
-    assert undamped["gammat_over_gamman"] == 0.0 and undamped["model"].endswith("tangential_damping off")
-    assert undamped["kt_over_kn"] == shipped["kt_over_kn"]
-    assert any("gamma_t = 0" in w for w in engine_warnings(scene, "liggghts", tdir))
+    damped = effective_contact(S.Target.of(scene, "liggghts", DAMPING_ON))
+    assert damped["gammat_over_gamman"] == pytest.approx(0.9075, abs=1e-4)
+    assert shipped["gammat_over_gamman"] == 0.0 and shipped["model"].endswith("tangential_damping off")
+    assert shipped["gammat_over_gamman"] == S.LIGGGHTS_GAMMAT_OVER_GAMMAN   # LAMMPS's tangential_law "liggghts"
+    assert damped["kt_over_kn"] == shipped["kt_over_kn"]
+    assert any("gamma_t = 0)" in w for w in engine_warnings(scene, "liggghts"))
 
 
 def test_a_campaign_names_the_damping_trap_once_before_it_runs():
@@ -359,16 +374,20 @@ def test_a_campaign_names_the_damping_trap_once_before_it_runs():
     assert p.stderr.count("tangential_damping off (gamma_t = 0)") == 1
 
 
-def test_the_undamped_templates_follow_the_shipped_ones():
-    """examples/templates/liggghts-no-tangential-damping is the shipped contact.j2 and walls.j2 with
-    `tangential_damping off` added and a header: a change to the shipped ones must reach them."""
+def test_the_templates_as_shipped_before_differ_by_the_damping_only():
+    """examples/templates/liggghts-tangential-damping-on holds the contact.j2 and walls.j2 shipped
+    before issue 26, byte for byte (so that the bed keys of LIGGGHTS runs made then are found): their
+    commands are the shipped ones without `tangential_damping off`, and a change to the shipped
+    commands must reach them."""
     root = Path(__file__).resolve().parents[1]
     for name in ("contact.j2", "walls.j2"):
-        user = (root / "examples" / "templates" / "liggghts-no-tangential-damping" / "liggghts" / name).read_text()
-        lines = user.splitlines()
-        start = next(i for i, ln in enumerate(lines) if ln.startswith("# ---- user template"))
-        end = next(i for i in range(start + 1, len(lines)) if not lines[i].startswith("#      "))
-        body = "\n".join(lines[:start] + lines[end:]).replace(" tangential_damping off", "")
+        def commands(text):
+            return [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
         shipped = (root / "templates" / "liggghts" / name).read_text()
-        assert body.strip() == shipped.strip(), name
-        assert user.count("tangential_damping off") == (1 if name == "contact.j2" else 2)
+        before = commands((DAMPING_ON / "liggghts" / name).read_text())
+        assert [ln.replace(" tangential_damping off", "") for ln in commands(shipped)] == before, name
+        assert shipped.count("tangential_damping off") == (1 if name == "contact.j2" else 2)
+        assert "tangential_damping" not in "\n".join(before)
+    from orchestrator.campaign.model import load_campaign
+    c = load_campaign(root / "examples" / "paper_full_liggghts.toml")
+    assert S.bed_key(c.runs[0].scene, c.backend, c.templates) == "95f56bc103b16d07"   # its full-scale bed

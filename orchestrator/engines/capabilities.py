@@ -38,7 +38,8 @@ def liggghts_ratios(poisson_ratio: float) -> tuple[float, float]:
 
 def liggghts_tangential_damping_off(templates_dir=None) -> bool:
     """True when the contact template LIGGGHTS's decks load (a user folder's first) switches its
-    tangential damping off (examples/templates/liggghts-no-tangential-damping)."""
+    tangential damping off: the shipped one does, examples/templates/liggghts-tangential-damping-on
+    (LIGGGHTS as shipped before issue 26) does not."""
     from orchestrator.scene.fingerprint import template_path
     p = template_path("liggghts", "contact.j2", templates_dir)
     return p is not None and "tangential_damping off" in p.read_text(errors="replace")
@@ -56,8 +57,8 @@ def _damped_timestep_warning(scene: S.Scene, damping_off: bool) -> list[str]:
     return [f"dt = {worst:g} T_R with friction: LIGGGHTS's tangential damping (gamma_t = 0.91 gamma_n) keeps "
             f"frictional beds moving above {LIGGGHTS_DAMPED_DT_MAX:g} T_R (at 0.3 T_R a bed never came to rest "
             "and the intruder crept); use numerics.timestep_rayleigh_fraction and "
-            f"settle.timestep_rayleigh_fraction <= {LIGGGHTS_DAMPED_DT_MAX:g} or the templates "
-            "examples/templates/liggghts-no-tangential-damping (docs/liggghts.md, \"Tangential damping\")"]
+            f"settle.timestep_rayleigh_fraction <= {LIGGGHTS_DAMPED_DT_MAX:g}, or the shipped contact.j2 and "
+            "walls.j2, which switch it off (docs/liggghts.md, \"Tangential damping\")"]
 
 
 def engine_warnings(scene: S.Scene, backend: str, templates_dir=None) -> list[str]:
