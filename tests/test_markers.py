@@ -12,7 +12,8 @@ PRINTED = re.compile(r'^print\s+"(SINKDEM_[A-Z]+) ', re.M)
 # modules outside readers/ that may use `re`, and on what (none reads an engine's output)
 RE_ALLOWED = {"scene/model.py": "scene names", "scene/load.py": "pydantic messages",
               "scene/gravity.py": "gravity values", "scene/fingerprint.py": "template includes",
-              "decks/render.py": "template tokens", "run/resume.py": "restart file names"}
+              "decks/render.py": "template tokens", "run/resume.py": "restart file names",
+              "scene/bed_origin.py": "bed keys of bed_from"}
 
 
 def test_every_printed_marker_is_named_once():

@@ -16,13 +16,22 @@ def cmd_collide(args) -> int:
     speeds = args.speed or [0.1, 1.0]
     out_root = Path(args.output) if args.output else Path("runs") / f"collide-{scene.name}-{args.backend}"
     results = [run_collision(scene, v, out_root / f"v{v:g}", args.backend, _templates_arg(args)) for v in speeds]
+    oblique = []
+    if args.oblique is not None:
+        from orchestrator.checks.oblique import run_oblique
+        oblique = [run_oblique(scene, v, args.oblique, out_root / f"oblique-v{v:g}", args.backend,
+                               _templates_arg(args)) for v in speeds]
     if args.json:
-        _print_json([r.to_dict() for r in results])
+        _print_json([r.to_dict() for r in results] + [o.to_dict() for o in oblique])
         return 0
     print(f"contact check, {args.backend}, scene {scene.name}: restitution asked {scene.material.restitution:g}")
     print(f"{'speed [m/s]':>12s} {'bead-bead':>10s} {'bead-wall':>10s}")
     for r in results:
         print(f"{r.speed_m_s:12g} {r.restitution_pair:10.4f} {r.restitution_wall:10.4f}")
+    for o in oblique:
+        print(f"oblique, v_t/v_n = {o.tangential_ratio:g}, kt/kn {o.kt_over_kn:.4g}, gamma_t/gamma_n "
+              f"{o.gammat_over_gamman:.4g}: tangential restitution at {o.speed_m_s:g} m/s bead-bead "
+              f"{o.tangential_restitution_pair:.4f}, bead-wall {o.tangential_restitution_wall:.4f}")
     return 0
 
 

@@ -132,6 +132,9 @@ def _fits_and_checks(sub) -> None:
     sp.add_argument("--scene", default="ci", help="scene whose beads and contact model are checked")
     sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     sp.add_argument("--templates", metavar="DIR")
+    sp.add_argument("--oblique", type=float, metavar="VT/VN",
+                    help="also an oblique collision, tangential speed VT/VN times the normal one: the "
+                    "tangential restitution (checks/oblique.py)")
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("check_cmds", "cmd_collide"))

@@ -30,7 +30,7 @@ from orchestrator.decks.variables import target_context
 
 BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
-DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2"}
+DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2", "oblique": "collide_oblique.in.j2"}
 SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
 
 
@@ -166,7 +166,7 @@ class RenderedDeck:
 
 def render_deck(kind: str, context: dict, backend: str = "lammps",
                 templates_dir: Path | str | None = None) -> RenderedDeck:
-    """Render one deck (`bed`, `sink` or `collide`) for a backend from a prepared context."""
+    """Render one deck (`bed`, `sink`, `collide` or `oblique`) for a backend from a prepared context."""
     if backend not in BACKENDS:
         raise RenderError(f"backend {backend!r}: valid: {', '.join(BACKENDS)}")
     env, loader = environment(templates_dir)

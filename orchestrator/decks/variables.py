@@ -138,6 +138,8 @@ VARIABLES: list[Var] = [
     _v("resume_energy_bound_J", "J", "blow-up energy bound of the original run, carried over", "runner", "sink"),
     # collision check
     _v("collide_speed_m_s", "m/s", "impact speed of the binary-collision check", "--speed", "collide"),
+    _v("collide_tangential_speed_m_s", "m/s", "tangential relative speed of the oblique collision check "
+       "(collide_oblique.in.j2)", "--oblique", "collide"),
     _v("collide_steps", "steps", "length of the collision run", "--speed", "collide"),
     _v("collide_gap_m", "m", "initial surface gap of the colliding beads", "fixed", "collide"),
     _v("collide_box_m", "m", "half width of the collision box", "bead", "collide"),

@@ -1,8 +1,8 @@
 """The marker lines of the decks and the engine lines a run reads, one definition each, and the
 functions that read them (the only parsers of these lines): the decks print SINKDEM_SETTLE (bed),
-SINKDEM_RELEASE / SINKDEM_END / SINKDEM_TIMESTEP (sink), SINKDEM_SNAPSHOT (sink_rest) and
-SINKDEM_COLLIDE (collide); the engines print `Loop time`, `Fix halt`, `ERROR`, neighbour-list and
-`Nlocal` lines, and Slurm its CANCELLED line. The templates print the markers as literal text (their
+SINKDEM_RELEASE / SINKDEM_END / SINKDEM_TIMESTEP (sink), SINKDEM_SNAPSHOT (sink_rest),
+SINKDEM_COLLIDE (collide) and SINKDEM_OBLIQUE (collide_oblique); the engines print `Loop time`,
+`Fix halt`, `ERROR`, neighbour-list and `Nlocal` lines, and Slurm its CANCELLED line. The templates print the markers as literal text (their
 content is part of every run id), so `MARKERS` names them here and tests/test_markers.py checks that
 every marker a shipped template prints is one of them, with its reader.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 MARKERS = ("SINKDEM_SETTLE", "SINKDEM_RELEASE", "SINKDEM_END", "SINKDEM_TIMESTEP", "SINKDEM_SNAPSHOT",
-           "SINKDEM_COLLIDE")
+           "SINKDEM_COLLIDE", "SINKDEM_OBLIQUE")
 """Every marker line a shipped deck prints (SINKDEM_SNAPSHOT is for the reader of the log only)."""
 
 SETTLE_RE = re.compile(r"^SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled (\S+)", re.M)
@@ -28,6 +28,8 @@ TIMESTEP_RE = re.compile(r"^SINKDEM_TIMESTEP (\w+) step (\d+) rayleigh_fraction 
 HALT_RE = re.compile(r"^Fix halt condition for fix-id (\S+) met on step (\d+) with value (\S+)", re.M)
 STOP_REASONS = {0: "time limit", 1: "at rest", 2: "reached floor", 4: "blow-up"}
 COLLIDE_RE = re.compile(r"^SINKDEM_COLLIDE (pair|wall) (before|after) (\S+)", re.M)
+OBLIQUE_RE = re.compile(r"^SINKDEM_OBLIQUE (pair|wall) (before|after) (\S+) (\S+)$", re.M)
+"""The oblique collision: the contact point's tangential and the normal relative speed."""
 ERROR_RE = re.compile(r"^(ERROR(?: on proc \d+)?:.*)$", re.M)
 CANCELLED_RE = re.compile(r"^.*\*\*\* (?:STEP|JOB) \S+ ON \S+ CANCELLED AT .*$", re.M)
 """Slurm's line on stderr when it cancels a step or job."""
@@ -93,6 +95,11 @@ def timestep_check(log_text: str) -> Optional[dict]:
 def collide_speeds(log_text: str) -> dict[tuple[str, str], float]:
     """(pair|wall, before|after) -> the relative normal speed of the SINKDEM_COLLIDE lines."""
     return {(a, b): float(v) for a, b, v in COLLIDE_RE.findall(log_text)}
+
+
+def oblique_speeds(log_text: str) -> dict[tuple[str, str], tuple[float, float]]:
+    """(pair|wall, before|after) -> (tangential, normal) relative speed of the SINKDEM_OBLIQUE lines."""
+    return {(a, b): (float(u), float(v)) for a, b, u, v in OBLIQUE_RE.findall(log_text)}
 
 
 def first_error_line(text: str) -> Optional[str]:

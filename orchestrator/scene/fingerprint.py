@@ -24,9 +24,9 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
     return files
 
 
-OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2"})
+OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2", "collide_oblique.in.j2"})
 """Deck files that only scenes with an opt-in option render (sink_rest.in.j2: output.snapshot_at_rest
-or output.contact_forces). The whole-backend fingerprint leaves them out unless the scene names them
+or output.contact_forces; collide_oblique.in.j2: `sinkdem collide --oblique`, no run at all). The whole-backend fingerprint leaves them out unless the scene names them
 (`opt_in`), so that adding one kept every existing run id; a scene that uses one hashes its content."""
 
 INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
