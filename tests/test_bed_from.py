@@ -137,3 +137,28 @@ def test_a_campaign_takes_bed_from_in_its_sweep():
         S.Target.of(S.load_scene("ci"), "lammps").bed_key: "lammps",
         S.Target.of(S.load_scene("ci"), "liggghts").bed_key: "liggghts"}
     assert [r["bed_key"] for r in c.to_dict()["runs"]] == list(beds)
+
+
+def test_the_engine_campaigns_share_their_beds():
+    """examples/paper_full_engines*.toml (issue 26, item 4): the LAMMPS runs with the paper's law are
+    the study's own runs; every run on the study's bed names it (LAMMPS by its own bed, LIGGGHTS by
+    key), and LAMMPS's run on LIGGGHTS's bed names the bed LIGGGHTS's own-bed run packs. A changed
+    bed deck template changes these keys: the files must follow."""
+    from orchestrator.campaign.model import load_campaign
+    camp = {n: load_campaign(ROOT / "examples" / f"{n}.toml") for n in (
+        "paper_full", "paper_full_engines", "paper_full_engines_liggghts", "paper_full_liggghts_nodamp")}
+    study, lmp, lig, nodamp = camp.values()
+
+    def keys(c, runs):
+        return [c.target(r).bed_key for r in runs]
+    assert [r.run_id for r in lmp.runs[:2]] == [study.runs[0].run_id, study.runs[2].run_id]   # 1 g, Mars
+    assert [r.sweep["g_eff"] for r in study.runs[:3]] == ["earth", "moon", "mars"]
+    study_bed = keys(study, study.runs[:1])[0]
+    assert keys(lmp, lmp.runs[:4]) == keys(lig, lig.runs[:2]) + keys(lig, lig.runs[:2]) == [study_bed] * 4
+    assert [lmp.target(r).bed_origin for r in lmp.runs[:4]] == [None] * 4
+    assert [lig.target(r).bed_packer for r in lig.runs[:2]] == [None] * 2   # named by key: the cached bed
+    own = lig.target(lig.runs[2])
+    assert own.bed_origin is None and lig.runs[2].run_id == nodamp.runs[0].run_id
+    assert lmp.target(lmp.runs[4]).bed_key == own.bed_key and lmp.target(lmp.runs[4]).bed_packer is None
+    assert [r.scene.material.tangential_law for r in lmp.runs] == ["paper", "paper", "liggghts", "liggghts",
+                                                                    "paper"]

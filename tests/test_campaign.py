@@ -197,7 +197,7 @@ def test_full_scale_study_keeps_its_bed_and_its_run_ids_when_the_preset_moves():
     # since the shipped templates switch the damping off (issue 26) the file names none, and its ids
     # are the shipped templates' (its folder shows the runs made then as made by earlier templates)
     nodamp = load_campaign(root / "examples" / "paper_full_liggghts_nodamp.toml")
-    assert [r.run_id for r in nodamp.runs] == ["8b621243b657515c", "b97ca79d2e45542c"]
+    assert [r.run_id for r in nodamp.runs] == ["78122c3b5426f584", "7f9f2657b32aef0d"]
 
 
 def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):

@@ -49,7 +49,7 @@ def test_the_law_is_a_sink_only_knob_that_keeps_every_id():
 def test_an_oblique_collision_gives_lammps_with_liggghts_law_what_liggghts_gives(tmp_path):
     """Tangential restitution of a sticking oblique impact (v_t = 0.3 and 1.0 v_n at 0.5 m/s, ci beads):
     LAMMPS with LIGGGHTS's law within 0.01 of LIGGGHTS, bead-bead and bead-wall; LAMMPS with the
-    paper's law (kt/kn 2/7, gamma_t 0.1 gamma_n) 0.05 or more away. Measured (2026-12-16):
+    paper's law (kt/kn 2/7, gamma_t 0.1 gamma_n) 0.05 or more away. Measured (2026-12-17):
     -0.013 / -0.018 and 0.295 / 0.299 (LAMMPS, LIGGGHTS's law), -0.011 / -0.014 and 0.297 / 0.301
     (LIGGGHTS), 0.336 / 0.336 and 0.233 / 0.238 (LAMMPS, the paper's law)."""
     from test_liggghts import require_liggghts
