@@ -65,6 +65,8 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
         bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads)
     except Interrupted as exc:
         return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
+    if target.bed_origin is not None:  # the engine that packed it, as found
+        base["bed_origin"] = target.bed_origin.to_dict(bed.backend)
     res = None
     for step, path in rp.restart_files:
         raw = run_dir / TRAJ_FILE
