@@ -31,6 +31,7 @@ from orchestrator.decks.variables import target_context
 BACKENDS = ("lammps", "liggghts")
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
 DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2",
+         "oblique": "collide_oblique.in.j2",
          # opt-in decks of a bed's restart points (run/bed_restart.py), outside every identity
          "bed_restart": "bed_restart.in.j2", "bed_resume": "bed_resume.in.j2"}
 BED_DECKS = ("bed", "bed_restart", "bed_resume")
@@ -171,7 +172,7 @@ class RenderedDeck:
 
 def render_deck(kind: str, context: dict, backend: str = "lammps",
                 templates_dir: Path | str | None = None) -> RenderedDeck:
-    """Render one deck (`bed`, `sink` or `collide`) for a backend from a prepared context."""
+    """Render one deck (`bed`, `sink`, `collide` or `oblique`) for a backend from a prepared context."""
     if backend not in BACKENDS:
         raise RenderError(f"backend {backend!r}: valid: {', '.join(BACKENDS)}")
     env, loader = environment(templates_dir)

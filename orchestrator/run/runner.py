@@ -20,8 +20,9 @@ from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.core.io import write_json_atomic, write_text
 from orchestrator.decks.render import RenderedDeck, render_target
 from orchestrator.engines.process import get_engine
+from orchestrator.run.bed_from import bed_of_run, link_run_bed
 from orchestrator.run.bedcache import DamagedBed, set_aside
-from orchestrator.run.beds import BedInfo, ensure_bed, link_bed
+from orchestrator.run.beds import BedInfo
 from orchestrator.run.facts import (RunOptions, base_result, check_free_space, check_options,
                                     default_run_dir, derived, effective_contact, provenance)
 from orchestrator.run.progress import Progress, ThermoWatcher
@@ -71,6 +72,7 @@ def prepare_run(scene: S.Scene, run_dir: Path | str | None, opts: RunOptions) ->
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
+        **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {}),
         "scene": S.scene_dict(scene), "derived": derived(target), "provenance": prov,
         "templates": [vars(t) for t in sorted(templates.values(), key=lambda t: t.name)],
         "templates_mixed": len({t.origin for t in templates.values()}) > 1 or
@@ -101,6 +103,8 @@ def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOption
     bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
     if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
         return bed
+    if target.bed_origin is not None:  # the engine that packed it, as found
+        base["bed_origin"] = target.bed_origin.to_dict(bed.backend)
     return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
 
 
@@ -108,10 +112,10 @@ def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> Bed
     """The bed from the cache (or packed) and its own copy in the run folder; a cache entry found
     damaged while it is copied is set aside and the bed packed again, once."""
     for attempt in (1, 2):
-        bed = ensure_bed(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
                          threads=opts.threads, **watch)
         try:
-            link_bed(bed, run_dir)
+            link_run_bed(target, bed, run_dir)  # rewritten for this engine when another packed it
             return bed
         except DamagedBed as exc:
             if attempt == 2:
