@@ -268,3 +268,16 @@ def test_results_say_which_result_json_they_leave_out(tmp_path, capsys):
     (tmp_path / "runs" / "a" / "result.json").write_text(json.dumps({"status": "ok"}))  # no spec_hash, run_dir
     assert collect(tmp_path).empty
     assert "runs/a/result.json: not a valid result.json" in capsys.readouterr().err
+
+
+def test_an_earlier_run_is_named_by_what_made_it():
+    """campaign/earlier.py: a run rendered from the templates the campaign renders from now was made
+    by an earlier sweep; one with any other template file, by earlier templates."""
+    from orchestrator.campaign.earlier import made_by
+    from orchestrator.scene.fingerprint import template_file_shas
+    for backend in ("lammps", "liggghts"):
+        spec = {"templates": [{"name": f"{backend}/{n}", "origin": "shipped", "sha256": sha}
+                              for n, sha in template_file_shas(backend).items()]}
+        assert made_by(spec, backend) == "an earlier sweep"
+        spec["templates"][0]["sha256"] = "0" * 64
+        assert made_by(spec, backend) == "earlier templates"

@@ -220,6 +220,37 @@ def test_the_shipped_decks_bring_a_frictional_bed_and_its_intruder_to_rest(liggg
     assert "tangential damping (gamma_t = 0.91 gamma_n)" in damped.stderr
 
 
+@pytest.mark.engine
+@pytest.mark.liggghts
+def test_a_liggghts_campaign_folder_made_before_keeps_its_runs(liggghts, tmp_path):
+    """A LIGGGHTS campaign folder made with the templates as shipped before (damping on: the folder
+    holds them byte for byte, so its run has the id it had then), started again with the shipped
+    templates: a new id to run, and the finished run stays in runs/, named by `sinkdem status` and by
+    the report as made by earlier templates."""
+    from helpers import sinkdem
+    from orchestrator.campaign.model import load_campaign, write_campaign_json
+    (tmp_path / "c.toml").write_text('name = "before"\nscene = "ci"\nbackend = "liggghts"\n[set]\n'
+                                     '"container.radius_m" = 0.02\n"container.bed_depth_m" = 0.02\n'
+                                     '[sweep]\ng_eff = ["earth"]\n')
+    out = tmp_path / "out"
+    p = sinkdem("campaign", tmp_path / "c.toml", "-o", out, "--templates", DAMPING_ON, "--no-progress",
+                "--no-report", timeout=900)
+    assert p.returncode == 0, p.stderr
+    old = load_campaign(tmp_path / "c.toml", templates=DAMPING_ON).runs[0].run_id
+    new = load_campaign(tmp_path / "c.toml").runs[0].run_id
+    assert old != new and (out / "runs" / old / "result.json").exists()
+    write_campaign_json(load_campaign(tmp_path / "c.toml"), out)   # what `sinkdem campaign` does first
+    st = json.loads(sinkdem("status", out, "--json").stdout)
+    assert [r["run_id"] for r in st["runs"]] == [new] and st["pending"] == 1
+    assert st["earlier_done"] == [old]
+    assert [(r["run_id"], r["made_by"], r["status"]) for r in st["earlier"]] == [(old, "earlier templates", "ok")]
+    assert "made by earlier templates (not in this version)" in sinkdem("status", out).stdout
+    assert sinkdem("report", out).returncode == 0
+    report = (out / "report.md").read_text()
+    assert "## Finished runs of an earlier version of this campaign" in report
+    assert f"| {old} | liggghts | 9.807 | ok |" in report and "| earlier templates |" in report
+
+
 # ---------------------------------------------------------------- no engine needed
 
 

@@ -89,7 +89,9 @@ def _earlier(st: dict) -> str:
 
 
 def cmd_status(args) -> int:
+    from orchestrator.campaign.earlier import earlier_runs
     st = campaign_status(Path(args.campaign_dir))
+    st["earlier"] = earlier_runs(Path(args.campaign_dir))   # with what made each (templates or sweep)
     if args.json:
         print(json.dumps(st, indent=2))
     else:
@@ -108,6 +110,8 @@ def cmd_status(args) -> int:
             elif r["state"] in ("failed", "interrupted"):
                 where = f"  ({r.get('stage')}): {r.get('error')}"
             print(f"  {r['run_id'][:12]}  {r['state']:11s}  {sweep}{where}")
+        for r in st["earlier"]:
+            print(f"  {r['run_id'][:12]}  {'done':11s}  made by {r['made_by']} (not in this version)")
     return 0
 
 
