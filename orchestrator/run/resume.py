@@ -104,12 +104,30 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
         if res.ok or "read_restart" not in (res.error_line or "") and "restart" not in (res.error_line or ""):
             break
         path.unlink()  # a restart file cut by the kill: fall back to the previous one
+    _drop_repeated_rows(run_dir / TRAJ_FILE)
     spec_doc.setdefault("resumed", []).append({"from_step": step, "restart_file": path.name, "deck": name,
                                                "log": log_name, "utc": datetime.now(timezone.utc).isoformat(
                                                    timespec="seconds")})
     write_json_atomic(run_dir / "spec.json", spec_doc)
     base["resumed_from_step"] = step
     return finish_sink(target, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
+
+
+def _drop_repeated_rows(raw: Path) -> None:
+    """traj.raw with each step once: a resumed deck prints the restart point's own step again when
+    it falls on an output step (a restart point is a whole number of rest checks, which are whole
+    numbers of trajectory intervals); the first row of a step is kept."""
+    if not raw.exists():
+        return
+    seen, keep = set(), []
+    for ln in raw.read_text().splitlines(keepends=True):
+        parts = ln.split()
+        if ln.startswith("#") or not parts:
+            keep.append(ln)
+        elif parts[0] not in seen:
+            seen.add(parts[0])
+            keep.append(ln)
+    write_atomic(raw, "".join(keep))
 
 
 def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:
