@@ -169,21 +169,33 @@ def z_sink_stats(g_eff_m_s2: Sequence[float], z_sink_m: Sequence[float]) -> ZSin
 Z_SINK_BOUND_REL_PER_DECADE = 0.05   # equivalence bound: z_sink changes < 5 % per decade of g
 
 
-def stiffness_groups(g_eff_m_s2: Sequence[float], Pi: Sequence[float], *, rtol: float = 1e-6) -> np.ndarray:
+PI_MATCH_RTOL = 0.02
+"""Two runs share Pi when their Pi differ by less than 2 %: the Jupiter run of the full-scale study
+at E = 2.5e6 Pa (Pi 1.1 % from the 1 g run's) is such a copy (docs/paper-reproduction.md)."""
+
+
+def stiffness_groups(g_eff_m_s2: Sequence[float], Pi: Sequence[float], *,
+                     rtol: float = PI_MATCH_RTOL) -> np.ndarray:
     """Label each run 'rescaled' or 'independent' for the t_sink exponent.
 
-    Pi = E/(rho g r) [1]. Runs at the same Pi and different g_eff are time-rescaled copies of each
-    other (docs/physics.md): their t_sink ~ g^-1/2 is built in (e.g. the Pi floor below 1 g).
-    A run whose Pi no run at another g_eff shares (fixed E: Pi ~ 1/g) is an independent test.
+    Pi = E/(rho g r) [1]. Runs at the same Pi (within rtol) and different g_eff are time-rescaled
+    copies of each other (docs/physics.md): their t_sink ~ g^-1/2 is built in (the Pi floor below
+    1 g, constant_Pi, a run whose E was chosen to match another's Pi). A run of a fixed-E sweep (its
+    E, in Pi g = E/(rho r), shared within rtol by runs at two or more g_eff) is an independent test
+    even when another run matches its Pi; so is a run whose Pi no run at another g_eff shares.
     NaN Pi counts as independent."""
     g = np.asarray(g_eff_m_s2, dtype=float).ravel()
     P = np.asarray(Pi, dtype=float).ravel()
+    e = P * g
     out = np.full(g.size, "independent", dtype=object)
     for i in range(g.size):
         if not np.isfinite(P[i]):
             continue
-        same = np.abs(P - P[i]) <= rtol * abs(P[i])
-        if np.any(same & (np.abs(g - g[i]) > rtol * g[i])):
+        other_g = np.abs(g - g[i]) > 1e-6 * g[i]
+        shares_pi = np.any((np.abs(P - P[i]) <= rtol * abs(P[i])) & other_g)
+        same_e = np.abs(e - e[i]) <= rtol * abs(e[i])
+        in_fixed_e_sweep = np.unique(np.round(g[same_e], 9)).size >= 2
+        if shares_pi and not in_fixed_e_sweep:
             out[i] = "rescaled"
     return out
 

@@ -82,10 +82,13 @@ def _lambda_lines(sk: dict) -> list[str]:
     lb = sk.get("lambda_by_container") or []
     if lb:
         L += ["", "## lambda fitted free (Eq. 2, with kappa)", "",
-              "| container radius [cm] | runs | lambda free [cm] | lambda / radius | runs whose 95 % interval holds the radius |",
-              "|---|---|---|---|---|"]
+              "| container radius [cm] | runs | at the grid's ceiling (no number) "
+              "| lambda free [cm] (the others) | lambda / radius "
+              "| runs whose 95 % interval holds the radius |",
+              "|---|---|---|---|---|---|"]
         for r in lb:
-            L.append(f"| {r['container_radius_m'] * 100:.3g} | {r['n']} | {_fmt(r['lambda_free_mean_m'], 100)} +- "
+            L.append(f"| {r['container_radius_m'] * 100:.3g} | {r['n']} | "
+                     f"{r.get('n_at_ceiling', 0)} | {_fmt(r['lambda_free_mean_m'], 100)} +- "
                      f"{_fmt(r['lambda_free_se_m'], 100, '.2g')} | {_fmt(r['lambda_free_over_radius'])} | "
                      f"{r['runs_with_radius_in_ci95']}/{r['n']} |")
     return L

@@ -57,12 +57,34 @@ def collect(cdir: Path) -> pd.DataFrame:
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
         row.update(_flat(res.to_dict()))
         row["run_dir"] = f"runs/{r['run_id']}"  # relative to the campaign folder, which may move
+        row.update(_linear_spring_contact(cdir / "runs" / r["run_id"], res.backend))
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:  # sweep columns mix numbers and body names: keep them as text
         if col.startswith("sweep.") and df[col].map(type).nunique() > 1:
             df[col] = df[col].astype(str)
     return df
+
+
+def _linear_spring_contact(run_dir: Path, backend: str) -> dict:
+    """effective_contact.* of a LAMMPS run with material.tangential_model = linear_history as this
+    version names it (result.json of runs made before it said mindlin); {} for every other run."""
+    if backend != "lammps":
+        return {}
+    try:
+        scene = json.loads((run_dir / "spec.json").read_text())["scene"]
+    except (OSError, ValueError, KeyError):
+        return {}
+    if (scene.get("material") or {}).get("tangential_model") != "linear_history":
+        return {}
+    from orchestrator import scene as S
+    from orchestrator.run.facts import effective_contact
+    scene.pop("templates", None)   # the LAMMPS contact does not depend on template overrides
+    try:
+        target = S.Target(S.Scene.model_validate(scene), "lammps")
+        return _flat({"effective_contact": effective_contact(target)})
+    except ValueError:
+        return {}
 
 
 def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
@@ -101,7 +123,8 @@ def _refit_one(traj: Path, g: float, m: float, lam: float) -> dict:
     out.update({"refit.lambda_free_m": kl.lambda_m, "refit.lambda_free_ci95_low_m": kl.lambda_ci95_low_m,
                 "refit.lambda_free_ci95_high_m": kl.lambda_ci95_high_m,
                 "refit.kappa_lambda_free_N_m": kl.kappa_N_m,
-                "refit.rss_ratio_at_container_radius": kl.rss_ratio_at_reference})
+                "refit.rss_ratio_at_container_radius": kl.rss_ratio_at_reference,
+                "refit.lambda_free_at_ceiling": kl.at_ceiling})
     return out
 
 
@@ -233,13 +256,19 @@ def _t_sink_by_g(d: pd.DataFrame, a1: float, a2: float, e: float) -> list[dict]:
 
 
 def _lambda_by_container(d: pd.DataFrame) -> list[dict]:
-    """Per container radius: the mean of the free lambda over runs, and how many intervals hold the radius."""
+    """Per container radius: the mean of the free lambda over the runs whose fit is a number (a
+    fit at the grid's ceiling is counted in n_at_ceiling, not averaged), and how many intervals
+    hold the radius."""
     lg = []
     for lam, grp in d.groupby("lambda_m"):
-        lf = grp["refit.lambda_free_m"].to_numpy(float)
-        lm, lse = _mean_se(lf)
-        lg.append({"container_radius_m": float(lam), "n": int(len(grp)), "lambda_free_mean_m": lm,
-                   "lambda_free_se_m": lse, "lambda_free_over_radius": lm / float(lam),
+        ceiling = (grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
+                   if "refit.lambda_free_at_ceiling" in grp else np.zeros(len(grp), bool))
+        lf = grp["refit.lambda_free_m"].to_numpy(float)[~ceiling]
+        lm, lse = _mean_se(lf) if lf.size else (None, None)
+        lg.append({"container_radius_m": float(lam), "n": int(len(grp)),
+                   "n_at_ceiling": int(ceiling.sum()),
+                   "lambda_free_mean_m": lm, "lambda_free_se_m": lse,
+                   "lambda_free_over_radius": lm / float(lam) if lm is not None else None,
                    "runs_with_radius_in_ci95": int(((grp["refit.lambda_free_ci95_low_m"] <= lam)
                                                     & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)).sum())})
     return lg

@@ -116,10 +116,16 @@ def effective_contact(target: S.Target) -> dict:
     if backend == "lammps":  # the sink's law (material.tangential_law: the paper's or LIGGGHTS's)
         law = {"tangential_law": scene.material.tangential_law} if scene.material.tangential_law != "paper" else {}
         if scene.numerics.pair_variant == "granular":
-            return {"model": "granular hertz/material + mindlin + coeff_restitution",
-                    "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
-                    "gammat_over_gamman": c.gammat_over_gamman,
-                    "restitution": scene.material.restitution, "restitution_speed_independent": True, **law}
+            out = {"model": "granular hertz/material + mindlin + coeff_restitution",
+                   "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
+                   "gammat_over_gamman": c.gammat_over_gamman,
+                   "restitution": scene.material.restitution, "restitution_speed_independent": True,
+                   **law}
+            if scene.material.tangential_model == "linear_history":  # a constant spring
+                out.update({"model": "granular hertz/material + linear_history + coeff_restitution "
+                                     "(the sink; the bed packs with mindlin)",
+                            "kt_linear_N_m": target.derived.sink.kt_linear_N_m})
+            return out
         return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
                 "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
                 "gammat_over_gamman": c.gammat_over_gamman, "restitution_speed_independent": False}
