@@ -53,12 +53,18 @@ def test_paper_report_of_a_small_campaign(tmp_path):
     assert "## Inside the bed at rest" in (out / "report.md").read_text()
     data = doc.parent / "data" / "camp"
     assert (doc.parent / "figures" / "camp" / "fig_scaling.png").stat().st_size > 10_000
+    # alpha by method (the first row is result.json's kappa, the verdict's) and the two z references
+    methods = json.loads((data / "alpha_methods.json").read_text())
+    assert methods[0]["method"] == "az" and {m["method"] for m in methods} >= {"energy", "eq1"}
+    assert "## alpha by method" in text and "## Where z is measured from" in text
+    assert text.count("(bed.data) |") == 3
     # summary.json's alpha and exponent are what results.csv gives when refitted
     df = pd.read_csv(data / "results.csv")
     summary = json.loads((data / "summary.json").read_text())
     refit = fit_campaign(df[df["status"] == "ok"], strict=False).to_dict()
     assert np.isclose(refit["alpha"]["alpha_N_s2_m2"], summary["fit"]["alpha"]["alpha_N_s2_m2"], rtol=1e-9)
     assert np.isclose(refit["t_sink"]["exponent"], summary["fit"]["t_sink"]["exponent"], rtol=1e-9)
+    assert np.isclose(methods[0]["alpha_N_s2_m2"], summary["fit"]["alpha"]["alpha_N_s2_m2"], rtol=1e-9)
     # every row of the table names a verdict, and the paper's alpha is the one quoted
     # the estimate of every run, beside what it measured
     cost = cost_rows(df, out)

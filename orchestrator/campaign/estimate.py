@@ -47,6 +47,7 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
 
 
 def estimate(target: S.Target) -> Estimate:
+    from orchestrator.decks.release_context import wall_load_steps
     """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
     scene, backend, d = target.scene, target.backend, target.derived
     tab = throughput_table()[backend]
@@ -57,6 +58,7 @@ def estimate(target: S.Target) -> Estimate:
     t_sink = d.expected_sink_time_s
     sink_steps = int(d.sink.equilibrate_steps + t_sink / dt + 1.5 * d.sink.rest_window_steps)
     sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
+    sink_steps += wall_load_steps(scene, d.sink.timestep_s)     # settle.wall_loading (0 when off)
     sink_n = sink_cost_particles(scene, n, tab)
     bed_tab = {**tab, "per_particle_step_s": bed_particle_step_s(tab, n)}
     bed_wall, sink_wall = phase_walls(bed_tab, n, bed_steps, sink_steps, sink_particles=sink_n)

@@ -367,6 +367,8 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
         L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
               "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
               "its power law, kappa from a(z).", ""]
+    from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
+    L += alpha_method_lines(df, cdir, data_dir) + surface_lines(df, cdir)
     from orchestrator.campaign.report import rest_slice_lines
     L += rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""]
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
@@ -377,7 +379,6 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text("\n".join(L) + "\n")
     return out_md
-
 
 
 def _gap_pointer(rows: list[dict], gaps, notes) -> list[str]:

@@ -143,6 +143,16 @@ def _fits_and_checks(sub) -> None:
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_snapshot"))
 
+    sp = sub.add_parser("stress", help="the bed's stress state before release of runs made with "
+                        "output.stress_profile: one figure of the profiles, Janssen's K and "
+                        "length")
+    sp.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
+    sp.add_argument("-o", "--output", metavar="PNG",
+                    help="the figure (default stress_profiles.png here)")
+    sp.add_argument("--label", action="append", metavar="TEXT", help="a label per run, in order")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=_command("scene_cmds", "cmd_stress"))
+
     sp = sub.add_parser("collide", help="binary-collision check of the contact model")
     sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
     sp.add_argument("--speed", type=float, action="append", help="impact speed [m/s] (repeatable)")

@@ -327,3 +327,29 @@ def cmd_bed(args) -> int:
     if info.resumed_from_step is not None:
         print(f"restart       continued from its restart point at step {info.resumed_from_step}")
     return 0
+
+
+def cmd_stress(args) -> int:
+    """`sinkdem stress RUN_DIR...`: the runs' profiles on one figure; a line (or JSON) a run."""
+    from orchestrator.run.release import run_stress_profile
+    from orchestrator.run.stress_figure import plot_stress_profiles
+    labels = args.label or []
+    if labels and len(labels) != len(args.run_dirs):
+        raise SpecError(f"--label given {len(labels)} times for {len(args.run_dirs)} runs; valid: "
+                        "once per run or not at all", path="--label", value=len(labels))
+    profs = [run_stress_profile(d) for d in args.run_dirs]
+    profs = [(labels[i] if labels else p[0], p[1], p[2]) for i, p in enumerate(profs)]
+    path = plot_stress_profiles(profs, Path(args.output or "stress_profiles.png"))
+    if args.json:
+        rows = [{"run_dir": str(d), "label": p[0], **p[2]} for d, p in zip(args.run_dirs, profs)]
+        print(json.dumps(rows, indent=2, allow_nan=False, default=str))
+        return 0
+    for d, (label, _, sm) in zip(args.run_dirs, profs):
+        jc = sm.get("janssen_core") or {}
+        lam = jc.get("lambda_m")
+        print(f"{label} ({d}): walls carry {sm['side_over_weight'] * 100:.1f} % of the weight "
+              f"(floor {sm['floor_N']:.4g} N of {sm['weight_N']:.4g} N); K_wall "
+              f"{sm['K_wall']:.3g}, mobilized mu {sm['mu_wall_mobilized']:.3g}; Janssen (core) "
+              f"lambda {'inf' if lam is None else f'{lam:.4g} m'}, K {jc.get('K')}")
+    print(f"figure: {path}")
+    return 0

@@ -38,6 +38,12 @@ BED_DECKS = ("bed", "bed_restart", "bed_resume")
 """The decks rendered with the bed's variables (its stiffness, timestep and settling numbers)."""
 SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
 FAST_BED_DECK = "bed_fast.in.j2"    # the bed deck of settle.protocol = "fast"
+SINK_RELEASE_DECK = "sink_release.in.j2"  # the sink deck with steps at release (release_context)
+
+
+def _release_steps(context: dict) -> bool:
+    """The sink deck has one of the opt-in steps at release (decks/release_context.py)."""
+    return any(context.get(k) for k in ("stress_dump", "wall_loading", "release_at_surface"))
 
 
 def shipped_dir() -> Path:
@@ -187,6 +193,12 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
             raise RenderError("settle.protocol = 'fast' is offered on the lammps backend only; "
                               "valid: --backend lammps, or settle.protocol = 'poured' or 'target'")
         name = f"{backend}/{FAST_BED_DECK}"
+    if kind == "sink" and _release_steps(context):  # opt-in: steps at release (release_context)
+        if backend != "lammps":
+            raise RenderError("output.stress_profile, settle.wall_loading and intruder.release_at "
+                              "are offered on the lammps backend only; valid: --backend lammps, "
+                              "or their defaults")
+        name = f"{backend}/{SINK_RELEASE_DECK}"
     try:
         text = env.get_template(name).render(**context)
     except RenderError as exc:

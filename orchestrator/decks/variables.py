@@ -153,8 +153,9 @@ VARIABLES: list[Var] = [
 
 from orchestrator.decks.liggghts_context import LIGGGHTS_VARIABLES, liggghts_context  # noqa: E402
 from orchestrator.decks.fast_context import FAST_VARIABLES, fast_context  # noqa: E402
+from orchestrator.decks.release_context import RELEASE_VARIABLES, release_context  # noqa: E402
 
-VARIABLES += LIGGGHTS_VARIABLES + FAST_VARIABLES
+VARIABLES += LIGGGHTS_VARIABLES + FAST_VARIABLES + RELEASE_VARIABLES
 VAR_NAMES = {v.name for v in VARIABLES}
 
 BED_DATA_FILE = "bed.data"
@@ -295,7 +296,7 @@ def _sink_context(s: S.Scene, d: Derived) -> dict:
         "sink_max_steps": k.max_steps, "fixed_run": s.stop.fixed_run,
         "max_overlap_fraction": MAX_OVERLAP_FRACTION,
         "bed_dump_every_steps": k.bed_dump_every_steps, "checkpoint_every_steps": k.checkpoint_every_steps,
-        **_sink_contact_and_snapshot(s, d),
+        **_sink_contact_and_snapshot(s, d), **release_context(s, d),
         "quench_bed": S.bed_has_own_numerics(s), "bed_youngs_modulus_Pa": d.bed_youngs_modulus_Pa,
         "quench_time_s": k.quench_time_s, "quench_gamma_kg_s": k.quench_gamma_kg_s,
         "farfield": s.farfield.active,

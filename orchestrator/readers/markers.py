@@ -15,8 +15,12 @@ from dataclasses import dataclass
 from typing import Optional
 
 MARKERS = ("SINKDEM_SETTLE", "SINKDEM_RELEASE", "SINKDEM_END", "SINKDEM_TIMESTEP", "SINKDEM_SNAPSHOT",
-           "SINKDEM_COLLIDE", "SINKDEM_BED_RESUME", "SINKDEM_OBLIQUE")
-"""Every marker line a shipped deck prints (SINKDEM_SNAPSHOT is for the reader of the log only)."""
+           "SINKDEM_COLLIDE", "SINKDEM_BED_RESUME", "SINKDEM_OBLIQUE", "SINKDEM_WALLS",
+           "SINKDEM_STRESS", "SINKDEM_SURFACE")
+"""Every marker line a shipped deck prints (SINKDEM_SNAPSHOT, SINKDEM_WALLS and SINKDEM_STRESS are
+for the reader of the log only; SINKDEM_SURFACE: the surface release of sink_release.in.j2)."""
+SURFACE_RE = re.compile(r"^SINKDEM_SURFACE surface_m (\S+) points (\S+) zc0 (\S+) "
+                        r"beads_removed (\S+)", re.M)
 
 BED_RESUME_RE = re.compile(r"^SINKDEM_BED_RESUME step (\d+) file (\S+)", re.M)
 """bed_resume.in.j2: the step of the restart point a bed packing continues from."""
@@ -77,6 +81,23 @@ class BedResume:
 def bed_resume_line(log_text: str) -> Optional[BedResume]:
     m = BED_RESUME_RE.search(log_text)
     return None if m is None else BedResume(int(m.group(1)), m.group(2))
+
+
+@dataclass(frozen=True)
+class SurfaceRelease:
+    """SINKDEM_SURFACE: the intruder released at the local mean surface (release_surface.j2)."""
+    surface_m: float
+    points: int
+    zc0_m: float
+    beads_removed: int
+
+
+def surface_line(log_text: str) -> Optional[SurfaceRelease]:
+    m = SURFACE_RE.search(log_text)
+    if m is None:
+        return None
+    return SurfaceRelease(float(m.group(1)), int(float(m.group(2))), float(m.group(3)),
+                          int(float(m.group(4))))
 
 
 def settle_line(log_text: str) -> Optional[Settle]:

@@ -123,6 +123,30 @@ class RunResult(BaseModel):
     blowup_guard: Optional[str] = Field(None, description="blow-up: the guard that stopped the run")
     timestep_check: Optional[dict] = Field(None, description="LIGGGHTS check/timestep/gran fractions")
     bed_ke_per_bead_at_release_J: _F = Field(None, description="bed kinetic energy per bead at release")
+    surface_height_m: _F = Field(None, description="the bed's local mean surface under the "
+                                 "intruder: the mean of the beads' top envelope over a grid of "
+                                 "spacing r within R of the axis (analysis/surface.py)")
+    surface_points: Optional[int] = Field(None, description="grid points in surface_height_m")
+    surface_source: Optional[str] = Field(None, description="release: the bed as released (stress "
+                                          "snapshot or surface release); bed.data: the bed as "
+                                          "packed, before re-equilibration")
+    release_offset_m: _F = Field(None, description="the intruder's lowest point above "
+                                 "surface_height_m at release")
+    release_beads_removed: Optional[int] = Field(None, description="intruder.release_at = surface: "
+                                                 "beads removed from where the intruder was put")
+    z_sink_surface_m: _F = Field(None, description="z_sink_m - release_offset_m: the lowest "
+                                 "point's rest depth below the local surface (trajectory.csv's "
+                                 "z_surface_m is the same for the trace)")
+    z_max_surface_m: _F = Field(None, description="z_max_m - release_offset_m")
+    stress_profile: Optional[dict] = Field(None, description="output.stress_profile: the bed "
+                                           "before release (analysis/bed_stress.py, "
+                                           "docs/release.md): weight_N, floor_N, side_N (the "
+                                           "wall's vertical load), side_over_weight, K_wall, "
+                                           "mu_wall_mobilized, janssen_core / janssen_section "
+                                           "(c_per_m, lambda_m, K); the profile in "
+                                           "stress_profile.csv, its figure stress_profile.png")
+    stress_profile_error: Optional[str] = Field(None, description="why the stress profile could "
+                                                "not be analysed")
     resumed_from_step: Optional[int] = Field(None, description="the restart step a resumed run continued from")
     signal: Optional[str] = Field(None, description="interrupted: SIGTERM or SIGINT")
     resume: Optional[dict] = Field(None, description="interrupted: stage, from_step, restart_file, from")

@@ -16,6 +16,7 @@ from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.readers.markers import STOP_REASONS, end_line, loop_stats, release_line, stop_code, timestep_check
 from orchestrator.readers.trajectory import raw_to_trajectory
 from orchestrator.run.beds import BedInfo
+from orchestrator.run.release import depths_from_surface, release_facts
 from orchestrator.run.result import _finite, write_result as _finish
 
 if TYPE_CHECKING:
@@ -45,7 +46,8 @@ def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, 
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "error": res.error_line,
                                  "message": f"engine failed: {res.error_line} (log: {res.log_path})"})
     end = end_line(log_text)
-    rel = release_line(release_log.read_text(errors="replace") if release_log else log_text)
+    release_text = release_log.read_text(errors="replace") if release_log else log_text
+    rel = release_line(release_text)
     if end is None or rel is None:
         return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
                                  "error": "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
@@ -55,7 +57,11 @@ def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, 
         traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, d.intruder_mass_kg)
     except (OSError, ValueError, EngineError) as exc:
         return _finish(run_dir, {**common, "status": "failed", "stage": "trajectory", "error": str(exc)})
+    facts = release_facts(target, run_dir, zc0, release_text)   # the surface, the stresses
+    if "release_offset_m" in facts:
+        traj["z_surface_m"] = traj["z_m"] - facts["release_offset_m"]
     write_atomic(run_dir / "trajectory.csv", traj.to_csv(index=False, float_format="%.10g"))
+    common.update(facts)
     if rel.ke_bed_J is not None:  # a bed packed at another E: how still it was when the intruder was released
         common["bed_ke_per_bead_at_release_J"] = rel.ke_bed_J / max(bed.bead_count, 1)
     common.update({"release_height_m": zc0, "stop_code": code,
@@ -63,7 +69,8 @@ def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, 
     failed = _unusable_trajectory(scene, d, run_dir, traj, code, halt_fix)
     if failed is not None:
         return _finish(run_dir, {**common, **failed})
-    return _finish(run_dir, _analysed(scene, d, traj, zc0, code, common))
+    out = _analysed(scene, d, traj, zc0, code, common)
+    return _finish(run_dir, {**out, **depths_from_surface(out)})
 
 
 def _cut_by_full_disk(run_dir: Path, log_path: Path, log_text: str) -> Optional[OSError]:

@@ -25,14 +25,16 @@ def template_file_shas(backend: str, user_dir: Path | str | None = None) -> dict
 
 
 OPT_IN_TEMPLATES = frozenset({"sink_rest.in.j2", "bed_restart.in.j2", "bed_resume.in.j2",
-                              "bed_fast.in.j2", "collide_oblique.in.j2"})
+                              "bed_fast.in.j2", "collide_oblique.in.j2", "sink_release.in.j2",
+                              "release_walls.j2", "release_stress.j2", "release_surface.j2"})
 """Deck files that only scenes with an opt-in option render (sink_rest.in.j2: output.snapshot_at_rest
 or output.contact_forces; bed_fast.in.j2: settle.protocol = "fast"; collide_oblique.in.j2:
-`sinkdem collide --oblique`, no run at all). The whole-backend fingerprint leaves them out unless
-the scene names them (`opt_in`), so that adding one kept every existing run id; a scene that uses
-one hashes its content. bed_restart.in.j2 and bed_resume.in.j2 (restart points of bed packing,
-run/bed_restart.py) are named by no scene: the bed is packed by the bed deck either way, so they
-enter no run id and no bed key."""
+`sinkdem collide --oblique`, no run at all; sink_release.in.j2 and its release_*.j2 blocks:
+output.stress_profile, settle.wall_loading, intruder.release_at, scene/target.py). The
+whole-backend fingerprint leaves them out unless the scene names them (`opt_in`), so that adding
+one kept every existing run id; a scene that uses one hashes its content. bed_restart.in.j2 and
+bed_resume.in.j2 (restart points of bed packing, run/bed_restart.py) are named by no scene: the bed
+is packed by the bed deck either way, so they enter no run id and no bed key."""
 
 INCLUDE_RE = re.compile(r"""\{%-?\s*(include|import|extends|from)\s+(["'])([^"']+)\2""")
 ANY_TAG_RE = re.compile(r"\{%-?\s*(include|import|extends|from)\b")

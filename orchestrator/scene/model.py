@@ -129,6 +129,15 @@ class Intruder(_Strict):
     density_kg_m3: float = Field(700.0, gt=0.1, le=1.0e5, description="intruder density rho_int")
     release_gap_m: float = Field(0.0, ge=0.0, le=1.0,
                                  description="gap between the intruder's lowest point and the highest bead under it at release")
+    release_at: Literal["touch", "surface"] = Field(
+        "touch", description="touch: released resting on the highest bead under it; surface: its "
+        "lowest point at the bed's local mean surface (the beads' top envelope within R of the "
+        "axis, at release), the beads it would overlap removed (opt-in, LAMMPS; docs/release.md)")
+
+    @model_serializer(mode="wrap")
+    def _hash_stable_dump(self, handler):
+        """Fields added after the first release are left out while at their defaults."""
+        return drop_added_defaults(handler(self), {"release_at": "touch"})
 
 
 class Container(_Strict):
@@ -173,6 +182,11 @@ class Settle(_Strict):
     timestep_rayleigh_fraction: Optional[float] = Field(
         None, gt=0.0, le=10.0, description="with settle.youngs_modulus_Pa: the bed's dt as a fraction of its "
         "Rayleigh time (None = numerics.timestep_rayleigh_fraction); the bed then ignores numerics.timestep_s")
+    wall_loading: Literal["none", "gravity_ramp"] = Field(
+        "none", description="before release (sink deck, the same bed): none = the bed as "
+        "re-equilibrated; gravity_ramp = its weight taken off with the walls frictionless, then "
+        "ramped back from 0 to g_eff against the walls' friction, so the walls carry part of the "
+        "weight (Janssen's active state; opt-in, LAMMPS; docs/release.md)")
 
     @model_serializer(mode="wrap")
     def _hash_stable_dump(self, handler):
@@ -182,7 +196,7 @@ class Settle(_Strict):
 
 _SETTLE_ADDED_DEFAULTS = {"protocol": "poured", "target_tolerance": 0.02, "max_attempts": 5,
                           "youngs_modulus_Pa": None, "timestep_rayleigh_fraction": None,
-                          "packing_measure": "centres"}
+                          "packing_measure": "centres", "wall_loading": "none"}
 """Settle fields added after the first release, with the defaults that keep old hashes and bed keys."""
 
 
@@ -250,6 +264,10 @@ class Output(_Strict):
     contact_forces: bool = Field(False, description="also write every contact (atom ids, distance, normal "
                                  "force; dump.contacts.gz) once the sink run has stopped: force chains in "
                                  "`sinkdem snapshot` (opt-in, LAMMPS; implies snapshot_at_rest)")
+    stress_profile: bool = Field(False, description="write every bead's stress and wall force "
+                                 "just before release (dump.release.gz) and analyse them: stress "
+                                 "against depth, the wall's load, Janssen's K and length "
+                                 "(result.json stress_profile; opt-in, LAMMPS; docs/release.md)")
 
     @property
     def rest_snapshot(self) -> bool:
@@ -262,7 +280,8 @@ class Output(_Strict):
         return drop_added_defaults(handler(self), _OUTPUT_ADDED_DEFAULTS)
 
 
-_OUTPUT_ADDED_DEFAULTS = {"snapshot_at_rest": False, "contact_forces": False}
+_OUTPUT_ADDED_DEFAULTS = {"snapshot_at_rest": False, "contact_forces": False,
+                          "stress_profile": False}
 
 
 class FarField(_Strict):
@@ -378,6 +397,21 @@ class Scene(_Strict):
                 f"{rayleigh_time_s(self, g_worst):.6g} s; valid: <= {MAX_STABLE_RAYLEIGH_FRACTION} of it "
                 f"(<= {MAX_STABLE_RAYLEIGH_FRACTION * rayleigh_time_s(self, g_worst):.6g} s), "
                 f"or set numerics.allow_unstable_timestep = true")
+        return self
+
+    @model_validator(mode="after")
+    def _release_checks(self) -> "Scene":
+        """The opt-in steps at release (sink_release.in.j2) and what they cannot go with."""
+        steps = [name for name, on in (("output.stress_profile", self.output.stress_profile),
+                                       ("settle.wall_loading", self.settle.wall_loading != "none"),
+                                       ("intruder.release_at", self.intruder.release_at != "touch"))
+                 if on]
+        if steps and self.output.rest_snapshot:
+            raise ValueError(f"{steps[0]} and output.snapshot_at_rest / output.contact_forces "
+                             "render different sink decks; valid: one of them per run")
+        if self.settle.wall_loading != "none" and self.numerics.pair_variant != "granular":
+            raise ValueError("settle.wall_loading = 'gravity_ramp' needs numerics.pair_variant = "
+                             "'granular'; valid: 'none' with gran_hertz_history")
         return self
 
 

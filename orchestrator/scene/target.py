@@ -35,9 +35,22 @@ def templates_dir_of(s: Scene, templates_dir=None):
     return templates_dir if templates_dir is not None else s.templates
 
 
+RELEASE_TEMPLATES = ("sink_release.in.j2", "release_walls.j2", "release_stress.j2",
+                     "release_surface.j2")
+"""The sink deck with opt-in steps at release and the blocks it includes (OPT_IN_TEMPLATES)."""
+
+
+def has_release_steps(s: Scene) -> bool:
+    """The sink deck is sink_release.in.j2: a stress profile, loaded walls or a surface release."""
+    return (s.output.stress_profile or s.settle.wall_loading != "none"
+            or s.intruder.release_at != "touch")
+
+
 def opt_in_templates(s: Scene) -> tuple[str, ...]:
     """Opt-in template files (fingerprint.OPT_IN_TEMPLATES) this scene's decks render from."""
-    return (("sink_rest.in.j2",) if s.output.rest_snapshot else ()) + bed_opt_in_templates(s)
+    sink = RELEASE_TEMPLATES if has_release_steps(s) else (
+        ("sink_rest.in.j2",) if s.output.rest_snapshot else ())
+    return sink + bed_opt_in_templates(s)
 
 
 def bed_opt_in_templates(s: Scene) -> tuple[str, ...]:
@@ -84,7 +97,8 @@ def _bed_key(s: Scene, backend: str, templates: Optional[Path]) -> str:
             {"youngs_modulus_Pa"} if s.settle.youngs_modulus_Pa is not None else set())),
         "container": s.container.model_dump(mode="json"),
         # a poured bed is the same bed whichever packing measure reports it
-        "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s"} | (
+        "settle": s.settle.model_dump(mode="json", exclude={"equilibrate_time_s",
+                                                            "wall_loading"} | (
             {"packing_measure"} if s.settle.protocol == "poured" else set())),
         # the stiffness policy acts on the bed only through the E and dt it settles with
         # (a bed with its own E and dt rule does not depend on the sink's timestep either)
