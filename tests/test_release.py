@@ -265,3 +265,18 @@ def test_surface_release_puts_the_lowest_point_at_the_local_surface(release_runs
     assert res["release_height_m"] == pytest.approx(line.surface_m + 0.0075, abs=1e-12)
     assert res["release_beads_removed"] == line.beads_removed >= 0
     assert res["z_sink_surface_m"] == pytest.approx(res["z_sink_m"])
+
+
+@pytest.mark.engine
+def test_sinkdem_stress_draws_the_runs_and_refuses_a_run_without_a_snapshot(release_runs, tmp_path):
+    (d0, _), (d1, r1), (d2, r2) = (release_runs[k] for k in ("plain", "stress", "loaded"))
+    p = sinkdem("stress", d0)
+    assert p.returncode == 2 and "dump.release.gz" in p.stderr
+    fig = tmp_path / "profiles.png"
+    p = sinkdem("stress", d1, d2, "--label", "as packed", "--label", "loaded", "-o", fig, "--json")
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(p.stdout)
+    assert [r["label"] for r in rows] == ["as packed", "loaded"]
+    for row, res in zip(rows, (r1, r2)):   # analysed again: the numbers of the run's own result
+        assert row["side_over_weight"] == pytest.approx(res["stress_profile"]["side_over_weight"])
+    assert fig.stat().st_size > 10_000

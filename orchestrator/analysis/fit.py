@@ -264,10 +264,8 @@ def fit_kappa_lambda(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, *,
     For each lambda on a log grid (0.05 to 300 z_end, 281 points) kappa (and eta) follow by linear
     least squares; lambda minimises the RSS (parabolic refinement). Interval: 2.5 and 97.5 %
     percentiles of lambda over a residual circular block bootstrap (stats); an upper end at the
-    grid's top is reported as inf (the data do not bound lambda: for z << lambda Eq. 2 tends to
-    the linear kappa z), and a best lambda at the grid's top sets at_ceiling (lambda_m is then the
-    grid's edge, not an estimate). lambda_ref_m (the container radius) is tested against that
-    interval.
+    grid's top is inf (for z << lambda Eq. 2 tends to the linear kappa z), a best lambda there sets
+    at_ceiling (not an estimate). lambda_ref_m is tested against that interval.
     """
     df = acceleration_table(traj, accel)
     g = positive("g_eff_m_s2", g_eff_m_s2)
@@ -310,10 +308,9 @@ def fit_kappa_lambda(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, *,
         ratio = float(rr @ rr) / float(r @ r)
         ref_in = bool(lo <= lref <= hi)
     return KappaLambdaFit(lbest, lo, hi, float(p[0]), float(p[1]) if with_drag else None,
-                          math.sqrt(float(r @ r) / r.size), ratio,
-                          None if lambda_ref_m is None else float(lambda_ref_m), ref_in, l_blk,
-                          n_boot, w.n_points, w.z_end_m, g, m, accel, with_drag,
-                          bool(lbest >= lams[-1] * 0.999))
+                          math.sqrt(float(r @ r) / r.size), ratio, None if lambda_ref_m is None
+                          else float(lambda_ref_m), ref_in, l_blk, n_boot, w.n_points, w.z_end_m,
+                          g, m, accel, with_drag, bool(lbest >= lams[-1] * 0.999))
 
 
 # the campaign fits (analysis/campaign_fit.py), importable from here as before

@@ -27,6 +27,7 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
+from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
 from orchestrator.run.result import FINISHED
 
@@ -321,7 +322,7 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
                        gaps: list[Path] | None = None, liggghts: list[Path] | None = None,
                        notes: Optional[Path] = None) -> Path:
     """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
-    from orchestrator.campaign.report import fig_dynamics, fig_scaling
+    from orchestrator.campaign.report import fig_dynamics, fig_scaling, rest_slice_lines
     cdir, out_md, data_dir, fig_dir = Path(cdir), Path(out_md), Path(data_dir), Path(fig_dir)
     df, summary = _load(cdir)
     data_dir.mkdir(parents=True, exist_ok=True)
@@ -367,10 +368,8 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
         L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
               "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
               "its power law, kappa from a(z).", ""]
-    from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
-    L += alpha_method_lines(df, cdir, data_dir) + surface_lines(df, cdir)
-    from orchestrator.campaign.report import rest_slice_lines
-    L += rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""]
+    L += (alpha_method_lines(df, cdir, data_dir) + surface_lines(df, cdir)
+          + rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""])
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
     L += _cost_section(df, cdir)
     L += _comparison_sections(df, liggghts, gaps, cdir, fig_dir, rel)
