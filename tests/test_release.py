@@ -108,6 +108,18 @@ def test_the_release_templates_count_only_for_scenes_that_use_them(tmp_path):
     assert S.spec_hash(on, "lammps", tmp_path) != S.spec_hash(on, "lammps")
 
 
+def test_the_estimate_counts_the_wall_loading():
+    from orchestrator.campaign.estimate import estimate
+    from orchestrator.decks.release_context import wall_load_steps
+    plain, loaded = S.load_scene("ci"), S.load_scene("ci", sets=LOAD)
+    extra = estimate(S.Target.of(loaded)).sink_steps - estimate(S.Target.of(plain)).sink_steps
+    t = S.Target.of(loaded).derived.sink
+    assert extra == wall_load_steps(loaded, t.timestep_s) > 0
+    deck = render_scene(loaded, "sink").text
+    steps = [int(ln.split()[1]) for ln in deck.splitlines() if ln.startswith("run ")]
+    assert extra == sum(steps[1:4])           # relax, ramp and hold: the runs after the re-equilibration
+
+
 # ------------------------------------------------------------------ the analysis, on made-up beds
 
 

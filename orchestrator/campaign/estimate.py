@@ -47,8 +47,8 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
 
 
 def estimate(target: S.Target) -> Estimate:
-    from orchestrator.decks.release_context import wall_load_steps
     """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
+    from orchestrator.decks.release_context import wall_load_steps
     scene, backend, d = target.scene, target.backend, target.derived
     tab = throughput_table()[backend]
     n = d.bead_count + 1
