@@ -122,7 +122,9 @@ def test_ci_run_on_liggghts_at_earth_gravity(ci_liggghts):
     assert raw[0, 0] == 0 and raw[0, 1] == 0 and raw[0, 3] == 0
     assert raw[0, 4] == pytest.approx(-S.intruder_mass_kg(scene) * 9.80665, rel=1e-3)  # fz includes gravity
     traj = pd.read_csv(d / "trajectory.csv")
-    assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2"]
+    # the depth trace from release, and from the bed's local surface (docs/release.md)
+    assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2", "z_surface_m"]
+    assert np.allclose(traj["z_surface_m"], traj["z_m"] - r["release_offset_m"])
     assert traj["t_s"].iloc[0] == 0 and traj["z_m"].iloc[0] == 0 and np.all(np.diff(traj["t_s"]) > 0)
     tail = traj["z_m"].iloc[int(0.9 * len(traj)):]
     assert r["z_sink_m"] > 0.005 and tail.max() - tail.min() < 0.01 * r["z_sink_m"]

@@ -29,7 +29,9 @@ def test_ci_run_at_earth_gravity(ci_run):
     assert r["engine_version"].startswith("LAMMPS (22 Jul 2025")
     assert any(t["name"] == "lammps/contact.j2" and t["origin"] == "shipped" for t in spec["templates"])
     traj = pd.read_csv(d / "trajectory.csv")
-    assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2"]
+    # the depth trace from release, and from the bed's local surface (docs/release.md)
+    assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2", "z_surface_m"]
+    assert np.allclose(traj["z_surface_m"], traj["z_m"] - r["release_offset_m"])
     assert traj["t_s"].iloc[0] == 0 and traj["z_m"].iloc[0] == 0 and traj["v_m_s"].iloc[0] == 0
     assert traj["a_m_s2"].iloc[0] == pytest.approx(S.G_EARTH_M_S2 if hasattr(S, "G_EARTH_M_S2") else 9.80665, rel=0.05)
     # z rises from 0 and settles: the last 10 % of the record moves less than 1 % of z_sink

@@ -340,9 +340,11 @@ def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
         assert grp["gap_eq7_rel"] > 0.01                      # Eq. 7 overshoots a drag run
     assert summary["fit"]["z_sink_equivalence"]["verdict"] == "passed"
     ts = summary["t_sink_split"]
-    assert ts["n_rescaled"] == 4 and ts["n_independent"] == 2      # Pi floor at 0.1 g and 1 g
-    assert ts["rescaled"]["consistent"] is True
-    assert ts["independent"] is None and ts["problems"]               # one g only: no exponent
+    # 0.1 g: copies of the 1 g run at the Pi floor; 1 g and 10 g: the fixed-E line (an E shared at
+    # two g), independent (campaign_fit.stiffness_groups)
+    assert ts["n_rescaled"] == 2 and ts["n_independent"] == 4
+    assert ts["independent"]["consistent"] is True
+    assert ts["rescaled"] is None and ts["problems"]                  # one g only: no exponent
     assert "refit.eta_kg_m" in df and df["refit.eta_kg_m"].notna().all()
     rep = write_report(tmp_path, df, summary).read_text()
     assert "## Eq. 1: kappa and eta fitted together" in rep and "TOST" in rep
