@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from orchestrator.campaign.earlier import earlier_lines
+from orchestrator.campaign.report_replicates import replicate_lines
 from orchestrator.campaign.report_sinking import sinking_lines
 from orchestrator.run.result import FINISHED  # noqa: E402
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g  # noqa: E402
@@ -357,6 +358,7 @@ def write_report(cdir: Path, df: pd.DataFrame, summary: dict) -> Path:
     f5 = fig_lambda(df, summary, fig_dir / "fig_lambda.png") if multi_r else None
     acc = fig_accel(df, cdir, fig_dir / "fig_accel.png") if not df.empty else None
     L += sinking_lines(summary, acc[1] if acc else None)
+    L += replicate_lines(summary, df[df["status"] == "ok"] if not df.empty else df)
     L += _cost_lines(df, summary) + _failed_lines(df) + _figure_lines(f1, f2, f3, f4, f5, acc)
     L += rest_slice_lines(cdir, fig_dir, "figures") + earlier_lines(cdir)
     out = cdir / "report.md"

@@ -24,6 +24,7 @@ from orchestrator.core.errors import FitError, SinkdemError
 from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_kappa, fit_kappa_eta, fit_kappa_lambda,
                   t_sink_exponent_split)
 from orchestrator.core.io import write_atomic, write_json_atomic
+from orchestrator.analysis.replicates import replicate_summary
 from orchestrator.analysis.solver import solve_z_sink
 from orchestrator.core.io import clean_json as _clean
 from orchestrator.run.result import read_result
@@ -319,6 +320,9 @@ def summarize(df: pd.DataFrame, cdir: Path) -> dict:
                                                         ok["t_sink_s"].to_numpy(float),
                                                         ok["Pi"].to_numpy(float), groups)
         out["sinking"] = sinking_summary(ok)
+        rep = replicate_summary(ok)
+        if rep is not None:
+            out["replicates"] = rep
         if fit.alpha is not None:
             out["model"] = eq7_model(fit.alpha.alpha_N_s2_m2, ok)
     else:

@@ -1,0 +1,189 @@
+"""The tool's own error bar: the spread of a result between independent beds (replicates).
+
+A replicate campaign sinks the same scene into several beds (one per seed, each its own bed
+key) at each g_eff. Two statistics follow, with the bed as the unit:
+
+* Bed-to-bed spread (`bed_spread`). For each quantity y (z_sink, t_sink, v_max, kappa and
+  alpha = kappa / g_eff) and each g_eff: the mean over beds, the sample standard deviation
+  sd = sqrt(sum (y_b - mean)^2 / (n - 1)), and the 95 % interval of the mean, mean +- t(0.975,
+  n-1) sd / sqrt(n). The pooled sd over the g_eff levels is sqrt(sum_g (n_g - 1) sd_g^2 /
+  sum_g (n_g - 1)): the error bar of one run on one bed.
+* Paired equivalence (`paired_equivalence`). For each bed b with runs at two or more g_eff, its
+  own trend s_b = d ln y / d log10 g_eff (least squares over that bed's runs). The beds' mean
+  slope with a Student-t interval (n_beds - 1 degrees of freedom) is tested against +-bound per
+  decade by two one-sided tests at 5 % each, as stats.equivalence_trend does over runs: 90 %
+  interval inside (-bound, bound) -> passed, entirely outside -> failed, else undecided. With the
+  bed as the unit, the bed-to-bed offset cancels in each s_b.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.analysis.kinematics import jsonable
+from orchestrator.analysis.stats import t_quantile
+from orchestrator.core.errors import FitError
+
+QUANTITIES = ("z_sink_m", "t_sink_s", "v_max_m_s", "kappa_N_m", "alpha_N_s2_m2")
+Z_SINK_BOUND_REL_PER_DECADE = 0.05     # as analysis.campaign_fit: < 5 % per decade of g
+
+
+def _replicate_rows(ok: pd.DataFrame) -> pd.DataFrame:
+    """The ok runs with a bed key, one row each, alpha = kappa / g_eff added."""
+    need = ["g_eff_m_s2", "bed_key", "z_sink_m"]
+    missing = [c for c in need if c not in ok]
+    if missing:
+        raise FitError(f"replicates need the columns {missing} in results.csv")
+    d = ok.dropna(subset=need).copy()
+    d["g_eff_m_s2"] = d["g_eff_m_s2"].astype(float)
+    if "kappa_N_m" in d:
+        d["alpha_N_s2_m2"] = d["kappa_N_m"].astype(float) / d["g_eff_m_s2"]
+    return d
+
+
+def is_replicate_campaign(ok: pd.DataFrame) -> bool:
+    """True when some g_eff was sunk into two or more distinct beds."""
+    if ok.empty or "bed_key" not in ok or "g_eff_m_s2" not in ok:
+        return False
+    beds = ok.dropna(subset=["bed_key"]).groupby("g_eff_m_s2")["bed_key"].nunique()
+    return bool((beds >= 2).any())
+
+
+@dataclass(frozen=True)
+class Spread:
+    """One quantity at one g_eff (or pooled): mean, bed-to-bed sd and the mean's 95 % interval."""
+
+    quantity: str
+    g_eff_m_s2: float | None      # None: pooled over the g_eff levels
+    n_beds: int
+    mean: float
+    sd: float
+    ci95_low: float
+    ci95_high: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+def _spread(quantity: str, g: float | None, y: np.ndarray) -> Spread:
+    y = y[np.isfinite(y)]
+    n = int(y.size)
+    if n == 0:
+        return Spread(quantity, g, 0, math.nan, math.nan, math.nan, math.nan)
+    mean = float(y.mean())
+    if n < 2:
+        return Spread(quantity, g, n, mean, math.nan, math.nan, math.nan)
+    sd = float(y.std(ddof=1))
+    h = t_quantile(0.975, n - 1) * sd / math.sqrt(n)
+    return Spread(quantity, g, n, mean, sd, mean - h, mean + h)
+
+
+def _pooled_sd(levels: list[Spread]) -> tuple[float, int]:
+    """sqrt(sum (n_g - 1) sd_g^2 / sum (n_g - 1)) over levels with n_g >= 2, and its dof."""
+    use = [s for s in levels if s.n_beds >= 2 and math.isfinite(s.sd)]
+    dof = sum(s.n_beds - 1 for s in use)
+    if dof == 0:
+        return math.nan, 0
+    return math.sqrt(sum((s.n_beds - 1) * s.sd ** 2 for s in use) / dof), dof
+
+
+def bed_spread(ok: pd.DataFrame) -> dict[str, Any]:
+    """Per quantity: the spread at each g_eff and the pooled bed-to-bed sd (see module doc).
+
+    For alpha (no g in it, Eq. 2 kappa = alpha g) the pooled entry is also over beds: each
+    bed's alpha is the mean of kappa/g over its runs, and the spread is taken over beds.
+    """
+    d = _replicate_rows(ok)
+    out: dict[str, Any] = {}
+    for q in QUANTITIES:
+        if q not in d:
+            continue
+        levels = []
+        for g, grp in d.groupby("g_eff_m_s2"):
+            per_bed = grp.groupby("bed_key")[q].mean().to_numpy(float)
+            levels.append(_spread(q, float(g), per_bed))
+        sd, dof = _pooled_sd(levels)
+        out[q] = {"by_g": [s.to_dict() for s in levels], "pooled_sd": jsonable(sd),
+                  "pooled_dof": dof}
+    if "alpha_N_s2_m2" in d:
+        per_bed = d.groupby("bed_key")["alpha_N_s2_m2"].mean().to_numpy(float)
+        out["alpha_N_s2_m2"]["over_beds"] = _spread("alpha_N_s2_m2", None, per_bed).to_dict()
+    return out
+
+
+@dataclass(frozen=True)
+class PairedEquivalence:
+    """The beds' mean trend of ln y per decade of g_eff, tested against +-bound (TOST)."""
+
+    quantity: str
+    verdict: str                  # passed | failed | undecided
+    bound_rel_per_decade: float
+    slope_rel_per_decade: float
+    slope_sd_rel_per_decade: float
+    ci90_low_rel_per_decade: float
+    ci90_high_rel_per_decade: float
+    n_beds: int
+    slopes_by_bed: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: jsonable(v) for k, v in self.__dict__.items()}
+
+
+def _bed_slope(grp: pd.DataFrame, q: str) -> float | None:
+    """d ln y / d log10 g over one bed's runs (None with fewer than two distinct g_eff)."""
+    x = np.log10(grp["g_eff_m_s2"].to_numpy(float))
+    y = grp[q].to_numpy(float)
+    keep = np.isfinite(y) & (y > 0)
+    x, y = x[keep], np.log(y[keep])
+    if np.unique(x).size < 2:
+        return None
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def paired_equivalence(ok: pd.DataFrame, quantity: str = "z_sink_m", *,
+                       bound_rel_per_decade: float = Z_SINK_BOUND_REL_PER_DECADE
+                       ) -> PairedEquivalence:
+    """TOST of the beds' mean slope s = mean_b s_b against +-bound (see module doc).
+
+    Needs at least two beds with runs at two or more g_eff; raises FitError otherwise.
+    """
+    d = _replicate_rows(ok)
+    slopes = {}
+    for key, grp in d.groupby("bed_key"):
+        s = _bed_slope(grp, quantity)
+        if s is not None:
+            slopes[str(key)] = s
+    n = len(slopes)
+    if n < 2:
+        raise FitError(f"the paired equivalence test of {quantity} needs two or more beds with "
+                       f"runs at two or more g_eff; {n} bed(s) have them")
+    s_b = np.array(list(slopes.values()))
+    mean, sd = float(s_b.mean()), float(s_b.std(ddof=1))
+    h = t_quantile(0.95, n - 1) * sd / math.sqrt(n)
+    lo, hi = mean - h, mean + h
+    b = float(bound_rel_per_decade)
+    if -b < lo and hi < b:
+        verdict = "passed"
+    elif lo >= b or hi <= -b:
+        verdict = "failed"
+    else:
+        verdict = "undecided"
+    return PairedEquivalence(quantity, verdict, b, mean, sd, lo, hi, n, slopes)
+
+
+def replicate_summary(ok: pd.DataFrame) -> dict[str, Any] | None:
+    """summary.json's `replicates` part: None unless some g_eff was sunk into two or more beds."""
+    if not is_replicate_campaign(ok):
+        return None
+    out: dict[str, Any] = {"unit": "bed (one bed key per seed)",
+                           "n_beds": int(ok["bed_key"].nunique()),
+                           "spread": bed_spread(ok)}
+    try:
+        out["z_sink_equivalence_paired"] = paired_equivalence(ok).to_dict()
+    except FitError as exc:
+        out["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
+    return out
