@@ -84,6 +84,24 @@ def test_one_bed_per_gravity_is_no_replicate_campaign():
     assert replicate_summary(_table(z)) is None
 
 
+def test_beds_of_different_scenes_are_not_replicates():
+    """A one-knob campaign (a bed per packing fraction, one seed) has no replicates; a sweep
+    over seeds and a knob has one set of replicates per value of the knob."""
+    t = _table({(f"bed{i}", G_EARTH): 0.15 for i in (1, 2, 3)})
+    t["seed"] = 1
+    t["sweep.container.packing_fraction"] = [0.58, 0.60, 0.62]
+    assert replicate_summary(t) is None
+    t2 = _beds_with_trend(0.0)
+    t2["sweep.seed"] = t2["seed"]
+    both = pd.concat([t2.assign(**{"sweep.material.wall_friction": mu},
+                                bed_key=t2["bed_key"] + f"-{mu}") for mu in (0.0, 0.5)],
+                     ignore_index=True)
+    reps = replicate_summary(both)
+    assert [r["scene"] for r in reps] == ["material.wall_friction = 0.0",
+                                          "material.wall_friction = 0.5"]
+    assert all(r["n_beds"] == 3 for r in reps)
+
+
 def _write_campaign(cdir, table: pd.DataFrame):
     runs = []
     for i, r in table.iterrows():
@@ -105,7 +123,7 @@ def test_replicate_campaign_summary_and_report(tmp_path):
     from orchestrator.campaign.results import write_results
     _write_campaign(tmp_path, _beds_with_trend(0.0))
     df, summary = write_results(tmp_path)
-    rep = summary["replicates"]
+    (rep,) = summary["replicates"]
     assert rep["n_beds"] == 3
     assert rep["z_sink_equivalence_paired"]["verdict"] == "passed"
     earth = next(s for s in rep["spread"]["z_sink_m"]["by_g"] if s["g_eff_m_s2"] == G_EARTH)

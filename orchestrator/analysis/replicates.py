@@ -45,12 +45,29 @@ def _replicate_rows(ok: pd.DataFrame) -> pd.DataFrame:
     return d
 
 
-def is_replicate_campaign(ok: pd.DataFrame) -> bool:
-    """True when some g_eff was sunk into two or more distinct beds."""
-    if ok.empty or "bed_key" not in ok or "g_eff_m_s2" not in ok:
-        return False
-    beds = ok.dropna(subset=["bed_key"]).groupby("g_eff_m_s2")["bed_key"].nunique()
-    return bool((beds >= 2).any())
+def _seed_column(ok: pd.DataFrame) -> str | None:
+    return next((c for c in ("sweep.seed", "seed") if c in ok), None)
+
+
+def replicate_groups(ok: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The sets of runs that differ only in seed (and g_eff), with two or more beds of
+    different seeds at some g_eff: a campaign's other sweep axes (sweep.* columns) are held
+    equal inside a set. Each with a label naming those axes' values ("" when there are none)."""
+    seed = _seed_column(ok)
+    if ok.empty or seed is None or "bed_key" not in ok or "g_eff_m_s2" not in ok:
+        return []
+    d = ok.dropna(subset=["bed_key", "g_eff_m_s2"])
+    axes = [c for c in d if c.startswith("sweep.") and c not in ("sweep.seed", "sweep.g_eff")]
+    parts = [("", d)] if not axes else [
+        (", ".join(f"{a[6:]} = {v}" for a, v in zip(axes, key if isinstance(key, tuple)
+                                                   else (key,))), grp)
+        for key, grp in d.groupby(axes, dropna=False)]
+    out = []
+    for label, grp in parts:
+        per_g = grp.groupby("g_eff_m_s2").agg(beds=("bed_key", "nunique"), seeds=(seed, "nunique"))
+        if ((per_g["beds"] >= 2) & (per_g["seeds"] >= 2)).any():
+            out.append((label, grp))
+    return out
 
 
 @dataclass(frozen=True)
@@ -175,15 +192,21 @@ def paired_equivalence(ok: pd.DataFrame, quantity: str = "z_sink_m", *,
     return PairedEquivalence(quantity, verdict, b, mean, sd, lo, hi, n, slopes)
 
 
-def replicate_summary(ok: pd.DataFrame) -> dict[str, Any] | None:
-    """summary.json's `replicates` part: None unless some g_eff was sunk into two or more beds."""
-    if not is_replicate_campaign(ok):
+def replicate_summary(ok: pd.DataFrame) -> list[dict[str, Any]] | None:
+    """summary.json's `replicates` part, one entry per set of replicates (replicate_groups);
+    None when the campaign has none."""
+    groups = replicate_groups(ok)
+    if not groups:
         return None
-    out: dict[str, Any] = {"unit": "bed (one bed key per seed)",
-                           "n_beds": int(ok["bed_key"].nunique()),
-                           "spread": bed_spread(ok)}
-    try:
-        out["z_sink_equivalence_paired"] = paired_equivalence(ok).to_dict()
-    except FitError as exc:
-        out["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
+    out = []
+    for label, grp in groups:
+        entry: dict[str, Any] = {"unit": "bed (one bed key per seed)", "scene": label,
+                                 "n_beds": int(grp["bed_key"].nunique()),
+                                 "bed_keys": sorted(str(k) for k in grp["bed_key"].unique()),
+                                 "spread": bed_spread(grp)}
+        try:
+            entry["z_sink_equivalence_paired"] = paired_equivalence(grp).to_dict()
+        except FitError as exc:
+            entry["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
+        out.append(entry)
     return out

@@ -21,11 +21,17 @@ def _f(x, scale: float = 1.0) -> str:
 
 
 def replicate_lines(summary: dict, ok: pd.DataFrame) -> list[str]:
-    """report.md lines; none unless summary.json has a `replicates` part."""
-    rep = summary.get("replicates")
-    if not rep:
-        return []
-    L = ["", "## Bed to bed (replicates)", "",
+    """report.md lines, one section per set of replicates in summary.json's `replicates`."""
+    L: list[str] = []
+    for rep in summary.get("replicates") or []:
+        L += _group_lines(rep, ok[ok["bed_key"].isin(rep["bed_keys"])])
+    return L
+
+
+def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
+    """One set of replicates: its runs, the spread table and the paired equivalence line."""
+    title = f" ({rep['scene']})" if rep.get("scene") else ""
+    L = ["", f"## Bed to bed (replicates){title}", "",
          f"{rep['n_beds']} independent beds; the unit of every statistic below is the bed.", "",
          "| bed key | seed | g_eff [m/s2] | z_sink [cm] | t_sink [s] | v_max [m/s] | "
          "kappa [N/m] | alpha [N s2/m2] |", "|---|---|---|---|---|---|---|---|"]

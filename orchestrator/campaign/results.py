@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.core.errors import FitError, SinkdemError
+from orchestrator.core.errors import FitError, SinkdemError, SpecError
 from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_kappa, fit_kappa_eta, fit_kappa_lambda,
                   t_sink_exponent_split)
 from orchestrator.core.io import write_atomic, write_json_atomic
@@ -350,3 +350,31 @@ def write_results(cdir: Path) -> tuple[pd.DataFrame, dict]:
     summary = _clean(summary)
     write_json_atomic(cdir / "summary.json", summary)
     return df, summary
+
+
+def resummarize_table(data_dir: Path) -> dict:
+    """summary.json of a data folder (docs/data/NAME) recomputed from its results.csv alone.
+
+    For a table whose campaign folder is gone: the fits are recomputed from the table's columns
+    (refit.* included); the bed reuse (cost.bed), which needs the bed cache, is kept from the
+    summary.json already there when no beds/ folder is beside the table.
+    """
+    data_dir = Path(data_dir)
+    table = data_dir / "results.csv"
+    if not table.is_file():
+        raise SpecError(f"{table} does not exist: --table needs a folder holding results.csv",
+                        path="campaign_dir", value=str(data_dir), valid="a folder with results.csv")
+    df = pd.read_csv(table)
+    old_path = data_dir / "summary.json"
+    old = json.loads(old_path.read_text()) if old_path.is_file() else {}
+    try:
+        summary = summarize(df, data_dir)
+    except FitError as exc:
+        summary = {"fit": None, "error": str(exc)}
+    if not summary["cost"].get("bed") and (old.get("cost") or {}).get("bed"):
+        summary["cost"]["bed"] = old["cost"]["bed"]
+        summary["cost"]["total_engine_wall_s"] = (summary["cost"]["sink_wall_s"]
+                                                  + old["cost"]["bed"].get("bed_wall_s", 0.0))
+    summary = _clean(summary)
+    write_json_atomic(old_path, summary)
+    return summary

@@ -179,6 +179,11 @@ def cmd_report(args) -> int:
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
     cdir = Path(args.campaign_dir)
+    if getattr(args, "table", False):
+        from orchestrator.campaign.results import resummarize_table
+        summary = resummarize_table(cdir)
+        print(json.dumps({"summary": summary}, indent=2) if args.json else cdir / "summary.json")
+        return 0
     campaign_status(cdir)  # validates the folder
     df, summary = write_results(cdir)
     path = write_report(cdir, df, summary)

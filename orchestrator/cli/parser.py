@@ -110,6 +110,9 @@ def _campaigns(sub) -> None:
     sp.add_argument("--liggghts", metavar="DIR", type=Path, action="append",
                     help="with --paper: the same study on LIGGGHTS (repeatable: one table per campaign)")
     sp.add_argument("--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written")
+    sp.add_argument("--table", action="store_true",
+                    help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
+                         "its summary.json from the table alone (no run folders needed)")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
 
 
