@@ -24,8 +24,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 
-from orchestrator.engines.capabilities import liggghts_ratios  # noqa: E402
-from orchestrator.engines.process import engine_version  # noqa: E402
+from orchestrator.engines.liggghts.contact import liggghts_ratios  # noqa: E402
+from orchestrator.engines.registry import engine_version  # noqa: E402
 
 
 def campaign(path: Path, scene: str, g: str, seeds: int, backend: str, sets: dict) -> Path:

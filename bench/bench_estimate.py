@@ -159,7 +159,7 @@ def main(argv=None) -> int:
     loads = [r["measured"]["load1_start"] for r in rows] + [r["measured"]["load1_end"] for r in rows]
     cmd = "python bench/bench_estimate.py " + " ".join(argv if argv is not None else sys.argv[1:])
     md = [f"Command: `{cmd}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
-          f"{info['lammps']}. Date: {info['date']}. 1-min load average during the runs: "
+          f"{info['lammps_version']}. Date: {info['date']}. 1-min load average during the runs: "
           f"{min(loads):.2f} to {max(loads):.2f} (the machine is shared; each preset ran alone, one engine process).",
           "", "Each preset ran once with a fresh bed cache (`sinkdem run PRESET --bed-cache <empty>`), so the "
           "measured total is the command's wall time with bed packing; bed and sink are the engine's "

@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from orchestrator.ladder.execution import log_costs  # noqa: E402
 from orchestrator.ladder.report import machine_info, write_doc_block  # noqa: E402
-from orchestrator.engines.process import child_env, liggghts_path  # noqa: E402
+from orchestrator.engines.liggghts.process import liggghts_path  # noqa: E402
+from orchestrator.engines.process import child_env  # noqa: E402
 
 SINKDEM = [str(Path(sys.executable).parent / "sinkdem")]
 LMP = str(Path(sys.executable).parent / "lmp")
@@ -124,7 +125,7 @@ def main(argv=None) -> int:
     info = machine_info()
     cmd = "python bench/bench_overhead.py " + " ".join(argv if argv is not None else sys.argv[1:])
     lines = [f"Command: `{cmd}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
-             f"{info['lammps']}. Date: {info['date']}. 1-min load average: {min(loads):.2f} to "
+             f"{info['lammps_version']}. Date: {info['date']}. 1-min load average: {min(loads):.2f} to "
              f"{max(loads):.2f} (shared machine; one engine process at a time).", "",
              "A = `sinkdem run SCENE` with an empty bed cache (bed packing + sink + parsing + fits), "
              "B = the same two decks through the bare engine. overhead = (T_A - loop_A) - (T_B - loop_B): "

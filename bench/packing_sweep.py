@@ -24,7 +24,7 @@ from orchestrator import scene as S
 from orchestrator.readers.markers import SETTLE_RE
 from orchestrator.run.beds import bed_geometry
 from orchestrator.readers.datafile import read_atoms
-from orchestrator.engines.process import get_engine
+from orchestrator.engines.registry import get_engine
 from orchestrator.decks.render import render_scene
 
 

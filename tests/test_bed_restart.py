@@ -139,9 +139,9 @@ def _wait_for(cond, what: str, timeout: float = 600):
 
 
 def _engines(folder: Path) -> list[int]:
-    """Engine processes (lammps_worker) running in `folder`, by their working directory."""
+    """Engine processes (lammps.worker) running in `folder`, by their working directory."""
     out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
-    pids = [int(ln.split()[0]) for ln in out.splitlines()[1:] if "lammps_worker" in ln]
+    pids = [int(ln.split()[0]) for ln in out.splitlines()[1:] if "lammps.worker" in ln]
     here = []
     for pid in pids:
         try:

@@ -17,11 +17,12 @@ import pandas as pd
 import pytest
 
 from orchestrator import scene as S
-from orchestrator.engines.capabilities import liggghts_ratios
+from orchestrator.engines.liggghts.contact import liggghts_ratios
 from orchestrator.checks.collide import run_collision
 from orchestrator.readers.datafile import read_atoms
-from orchestrator.engines.process import LIGGGHTS_INSTALL_HINT, Liggghts, get_engine, liggghts_path
-from orchestrator.decks.liggghts_context import beta_of_restitution, restitution_of_hertz_damping
+from orchestrator.engines.liggghts.process import LIGGGHTS_INSTALL_HINT, Liggghts, liggghts_path
+from orchestrator.engines.registry import get_engine
+from orchestrator.engines.liggghts.context import beta_of_restitution, restitution_of_hertz_damping
 from orchestrator.decks.render import list_templates, render_deck, render_scene
 from orchestrator.decks.variables import VAR_NAMES, deck_context, lattice_fill
 
@@ -358,28 +359,32 @@ def test_a_frictional_liggghts_scene_above_the_damped_timestep_is_warned():
     """The trap of the full-scale LIGGGHTS run (its intruder crept to the floor) is named before a
     run with the templates as shipped before (damping on), and not when the scene or the shipped
     templates avoid it."""
-    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator.engines.registry import engine_warnings
     root = Path(__file__).resolve().parents[1]
     path = root / "examples" / "scenes" / "paper-fast-v1.toml"
 
     def warned(*sets, templates=DAMPING_ON):
         scene = S.load_scene(path, sets=list(sets))
-        return any("tangential damping" in w for w in engine_warnings(scene, "liggghts", templates))
+        return any("tangential damping" in w
+                   for w in engine_warnings(S.Target.of(scene, "liggghts", templates)))
     assert warned()                                                       # 0.3 T_R, friction 0.5
     assert not warned(templates=None)                                     # the shipped templates
     assert not warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.15")
     assert not warned("numerics.timestep_rayleigh_fraction=0.15")        # the bed takes the sink's fraction
     assert warned("numerics.timestep_rayleigh_fraction=0.15", "settle.timestep_rayleigh_fraction=0.3")
     assert not warned("material.friction=0", "settle.friction=0")
-    assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(path), "lammps"))
+    assert not any("tangential damping" in w
+                   for w in engine_warnings(S.Target.of(S.load_scene(path), "lammps")))
     for preset in S.preset_names():                                       # every preset, as shipped
-        assert not any("tangential damping" in w for w in engine_warnings(S.load_scene(preset), "liggghts"))
+        assert not any("tangential damping" in w
+                       for w in engine_warnings(S.Target.of(S.load_scene(preset), "liggghts")))
 
 
 def test_the_damping_the_templates_set_is_what_the_run_records():
     """A run with the shipped templates records gamma_t = 0 in result.json's effective_contact and
     its warning says so; with the templates as shipped before, LIGGGHTS's 0.91."""
-    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator.engines.liggghts.contact import LIGGGHTS_GAMMAT_OVER_GAMMAN
+    from orchestrator.engines.registry import engine_warnings
     from orchestrator.run.facts import effective_contact
     root = Path(__file__).resolve().parents[1]
     scene = S.load_scene(root / "examples" / "scenes" / "paper-fast-v1.toml")
@@ -387,9 +392,9 @@ def test_the_damping_the_templates_set_is_what_the_run_records():
     damped = effective_contact(S.Target.of(scene, "liggghts", DAMPING_ON))
     assert damped["gammat_over_gamman"] == pytest.approx(0.9075, abs=1e-4)
     assert shipped["gammat_over_gamman"] == 0.0 and shipped["model"].endswith("tangential_damping off")
-    assert shipped["gammat_over_gamman"] == S.LIGGGHTS_GAMMAT_OVER_GAMMAN   # LAMMPS's tangential_law "liggghts"
+    assert shipped["gammat_over_gamman"] == LIGGGHTS_GAMMAT_OVER_GAMMAN   # LAMMPS's tangential_law "liggghts"
     assert damped["kt_over_kn"] == shipped["kt_over_kn"]
-    assert any("gamma_t = 0)" in w for w in engine_warnings(scene, "liggghts"))
+    assert any("gamma_t = 0)" in w for w in engine_warnings(S.Target.of(scene, "liggghts")))
 
 
 def test_a_campaign_names_the_damping_trap_once_before_it_runs():

@@ -12,8 +12,9 @@ PKG = ROOT / "orchestrator"
 MAX_MODULE_LINES = 499
 MAX_FUNCTION_LINES = 60
 # bottom to top (docs/design.md); a module may import from its own layer and the ones below
-LAYERS = ["core", "scene", "readers", "analysis", "engines", "decks", "run", "campaign", "checks", "ladder",
-          "cli"]
+# (engines below scene since issue 25: a run's numbers and its bed_from ask the engine registry)
+LAYERS = ["core", "readers", "engines", "scene", "analysis", "decks", "run", "campaign", "checks",
+          "ladder", "cli"]
 
 
 def _modules() -> dict[str, Path]:
@@ -139,3 +140,59 @@ def test_every_module_lives_in_a_layer_and_every_layer_says_what_it_owns():
 def test_the_checks_can_fail():
     assert _cycles({"a": {"b"}, "b": {"a"}, "c": set()}) == [["a", "b"]]
     assert _layer("orchestrator.cli.main") > _layer("orchestrator.scene.model")
+
+
+ENGINE_NAMES = {"lammps", "liggghts"}
+"""Names no code outside orchestrator/engines/ (and templates/) compares (issue 25): the engines
+registry (orchestrator/engines/registry.py) answers every question that depends on the engine."""
+
+
+def _is_name(node) -> bool:
+    """A string literal that is an engine's name (any case), or a tuple/list/set holding one."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return node.value.lower() in ENGINE_NAMES
+    if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+        return any(_is_name(e) for e in node.elts)
+    return False
+
+
+def engine_name_dispatch(source: str) -> list[int]:
+    """Lines of `source` that dispatch on an engine's name: a comparison (==, !=, in, not in,
+    is) with one, a match/case on one, a dict with one as a key, a subscript or .get/.pop by one."""
+    lines = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Compare) and any(_is_name(x) for x in [node.left, *node.comparators]):
+            lines.append(node.lineno)
+        elif isinstance(node, ast.match_case) and any(
+                isinstance(p, ast.MatchValue) and _is_name(p.value) for p in ast.walk(node.pattern)):
+            lines.append(node.pattern.lineno)
+        elif isinstance(node, ast.Dict) and any(k is not None and _is_name(k) for k in node.keys):
+            lines.append(node.lineno)
+        elif (isinstance(node, ast.Subscript) and _is_name(node.slice)
+              and not (isinstance(node.value, ast.Name) and node.value.id == "Literal")):
+            lines.append(node.lineno)
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+              and node.func.attr in ("get", "pop") and node.args and _is_name(node.args[0])):
+            lines.append(node.lineno)
+    return sorted(lines)
+
+
+def test_no_code_outside_engines_compares_an_engine_name():
+    """A third engine gets no one else's physics by an `else`: outside engines/ the code asks the
+    registry (engines/registry.py), it never compares a backend's name."""
+    found = {}
+    for p in sorted(PKG.rglob("*.py")):
+        rel = p.relative_to(PKG)
+        if rel.parts[0] in ("engines", "templates"):
+            continue
+        if lines := engine_name_dispatch(p.read_text()):
+            found[str(p.relative_to(ROOT))] = lines
+    assert not found, found
+
+
+def test_the_engine_name_check_can_fail():
+    src = ('if backend == "liggghts":\n    pass\nx = b in ("lammps", "other")\n'
+           'match b:\n    case "lammps":\n        pass\nt = {"lammps": 1}\ny = tab["LIGGGHTS"]\n'
+           'z = tab.get("lammps", 0)\nok = backend == other and f("lammps")\n'
+           'law: Literal["paper", "liggghts"] = "paper"\n')
+    assert engine_name_dispatch(src) == [1, 3, 5, 7, 8, 9]

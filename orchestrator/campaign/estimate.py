@@ -12,15 +12,16 @@ measured at full scale (bench/bench_bed_price.py).
 """
 from __future__ import annotations
 
-import math
 import os
 import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
+from orchestrator.engines.registry import DEFAULT_ENGINE
 from orchestrator.run.packing import phi_full_scale, replay
-from orchestrator.scene.numbers import bed_particle_step_s, throughput_table  # noqa: F401
+from orchestrator.scene.numbers import (bed_particle_step_s, expected_bed_steps,  # noqa: F401
+                                        settle_factor, throughput, throughput_table)
 
 
 @dataclass
@@ -41,7 +42,7 @@ class Estimate:
         return asdict(self)
 
 
-def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
+def estimate_scene(scene: S.Scene, backend: str = DEFAULT_ENGINE) -> Estimate:
     """Thin form of `estimate` (tests, bench, the paper report): the target of the scene on `backend`."""
     return estimate(S.Target.of(scene, backend))
 
@@ -50,11 +51,11 @@ def estimate(target: S.Target) -> Estimate:
     """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
     from orchestrator.decks.release_context import wall_load_steps
     scene, backend, d = target.scene, target.backend, target.derived
-    tab = throughput_table()[backend]
+    tab = throughput(backend)
     n = d.bead_count + 1
     dt = d.timestep_s
     frictions = bed_frictions(scene)
-    bed_steps = sum(int(settle_factor(tab, mu) * d.bed.min_steps) for mu in frictions)
+    bed_steps = sum(expected_bed_steps(d, mu) for mu in frictions)
     t_sink = d.expected_sink_time_s
     sink_steps = int(d.sink.equilibrate_steps + t_sink / dt + 1.5 * d.sink.rest_window_steps)
     sink_steps = min(sink_steps, d.sink.equilibrate_steps + d.sink.max_steps)
@@ -86,16 +87,6 @@ def bed_frictions(scene: S.Scene) -> list[float]:
                    scene.container.packing_fraction, st.target_tolerance, st.friction,
                    st.max_attempts)
     return [a.friction for a in tried]
-
-
-def settle_factor(tab: dict, mu: float) -> float:
-    """Settling steps over the column's free-fall steps of one bed at settling friction mu:
-    F + (F0 - F) exp(-mu / mu_F), F = settle_factor (frictional beds), F0 =
-    settle_factor_frictionless (a frictionless bed rattles long after it has fallen), mu_F =
-    settle_factor_mu_scale."""
-    f = tab["settle_factor"]
-    f0 = tab.get("settle_factor_frictionless", f)
-    return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
 
 
 def mobile_fraction(scene: S.Scene) -> float:
@@ -144,10 +135,10 @@ class CampaignEstimate:
         return asdict(self)
 
 
-def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
+def mpi_speedup(np_ranks: int, backend: str = DEFAULT_ENGINE) -> float:
     """Measured speed-up of one run on np MPI ranks (data/throughput.json `mpi_speedup`; ranks not
     measured: 85 % of linear from the largest measured count)."""
-    tab = throughput_table().get(backend, {}).get("mpi_speedup", {"1": 1.0})
+    tab = throughput(backend).get("mpi_speedup", {"1": 1.0})
     if str(np_ranks) in tab:
         return float(tab[str(np_ranks)])
     top = max(int(k) for k in tab)
@@ -161,7 +152,7 @@ def estimate_campaign(targets: list, jobs: int = 1, cores: int | None = None,
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
-    backend = targets[0].backend if targets else "lammps"
+    backend = targets[0].backend if targets else DEFAULT_ENGINE
     for t in targets:
         e = estimate(t)
         key = t.bed_key

@@ -35,6 +35,7 @@ from filelock import FileLock, Timeout
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
+from orchestrator.engines import registry
 from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result, result_problem
 from orchestrator.scene.gravity import parse_g_eff
 
@@ -104,9 +105,9 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
     name = data.get("name", source.stem if source else "campaign")
     S.check_name(name, "name")
     base = _base_scene(data, root)
-    be = backend or data.get("backend", "lammps")
-    if be not in ("lammps", "liggghts"):
-        raise _err("backend", be, "lammps, liggghts")
+    be = backend or data.get("backend", registry.DEFAULT_ENGINE)
+    if be not in registry.names():
+        raise _err("backend", be, ", ".join(registry.names()))
     tdir = _templates_dir(data, templates, root)
     sets = data.get("set", {})
     if not isinstance(sets, dict):

@@ -68,8 +68,12 @@ def collect(cdir: Path) -> pd.DataFrame:
 
 def _linear_spring_contact(run_dir: Path, backend: str) -> dict:
     """effective_contact.* of a LAMMPS run with material.tangential_model = linear_history as this
-    version names it (result.json of runs made before it said mindlin); {} for every other run."""
-    if backend != "lammps":
+    version names it (result.json of runs made before it said mindlin); {} for every other run
+    (engines whose capabilities have no linear tangential spring)."""
+    from orchestrator.engines import registry
+    if backend not in registry.names():
+        return {}
+    if not registry.backend(backend).capabilities.linear_tangential_spring:
         return {}
     try:
         scene = json.loads((run_dir / "spec.json").read_text())["scene"]
@@ -81,7 +85,7 @@ def _linear_spring_contact(run_dir: Path, backend: str) -> dict:
     from orchestrator.run.facts import effective_contact
     scene.pop("templates", None)   # the LAMMPS contact does not depend on template overrides
     try:
-        target = S.Target(S.Scene.model_validate(scene), "lammps")
+        target = S.Target(S.Scene.model_validate(scene), backend)
         return _flat({"effective_contact": effective_contact(target)})
     except ValueError:
         return {}

@@ -12,7 +12,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
-from orchestrator.engines.process import get_engine
+from orchestrator.engines.contact import effective_modulus_Pa
+from orchestrator.engines.registry import DEFAULT_ENGINE, get_engine
 from orchestrator.core.errors import EngineError, SpecError
 from orchestrator.decks.render import render_deck
 from orchestrator.decks.variables import target_context
@@ -41,8 +42,7 @@ def collide_numbers(scene: S.Scene, speed_m_s: float, backend: str) -> CollideNu
     d = S.Derived.of(scene, backend)
     r = scene.bead.radius_m
     m = d.bead_mass_kg
-    nu = scene.material.poisson_ratio
-    e_eff = d.sink.contact.youngs_modulus_Pa / (2.0 * (1.0 - nu * nu))
+    e_eff = effective_modulus_Pa(d.sink.contact.youngs_modulus_Pa, scene.material.poisson_ratio)
     # the shorter of the two contacts (pair: m/2, r/2 at the relative speed; wall: m, r)
     t_c = min(hertz_contact_time_s(m / 2, r / 2, e_eff, speed_m_s), hertz_contact_time_s(m, r, e_eff, speed_m_s))
     dt = t_c / STEPS_PER_CONTACT
@@ -75,7 +75,7 @@ class Collision:
         return asdict(self)
 
 
-def run_collision(scene: S.Scene, speed_m_s: float, run_dir: Path, backend: str = "lammps",
+def run_collision(scene: S.Scene, speed_m_s: float, run_dir: Path, backend: str = DEFAULT_ENGINE,
                   templates_dir=None) -> Collision:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ from orchestrator import scene as S
 from orchestrator.checks.collide import collide_context
 from orchestrator.core.errors import EngineError, SpecError
 from orchestrator.decks.render import render_deck
-from orchestrator.engines.process import get_engine
+from orchestrator.engines.registry import DEFAULT_ENGINE, get_engine
 from orchestrator.readers.markers import oblique_speeds
 
 
@@ -38,7 +38,7 @@ class Oblique:
         return asdict(self)
 
 
-def run_oblique(scene: S.Scene, speed_m_s: float, ratio: float, run_dir: Path, backend: str = "lammps",
+def run_oblique(scene: S.Scene, speed_m_s: float, ratio: float, run_dir: Path, backend: str = DEFAULT_ENGINE,
                 templates_dir=None) -> Oblique:
     """Run the oblique deck at normal speed `speed_m_s` and tangential speed `ratio` times it."""
     if not (0.01 <= ratio <= 10.0):

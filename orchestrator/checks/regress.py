@@ -136,7 +136,7 @@ def _run_candidate(backend: str, work: Path) -> tuple[Path, dict[float, Path]]:
 
 def update_reference(backend: str, reference: Path) -> Path:
     """Regenerate the references of one backend from a fresh run; records engine and machine."""
-    from orchestrator.engines.process import engine_version
+    from orchestrator.engines.registry import engine_version
     dest = Path(reference) / backend
     with tempfile.TemporaryDirectory(prefix="sinkdem-regress-") as tmp:
         run, coll = _run_candidate(backend, Path(tmp))

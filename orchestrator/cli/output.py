@@ -16,12 +16,13 @@ def _at_least_one(flag: str, value):
 
 
 def _campaign_warnings(c) -> list[str]:
-    """What the engine cannot do of what a campaign's runs ask (engines.capabilities.engine_warnings
+    """What the engine cannot do of what a campaign's runs ask (engines.registry.engine_warnings
     of each run), each distinct warning printed once to stderr; returned for the caller."""
-    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator import scene as S
+    from orchestrator.engines.registry import engine_warnings
     seen: list[str] = []
     for r in c.runs:
-        for w in engine_warnings(r.scene, c.backend, c.templates):
+        for w in engine_warnings(S.Target.of(r.scene, c.backend, c.templates)):
             if w not in seen:
                 seen.append(w)
                 print(f"warning: {w}", file=sys.stderr)

@@ -7,6 +7,7 @@ import importlib
 from pathlib import Path
 
 from orchestrator import __version__
+from orchestrator.engines.registry import DEFAULT_ENGINE, names
 
 
 def _command(module: str, func: str):
@@ -24,7 +25,7 @@ def _common(sp, scene=True, backend=True):
                         help="override a scene field, e.g. intruder.density_kg_m3=300")
         sp.add_argument("--templates", metavar="DIR", help="user template folder searched first")
     if backend:
-        sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+        sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
     sp.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -78,7 +79,7 @@ def _campaigns(sub) -> None:
     sp.add_argument("--jobs", type=int, default=None, help="concurrent runs (local executor)")
     sp.add_argument("--np", type=int, default=None, help="MPI ranks per run")
     sp.add_argument("--executor", choices=["local", "parsl"], default="local")
-    sp.add_argument("--backend", choices=["lammps", "liggghts"], default=None)
+    sp.add_argument("--backend", choices=names(), default=None)
     sp.add_argument("--templates", metavar="DIR")
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--no-progress", action="store_true")
@@ -154,7 +155,7 @@ def _fits_and_checks(sub) -> None:
     sp.set_defaults(func=_command("scene_cmds", "cmd_stress"))
 
     sp = sub.add_parser("collide", help="binary-collision check of the contact model")
-    sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+    sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
     sp.add_argument("--speed", type=float, action="append", help="impact speed [m/s] (repeatable)")
     sp.add_argument("--scene", default="ci", help="scene whose beads and contact model are checked")
     sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -175,7 +176,7 @@ def _fits_and_checks(sub) -> None:
 
 def _tools(sub) -> None:
     sp = sub.add_parser("regress", help="compare this engine install with tests/reference")
-    sp.add_argument("--backend", choices=["lammps", "liggghts"], default="lammps")
+    sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
     sp.add_argument("--reference", metavar="DIR", help="reference folder (default tests/reference/regression)")
     sp.add_argument("--candidate", metavar="RUN_DIR", help="compare this ci run folder instead of running now")
     sp.add_argument("--update", action="store_true", help="regenerate the references from a fresh run")

@@ -37,12 +37,12 @@ def cmd_render(args) -> int:
     from orchestrator.decks.render import render_target
     from orchestrator.run.runner import effective_contact
     from orchestrator.scene import Target, scene_dict
-    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator.engines.registry import engine_warnings
     scene = _scene(args, g_eff=args.g_eff, seed=args.seed)
     tdir = _templates_arg(args)
     target = Target.of(scene, args.backend, tdir)
     decks = {k: render_target(target, k) for k in ("bed", "sink")}
-    warns = engine_warnings(scene, args.backend, tdir)
+    warns = engine_warnings(target)
     for w in warns:
         print(f"warning: {w}", file=sys.stderr)
     if args.output:
@@ -72,10 +72,11 @@ def cmd_run(args) -> int:
     opts = RunOptions(backend=args.backend, np_ranks=args.np, threads=args.threads,
                       templates_dir=tdir, bed_cache=args.bed_cache,
                       progress=not args.no_progress, timeout_s=args.timeout)
-    from orchestrator.engines.capabilities import engine_warnings
+    from orchestrator import scene as S
+    from orchestrator.engines.registry import engine_warnings
     from orchestrator.run.bed_from import check_given_bed
     check_given_bed(scene, args.backend, tdir, args.bed_cache)  # a named bed that is not there: exit 2
-    for w in engine_warnings(scene, args.backend, tdir):
+    for w in engine_warnings(S.Target.of(scene, args.backend, tdir)):
         print(f"warning: {w}", file=sys.stderr)
     result = run_scene(scene, args.output, opts)
     if result.get("warning"):
@@ -250,7 +251,8 @@ def cmd_estimate(args) -> int:
               f"({_fmt_time(ce.one_core_s)} on one core)")
         return 0
     scene = _scene(args, g_eff=args.g_eff)
-    args.backend = args.backend or "lammps"
+    from orchestrator.engines.registry import DEFAULT_ENGINE
+    args.backend = args.backend or DEFAULT_ENGINE
     e = estimate(Target.of(scene, args.backend))
     np_ranks = args.np or 1
     speedup = mpi_speedup(np_ranks, args.backend)

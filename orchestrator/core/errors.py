@@ -26,6 +26,11 @@ class SpecError(SinkdemError, ValueError):
         super().__init__(message)
 
 
+class UnknownEngineError(SpecError):
+    """A backend name no engine of the registry has (engines/registry.py), or an engine without
+    the data a command needs (its throughput entry); names the valid engines."""
+
+
 class RenderError(SinkdemError):
     """A template failed to render (missing variable, refused combination)."""
 

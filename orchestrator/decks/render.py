@@ -27,8 +27,9 @@ from orchestrator import __version__
 from orchestrator.core.errors import RenderError
 from orchestrator import scene as S
 from orchestrator.decks.variables import target_context
+from orchestrator.engines import registry
 
-BACKENDS = ("lammps", "liggghts")
+BACKENDS = registry.names()
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
 DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2",
          "oblique": "collide_oblique.in.j2",
@@ -176,29 +177,13 @@ class RenderedDeck:
     templates: list[TemplateUse] = field(default_factory=list)
 
 
-def render_deck(kind: str, context: dict, backend: str = "lammps",
+def render_deck(kind: str, context: dict, backend: str = registry.DEFAULT_ENGINE,
                 templates_dir: Path | str | None = None) -> RenderedDeck:
     """Render one deck (`bed`, `sink`, `collide` or `oblique`) for a backend from a prepared context."""
     if backend not in BACKENDS:
         raise RenderError(f"backend {backend!r}: valid: {', '.join(BACKENDS)}")
     env, loader = environment(templates_dir)
-    name = f"{backend}/{DECKS[kind]}"
-    if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck and a snapshot at its end
-        if backend != "lammps":
-            raise RenderError("output.snapshot_at_rest and output.contact_forces are offered on the lammps "
-                              "backend only; valid: --backend lammps, or both false")
-        name = f"{backend}/{SINK_REST_DECK}"
-    if kind == "bed" and context.get("fast_bed"):  # opt-in: the fast bed protocol's deck
-        if backend != "lammps":
-            raise RenderError("settle.protocol = 'fast' is offered on the lammps backend only; "
-                              "valid: --backend lammps, or settle.protocol = 'poured' or 'target'")
-        name = f"{backend}/{FAST_BED_DECK}"
-    if kind == "sink" and _release_steps(context):  # opt-in: steps at release (release_context)
-        if backend != "lammps":
-            raise RenderError("output.stress_profile, settle.wall_loading and intruder.release_at "
-                              "are offered on the lammps backend only; valid: --backend lammps, "
-                              "or their defaults")
-        name = f"{backend}/{SINK_RELEASE_DECK}"
+    name = f"{backend}/{_deck_file(kind, context, backend)}"
     try:
         text = env.get_template(name).render(**context)
     except RenderError as exc:
@@ -214,13 +199,43 @@ def render_deck(kind: str, context: dict, backend: str = "lammps",
     return RenderedDeck(kind, text, sorted(loader.used.values(), key=lambda u: u.name))
 
 
+def _offered(capability: str, otherwise: str) -> str:
+    """"offered on the <engines> backend only; valid: --backend <engine>, or <otherwise>": the
+    engines whose capabilities declare `capability`."""
+    have = [n for n in BACKENDS if getattr(registry.backend(n).capabilities, capability)]
+    flags = " or ".join(f"--backend {n}" for n in have)
+    return f"offered on the {', '.join(have) or 'no'} backend only; valid: {flags}, or {otherwise}"
+
+
+def _deck_file(kind: str, context: dict, backend: str) -> str:
+    """The template file of a deck: the kind's, or an opt-in deck the engine declares it offers."""
+    caps = registry.backend(backend).capabilities
+    if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck and a snapshot at its end
+        if not caps.rest_snapshot:
+            raise RenderError("output.snapshot_at_rest and output.contact_forces are "
+                              + _offered("rest_snapshot", "both false"))
+        return SINK_REST_DECK
+    if kind == "bed" and context.get("fast_bed"):  # opt-in: the fast bed protocol's deck
+        if not caps.fast_bed:
+            raise RenderError("settle.protocol = 'fast' is " + _offered(
+                "fast_bed", "settle.protocol = 'poured' or 'target'"))
+        return FAST_BED_DECK
+    if kind == "sink" and _release_steps(context):  # opt-in: steps at release (release_context)
+        if not caps.release_steps:
+            raise RenderError("output.stress_profile, settle.wall_loading and intruder.release_at "
+                              "are " + _offered("release_steps", "their defaults"))
+        return SINK_RELEASE_DECK
+    return DECKS[kind]
+
+
 def render_target(target: S.Target, kind: str, **extra) -> RenderedDeck:
     """Render one deck of a target (scene, backend and the user templates Target.of resolved)."""
     ctx = target_context(target, "bed" if kind in BED_DECKS else kind, **extra)
     return render_deck(kind, ctx, target.backend, target.templates)
 
 
-def render_scene(scene, kind: str, backend: str = "lammps", templates_dir=None, **extra) -> RenderedDeck:
+def render_scene(scene, kind: str, backend: str = registry.DEFAULT_ENGINE, templates_dir=None,
+                 **extra) -> RenderedDeck:
     """Thin form of `render_target` for tests and one-off renders: the target of these three."""
     return render_target(S.Target.of(scene, backend, templates_dir), kind, **extra)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from orchestrator import __version__
 from orchestrator import scene as S
+from orchestrator.engines import registry
 from orchestrator.scene.derived import lattice_fill  # noqa: F401 (re-exported)
 from orchestrator.scene.numbers import (PROGRESS_WALL_S, Contact, DeckNumbers, Derived,  # noqa: F401 (re-exported)
                                         linear_tangential_N_m, progress_cap_steps, throughput_table)
@@ -151,11 +152,12 @@ VARIABLES: list[Var] = [
     _v("collide_box_m", "m", "half width of the collision box", "bead", "collide"),
 ]
 
-from orchestrator.decks.liggghts_context import LIGGGHTS_VARIABLES, liggghts_context  # noqa: E402
 from orchestrator.decks.fast_context import FAST_VARIABLES, fast_context  # noqa: E402
 from orchestrator.decks.release_context import RELEASE_VARIABLES, release_context  # noqa: E402
 
-VARIABLES += LIGGGHTS_VARIABLES + FAST_VARIABLES + RELEASE_VARIABLES
+# each engine's own variables (engines/<name>/backend.py deck_variables), in registry order
+VARIABLES += [Var(v.name, v.unit, v.meaning, v.source, v.decks) for v in registry.deck_variables()]
+VARIABLES += FAST_VARIABLES + RELEASE_VARIABLES
 VAR_NAMES = {v.name for v in VARIABLES}
 
 BED_DATA_FILE = "bed.data"
@@ -201,7 +203,8 @@ def contact_vars(c: Contact) -> dict:
             "legacy_gamman_1_ms": c.legacy_gamman_1_ms, "legacy_gammat_1_ms": c.legacy_gammat_1_ms}
 
 
-def deck_context(s: S.Scene, kind: str, *, backend: str = "lammps", templates_dir=None, **extra) -> dict:
+def deck_context(s: S.Scene, kind: str, *, backend: str = registry.DEFAULT_ENGINE, templates_dir=None,
+                 **extra) -> dict:
     """All variables of one deck of a scene (thin form of `target_context`: tests, the collide check)."""
     return target_context(S.Target.of(s, backend, templates_dir), kind, **extra)
 
@@ -222,8 +225,7 @@ def target_context(target: S.Target, kind: str, **extra) -> dict:
     elif kind == "sink":
         ctx.update(_sink_context(s, d))
     # kind "collide": filled by collide.collide_context
-    if backend == "liggghts":
-        ctx.update(liggghts_context(s, kind, d))
+    ctx.update(registry.backend(backend).deck_context(s, kind, d))  # the engine's own variables
     ctx.update(extra)
     unknown = set(ctx) - VAR_NAMES
     if unknown:

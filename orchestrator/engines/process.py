@@ -1,6 +1,8 @@
-"""How to run a deck: the LAMMPS Python module (default), the wheel's `lmp`, or the LIGGGHTS binary.
+"""How a deck runs: the child process every engine shares (`EngineProcess`), its launchers
+(mpiexec, Slurm's srun), stop signals; each engine's command line is in its folder
+(engines/lammps/process.py: the LAMMPS Python module, the wheel's `lmp`; engines/liggghts/process.py).
 
-Every run happens in a child process (``python -m orchestrator.engines.lammps_worker``
+Every run happens in a child process (``python -m orchestrator.engines.lammps.worker``
 or the engine binary), so an engine crash or ``ERROR:`` can never take the
 orchestrator down; ``np > 1`` runs the child under ``mpiexec``. The LAMMPS
 wheel links ``libmpi.so.12`` from the ``mpich`` wheel: this module finds it
@@ -105,11 +107,6 @@ def srun_prefix(srun: str, np: int, threads: int, name: str) -> list[str]:
             f"--job-name={name}", *extra]
 
 
-LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
-                         "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
-                         "to the path of a liggghts binary")
-
-
 @lru_cache(maxsize=1)
 def mpich_lib_dir() -> Optional[Path]:
     """Folder holding libmpi.so.12 of the `mpich` wheel (None when the wheel is absent)."""
@@ -158,17 +155,21 @@ class EngineResult:
     command: list[str] = field(default_factory=list)
 
 
-def _version_from_log(log: Path) -> str:
+def _version_from_log(log: Path, banner: str) -> str:
+    """The log's first line when it is the engine's banner (`<banner> (<version>)`), else ""."""
     try:
         with open(log, errors="replace") as fh:
             first = fh.readline().strip()
     except OSError:
         return ""
-    return first if first.startswith(("LAMMPS", "LIGGGHTS")) else ""
+    return first if banner and first.startswith(banner) else ""
 
 
-class _Engine:
+class EngineProcess:
+    """How one engine runs a deck: its command line (`command`, each engine's own) and the
+    supervision every engine shares (`run`: the child process, its log, stop and timeout)."""
     backend = ""
+    log_banner = ""
 
     step_name = "sinkdem"
 
@@ -230,8 +231,8 @@ class _Engine:
                 _kill(proc)
                 return
 
-    @staticmethod
-    def _result(proc, cmd: list, cwd: Path, log: Path, log_name: str, timeout_s, wall: float) -> EngineResult:
+    def _result(self, proc, cmd: list, cwd: Path, log: Path, log_name: str, timeout_s,
+                wall: float) -> EngineResult:
         """The engine's result from its exit code, log and stderr; Interrupted when it was stopped."""
         stderr_text = (cwd / f"{log_name}.stderr").read_text(errors="replace")
         log_text = log.read_text(errors="replace") if log.exists() else ""
@@ -251,7 +252,7 @@ class _Engine:
         if not ok and err_line is None:
             tail = stderr_text.strip().splitlines()[-3:]
             err_line = (f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else ""))
-        return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log),
+        return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log, self.log_banner),
                             stderr_text[-2000:], cmd)
 
 
@@ -287,95 +288,3 @@ def _kill(proc: subprocess.Popen) -> None:
     except (ProcessLookupError, PermissionError):
         pass
     proc.wait()
-
-
-class LammpsModule(_Engine):
-    """LAMMPS through its Python module (the PyPI wheel), in a child process."""
-    backend = "lammps"
-
-    def command(self, deck, log, np, threads):
-        worker = [sys.executable, "-m", "orchestrator.engines.lammps_worker", deck, log, str(threads)]
-        srun = slurm_launcher()
-        if srun:
-            return srun_prefix(srun, np, threads, self.step_name) + worker
-        if np == 1:
-            return worker
-        mpiexec = mpiexec_path()
-        if mpiexec is None:
-            raise EngineError("np > 1 needs mpiexec from the `mpich` wheel (pip install 'lammps[mpi]')")
-        return [mpiexec, "-n", str(np)] + worker
-
-    @staticmethod
-    def version() -> str:
-        try:
-            return f"LAMMPS python module {metadata.version('lammps')}"
-        except metadata.PackageNotFoundError as exc:
-            raise EngineError("the LAMMPS Python module is not installed: pip install "
-                              "'lammps[mpi]==2025.7.22.4.0'") from exc
-
-
-class LammpsBinary(_Engine):
-    """The wheel's `lmp` executable (the same build), for bare-engine comparisons."""
-    backend = "lammps"
-
-    def command(self, deck, log, np, threads):
-        lmp = shutil.which("lmp") or str(Path(sys.executable).parent / "lmp")
-        base = [lmp, "-in", deck, "-log", log, "-screen", "none"]
-        srun = slurm_launcher()
-        if srun:
-            return srun_prefix(srun, np, threads, self.step_name) + base
-        if np == 1:
-            return base
-        return [mpiexec_path() or "mpiexec", "-n", str(np)] + base
-
-
-@lru_cache(maxsize=4)
-def liggghts_path() -> Optional[str]:
-    env = os.environ.get("SINKDEM_LIGGGHTS")
-    if env:
-        return env if Path(env).is_file() else None
-    return shutil.which("liggghts")
-
-
-class Liggghts(_Engine):
-    """The LIGGGHTS binary (Debian's liggghts 3.8.0); MPI ranks through Open MPI's mpirun."""
-    backend = "liggghts"
-
-    def __init__(self):
-        if liggghts_path() is None:
-            raise EngineError(LIGGGHTS_INSTALL_HINT)
-
-    def command(self, deck, log, np, threads):
-        # `-screen none` segfaults in 3.8.0: fix insert/pack's Region::reset_random prints to the
-        # (NULL) screen; send the screen to the null device instead
-        base = [liggghts_path(), "-in", deck, "-log", log, "-screen", os.devnull]
-        srun = slurm_launcher()
-        if np == 1:
-            return srun_prefix(srun, 1, threads, self.step_name) + base if srun else base
-        mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-        if mpirun is None:
-            raise EngineError("np > 1 with LIGGGHTS needs Open MPI's mpirun (apt-get install -y openmpi-bin)")
-        extra = ["--allow-run-as-root", "--oversubscribe"] if os.geteuid() == 0 else []
-        return [mpirun, *extra, "-np", str(np)] + base
-
-    @staticmethod
-    def version() -> str:
-        path = liggghts_path()
-        if path is None:
-            raise EngineError(LIGGGHTS_INSTALL_HINT)
-        # -log none: `liggghts -h` alone writes log.liggghts into the caller's folder
-        out = subprocess.run([path, "-log", "none", "-h"], capture_output=True, text=True, timeout=30).stdout
-        first = out.strip().splitlines()[0] if out.strip() else "LIGGGHTS (unknown version)"
-        return first
-
-
-def get_engine(backend: str, mode: str = "module") -> _Engine:
-    if backend == "lammps":
-        return LammpsModule() if mode == "module" else LammpsBinary()
-    if backend == "liggghts":
-        return Liggghts()
-    raise EngineError(f"backend {backend!r}: valid: lammps, liggghts")
-
-
-def engine_version(backend: str) -> str:
-    return LammpsModule.version() if backend == "lammps" else Liggghts.version()

@@ -116,7 +116,7 @@ def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
 
 
 def machine_info() -> dict:
-    from orchestrator.engines.process import engine_version
+    from orchestrator.engines.registry import engine_version
     cpu = ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -130,7 +130,7 @@ def machine_info() -> dict:
     except Exception as exc:  # noqa: BLE001 - a report must not fail on a version probe
         lammps = f"unknown ({exc})"
     return {"host": platform.node(), "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "lammps": lammps, "date": dt.date.today().isoformat(), "load1": os.getloadavg()[0]}
+            "lammps_version": lammps, "date": dt.date.today().isoformat(), "load1": os.getloadavg()[0]}
 
 
 def templates_note(tdir: Optional[Path]) -> str:
@@ -199,7 +199,7 @@ def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot:
     rec = recommend(rows)
     lines = [f"Ladder `{ladder.name}` on scene `{ladder.scene}` ({ladder.description}).", "",
              f"Command: `{command}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
-             f"Python {info['python']}, {info['lammps']}. Date: {info['date']}.", "",
+             f"Python {info['python']}, {info['lammps_version']}. Date: {info['date']}.", "",
              "Cost: engine loop time from the LAMMPS log (`Loop time`), one engine process at a time "
              "unless a rung measures concurrency; `bed loop` is packing the rung's bed at its own setting "
              "(once per bed; campaigns reuse it); speed-up = cost of `ref` / cost of the rung (bed + sink). "

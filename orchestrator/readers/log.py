@@ -369,14 +369,7 @@ class _Scanner:
             self._close("failed" if self.cur.status == "failed" else "truncated")
         setup_line = self.setup_line if self.state == "header" else None
         runs = [self._section(r) for r in self.runs]
-        release = None
-        if self.engine == "LIGGGHTS" and self.version:
-            m = re.search(r"(\d+\.\d+(?:\.\d+)?)", self.version)
-            release = m.group(1) if m else None
-        elif self.version:
-            m = re.match(r"(\d{1,2})\s+([A-Z][a-z]{2})[a-z]*\s+(\d{4})", self.version)
-            if m and m.group(2) in _MONTHS:
-                release = f"{m.group(3)}-{_MONTHS[m.group(2)]:02d}-{int(m.group(1)):02d}"
+        release = _release(self.version) if self.version else None
         return LogFile(path, self.engine, self.version, release, runs, self.warnings, self.errors,
                        self.wall, self.lines, self.cut_line, sorted(self.unparsed), setup_line)
 
@@ -392,6 +385,19 @@ class _Scanner:
         return RunSection(index=r.index, style=r.style, columns=list(r.columns),
                           table=_table(r), first_line=r.first_line, last_line=r.last_line,
                           status=r.status, command=r.command, **info)
+
+
+def _release(version: str) -> str | None:
+    """The release a banner's version names, whichever engine wrote it: a release date
+    ("22 Jul 2025 - Update 4" -> "2025-07-22", LAMMPS's form), else the first version number
+    ("Version LIGGGHTS-PUBLIC 3.8.0, ..." -> "3.8.0", LIGGGHTS's)."""
+    m = re.match(r"(\d{1,2})\s+([A-Z][a-z]{2})[a-z]*\s+(\d{4})", version)
+    if m and m.group(2) in _MONTHS:
+        return f"{m.group(3)}-{_MONTHS[m.group(2)]:02d}-{int(m.group(1)):02d}"
+    if m:
+        return None
+    m = re.search(r"(\d+\.\d+(?:\.\d+)?)", version)
+    return m.group(1) if m else None
 
 
 def _table(r: _Run) -> pd.DataFrame:

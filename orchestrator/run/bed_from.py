@@ -22,6 +22,7 @@ from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import write_atomic
 from orchestrator.decks.variables import BED_DATA_FILE
+from orchestrator.engines import registry
 from orchestrator.readers.datafile import Atoms, read_atoms
 from orchestrator.scene.bed_origin import BED_FROM_RULE, folder_bed
 from orchestrator.run.beds import BedInfo, bed_geometry, default_cache_dir, ensure_bed, link_bed
@@ -135,9 +136,10 @@ def link_run_bed(target: S.Target, info: BedInfo, run_dir: Path) -> None:
 
 
 def _box(target: S.Target) -> tuple[tuple[float, float], ...]:
-    """The box the run's own bed deck creates (liggghts: taller, room for its insertion column)."""
+    """The box the run's own bed deck creates (its engine's box top: LIGGGHTS's is taller, room
+    for its insertion column)."""
     d = target.derived
-    top = d.liggghts_box_top_m if target.backend == "liggghts" else d.box_top_m
+    top = registry.backend(target.backend).box_top_m(d)
     return ((-d.box_half_width_m, d.box_half_width_m), (-d.box_half_width_m, d.box_half_width_m),
             (d.box_bottom_m, top))
 
@@ -154,7 +156,7 @@ def write_bed_data(target: S.Target, atoms: Atoms, path: Path, note: str) -> Non
         raise SpecError(f"bed_from: {note} does not fit the {target.backend} box of scene {target.scene.name}",
                         path="bed_from", value=target.bed_origin.asked if target.bed_origin else None,
                         valid="a bed of this scene")
-    style = " # sphere" if target.backend == "lammps" else ""
+    style = registry.backend(target.backend).capabilities.data_atoms_comment
     lines = [f"LAMMPS data file written by sinkdem for {target.backend}: {note}", "",
              f"{len(atoms.id)} atoms", f"{ATOM_TYPES} atom types", ""]
     lines += [f"{_num(a)} {_num(b)} {ax}lo {ax}hi" for (a, b), ax in zip(box, "xyz")]

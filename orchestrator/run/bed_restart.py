@@ -29,7 +29,8 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.decks.render import render_target
-from orchestrator.engines.process import EngineResult, get_engine
+from orchestrator.engines.process import EngineResult
+from orchestrator.engines.registry import get_engine
 from orchestrator.readers.markers import bed_resume_line
 from orchestrator.scene.numbers import bed_particle_step_s
 
@@ -50,12 +51,12 @@ def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     less than RESTART_WALL_S anyway, and with no restart point it is packed as before)."""
     if given is not None:
         return max(0, int(given))
-    tab = S.throughput_table().get(target.backend, {})
+    tab = S.throughput(target.backend)
     bed = target.derived.bed
     beads = target.derived.bead_count
     per_step = tab.get("per_step_s", 0.0) + bed_particle_step_s(tab, beads) * beads
     steps = RESTART_WALL_S / per_step if per_step > 0 else math.inf
-    if steps >= min(bed.max_steps, tab.get("settle_factor", 1.8) * bed.min_steps):
+    if steps >= min(bed.max_steps, S.expected_bed_steps(target.derived)):
         return 0
     if steps < bed.check_steps:
         return max(1, int(steps))

@@ -18,13 +18,13 @@ from typing import Callable, Optional
 from orchestrator import __version__
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
-from orchestrator.engines.capabilities import liggghts_ratios, liggghts_tangential_damping_off
-from orchestrator.engines.process import engine_version
+from orchestrator.engines import registry
+from orchestrator.engines.registry import engine_version
 
 
 @dataclass
 class RunOptions:
-    backend: str = "lammps"
+    backend: str = registry.DEFAULT_ENGINE
     np_ranks: int = 1
     threads: int = 1
     templates_dir: Optional[Path] = None
@@ -109,34 +109,8 @@ def derived(target: S.Target) -> dict:
 
 
 def effective_contact(target: S.Target) -> dict:
-    """The contact parameters the engine really uses (LIGGGHTS fixes the ratios from nu)."""
-    scene, backend = target.scene, target.backend
-    c = target.derived.sink.contact
-    nu = scene.material.poisson_ratio
-    if backend == "lammps":  # the sink's law (material.tangential_law: the paper's or LIGGGHTS's)
-        law = {"tangential_law": scene.material.tangential_law} if scene.material.tangential_law != "paper" else {}
-        if scene.numerics.pair_variant == "granular":
-            out = {"model": "granular hertz/material + mindlin + coeff_restitution",
-                   "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
-                   "gammat_over_gamman": c.gammat_over_gamman,
-                   "restitution": scene.material.restitution, "restitution_speed_independent": True,
-                   **law}
-            if scene.material.tangential_model == "linear_history":  # a constant spring
-                out.update({"model": "granular hertz/material + linear_history + coeff_restitution "
-                                     "(the sink; the bed packs with mindlin)",
-                            "kt_linear_N_m": target.derived.sink.kt_linear_N_m})
-            return out
-        return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
-                "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
-                "gammat_over_gamman": c.gammat_over_gamman, "restitution_speed_independent": False}
-    # LIGGGHTS hertz: kn = 4/3 Y* sqrt(R* d), kt = 8 G* sqrt(R* d); gamma ~ sqrt(S m*) for each
-    # (gamma_t = 0 when the contact template switches tangential_damping off)
-    kt_over_kn, gt_over_gn = liggghts_ratios(nu)
-    damping_off = liggghts_tangential_damping_off(target.templates)
-    return {"model": "liggghts gran model hertz tangential history" + (" tangential_damping off" if damping_off else ""),
-            "kn_Pa": c.kn_Pa, "kt_over_kn": kt_over_kn, "kt_Pa": kt_over_kn * c.kn_Pa,
-            "gammat_over_gamman": 0.0 if damping_off else gt_over_gn, "restitution": scene.material.restitution,
-            "restitution_speed_independent": True}
+    """The contact parameters the engine really uses (its backend's: engines/<name>/backend.py)."""
+    return registry.effective_contact(target)
 
 
 def base_result(target: S.Target, engine_version: str, opts: RunOptions) -> dict:

@@ -16,6 +16,7 @@ import numpy as np
 from orchestrator import scene as S
 from orchestrator.decks.release_context import STRESS_DUMP_FILE
 from orchestrator.decks.variables import BED_DATA_FILE
+from orchestrator.engines import registry
 from orchestrator.readers.markers import surface_line
 
 PROFILE_CSV = "stress_profile.csv"
@@ -144,7 +145,8 @@ def run_stress_profile(run_dir: Path):
     run_dir = Path(run_dir)
     try:
         spec = json.loads((run_dir / "spec.json").read_text())
-        scene, backend = spec["scene"], spec.get("provenance", {}).get("backend", "lammps")
+        scene = spec["scene"]
+        backend = spec.get("provenance", {}).get("backend", registry.DEFAULT_ENGINE)
     except (OSError, ValueError, KeyError):
         raise SpecError(f"{run_dir}: no readable spec.json; valid: a run folder",
                         path=str(run_dir)) from None
@@ -158,6 +160,7 @@ def run_stress_profile(run_dir: Path):
     except ValueError as exc:
         raise SpecError(f"{run_dir}/spec.json: its scene does not validate here: {exc}",
                         path=str(run_dir)) from None
-    prof = _profile(S.Target(sc, backend if backend in ("lammps", "liggghts") else "lammps"), beads)
+    known = backend if backend in registry.names() else registry.DEFAULT_ENGINE
+    prof = _profile(S.Target(sc, known), beads)
     label = sc.label or (sc.name + (" (walls loaded)" if sc.settle.wall_loading != "none" else ""))
     return label, prof.table, prof.summary

@@ -16,7 +16,7 @@ from orchestrator.core.errors import Interrupted
 from orchestrator.core.io import write_atomic, write_json_atomic, write_text
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import TRAJ_FILE
-from orchestrator.engines.process import get_engine
+from orchestrator.engines.registry import get_engine
 from orchestrator.readers.markers import release_line
 from orchestrator.run.bed_from import bed_of_run
 from orchestrator.run.facts import RunOptions, base_result

@@ -19,7 +19,7 @@ from orchestrator import scene as S
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.core.io import write_json_atomic, write_text
 from orchestrator.decks.render import RenderedDeck, render_target
-from orchestrator.engines.process import get_engine
+from orchestrator.engines.registry import get_engine
 from orchestrator.run.bed_from import bed_of_run, link_run_bed
 from orchestrator.run.bedcache import DamagedBed, set_aside
 from orchestrator.run.beds import BedInfo
@@ -159,9 +159,9 @@ def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: Bed
 
 
 def expected_bed_steps(target: S.Target) -> int:
-    """Steps a bed is expected to settle in (the estimator's settle_factor x the free-fall steps)."""
-    factor = S.throughput_table().get(target.backend, {}).get("settle_factor", 1.8)
-    return int(factor * target.derived.bed.min_steps)
+    """Steps the target's bed is expected to settle in (scene.numbers.expected_bed_steps, the
+    estimator's rule)."""
+    return S.expected_bed_steps(target.derived)
 
 
 

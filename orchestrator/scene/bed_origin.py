@@ -1,6 +1,6 @@
 """Where a run's bed comes from when it is not the bed its scene packs on its own backend.
 
-The scene field `bed_from` names it: "lammps" or "liggghts" (the bed this scene packs on that
+The scene field `bed_from` names it: a backend (engines/registry.py: the bed this scene packs on that
 backend, packed there when not cached), a bed key (16 hex digits, a bed of the bed cache), or a
 folder: a bed folder (bed.json and bed.data of a bed cache) or a run folder (spec.json and bed.data).
 Its bed key enters the run id only when it is set (`Target.spec_hash`), so runs without it keep
@@ -14,17 +14,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
-BACKENDS = ("lammps", "liggghts")
+from orchestrator.engines.registry import names as backend_names
+
 BED_KEY_RE = re.compile(r"^[0-9a-f]{16}$")
 BED_DATA = "bed.data"  # the decks' write_data file (decks.variables.BED_DATA_FILE, a layer above)
-BED_FROM_RULE = ("'lammps' or 'liggghts' (the bed this scene packs there), a bed key (16 hex digits, in the bed "
-                 "cache), or a bed folder (bed.json, bed.data) or run folder (spec.json, bed.data)")
+BED_FROM_RULE = (" or ".join(repr(n) for n in backend_names()) + " (the bed this scene packs there), "
+                 "a bed key (16 hex digits, in the bed cache), or a bed folder (bed.json, bed.data) "
+                 "or run folder (spec.json, bed.data)")
 
 
 def check_bed_from(value: str) -> str:
     """The value of `bed_from` if it is one of BED_FROM_RULE's forms (a folder must exist and hold
     its files); else ValueError naming the rule."""
-    if value in BACKENDS or BED_KEY_RE.fullmatch(value):
+    if value in backend_names() or BED_KEY_RE.fullmatch(value):
         return value
     folder = Path(value)
     if folder.is_dir() and (folder / BED_DATA).is_file() and (
@@ -45,7 +47,7 @@ class BedOrigin:
     @property
     def packs(self) -> bool:
         """Named by backend: packed on that backend (into the bed cache) when not there yet."""
-        return self.asked in BACKENDS
+        return self.asked in backend_names()
 
     def to_dict(self, backend: Optional[str] = None) -> dict:
         """result.json's `bed_origin` (backend: as found when the run read the bed)."""
@@ -75,7 +77,7 @@ def resolve_bed_origin(value: Optional[str], own_key: str,
     the key of the bed the scene packs on another backend); None when it is the run's own bed."""
     if value is None:
         return None
-    if value in BACKENDS:
+    if value in backend_names():
         origin = BedOrigin(key_on(value), value, None, value)
     elif BED_KEY_RE.fullmatch(value):
         origin = BedOrigin(value, None, None, value)

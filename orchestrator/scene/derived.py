@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from orchestrator.engines.registry import tangential_law_ratios
 from orchestrator.scene.gravity import G_EARTH_M_S2
 
 # `Scene` (scene/model.py) is named in annotations only: the model validates with these functions,
@@ -72,28 +73,13 @@ def bed_timestep_s(s: Scene) -> float:
     return s.numerics.timestep_rayleigh_fraction * rayleigh_time_for_E_s(s, bed_youngs_modulus_Pa(s))
 
 
-LIGGGHTS_GAMMAT_OVER_GAMMAN = 0.0
-"""gamma_t / gamma_n of the shipped LIGGGHTS decks: they switch LIGGGHTS's tangential damping off
-(templates/liggghts/contact.j2, walls.j2; docs/liggghts.md, "Tangential damping")."""
-
-
-def liggghts_tangential_ratios(poisson_ratio: float) -> tuple[float, float]:
-    """(kt/kn, gamma_t/gamma_n) of LIGGGHTS 3.8's hertz model for one material, damping on:
-    kt/kn = 8 G* / (4/3 Y*) = 3 (1 - nu) / (2 - nu), gamma_t/gamma_n = sqrt(S_t / S_n)
-    = sqrt(8 G* / (2 Y*)) = sqrt(2 (1 - nu) / (2 - nu)) (normal_model_hertz.h;
-    Y* = E / (2 (1 - nu^2)), G* = E / (4 (2 - nu)(1 + nu)))."""
-    nu = poisson_ratio
-    return 3.0 * (1.0 - nu) / (2.0 - nu), math.sqrt(2.0 * (1.0 - nu) / (2.0 - nu))
-
-
 def sink_tangential_ratios(s: Scene) -> tuple[float, float]:
     """(kt/kn, gamma_t/gamma_n) of the sink's contacts (and the collision check's) on LAMMPS:
     material.kt_over_kn and material.gammat_over_gamman with material.tangential_law = "paper";
-    with "liggghts" the shipped LIGGGHTS decks' law: kt/kn = 3 (1 - nu) / (2 - nu) and
-    gamma_t/gamma_n = LIGGGHTS_GAMMAT_OVER_GAMMAN (0: their tangential damping is off)."""
-    if s.material.tangential_law == "liggghts":
-        return liggghts_tangential_ratios(s.material.poisson_ratio)[0], LIGGGHTS_GAMMAT_OVER_GAMMAN
-    return s.material.kt_over_kn, s.material.gammat_over_gamman
+    with a law an engine names, that engine's (`tangential_ratios` of its backend: "liggghts",
+    the shipped LIGGGHTS decks' kt/kn = 3 (1 - nu) / (2 - nu) and gamma_t/gamma_n = 0)."""
+    law = tangential_law_ratios(s.material.tangential_law, s.material.poisson_ratio)
+    return law if law is not None else (s.material.kt_over_kn, s.material.gammat_over_gamman)
 
 
 def stiffness_number_Pi(s: Scene, g_m_s2: float | None = None) -> float:

@@ -14,11 +14,14 @@ from functools import lru_cache
 from importlib import resources
 from typing import Optional
 
+from orchestrator.core.errors import UnknownEngineError
+from orchestrator.engines.contact import hertz_kn_Pa
+from orchestrator.engines.liggghts.context import LIGGGHTS_INSERT_FRACTION
+from orchestrator.engines.registry import backend as engine_backend
 from orchestrator.scene import derived as D
 from orchestrator.scene.gravity import G_EARTH_M_S2
 
 BOLTZMANN_J_K = 1.380649e-23
-LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
 PROGRESS_WALL_S = 4.0
 """Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
 
@@ -27,6 +30,37 @@ PROGRESS_WALL_S = 4.0
 def throughput_table() -> dict:
     """Measured cost per particle-step of each backend on this machine (data/throughput.json)."""
     return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
+
+
+def throughput(backend: str) -> dict:
+    """The throughput entry of `backend` (data/throughput.json); UnknownEngineError when the
+    engine has none (a new engine adds its entry, measured: bench/bench_estimate.py)."""
+    engine_backend(backend)  # an unknown name: the registry's error
+    tab = throughput_table().get(backend)
+    if not isinstance(tab, dict):
+        have = ", ".join(k for k, v in throughput_table().items() if isinstance(v, dict))
+        raise UnknownEngineError(f"backend {backend!r} has no entry in orchestrator/data/"
+                                 f"throughput.json; entries: {have}", path="backend", value=backend,
+                                 valid=have)
+    return tab
+
+
+def settle_factor(tab: dict, mu: float) -> float:
+    """Settling steps over the column's free-fall steps of one bed at settling friction mu:
+    F + (F0 - F) exp(-mu / mu_F), F = settle_factor (frictional beds), F0 =
+    settle_factor_frictionless (a frictionless bed rattles long after it has fallen), mu_F =
+    settle_factor_mu_scale."""
+    f = tab["settle_factor"]
+    f0 = tab.get("settle_factor_frictionless", f)
+    return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
+
+
+def expected_bed_steps(d: "Derived", friction: Optional[float] = None) -> int:
+    """Steps one bed of `d` is expected to settle in: int(settle_factor(mu) x its free-fall steps
+    d.bed.min_steps), mu the settling friction (default: the bed's, d.bed.friction). The one rule
+    of the estimator, the progress bar and the bed's restart points."""
+    mu = d.bed.friction if friction is None else friction
+    return int(settle_factor(throughput(d.backend), mu) * d.bed.min_steps)
 
 
 def bed_particle_step_s(tab: dict, particles: int) -> float:
@@ -46,7 +80,7 @@ def progress_cap_steps(particles: int, backend: str = "lammps") -> int:
     """Most steps between two thermo lines so that progress refreshes every PROGRESS_WALL_S of wall
     time on one core: PROGRESS_WALL_S / (per_step_s + per_particle_step_s N), at least 10.
     Small scenes never reach the cap (their thermo interval is set by simulated time)."""
-    tab = throughput_table().get(backend, throughput_table()["lammps"])
+    tab = throughput(backend)
     per_step = tab["per_step_s"] + tab.get("sink_per_particle_step_s", tab["per_particle_step_s"]) * particles
     return max(10, int(PROGRESS_WALL_S / max(per_step, 1e-12)))
 
@@ -68,6 +102,13 @@ class Contact:
     kt_over_kn: float           # kt / kn of this deck (material.kt_over_kn; the sink: sink_tangential_ratios)
     gammat_over_gamman: float   # gamma_t / gamma_n of this deck (the same)
 
+    def with_ratios(self, kt_over_kn: float, gammat_over_gamman: float) -> "Contact":
+        """The same normal contact with other tangential ratios (kt = kt_over_kn kn): an engine
+        whose law fixes them (LIGGGHTS's effective contact)."""
+        return Contact(self.youngs_modulus_Pa, self.kn_Pa, kt_over_kn * self.kn_Pa,
+                       self.legacy_gamman_1_ms, gammat_over_gamman * self.legacy_gamman_1_ms,
+                       kt_over_kn, gammat_over_gamman)
+
     @classmethod
     def of(cls, s, g_m_s2: float, youngs_modulus_Pa: float, sink: bool = False) -> "Contact":
         """gran/hertz/history: F = sqrt(delta) sqrt(Reff) (kn delta - meff gamma_n v_n); e depends on
@@ -79,7 +120,7 @@ class Contact:
         # the sink's tangential law (material.tangential_law); the bed packs with the paper's
         kt_kn, gt_gn = (D.sink_tangential_ratios(s) if sink else
                         (s.material.kt_over_kn, s.material.gammat_over_gamman))
-        kn = 4.0 / 3.0 * E / (2.0 * (1.0 - nu * nu))
+        kn = hertz_kn_Pa(E, nu)
         kt = kt_kn * kn
         r = s.bead.radius_m
         m_eff = D.bead_mass_kg(s) / 2.0
@@ -224,8 +265,9 @@ def _bed_numbers(s, backend: str, fill: D.LatticeFill) -> BedNumbers:
     t_max = s.settle.max_time_s if s.settle.max_time_s is not None else 20.0 * t_fall
     height = liggghts_insert_height_m(s, fill)
     min_steps, max_steps = steps_of(t_fall, dt), steps_of(t_max, dt)
-    if backend == "liggghts":  # no rest test before the free fall of the (taller) LIGGGHTS column is over
-        min_steps = min(max_steps, max(min_steps, int(round(math.sqrt(2.0 * height / g) / dt))))
+    # the engine's hook: LIGGGHTS waits for the free fall of its (taller) random insertion column
+    column_steps = int(round(math.sqrt(2.0 * height / g) / dt))
+    min_steps = engine_backend(backend).settle_min_steps(min_steps, max_steps, column_steps)
     return BedNumbers(
         **_deck_numbers(s, g, D.bed_youngs_modulus_Pa(s), dt),
         friction=s.settle.friction if s.settle.friction is not None else s.material.friction,
@@ -324,4 +366,4 @@ def linear_tangential_N_m(s, contact: Optional[Contact] = None) -> float:
 
 __all__ = ["Derived", "DeckNumbers", "BedNumbers", "SinkNumbers", "Contact", "throughput_table",
            "progress_cap_steps", "PROGRESS_WALL_S", "steps_of", "liggghts_insert_height_m",
-           "LIGGGHTS_INSERT_FRACTION"]
+           "LIGGGHTS_INSERT_FRACTION", "throughput", "settle_factor", "expected_bed_steps"]

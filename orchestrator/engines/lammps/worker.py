@@ -1,6 +1,6 @@
 """Child process that runs one deck on the LAMMPS Python module.
 
-Usage: python -m orchestrator.engines.lammps_worker DECK LOG [THREADS]
+Usage: python -m orchestrator.engines.lammps.worker DECK LOG [THREADS]
 
 Preloads the mpich wheel's libmpi.so.12 (RTLD_GLOBAL) so the wheel's
 liblammps.so resolves it without LD_LIBRARY_PATH, runs the deck with

@@ -1,4 +1,4 @@
-"""LIGGGHTS-only template variables (added to variables.VARIABLES) and their values.
+"""LIGGGHTS-only template variables (added to decks.variables.VARIABLES) and their values.
 
 LIGGGHTS-PUBLIC 3.8.0 differs from LAMMPS in what a deck can say, not in the physics the
 decks ask for; these variables carry the differences (docs/liggghts.md has the mapping):
@@ -12,29 +12,20 @@ decks ask for; these variables carry the differences (docs/liggghts.md has the m
   asked e. E < 5e6 Pa needs `soft_particles yes`, E > 1e9 Pa `hard_particles yes`.
 - insertion: `fix insert/pack` places beads at random without overlap, which cannot reach the
   LAMMPS lattice's 0.35 packing; the LIGGGHTS column is taller (`liggghts_insert_height_m`), and
-  `settle_min_steps` is the free-fall time of that column (both computed in scene/numbers.py).
+  `settle_min_steps` is the free-fall time of that column (scene/numbers.py computes both, the
+  latter through this engine's hook `settle_min_steps`, backend.py).
 - time-step check: `fix check/timestep/gran` reports dt as fractions of the Rayleigh and Hertz
   times; the decks print them on `SINKDEM_TIMESTEP` lines.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import lru_cache
 
-from orchestrator.engines.capabilities import LIGGGHTS_MAX_E_PA, LIGGGHTS_MIN_E_PA
-from orchestrator.scene.numbers import LIGGGHTS_INSERT_FRACTION  # noqa: F401 (re-exported)
+from orchestrator.engines.backend import DeckVariable
+from orchestrator.engines.liggghts.contact import LIGGGHTS_MAX_E_PA, LIGGGHTS_MIN_E_PA
 
-
-@dataclass(frozen=True)
-class Var:
-    """Same fields as variables.Var (that module imports this one, so it cannot be imported here
-    without a cycle when this module is loaded first)."""
-    name: str
-    unit: str
-    meaning: str
-    source: str
-    decks: str = "all"
+LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
 
 
 def _vars():
@@ -63,10 +54,10 @@ def _vars():
         ("rayleigh_warn_fraction", "-", "check/timestep/gran warns above this dt / T_Rayleigh", "fixed", "all"),
         ("hertz_warn_fraction", "-", "check/timestep/gran warns above this dt / T_Hertz", "fixed", "all"),
     ]
-    return [Var(n, u, m, s, d) for n, u, m, s, d in rows]
+    return tuple(DeckVariable(n, u, m, s, d) for n, u, m, s, d in rows)
 
 
-LIGGGHTS_VARIABLES: list = _vars()
+LIGGGHTS_VARIABLES: tuple[DeckVariable, ...] = _vars()
 
 
 def beta_of_restitution(e: float) -> float:
