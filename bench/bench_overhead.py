@@ -125,7 +125,8 @@ def main(argv=None) -> int:
     info = machine_info()
     cmd = "python bench/bench_overhead.py " + " ".join(argv if argv is not None else sys.argv[1:])
     lines = [f"Command: `{cmd}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
-             f"{info['lammps_version']}. Date: {info['date']}. 1-min load average: {min(loads):.2f} to "
+             f"{info['lammps_version']}. Date: {info['date']}. "
+             f"1-min load average: {min(loads):.2f} to "
              f"{max(loads):.2f} (shared machine; one engine process at a time).", "",
              "A = `sinkdem run SCENE` with an empty bed cache (bed packing + sink + parsing + fits), "
              "B = the same two decks through the bare engine. overhead = (T_A - loop_A) - (T_B - loop_B): "

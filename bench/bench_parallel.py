@@ -61,7 +61,8 @@ def main(argv=None) -> int:
     two = rows[-1][2]
     cmd = "python bench/bench_parallel.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = "\n".join([
-        f"Command: `{cmd}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, {info['lammps_version']}. "
+        f"Command: `{cmd}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
+        f"{info['lammps_version']}. "
         f"Date: {info['date']}.", "",
         f"Sink phase of `{a.scene}` on one cached bed, {a.reps} repetitions alternating the order; loop = the "
         "sink log's `Loop time` (median).", "",

@@ -59,7 +59,8 @@ def main(argv=None) -> int:
     n = next((x["particles"] for v in rows.values() for x in v if x["particles"]), None)
     lines = [f"Scene `{args.scene}` ({n} particles), short sinks of {args.sink_s} s into the cached bed, "
              f"{args.repeats} alternating repeats per setting; `{' '.join(['python bench/bench_scale.py'] + (argv or sys.argv[1:]))}`; "
-             f"{mi['cpu']}, {mi['cores']} cores (shared: load {mi['load1']:.1f} at the start), LAMMPS {mi['lammps_version']}, {mi['date']}.",
+             f"{mi['cpu']}, {mi['cores']} cores (shared: load {mi['load1']:.1f} at the start), "
+             f"LAMMPS {mi['lammps_version']}, {mi['date']}.",
              "", "| setting | particle-steps/s (median) | runs | thermo lines in log.sink |", "|---|---:|---:|---:|"]
     for key, v in rows.items():
         if key in med:

@@ -392,7 +392,8 @@ def test_the_damping_the_templates_set_is_what_the_run_records():
     damped = effective_contact(S.Target.of(scene, "liggghts", DAMPING_ON))
     assert damped["gammat_over_gamman"] == pytest.approx(0.9075, abs=1e-4)
     assert shipped["gammat_over_gamman"] == 0.0 and shipped["model"].endswith("tangential_damping off")
-    assert shipped["gammat_over_gamman"] == LIGGGHTS_GAMMAT_OVER_GAMMAN   # LAMMPS's tangential_law "liggghts"
+    # LAMMPS's tangential_law "liggghts"
+    assert shipped["gammat_over_gamman"] == LIGGGHTS_GAMMAT_OVER_GAMMAN
     assert damped["kt_over_kn"] == shipped["kt_over_kn"]
     assert any("gamma_t = 0)" in w for w in engine_warnings(S.Target.of(scene, "liggghts")))
 

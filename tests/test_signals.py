@@ -36,7 +36,8 @@ def _wait_for(cond, what: str, timeout: float = 300):
 
 
 def _engine_pids(marker: str) -> list[int]:
-    """Engines (orchestrator.engines.lammps.worker children) still running in the folder named by `marker`."""
+    """Engines (orchestrator.engines.lammps.worker children) still running in the folder named
+    by `marker`."""
     out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
     return [int(ln.split()[0]) for ln in out.splitlines()[1:]
             if "orchestrator.engines.lammps.worker" in ln and marker in ln]

@@ -161,7 +161,8 @@ def engine_name_dispatch(source: str) -> list[int]:
     is) with one, a match/case on one, a dict with one as a key, a subscript or .get/.pop by one."""
     lines = []
     for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Compare) and any(_is_name(x) for x in [node.left, *node.comparators]):
+        sides = [node.left, *node.comparators] if isinstance(node, ast.Compare) else []
+        if any(_is_name(x) for x in sides):
             lines.append(node.lineno)
         elif isinstance(node, ast.match_case) and any(
                 isinstance(p, ast.MatchValue) and _is_name(p.value) for p in ast.walk(node.pattern)):

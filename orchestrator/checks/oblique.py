@@ -38,7 +38,8 @@ class Oblique:
         return asdict(self)
 
 
-def run_oblique(scene: S.Scene, speed_m_s: float, ratio: float, run_dir: Path, backend: str = DEFAULT_ENGINE,
+def run_oblique(scene: S.Scene, speed_m_s: float, ratio: float, run_dir: Path,
+                backend: str = DEFAULT_ENGINE,
                 templates_dir=None) -> Oblique:
     """Run the oblique deck at normal speed `speed_m_s` and tangential speed `ratio` times it."""
     if not (0.01 <= ratio <= 10.0):

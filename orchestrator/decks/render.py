@@ -210,7 +210,7 @@ def _offered(capability: str, otherwise: str) -> str:
 def _deck_file(kind: str, context: dict, backend: str) -> str:
     """The template file of a deck: the kind's, or an opt-in deck the engine declares it offers."""
     caps = registry.backend(backend).capabilities
-    if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck and a snapshot at its end
+    if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck, a snapshot at its end
         if not caps.rest_snapshot:
             raise RenderError("output.snapshot_at_rest and output.contact_forces are "
                               + _offered("rest_snapshot", "both false"))

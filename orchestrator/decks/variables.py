@@ -203,8 +203,8 @@ def contact_vars(c: Contact) -> dict:
             "legacy_gamman_1_ms": c.legacy_gamman_1_ms, "legacy_gammat_1_ms": c.legacy_gammat_1_ms}
 
 
-def deck_context(s: S.Scene, kind: str, *, backend: str = registry.DEFAULT_ENGINE, templates_dir=None,
-                 **extra) -> dict:
+def deck_context(s: S.Scene, kind: str, *, backend: str = registry.DEFAULT_ENGINE,
+                 templates_dir=None, **extra) -> dict:
     """All variables of one deck of a scene (thin form of `target_context`: tests, the collide check)."""
     return target_context(S.Target.of(s, backend, templates_dir), kind, **extra)
 

@@ -1,5 +1,6 @@
 """What an engine is to sinkdem: the `Backend` protocol every engine folder implements, and the
-capabilities it declares (engines/registry.py lists the engines; docs/design.md, "Adding an engine").
+capabilities it declares (engines/registry.py lists the engines; docs/design.md, "Adding an
+engine").
 
 A backend takes sinkdem's objects (a Target, its Derived numbers, a Scene) as arguments and reads
 their fields: this layer sits below `scene` and imports none of it.
@@ -15,9 +16,9 @@ from orchestrator.core.errors import SpecError
 @dataclass(frozen=True)
 class Capabilities:
     """What an engine's decks can do, declared by the engine (not read from template text)."""
-    rest_snapshot: bool = False      # sink_rest.in.j2: output.snapshot_at_rest, output.contact_forces
+    rest_snapshot: bool = False      # sink_rest.in.j2: output.snapshot_at_rest, contact_forces
     fast_bed: bool = False           # bed_fast.in.j2: settle.protocol = "fast"
-    release_steps: bool = False      # sink_release.in.j2: stress profile, wall loading, surface release
+    release_steps: bool = False      # sink_release.in.j2: stress profile, wall loads, surface
     linear_tangential_spring: bool = False  # material.tangential_model = "linear_history"
     data_atoms_comment: str = ""     # the `Atoms` section's style comment of a data file it reads
     tangential_law: str | None = None  # the material.tangential_law named after this engine, if any
@@ -69,5 +70,6 @@ class Backend(Protocol):
 
 def no_tangential_law(name: str) -> SpecError:
     """The error of an engine asked for a tangential law it does not name."""
-    return SpecError(f"backend {name!r} names no material.tangential_law", path="material.tangential_law",
-                     value=name, valid="the law of an engine that names one")
+    return SpecError(f"backend {name!r} names no material.tangential_law",
+                     path="material.tangential_law", value=name,
+                     valid="the law of an engine that names one")

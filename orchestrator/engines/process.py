@@ -1,6 +1,7 @@
 """How a deck runs: the child process every engine shares (`EngineProcess`), its launchers
 (mpiexec, Slurm's srun), stop signals; each engine's command line is in its folder
-(engines/lammps/process.py: the LAMMPS Python module, the wheel's `lmp`; engines/liggghts/process.py).
+(engines/lammps/process.py: the LAMMPS Python module, the wheel's `lmp`;
+engines/liggghts/process.py).
 
 Every run happens in a child process (``python -m orchestrator.engines.lammps.worker``
 or the engine binary), so an engine crash or ``ERROR:`` can never take the

@@ -322,7 +322,8 @@ def section(name: str, rows: list[dict], recs: list[dict], figure: Optional[str]
              f"seeds {sorted({r['seed'] for r in recs})}. Errors are relative to the rung's reference, "
              "mean ± standard error of the paired per-seed differences (same bed); `*` marks an error above 2 s.e. "
              "Cost: the sink's engine loop time per run (the bed is shared by every rung).", "",
-             f"Command: `{command}`. Machine: {mi['cpu']}, {mi['cores']} cores (shared), LAMMPS {mi['lammps_version']}, "
+             f"Command: `{command}`. Machine: {mi['cpu']}, {mi['cores']} cores (shared), "
+             f"LAMMPS {mi['lammps_version']}, "
              f"{mi['date']}.", "", table(rows), "", "Values (mean ± s.e. over seeds):", "", values_table(rows), ""]
     if figure:
         parts += [f"![Pareto: cost against error at the paper's load]({figure})", ""]

@@ -130,7 +130,8 @@ def machine_info() -> dict:
     except Exception as exc:  # noqa: BLE001 - a report must not fail on a version probe
         lammps = f"unknown ({exc})"
     return {"host": platform.node(), "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "lammps_version": lammps, "date": dt.date.today().isoformat(), "load1": os.getloadavg()[0]}
+            "lammps_version": lammps, "date": dt.date.today().isoformat(),
+            "load1": os.getloadavg()[0]}
 
 
 def templates_note(tdir: Optional[Path]) -> str:

@@ -1,7 +1,7 @@
 """Where a run's bed comes from when it is not the bed its scene packs on its own backend.
 
-The scene field `bed_from` names it: a backend (engines/registry.py: the bed this scene packs on that
-backend, packed there when not cached), a bed key (16 hex digits, a bed of the bed cache), or a
+The scene field `bed_from` names it: a backend (engines/registry.py: the bed this scene packs on
+that backend, packed there when not cached), a bed key (16 hex digits, a bed of the bed cache), or a
 folder: a bed folder (bed.json and bed.data of a bed cache) or a run folder (spec.json and bed.data).
 Its bed key enters the run id only when it is set (`Target.spec_hash`), so runs without it keep
 their ids; a bed_from that names the scene's own bed is no origin at all (the same run).
@@ -18,7 +18,8 @@ from orchestrator.engines.registry import names as backend_names
 
 BED_KEY_RE = re.compile(r"^[0-9a-f]{16}$")
 BED_DATA = "bed.data"  # the decks' write_data file (decks.variables.BED_DATA_FILE, a layer above)
-BED_FROM_RULE = (" or ".join(repr(n) for n in backend_names()) + " (the bed this scene packs there), "
+BED_FROM_RULE = (" or ".join(repr(n) for n in backend_names())
+                 + " (the bed this scene packs there), "
                  "a bed key (16 hex digits, in the bed cache), or a bed folder (bed.json, bed.data) "
                  "or run folder (spec.json, bed.data)")
 

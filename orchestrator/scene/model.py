@@ -339,7 +339,8 @@ class Scene(_Strict):
     @model_validator(mode="after")
     def _contact_law_checks(self) -> "Scene":
         m = self.material
-        if m.tangential_law != "paper" and (m.rolling_friction > 0 or self.numerics.pair_variant != "granular"):
+        legacy_pair = self.numerics.pair_variant != "granular"
+        if m.tangential_law != "paper" and (m.rolling_friction > 0 or legacy_pair):
             raise ValueError(
                 "material.tangential_law = 'liggghts' takes LIGGGHTS's tangential spring and damping into "
                 "LAMMPS's pair granular; it has no rolling (LIGGGHTS's cdt is not LAMMPS's sds) and no legacy "

@@ -28,7 +28,8 @@ class Lammps:
         scene, c = target.scene, target.derived.sink.contact
         m = scene.material
         if scene.numerics.pair_variant != "granular":
-            return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on speed)",
+            return {"model": "gran/hertz/history (damping ~ delta^1/2: restitution depends on "
+                             "speed)",
                     "kn_Pa": c.kn_Pa, "kt_Pa": c.kt_Pa, "kt_over_kn": c.kt_over_kn,
                     "gammat_over_gamman": c.gammat_over_gamman,
                     "restitution_speed_independent": False}

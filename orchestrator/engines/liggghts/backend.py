@@ -6,8 +6,9 @@ from __future__ import annotations
 import math
 
 from orchestrator.engines.backend import Capabilities
-from orchestrator.engines.liggghts.contact import (LIGGGHTS_DAMPED_DT_MAX, LIGGGHTS_GAMMAT_OVER_GAMMAN,
-                                                   LIGGGHTS_MAX_E_PA, LIGGGHTS_MIN_E_PA, liggghts_ratios,
+from orchestrator.engines.liggghts.contact import (LIGGGHTS_DAMPED_DT_MAX,
+                                                   LIGGGHTS_GAMMAT_OVER_GAMMAN, LIGGGHTS_MAX_E_PA,
+                                                   LIGGGHTS_MIN_E_PA, liggghts_ratios,
                                                    overrides_contact, tangential_damping_off)
 from orchestrator.engines.liggghts.context import LIGGGHTS_VARIABLES, liggghts_context
 from orchestrator.engines.liggghts.process import Liggghts as LiggghtsProcess

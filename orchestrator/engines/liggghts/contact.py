@@ -18,7 +18,7 @@ from orchestrator.core.errors import SpecError
 LIGGGHTS_MIN_E_PA = 5e6  # below this LIGGGHTS (SI) refuses E unless `soft_particles yes`
 LIGGGHTS_MAX_E_PA = 1e9  # above this LIGGGHTS (SI) refuses E unless `hard_particles yes`
 LIGGGHTS_DAMPED_DT_MAX = 0.15  # dt / T_R above which its tangential damping keeps frictional beds
-#                                moving (measured: 0.3 never settles, 0.15 settles; docs/liggghts.md)
+#                                moving (measured: 0.3 never settles, 0.15 does; docs/liggghts.md)
 LIGGGHTS_GAMMAT_OVER_GAMMAN = 0.0
 """gamma_t / gamma_n of the shipped LIGGGHTS decks: they switch LIGGGHTS's tangential damping off
 (templates/liggghts/contact.j2, walls.j2; docs/liggghts.md, "Tangential damping")."""
