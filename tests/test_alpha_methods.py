@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from orchestrator.analysis import solver as S
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.analysis.alpha_methods import (METHODS, alpha_by_method, kappa_by_method,
                                                  kappa_trimmed)
 from orchestrator.core.errors import FitError
@@ -17,7 +18,7 @@ GS = (1.62, 3.71, 9.80665, 24.79)
 
 
 def _traj(g, eta=0.0, seed=0, noise=0.02):
-    return S.synthetic_trajectory(ALPHA, LAM, MASS, g, eta_kg_m=eta, rate_hz=1e4,
+    return synthetic_trajectory(ALPHA, LAM, MASS, g, eta_kg_m=eta, rate_hz=1e4,
                                   noise_a_frac=noise, seed=seed)
 
 

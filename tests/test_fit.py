@@ -13,6 +13,7 @@ from scipy import stats
 from orchestrator.analysis import fit as F
 from orchestrator.analysis import kinematics as K
 from orchestrator.analysis import solver as S
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023
@@ -22,7 +23,7 @@ FIVE_G = [0.1 * G0, 0.38 * G0, G0, 2.5 * G0, 10 * G0]
 
 @functools.lru_cache(maxsize=None)
 def _traj(g: float, rate: float, seed: int) -> pd.DataFrame:
-    return S.synthetic_trajectory(ALPHA, LAM, MASS, g, rate_hz=rate, noise_a_frac=0.1, seed=seed)
+    return synthetic_trajectory(ALPHA, LAM, MASS, g, rate_hz=rate, noise_a_frac=0.1, seed=seed)
 
 
 def traj(g: float, rate: float = 1e4, seed: int = 0) -> pd.DataFrame:
@@ -102,7 +103,7 @@ def test_penetration_window_cuts_release_and_arrest(g):
 
 def test_fit_kappa_other_lambda():
     lam = 0.3
-    df = S.synthetic_trajectory(0.2, lam, MASS, G0, rate_hz=1e4, seed=5)
+    df = synthetic_trajectory(0.2, lam, MASS, G0, rate_hz=1e4, seed=5)
     f = F.fit_kappa(df, G0, MASS, lam)
     assert abs(f.kappa_az_N_m / (0.2 * G0) - 1) < 0.01
     assert f.kappa_energy_N_m == pytest.approx(0.2 * G0, rel=1e-8)

@@ -11,6 +11,7 @@ import pytest
 
 from orchestrator.analysis import kinematics as K
 from orchestrator.analysis import solver as S
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023
@@ -25,7 +26,7 @@ def truth(g: float) -> S.MotionResult:
 
 @functools.lru_cache(maxsize=None)
 def _traj(g: float, rate: float, seed: int) -> pd.DataFrame:
-    return S.synthetic_trajectory(ALPHA, LAM, MASS, g, rate_hz=rate, seed=seed)
+    return synthetic_trajectory(ALPHA, LAM, MASS, g, rate_hz=rate, seed=seed)
 
 
 def traj(g: float, rate: float = 1e4, seed: int = 0) -> pd.DataFrame:

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from orchestrator import scene as S
-from orchestrator.analysis import solver
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.analysis.campaign_fit import stiffness_groups, t_sink_exponent_split
 from orchestrator.analysis.fit import fit_kappa_lambda
 from orchestrator.campaign.results import _lambda_by_container, _linear_spring_contact
@@ -60,8 +60,8 @@ def test_results_table_names_the_spring_of_a_run_made_before(tmp_path):
 def test_a_free_lambda_at_the_ceiling_is_flagged_and_not_averaged():
     g, m = 9.80665, 0.023457
     # a resistance linear in z (lambda far beyond the grid), and one that saturates (c = 1.8)
-    linear = solver.synthetic_trajectory(0.415, 1000.0, m, g, noise_a_frac=0.01)
-    saturating = solver.synthetic_trajectory(0.415, 0.1, m, g, noise_a_frac=0.01)
+    linear = synthetic_trajectory(0.415, 1000.0, m, g, noise_a_frac=0.01)
+    saturating = synthetic_trajectory(0.415, 0.1, m, g, noise_a_frac=0.01)
     top = fit_kappa_lambda(linear, g, m, n_boot=50)
     assert top.at_ceiling and np.isinf(top.lambda_ci95_high_m)
     assert not fit_kappa_lambda(saturating, g, m, n_boot=50).at_ceiling

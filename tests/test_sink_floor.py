@@ -1,6 +1,6 @@
 """A run that reached the floor: kappa from its penetration phase when the bed, not the floor,
 slowed the intruder (run/sink.py::_kappa_above_floor). Reference: Eq. 2 integrated with a known
-alpha (analysis/solver.py), followed by a creep at a small constant speed down to the floor, as
+alpha (analysis/synthetic.py), followed by a creep at a small constant speed down to the floor, as
 LIGGGHTS's full-scale run did (docs/liggghts.md)."""
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 
 from orchestrator import scene as S
 from orchestrator.analysis import solver
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.run.sink import _analysed, _kappa_above_floor
 
 ALPHA = 0.415
@@ -17,7 +18,7 @@ ALPHA = 0.415
 
 def _creeping(d: S.Derived, g: float, creep_m: float) -> pd.DataFrame:
     """Eq. 2 to rest, then a creep at 5 % of v_max over creep_m (a = 0), sampled at 10 kHz."""
-    pen = solver.synthetic_trajectory(ALPHA, d.lambda_m, d.intruder_mass_kg, g, rate_hz=1e4,
+    pen = synthetic_trajectory(ALPHA, d.lambda_m, d.intruder_mass_kg, g, rate_hz=1e4,
                                       noise_a_frac=0.05, seed=3)
     pen = pen[pen["v_m_s"] > 0].reset_index(drop=True)
     v_c = 0.05 * float(pen["v_m_s"].max())

@@ -2,7 +2,7 @@
 acceleration, and the campaign statistics that can fail (relative alpha, kappa ~ g^s, TOST).
 
 References are independent of the fitting code: synthetic trajectories integrated from Eq. 1 with
-known kappa, eta, lambda and a noisy force (solver.synthetic_trajectory with noise_substeps, a
+known kappa, eta, lambda and a noisy force (synthetic.synthetic_trajectory with noise_substeps, a
 velocity-Verlet integration of the noisy force, like the engine), the closed-form drag solution,
 and synthetic campaigns drawn from kappa = alpha g (1 + e).
 """
@@ -20,6 +20,7 @@ from helpers import sinkdem
 from orchestrator.analysis import fit as F
 from orchestrator.analysis import kinematics as K
 from orchestrator.analysis import solver as S
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.analysis import stats as St
 from orchestrator.core.errors import FitError, SpecError
 
@@ -29,7 +30,7 @@ ALPHA, LAM, MASS, G0 = 0.415, 0.15, 0.023, 9.80665
 @functools.lru_cache(maxsize=None)
 def _noisy(eta: float, seed: int, tau: float = 0.0, lam: float = LAM, noise: float = 0.3,
            rate: float = 1e4, g: float = G0) -> pd.DataFrame:
-    return S.synthetic_trajectory(ALPHA, lam, MASS, g, eta_kg_m=eta, rate_hz=rate, noise_a_frac=noise,
+    return synthetic_trajectory(ALPHA, lam, MASS, g, eta_kg_m=eta, rate_hz=rate, noise_a_frac=noise,
                                   seed=seed, noise_substeps=4, noise_corr_time_s=tau)
 
 
@@ -129,7 +130,7 @@ def _aliased(df: pd.DataFrame, amp: float, f_hz: float, phase: float) -> pd.Data
 
 def test_interval_mean_acceleration_removes_aliased_contact_noise():
     rate = 1e4
-    base = S.synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=rate, noise_a_frac=0.0)
+    base = synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=rate, noise_a_frac=0.0)
     kappa = ALPHA * G0
     # a contact oscillation at the output rate aliases to a constant in the samples (here
     # 0.5 g sin 0.7 = 0.32 g); the mean over each interval of a full period is 0
@@ -287,7 +288,7 @@ def test_t_sink_exponent_split_by_stiffness():
 
 
 def test_sinkdem_fit_without_rest_exits_1_and_says_why(tmp_path):
-    df = S.synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=2e3, noise_a_frac=0.05)
+    df = synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=2e3, noise_a_frac=0.05)
     f = tmp_path / "moving.csv"
     df[df["t_s"] < 0.2].to_csv(f, index=False)
     p = sinkdem("fit", f, "--g-eff", "earth", "--mass", MASS, "--lambda", LAM)
@@ -306,7 +307,7 @@ def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10
         rid = f"run{i:02d}"
         rd = cdir / "runs" / rid
         rd.mkdir(parents=True)
-        df = S.synthetic_trajectory(ALPHA, LAM, m, g, eta_kg_m=eta, rate_hz=4e3 * math.sqrt(g / G0),
+        df = synthetic_trajectory(ALPHA, LAM, m, g, eta_kg_m=eta, rate_hz=4e3 * math.sqrt(g / G0),
                                     noise_a_frac=0.03, seed=i, noise_substeps=3,
                                     noise_corr_time_s=2.5e-4 * math.sqrt(G0 / g))
         df.to_csv(rd / "trajectory.csv", index=False)

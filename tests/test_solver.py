@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from orchestrator.analysis import solver as S
+from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.core.errors import FitError, SpecError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023      # the paper's numbers
@@ -251,7 +252,7 @@ def test_predict_to_dict_is_json():
 
 
 def test_synthetic_trajectory_arrest_and_noise():
-    df = S.synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=1e4, noise_a_frac=0.1, seed=3)
+    df = synthetic_trajectory(ALPHA, LAM, MASS, G0, rate_hz=1e4, noise_a_frac=0.1, seed=3)
     r = S.integrate_motion(ALPHA, LAM, MASS, G0)
     after = df["t_s"] >= r.t_sink_s
     assert after.sum() > 100

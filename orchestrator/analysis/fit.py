@@ -251,6 +251,36 @@ def _argmin_refined(rss: np.ndarray, ll: np.ndarray) -> np.ndarray:
     return np.where((j == 0) | (j == ll.size - 1), ll[j], out)
 
 
+def _eq2_basis(z: np.ndarray, yv: np.ndarray | None, lam: float, m: float) -> np.ndarray:
+    """Regressors of Eq. 2 at one lambda: (lambda/m)(1 - exp(-z/lambda)) [, v^2/m with drag]."""
+    x = -(lam / m) * np.expm1(-z / lam)
+    return np.column_stack([x, yv]) if yv is not None else x[:, None]
+
+
+def _lambda_interval(Xg: np.ndarray, yv: np.ndarray | None, fitted: np.ndarray, r: np.ndarray,
+                     lams: np.ndarray, n_boot: int, seed: int) -> tuple[float, float, int]:
+    """2.5 and 97.5 % percentiles of the best lambda over a residual circular block bootstrap
+    (an upper end at the grid's top is inf), and the block length."""
+    l_blk = block_length(r)
+    rng = np.random.default_rng(seed)
+    idx = circular_block_indices(r.size, l_blk, n_boot, rng)
+    rss_b, _, _ = _profile_rss(Xg, yv, fitted[None, :] + r[idx])
+    lb = np.exp(_argmin_refined(rss_b, np.log(lams)))
+    lo, hi = (float(q) for q in np.percentile(lb, [2.5, 97.5]))
+    if hi >= lams[-1] * 0.999:
+        hi = math.inf
+    return lo, hi, l_blk
+
+
+def _reference_rss_ratio(z: np.ndarray, yv: np.ndarray | None, yobs: np.ndarray, r: np.ndarray,
+                         lref: float, m: float) -> float:
+    """RSS of the fit with lambda held at lref over the RSS at the best lambda [1]."""
+    Xr = _eq2_basis(z, yv, lref, m)
+    pr, *_ = np.linalg.lstsq(Xr, yobs, rcond=None)
+    rr = yobs - Xr @ pr
+    return float(rr @ rr) / float(r @ r)
+
+
 def fit_kappa_lambda(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, *,
                      lambda_ref_m: float | None = None, with_drag: bool = False,
                      on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC,
@@ -276,36 +306,19 @@ def fit_kappa_lambda(traj: Trajectory, g_eff_m_s2: float, mass_kg: float, *,
     yobs = g - a
     zmax = float(max(w.z_end_m, z.max()))
     lams = np.geomspace(LAMBDA_GRID_LOW * zmax, LAMBDA_GRID_HIGH * zmax, LAMBDA_GRID_N)
-    ll = np.log(lams)
     Xg = -(lams[None, :] / m) * np.expm1(-z[:, None] / lams[None, :])
     yv = v * v / m if with_drag else None
     rss, _, _ = _profile_rss(Xg, yv, yobs[None, :])
-    lbest = float(np.exp(_argmin_refined(rss, ll)[0]))
-
-    def basis(lam: float) -> np.ndarray:
-        x = -(lam / m) * np.expm1(-z / lam)
-        return np.column_stack([x, yv]) if with_drag else x[:, None]
-
-    Xb = basis(lbest)
+    lbest = float(np.exp(_argmin_refined(rss, np.log(lams))[0]))
+    Xb = _eq2_basis(z, yv, lbest, m)
     p, *_ = np.linalg.lstsq(Xb, yobs, rcond=None)
     fitted = Xb @ p
     r = yobs - fitted
-    l_blk = block_length(r)
-    rng = np.random.default_rng(seed)
-    idx = circular_block_indices(r.size, l_blk, n_boot, rng)
-    Y = fitted[None, :] + r[idx]
-    rss_b, _, _ = _profile_rss(Xg, yv, Y)
-    lb = np.exp(_argmin_refined(rss_b, ll))
-    lo, hi = (float(q) for q in np.percentile(lb, [2.5, 97.5]))
-    if hi >= lams[-1] * 0.999:
-        hi = math.inf
+    lo, hi, l_blk = _lambda_interval(Xg, yv, fitted, r, lams, n_boot, seed)
     ratio = ref_in = None
     if lambda_ref_m is not None:
         lref = positive("lambda_ref_m", lambda_ref_m)
-        Xr = basis(lref)
-        pr, *_ = np.linalg.lstsq(Xr, yobs, rcond=None)
-        rr = yobs - Xr @ pr
-        ratio = float(rr @ rr) / float(r @ r)
+        ratio = _reference_rss_ratio(z, yv, yobs, r, lref, m)
         ref_in = bool(lo <= lref <= hi)
     return KappaLambdaFit(lbest, lo, hi, float(p[0]), float(p[1]) if with_drag else None,
                           math.sqrt(float(r @ r) / r.size), ratio, None if lambda_ref_m is None

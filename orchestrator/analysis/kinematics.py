@@ -165,6 +165,15 @@ def _arrival(t: np.ndarray, z: np.ndarray, v: np.ndarray, k: int, i_pk: int) -> 
     return tc, float(z[k - 1] + 0.5 * v[k - 1] * (tc - t[k - 1]))   # v linear to 0: trapezoid
 
 
+def _smoothed_acceleration(t: np.ndarray, a: np.ndarray, width_s: float) -> np.ndarray:
+    """a [m/s^2] after a centred moving average over width_s [s] (unchanged if too short)."""
+    w = max(1, int(round(width_s / float(np.median(np.diff(t))))))
+    if a.size < w:
+        return a
+    cs = np.concatenate(([0.0], np.cumsum(a)))
+    return (cs[w:] - cs[:-w]) / w
+
+
 def sink_kinematics(traj: Trajectory, g_eff_m_s2: float, *,
                     length_scale_m: float | None = None) -> SinkKinematics:
     """t_sink, z_sink, v_max, a extremes of a trajectory at effective gravity g_eff [m/s^2].
@@ -207,12 +216,7 @@ def sink_kinematics(traj: Trajectory, g_eff_m_s2: float, *,
             t_sink = _crossing(t[j], t[j + 1], v[j], v[j + 1], v_thr)
             z_sink = float(np.interp(t_sink, t, z))
         i_end = int(np.searchsorted(t, t_sink, side="right"))
-    dt = float(np.median(np.diff(t)))
-    w = max(1, int(round(SMOOTH_FRAC * math.sqrt(L / g) / dt)))
-    seg = a[:max(i_end, 1)]
-    if seg.size >= w:                                 # moving average of width w samples
-        cs = np.concatenate(([0.0], np.cumsum(seg)))
-        seg = (cs[w:] - cs[:-w]) / w
+    seg = _smoothed_acceleration(t, a[:max(i_end, 1)], SMOOTH_FRAC * math.sqrt(L / g))
     return SinkKinematics(i_rest is not None, t_sink, z_sink, z_rest, float(v[i_pk]),
                           float(t[i_pk]), float(seg.max()), float(seg.min()), float(z.max()),
                           float(z[-1]), g, L, v_thr, t_hold, int(t.size))

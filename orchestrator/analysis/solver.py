@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
-import pandas as pd
 
 from orchestrator.core.errors import FitError, SpecError
 from orchestrator.core.io import clean_json as _jsonable
@@ -307,68 +306,6 @@ def _solve_eq1(c: float, g: float, lam: float, em: float, z_scale: float, t_ref:
     return solve_ivp(rhs, (0.0, t_max_s), [0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
                      events=[ev_stop, ev_vmax], dense_output=True,
                      first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s))
-
-
-def synthetic_trajectory(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
-                         g_eff_m_s2: float, *, eta_kg_m: float = 0.0, rate_hz: float = 1e4,
-                         noise_a_frac: float = 0.1, seed: int = 0,
-                         t_after_s: float | None = None, noise_substeps: int = 0,
-                         noise_corr_time_s: float = 0.0) -> pd.DataFrame:
-    """Trajectory table (t_s, z_m, v_m_s, a_m_s2) from Eq. 1 (Eq. 2 if eta = 0) with arrest.
-
-    Sampled at rate_hz [Hz] from t = 0 to t_sink + t_after_s (default t_after_s = t_sink). After
-    the stop the intruder stays (z = z_sink, v = 0, a = 0). Noise of standard deviation
-    noise_a_frac * g [m/s^2] (seeded):
-      noise_substeps = 0: white noise added to the a column only (v, z exact);
-      noise_substeps = k > 0: a noisy force, as in a DEM run: the noise lives on an engine step of
-        1/(k rate_hz) s (an AR(1) with correlation time noise_corr_time_s [s], white if 0); v and z
-        carry its integrals (trapezoid, like velocity Verlet) up to the stop, and the a column
-        samples it at one engine step per output interval (so it aliases, as the deck's a does).
-    """
-    res = integrate_motion(alpha_N_s2_m2, lambda_m, mass_kg, g_eff_m_s2, eta_kg_m=eta_kg_m)
-    if res.status != "stopped":
-        raise FitError(f"synthetic trajectory: {res.message}")
-    t_end = res.t_sink_s + (res.t_sink_s if t_after_s is None else float(t_after_s))
-    t = np.arange(0.0, t_end, 1.0 / float(rate_hz))
-    z, v = res.state_at(t)
-    g, lam = res.g_eff_m_s2, float(lambda_m)
-    a = g + res.c * g * np.expm1(-z / lam) - (float(eta_kg_m) / float(mass_kg)) * v * v
-    a[t >= res.t_sink_s] = 0.0
-    rng = np.random.default_rng(seed)
-    sigma = noise_a_frac * g
-    k = int(noise_substeps)
-    if k <= 0:
-        a = a + rng.normal(0.0, sigma, t.size)
-        return pd.DataFrame({"t_s": t, "z_m": z, "v_m_s": v, "a_m_s2": a})
-    dt_f = 1.0 / (float(rate_hz) * k)
-    n_f = t.size * k
-    white = rng.normal(0.0, sigma, n_f + 1)
-    if noise_corr_time_s > 0:
-        rho = math.exp(-dt_f / float(noise_corr_time_s))
-        from scipy.signal import lfilter
-        e = lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], white)
-    else:
-        e = white
-    c_g, em = res.c * g, float(eta_kg_m) / float(mass_kg)
-    zs, vs, acs = np.zeros(t.size), np.zeros(t.size), np.zeros(t.size)
-    zf = vf = 0.0
-    af = g + e[0]
-    z_half = 0.5 * res.z_sink_m
-    stopped = False
-    ef = e.tolist()
-    for j in range(n_f):           # velocity Verlet with the noisy force, as in the engine
-        if j % k == 0:
-            q = j // k
-            zs[q], vs[q], acs[q] = zf, vf, (0.0 if stopped else af)
-        if stopped:
-            continue
-        vh = vf + 0.5 * dt_f * af
-        zf += dt_f * vh
-        af = g + c_g * math.expm1(min(-zf / lam, 50.0)) - em * vh * vh + ef[j + 1]
-        vf = vh + 0.5 * dt_f * af
-        if vf <= 0.0 and zf > z_half:
-            stopped, vf, af = True, 0.0, 0.0
-    return pd.DataFrame({"t_s": t, "z_m": zs, "v_m_s": vs, "a_m_s2": acs})
 
 
 @dataclass(frozen=True)

@@ -118,6 +118,14 @@ def _campaigns(sub) -> None:
 
 
 def _fits_and_checks(sub) -> None:
+    """The subcommands on one trajectory or run folder: fits, pictures, checks, log parsing."""
+    _fit_parsers(sub)
+    _picture_parsers(sub)
+    _check_parsers(sub)
+
+
+def _fit_parsers(sub) -> None:
+    """`sinkdem fit` (one trajectory.csv) and `sinkdem predict` (the sinking equation)."""
     sp = sub.add_parser("fit", help="kinematics and kappa of one trajectory.csv")
     sp.add_argument("trajectory", metavar="TRAJECTORY.csv")
     sp.add_argument("--g-eff", dest="g_eff", required=True)
@@ -135,6 +143,9 @@ def _fits_and_checks(sub) -> None:
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_predict"))
 
+
+def _picture_parsers(sub) -> None:
+    """`sinkdem snapshot` (slices of a run) and `sinkdem stress` (the bed's stress profiles)."""
     sp = sub.add_parser("snapshot", help="PNG slices through the axis of a run: beads, intruder, walls, force chains")
     sp.add_argument("run_dir", metavar="RUN_DIR")
     sp.add_argument("--time", type=float, action="append", metavar="T", help="time since release [s] (repeatable; "
@@ -157,6 +168,9 @@ def _fits_and_checks(sub) -> None:
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_stress"))
 
+
+def _check_parsers(sub) -> None:
+    """`sinkdem collide` (the contact model's binary collision) and `sinkdem parse-log`."""
     sp = sub.add_parser("collide", help="binary-collision check of the contact model")
     sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
     sp.add_argument("--speed", type=float, action="append", help="impact speed [m/s] (repeatable)")
