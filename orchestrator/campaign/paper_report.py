@@ -27,153 +27,10 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
+from orchestrator.campaign.paper_compare import PAPER, _f, comparison_rows, verdict  # noqa: F401
 from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
 from orchestrator.run.result import FINISHED
-
-PAPER = {
-    "z_sink_m": (0.140, 0.006),
-    "t_sink_exponent": (-0.5, 0.0),
-    "alpha_N_s2_m2": (0.415, 0.004),
-    "z_sink_eq7_m": (0.15, 0.0),
-    "lambda_m": 0.15,
-    "packing_fraction": (0.62, 0.02),
-}
-
-
-def _f(x, fmt=".3g", scale=1.0) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x * scale:{fmt}}"
-
-
-def verdict(tool: Optional[float], tool_err: Optional[float], paper: float, paper_err: float) -> str:
-    """`agrees` when |tool - paper| <= the combined error bar (tool_err and paper_err added in
-    quadrature, at least 1 % of the paper's value for numbers quoted without one), else `gap`."""
-    if tool is None or not math.isfinite(tool):
-        return "no value"
-    bar = math.hypot(tool_err or 0.0, paper_err) or 0.01 * abs(paper)
-    bar = max(bar, 0.01 * abs(paper))
-    return "agrees" if abs(tool - paper) <= bar else f"gap ({(tool - paper) / abs(paper) * 100:+.0f} %)"
-
-
-def _slope(x: np.ndarray, y: np.ndarray) -> Optional[float]:
-    m = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-    if m.sum() < 2:
-        return None
-    return float(np.polyfit(np.log(x[m]), np.log(y[m]), 1)[0])
-
-
-def comparison_rows(df: pd.DataFrame, summary: dict) -> list[dict]:
-    """The table's rows: quantity, paper, tool, verdict."""
-    ok = df[df["status"] == "ok"].sort_values("g_eff_m_s2") if not df.empty else df
-    fit = summary.get("fit") or {}
-    return (_depth_time_rows(ok, fit) + _kappa_rows(ok, fit, summary) + _eq1_rows(summary)
-            + _kinematics_rows(ok))
-
-
-def _depth_time_rows(ok: pd.DataFrame, fit: dict) -> list[dict]:
-    """z_sink per run, its mean and trend over g_eff, and the t_sink exponent."""
-    rows = []
-    zp, zpe = PAPER["z_sink_m"]
-    for _, r in ok.iterrows():
-        rows.append({"quantity": f"z_sink at {describe_g(r['g_eff_m_s2'])} ({r['g_eff_m_s2']:.3g} m/s2) [cm]",
-                     "paper": f"{zp * 100:.1f} ± {zpe * 100:.1f}", "tool": _f(r["z_sink_m"], ".2f", 100),
-                     "verdict": verdict(r["z_sink_m"], None, zp, zpe)})
-    zs = fit.get("z_sink") or {}
-    if zs:
-        n = len(ok)
-        sem = zs["z_sink_std_m"] / math.sqrt(n) if n > 1 else None
-        rows.append({"quantity": "z_sink, mean over g_eff [cm] (± spread)", "paper": f"{zp * 100:.1f} ± {zpe * 100:.1f}",
-                     "tool": f"{zs['z_sink_mean_m'] * 100:.2f} ± {zs['z_sink_std_m'] * 100:.2f}",
-                     "verdict": verdict(zs["z_sink_mean_m"], sem, zp, zpe)})
-        rows.append({"quantity": "z_sink trend [cm per decade of g_eff] (95 % interval)", "paper": "0 (independent)",
-                     "tool": f"{zs['slope_m_per_decade'] * 100:+.2f} [{zs['slope_ci95_low_m_per_decade'] * 100:+.2f}, "
-                             f"{zs['slope_ci95_high_m_per_decade'] * 100:+.2f}]",
-                     "verdict": "agrees" if zs.get("flat") else "gap"})
-    ts = fit.get("t_sink") or {}
-    if ts:
-        half = 0.5 * (ts["exponent_ci95_high"] - ts["exponent_ci95_low"])
-        rows.append({"quantity": "t_sink ~ g_eff^b: b (95 % interval)", "paper": "-1/2",
-                     "tool": f"{ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, {ts['exponent_ci95_high']:.3f}]",
-                     "verdict": "agrees" if ts["exponent_ci95_low"] <= -0.5 <= ts["exponent_ci95_high"]
-                     else verdict(ts["exponent"], half / 1.96, -0.5, 0.0)})
-    return rows
-
-
-def _kappa_rows(ok: pd.DataFrame, fit: dict, summary: dict) -> list[dict]:
-    """kappa per run, alpha, and Eq. 7 with the fitted alpha."""
-    rows = []
-    ap, ape = PAPER["alpha_N_s2_m2"]
-    for _, r in ok.iterrows():
-        k = r.get("kappa_N_m")
-        kse = r.get("kappa_se_N_m")
-        g = r["g_eff_m_s2"]
-        rows.append({"quantity": f"kappa at {describe_g(g)} [N/m] (a(z), lambda = {r['lambda_m']:.3g} m)",
-                     "paper": f"{ap * g:.3g} ± {ape * g:.2g} (alpha g)", "tool": _f(k, ".4g") + (
-                         f" ± {kse:.2g}" if kse is not None and math.isfinite(kse) else ""),
-                     "verdict": verdict(k, kse if kse is not None and math.isfinite(kse) else None, ap * g, ape * g)})
-    al = fit.get("alpha") or {}
-    if al.get("alpha_N_s2_m2") is not None:
-        rows.append({"quantity": "alpha [N s2/m2] (kappa = alpha g_eff)", "paper": f"{ap} ± {ape}",
-                     "tool": f"{al['alpha_N_s2_m2']:.4g} ± {al['alpha_se_N_s2_m2']:.2g}",
-                     "verdict": verdict(al["alpha_N_s2_m2"], al["alpha_se_N_s2_m2"], ap, ape)})
-    model = summary.get("model") or {}
-    if model:
-        z7 = model.get("z_sink_eq7_m")
-        rows.append({"quantity": "Eq. 7 with the fitted alpha [cm]", "paper": "15 (with alpha = 0.415)",
-                     "tool": _f(z7, ".2f", 100) if z7 else str(model.get("message")),
-                     "verdict": verdict(z7, None, *PAPER["z_sink_eq7_m"])})
-    return rows
-
-
-
-def _eq1_rows(summary: dict) -> list[dict]:
-    """Eq. 1 with the campaign's fitted alpha and eta beside Eq. 7 and the DEM mean (one mass only)."""
-    rows: list[dict] = []
-    sk = summary.get("sinking") or {}
-    grp = (sk.get("by_mass") or [None])[0] if len(sk.get("by_mass") or []) == 1 else None
-    if grp and grp.get("z_sink_eq1_m") is not None:
-        zd = grp["z_sink_dem_mean_m"]
-        rows.append({"quantity": "Eq. 1 with the fitted alpha and drag eta [cm] (the paper drops eta v^2)",
-                     "paper": "- (the paper puts its 15 against 14 cm down to the dropped drag)",
-                     "tool": f"{grp['z_sink_eq1_m'] * 100:.2f} (eta = {sk['eta_kg_m']:.3g} ± {sk['eta_se_kg_m']:.2g} "
-                             f"kg/m; Eq. 7 with the same fits {_f(grp.get('z_sink_eq7_m'), '.2f', 100)}; "
-                             f"DEM mean {_f(zd, '.2f', 100)})",
-                     "verdict": (f"Eq. 1 {(grp['z_sink_eq1_m'] / zd - 1) * 100:+.1f} %, Eq. 7 "
-                                 f"{(grp['z_sink_eq7_m'] / zd - 1) * 100:+.1f} % from the DEM mean")
-                     if zd and grp.get("z_sink_eq7_m") is not None else "-"})
-    return rows
-
-
-def _kinematics_rows(ok: pd.DataFrame) -> list[dict]:
-    """v_max and the deepest a/g_eff per run with their trends over g_eff, and the packing fraction."""
-    rows = []
-    if len(ok) >= 2:
-        g = ok["g_eff_m_s2"].to_numpy(float)
-        s_v = _slope(g, ok["v_max_m_s"].to_numpy(float))
-        # the peak of a is the release itself (a = g_eff, free fall at rest): the dynamics are in the
-        # deceleration before the arrest, the minimum of a (Figs. 2A, 3A)
-        amin = (ok["a_min_m_s2"].abs() / ok["g_eff_m_s2"]).to_numpy(float) if "a_min_m_s2" in ok else None
-        s_a = _slope(g, amin) if amin is not None else None
-        for _, r in ok.iterrows():
-            rows.append({"quantity": f"v_max, deepest a/g_eff at {describe_g(r['g_eff_m_s2'])}",
-                         "paper": "Figs. 2B, 3B; 2A, 3A", "tool": f"{_f(r['v_max_m_s'], '.3g')} m/s, "
-                         f"{_f(r.get('a_min_m_s2', math.nan) / r['g_eff_m_s2'], '.3g')}", "verdict": "-"})
-        rows.append({"quantity": "v_max ~ g_eff^s: s", "paper": "v_max rises with g_eff (1/2 if the dynamics "
-                     "only rescale time)", "tool": _f(s_v, ".3f"),
-                     "verdict": "agrees" if s_v is not None and s_v > 0 else "gap"})
-        if s_a is not None:
-            rows.append({"quantity": "deepest deceleration, abs(a_min)/g_eff ~ g_eff^s: s",
-                         "paper": "the minimum of a/g gets shallower as g_eff falls (Fig. 2A): s > -1",
-                         "tool": _f(s_a, ".3f"), "verdict": "agrees" if s_a > -1 else "gap"})
-    if "packing_fraction" in ok and len(ok):
-        phi = float(ok["packing_fraction"].mean())
-        pp, ppe = PAPER["packing_fraction"]
-        rows.append({"quantity": "packing fraction (bed core)", "paper": f"{pp} ± {ppe}", "tool": f"{phi:.3f}",
-                     "verdict": verdict(phi, None, pp, ppe)})
-    return rows
-
 
 def _md_table(rows: list[dict], cols: list[str]) -> str:
     out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
@@ -318,11 +175,71 @@ def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
     return rows
 
 
+def _relative_to(out_md: Path):
+    """A function giving a path relative to OUT.md's folder (as the report's links need it)."""
+    def rel(p: Path) -> str:
+        try:
+            return str(p.resolve().relative_to(out_md.resolve().parent))
+        except ValueError:
+            return str(p)
+    return rel
+
+
+def _header_lines(cdir: Path, out_md: Path, data_dir: Path, rel) -> list[str]:
+    """The title, where the report comes from, and a note when the campaign is not finished."""
+    from orchestrator.campaign.model import campaign_status
+    L = ["# The paper's study, reproduced", "",
+         f"Generated by `sinkdem report CAMPAIGN_DIR --paper {out_md}` from the campaign folder "
+         f"`{cdir.name}`; the campaign's results.csv and summary.json are in `{rel(data_dir)}/`. "
+         "Paper: Altshuler et al., *Extraterrestrial sink dynamics in granular matter* (PNAS), "
+         "DEM section.", ""]
+    st = campaign_status(cdir)
+    if st["done"] < st["total"]:
+        L += [f"**In progress:** {st['done']} of {st['total']} runs of the campaign are done "
+              f"({st['running']} running, {st['failed']} failed, {st['pending']} pending); the "
+              "numbers below are those of the finished runs. `sinkdem campaign` on the same folder "
+              "continues it.", ""]
+    return L
+
+
+def _comparison_table_lines(df: pd.DataFrame, summary: dict, gaps, notes) -> list[str]:
+    """The section "Paper against this tool": the table of comparison_rows and what it reads."""
+    rows = comparison_rows(df, summary)
+    problems = ((summary.get("fit") or {}).get("problems")
+                or ([summary["error"]] if summary.get("error") else []))
+    L = ["## Paper against this tool", "",
+         "The paper's z_sink (14.0 +- 0.6 cm, the mean of its Fig. 2C) and alpha (0.415 +- 0.004 "
+         "N s2/m2, from a(z) fits to its Fig. 2D) are the values fitted from its experiments; its "
+         "DEM is drawn in the same figures (Fig. 4: open diamonds) without numbers of its own. So "
+         "the column `paper` holds experimental values, which its DEM was shown to match.", "",
+         "`agrees`: the difference is within the combined error bar (the paper's and this tool's, "
+         "in quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is "
+         "not.", "",
+         _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""]
+    L += _gap_pointer(rows, gaps, notes)
+    return L + [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
+
+
+def _figure_lines(f_dyn: Path | None, f_sca: Path | None, rel) -> list[str]:
+    """The section "Figures": the paper's Figs. 2-4 redrawn, each with its caption."""
+    L = ["## Figures", ""]
+    if f_dyn:
+        L += [f"![Figs. 2-3: a/g, v and z against t; a/g_eff against z]({rel(f_dyn)})", "",
+              "The paper's Fig. 3 (DEM): acceleration, velocity and depth against time, and "
+              "a/g_eff against depth, one run per g_eff.", ""]
+    if f_sca:
+        L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
+              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, "
+              "t_sink with its power law, kappa from a(z).", ""]
+    return L
+
+
 def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
                        gaps: list[Path] | None = None, liggghts: list[Path] | None = None,
                        notes: Optional[Path] = None) -> Path:
     """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
-    from orchestrator.campaign.report import fig_dynamics, fig_scaling, rest_slice_lines
+    from orchestrator.campaign.figures import fig_dynamics, fig_scaling
+    from orchestrator.campaign.report import rest_slice_lines
     cdir, out_md, data_dir, fig_dir = Path(cdir), Path(out_md), Path(data_dir), Path(fig_dir)
     df, summary = _load(cdir)
     data_dir.mkdir(parents=True, exist_ok=True)
@@ -331,43 +248,10 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     shutil.copy2(cdir / "summary.json", data_dir / "summary.json")
     f_dyn = fig_dynamics(df, cdir, fig_dir / "fig_dynamics.png") if not df.empty else None
     f_sca = fig_scaling(df, summary, fig_dir / "fig_scaling.png") if not df.empty else None
-
-    def rel(p: Path) -> str:
-        try:
-            return str(p.resolve().relative_to(out_md.resolve().parent))
-        except ValueError:
-            return str(p)
-
-    L = ["# The paper's study, reproduced", "",
-         f"Generated by `sinkdem report CAMPAIGN_DIR --paper {out_md}` from the campaign folder `{cdir.name}`; the "
-         f"campaign's results.csv and summary.json are in `{rel(data_dir)}/`. Paper: Altshuler et al., "
-         "*Extraterrestrial sink dynamics in granular matter* (PNAS), DEM section.", ""]
-    from orchestrator.campaign.model import campaign_status
-    st = campaign_status(cdir)
-    if st["done"] < st["total"]:
-        L += [f"**In progress:** {st['done']} of {st['total']} runs of the campaign are done ({st['running']} running, "
-              f"{st['failed']} failed, {st['pending']} pending); the numbers below are those of the finished runs. "
-              "`sinkdem campaign` on the same folder continues it.", ""]
-    rows = comparison_rows(df, summary)
-    problems = (summary.get("fit") or {}).get("problems") or ([summary["error"]] if summary.get("error") else [])
-    L += ["## Paper against this tool", "",
-          "The paper's z_sink (14.0 +- 0.6 cm, the mean of its Fig. 2C) and alpha (0.415 +- 0.004 N s2/m2, "
-          "from a(z) fits to its Fig. 2D) are the values fitted from its experiments; its DEM is drawn in "
-          "the same figures (Fig. 4: open diamonds) without numbers of its own. So the column `paper` holds "
-          "experimental values, which its DEM was shown to match.", "",
-          "`agrees`: the difference is within the combined error bar (the paper's and this tool's, in "
-          "quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is not.", "",
-          _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""] + _gap_pointer(rows, gaps, notes)
-    L += [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
-    L += ["## Figures", ""]
-    if f_dyn:
-        L += [f"![Figs. 2-3: a/g, v and z against t; a/g_eff against z]({rel(f_dyn)})", "",
-              "The paper's Fig. 3 (DEM): acceleration, velocity and depth against time, and a/g_eff against "
-              "depth, one run per g_eff.", ""]
-    if f_sca:
-        L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
-              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, t_sink with "
-              "its power law, kappa from a(z).", ""]
+    rel = _relative_to(out_md)
+    L = _header_lines(cdir, out_md, data_dir, rel)
+    L += _comparison_table_lines(df, summary, gaps, notes)
+    L += _figure_lines(f_dyn, f_sca, rel)
     L += (alpha_method_lines(df, cdir, data_dir) + surface_lines(df, cdir)
           + rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""])
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
@@ -407,7 +291,7 @@ def _comparison_sections(df: pd.DataFrame, liggghts: list[Path] | None, gaps: li
                          cdir: Path, fig_dir: Path, rel) -> list[str]:
     """The LIGGGHTS study and the one-knob variants, each beside the baseline runs (and a figure of
     the LIGGGHTS runs' depth and speed beside the baseline's)."""
-    from orchestrator.campaign.report import fig_engines
+    from orchestrator.campaign.figures import fig_engines
     L: list[str] = []
     lig = [Path(d) for d in liggghts or [] if Path(d, "campaign.json").exists()]
     if lig:
