@@ -63,65 +63,100 @@ def _vals(recs: list[dict], rung: str, key: str) -> dict:
             and r.get(key) is not None}
 
 
-def summarize(ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optional[Path] = None) -> list[dict]:
-    """One row per rung: cost (means over seeds) and errors against its reference rung."""
-    rows = []
-    bed_cost: dict[str, dict] = {}      # bed key -> cost of packing it
+def _bed_costs(records: list[dict], beds: list[dict]) -> dict[str, dict]:
+    """Bed key -> the record of packing that bed (the bed list first, then runs that packed)."""
+    bed_cost: dict[str, dict] = {}
     for b in beds:
         bed_cost.setdefault(b["bed_key"], b)
     for r in records:
         if r.get("bed_loop_s") is not None and r.get("bed_key") == r.get("bed_origin"):
             bed_cost.setdefault(r["bed_key"], r)
+    return bed_cost
+
+
+def _sink_columns(rung: Rung, recs: list[dict]) -> dict:
+    """A rung's description and its sink cost: means over its seeds, particle-steps/s, and the
+    wall per run of a concurrent batch."""
+    ok = [r for r in recs if r.get("status") == "ok"]
+    row = {"rung": rung.id, "group": rung.group, "label": rung.label, "ref": rung.ref,
+           "bed": rung.bed, "seeds": len(recs), "ok": len(ok), "np": rung.np,
+           "threads": rung.threads, "concurrent": rung.concurrent, "note": rung.note,
+           "jobs": max(int(r.get("jobs") or 1) for r in recs)}
+    for key in ("timestep_s", "Pi", "particles", "sink_loop_s", "sink_cpu_s", "sink_steps",
+                "sink_particle_steps", "sink_cpu_use", "dangerous_builds", "neighbor_builds",
+                "packing_fraction", "load1_start"):
+        row[key] = mean_se(r.get(key) for r in recs)[0]
+    row["sink_psps"] = (row["sink_particle_steps"] / row["sink_loop_s"]
+                        if row["sink_loop_s"] else math.nan)
+    if rung.concurrent > 1:   # throughput: wall of a batch shared by its runs
+        per = [r["batch_elapsed_s"] / rung.concurrent for r in recs if r.get("batch_elapsed_s")]
+        row["sink_loop_s_per_run"] = mean_se(per)[0] if per else math.nan
+    return row
+
+
+def _bed_columns(ladder: Ladder, rung: Rung, recs: list[dict], bed_cost: dict[str, dict],
+                 tdir: Optional[Path]) -> dict:
+    """The cost of packing a rung's bed (its own beds, or the one bed it sinks on)."""
+    out: dict = {}
+    if rung.bed == "own":
+        own = [r for r in recs if r.get("bed_loop_s") is not None]
+    else:
+        key = S.Target.of(rung.scene(ladder.source, rung.seeds[0]), "lammps", tdir).bed_key
+        own = [bed_cost[key]] if key in bed_cost else []
+        if own:
+            out["own_bed_packing_fraction"] = own[0].get("packing_fraction")
+    for key in ("bed_loop_s", "bed_cpu_s", "bed_steps", "bed_particle_steps"):
+        out[key] = mean_se(b.get(key) for b in own)[0] if own else math.nan
+    return out
+
+
+def _error_columns(records: list[dict], rung: Rung, ref: Rung) -> dict:
+    """Per metric: the rung's mean and se, its relative error against the reference rung, the
+    error's se and whether it is significant (compare)."""
+    out: dict = {}
+    paired = is_paired(rung, ref)
+    for m in METRICS + ("kappa_energy_N_m",):
+        c = compare(_vals(records, rung.id, m), _vals(records, ref.id, m), paired)
+        mm, se, _ = mean_se(_vals(records, rung.id, m).values())
+        out[f"{m}_mean"], out[f"{m}_se"] = mm, se
+        out[f"{m}_err"], out[f"{m}_err_se"] = c["err"], c["se"]
+        out[f"{m}_sig"] = c["significant"]
+        out["paired"] = c["paired"]
+    return out
+
+
+def _add_speedups(rows: list[dict]) -> None:
+    """Cost ratios of each row against the ladder's reference rung and against its own ref."""
+    by_id = {r["rung"]: r for r in rows}
+    for row in rows:
+        base = by_id.get("ref") if row["group"] not in ("gravity",) else by_id.get(row["ref"])
+        own_ref = by_id.get(row["ref"])
+        for name, b in (("speedup", base), ("speedup_vs_ref", own_ref)):
+            row[name] = b["cost_s"] / row["cost_s"] if b and row["cost_s"] else math.nan
+        row["sink_speedup"] = (base["sink_loop_s"]
+                               / row.get("sink_loop_s_per_run", row["sink_loop_s"])
+                               if base and row["sink_loop_s"] else math.nan)
+
+
+def summarize(ladder: Ladder, records: list[dict], beds: list[dict],
+              tdir: Optional[Path] = None) -> list[dict]:
+    """One row per rung: cost (means over seeds) and errors against its reference rung."""
+    rows = []
+    bed_cost = _bed_costs(records, beds)
     for rung in ladder.rungs:
         recs = [r for r in records if r["rung"] == rung.id]
         if not recs:
             continue
-        ok = [r for r in recs if r.get("status") == "ok"]
-        row = {"rung": rung.id, "group": rung.group, "label": rung.label, "ref": rung.ref, "bed": rung.bed,
-               "seeds": len(recs), "ok": len(ok), "np": rung.np, "threads": rung.threads,
-               "concurrent": rung.concurrent, "note": rung.note,
-               "jobs": max(int(r.get("jobs") or 1) for r in recs)}
-        for key in ("timestep_s", "Pi", "particles", "sink_loop_s", "sink_cpu_s", "sink_steps",
-                    "sink_particle_steps", "sink_cpu_use", "dangerous_builds", "neighbor_builds",
-                    "packing_fraction", "load1_start"):
-            row[key] = mean_se(r.get(key) for r in recs)[0]
-        row["sink_psps"] = (row["sink_particle_steps"] / row["sink_loop_s"]
-                            if row["sink_loop_s"] else math.nan)
-        if rung.concurrent > 1:   # throughput: wall of a batch shared by its runs
-            per = [r["batch_elapsed_s"] / rung.concurrent for r in recs if r.get("batch_elapsed_s")]
-            row["sink_loop_s_per_run"] = mean_se(per)[0] if per else math.nan
-        if rung.bed == "own":
-            own = [r for r in recs if r.get("bed_loop_s") is not None]
-        else:
-            key = S.Target.of(rung.scene(ladder.source, rung.seeds[0]), "lammps", tdir).bed_key
-            own = [bed_cost[key]] if key in bed_cost else []
-            if own:
-                row["own_bed_packing_fraction"] = own[0].get("packing_fraction")
-        for key in ("bed_loop_s", "bed_cpu_s", "bed_steps", "bed_particle_steps"):
-            row[key] = mean_se(b.get(key) for b in own)[0] if own else math.nan
+        row = _sink_columns(rung, recs)
+        row.update(_bed_columns(ladder, rung, recs, bed_cost, tdir))
         sink_cost = row.get("sink_loop_s_per_run", row["sink_loop_s"])
         bed_s = row["bed_loop_s"] if math.isfinite(row["bed_loop_s"]) else 0.0
         row["cost_s"] = sink_cost + bed_s
         row["particle_steps"] = row["sink_particle_steps"] + (
             row["bed_particle_steps"] if math.isfinite(row["bed_particle_steps"]) else 0.0)
-        ref = ladder.rung(rung.ref)
-        paired = is_paired(rung, ref)
-        for m in METRICS + ("kappa_energy_N_m",):
-            c = compare(_vals(records, rung.id, m), _vals(records, ref.id, m), paired)
-            mm, se, _ = mean_se(_vals(records, rung.id, m).values())
-            row[f"{m}_mean"], row[f"{m}_se"] = mm, se
-            row[f"{m}_err"], row[f"{m}_err_se"] = c["err"], c["se"]
-            row[f"{m}_sig"] = c["significant"]
-            row["paired"] = c["paired"]
+        row.update(_error_columns(records, rung, ladder.rung(rung.ref)))
         rows.append(row)
-    by_id = {r["rung"]: r for r in rows}
-    for row in rows:   # cost ratios against the reference rung of the ladder
-        base = by_id.get("ref") if row["group"] not in ("gravity",) else by_id.get(row["ref"])
-        own_ref = by_id.get(row["ref"])
-        for name, b in (("speedup", base), ("speedup_vs_ref", own_ref)):
-            row[name] = b["cost_s"] / row["cost_s"] if b and row["cost_s"] else math.nan
-        row["sink_speedup"] = (base["sink_loop_s"] / row.get("sink_loop_s_per_run", row["sink_loop_s"])
-                               if base and row["sink_loop_s"] else math.nan)
+    _add_speedups(rows)
     return rows
 
 

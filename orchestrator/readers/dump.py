@@ -347,7 +347,7 @@ def atom_history(path, atom_id: int, columns: Sequence[str] | None = None, *,
     rows, times = [], []
     out_cols, seen_cols, idx = (list(columns) if columns is not None else None), None, []
     for raw in _raw(path, chunk_bytes, strict):
-        cols, buf, head = raw.cols, raw.buf, raw.head
+        cols, head = raw.cols, raw.head
         vcols = _unscaled_names(cols) if unscale else list(cols)
         if vcols != seen_cols:
             out_cols = out_cols if out_cols is not None else vcols
@@ -355,27 +355,38 @@ def atom_history(path, atom_id: int, columns: Sequence[str] | None = None, *,
             if missing:
                 raise ParseError(f"{name}: line {raw.line}: no column(s) {missing}; has {vcols}")
             seen_cols, idx = vcols, [vcols.index(c) for c in out_cols]
-        values = None
-        fast = cols[0] == "id" and len(cols) > 1 and not buf[raw.start:raw.start + 1].isspace()
-        if fast:
-            i = _find_line(buf, raw.start, raw.end, atom_id)
-            if i < 0:
-                continue
-            j = buf.find(b"\n", i, raw.end)
-            values = _line_values(buf[i:j if j >= 0 else raw.end], cols, head["box"], unscale)
-        if values is None:                      # no id first, odd spacing, or text columns
-            snap = _snapshot(raw, name, False, unscale, None)
-            if "id" not in snap.atoms:
-                raise ParseError(f"{name}: line {raw.line}: dump has no id column")
-            hit = snap.atoms[snap.atoms["id"] == atom_id]
-            if not len(hit):
-                continue
-            values = hit.iloc[0].tolist()
+        values = _atom_values(raw, name, atom_id, unscale)
+        if values is None:
+            continue
         rows.append([head["timestep"]] + [values[k] for k in idx])
         times.append(head["time"])
     df = pd.DataFrame(rows, columns=["timestep"] + list(out_cols or []))
     if any(t is not None for t in times):
         df.insert(1, "time", times)
+    return _typed_columns(df)
+
+
+def _atom_values(raw, name: str, atom_id: int, unscale: bool) -> list | None:
+    """The values of atom atom_id's line in one raw snapshot (None: not in it): the atom's line
+    alone when the id is the first column, else the parsed snapshot."""
+    cols, buf = raw.cols, raw.buf
+    if cols[0] == "id" and len(cols) > 1 and not buf[raw.start:raw.start + 1].isspace():
+        i = _find_line(buf, raw.start, raw.end, atom_id)
+        if i < 0:
+            return None
+        j = buf.find(b"\n", i, raw.end)
+        values = _line_values(buf[i:j if j >= 0 else raw.end], cols, raw.head["box"], unscale)
+        if values is not None:
+            return values
+    snap = _snapshot(raw, name, False, unscale, None)     # no id first, odd spacing, text columns
+    if "id" not in snap.atoms:
+        raise ParseError(f"{name}: line {raw.line}: dump has no id column")
+    hit = snap.atoms[snap.atoms["id"] == atom_id]
+    return hit.iloc[0].tolist() if len(hit) else None
+
+
+def _typed_columns(df: pd.DataFrame) -> pd.DataFrame:
+    """Integer columns (ids, types, timestep) as int64, numeric ones as float64, in place."""
     for c in df.columns:
         if c in INT_COLUMNS or c == "timestep":
             df[c] = df[c].astype(np.int64)
