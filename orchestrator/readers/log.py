@@ -24,32 +24,24 @@ import io
 import re
 from typing import TYPE_CHECKING, Callable
 
+from orchestrator.readers.log_context import ContextLines, _float, _release
 from orchestrator.readers.log_sections import LogFile, RunSection
 
 if TYPE_CHECKING:
     import pandas as pd
 
 
-_BANNER = re.compile(r"^(LAMMPS|LIGGGHTS)\s+\((.*)\)\s*$")
 _MEMORY = re.compile(r"^\s*(Memory usage per processor|Per MPI rank memory allocation)")
 _LOOP = re.compile(r"^Loop time of\s+(\S+)\s+on\s+(\d+)\s+procs(?:\s+\((\d+)\s+MPI\s+x\s+(\d+)\s+OpenMP\))?"
                    r"\s+for\s+(\d+)\s+steps\s+with\s+(\S+)\s+atoms")
-_CPU = re.compile(r"^([\d.]+)% CPU use with (\d+) MPI tasks x (\d+|no) OpenMP threads")
-_PERF = re.compile(r"^Performance:\s*(.*)$")
-_OLD_TIMING = re.compile(r"^(\w+)\s+time \(%\)\s*=\s*(\S+)\s+\((\S+)\)")
-_TABLE_HEAD = re.compile(r"^Section\s*\|")
 _MULTI_HEAD = re.compile(r"^-+\s*Step\s+(\d+)\s+-+\s*CPU\s*=\s*(\S+)\s*\(sec\)\s*-*\s*$")
 _KV = re.compile(r"(\S+)\s+=\s+(\S+)")
-_WALL = re.compile(r"^Total wall time:\s*(\d+):(\d+):(\d+)")
 _WARN = re.compile(r"^WARNING( on proc \d+)?:")
 _ERROR = re.compile(r"^ERROR( on proc \d+)?:")
 _CONTINUATION = ("For more information see", "Last input line:", "Last command:")
 # the source reference a message can end with on a line of its own: " (src/src/fix_halt.cpp:313)"
 # (LAMMPS 2025, a message ending in a newline), " <garbage> (./src/input.cpp:259)" (LIGGGHTS 3.8)
 _SOURCE_REF = re.compile(r"^\S{0,16}\s*\(\S+\.(?:cpp|h):\d+\)$")
-_GRID = re.compile(r"^\s*(\d+) by (\d+) by (\d+) (?:MPI )?processor grid")
-_THREADS = re.compile(r"^\s*using (\d+) OpenMP thread\(s\) per MPI task")
-_COMMAND = re.compile(r"^\s*(run|minimize|rerun)\s+\S")
 _KEYWORD = re.compile(r"^[A-Za-z_][\w\[\]/.+-]*$")
 _NUM = r"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|(?i:nan|inf|infinity))"
 _NUMBERS = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM})*\s*$")
@@ -59,20 +51,12 @@ _SMALL_TABLE = 200         # rows; larger tables go to pandas' C reader
 # integers (an all-zero E_mol, a KinEng of "-0" once every atom is lost)
 _INT_KEYWORDS = {"Step", "Elapsed", "Elaplong", "Atoms", "Nbuild", "Ndanger", "Bonds", "Angles",
                  "Dihedrals", "Impropers"}
-_MONTHS = {m: i for i, m in enumerate("Jan Feb Mar Apr May Jun Jul Aug Sep Oct Nov Dec".split(), 1)}
 
 
 def _row_re(ncols: int) -> re.Pattern:
     if ncols not in _ROW_RES:
         _ROW_RES[ncols] = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM}){{{ncols - 1}}}\s*$")
     return _ROW_RES[ncols]
-
-
-def _float(text: str) -> float | None:
-    try:
-        return float(text)
-    except ValueError:
-        return None
 
 
 class _Run:
@@ -89,7 +73,7 @@ class _Run:
                            "errors": [], "notes": []}
 
 
-class _Scanner:
+class _Scanner(ContextLines):
     """Line-driven state machine. `feed(lineno, line, eol)` one line at a time (without its newline;
     eol False for a final line cut off mid-way), then `finish()`."""
 
@@ -307,62 +291,6 @@ class _Scanner:
                                       f"{run.first_line}, which has {len(run.columns)} columns: "
                                       "no row of that table could be read"))
 
-    # ---- everything outside thermo blocks ------------------------------------------------------
-    def _context(self, lineno, s, st) -> None:
-        m = _BANNER.match(st)
-        if m and self.engine is None:
-            self.engine, self.version = m.groups()
-            return
-        if _COMMAND.match(s):
-            self.command = " ".join(st.split())
-            self.saw_command = True
-            return
-        m = _GRID.match(s)
-        if m:
-            self.grid = int(m.group(1)) * int(m.group(2)) * int(m.group(3))
-            return
-        m = _THREADS.match(s)
-        if m:
-            self.ctx_threads = int(m.group(1))
-            return
-        m = _WALL.match(st)
-        if m:
-            h, mi, se = map(int, m.groups())
-            self.wall = 3600.0 * h + 60.0 * mi + se
-            return
-        run = self.last
-        if run is None:
-            return
-        m = _CPU.match(st)
-        if m:
-            run.info.update(cpu_use_pct=float(m.group(1)), procs=int(m.group(2)),
-                            threads=1 if m.group(3) == "no" else int(m.group(3)))
-            return
-        m = _PERF.match(st)
-        if m:
-            for part in m.group(1).split(","):
-                v = part.split()
-                if len(v) == 2 and _float(v[0]) is not None:
-                    run.info["performance"][v[1]] = float(v[0])
-            return
-        m = _OLD_TIMING.match(st)
-        if m:
-            run.info["timing"][m.group(1)] = {"time": _float(m.group(2)), "percent": _float(m.group(3))}
-            return
-        if st.startswith("MPI task timing breakdown"):
-            self.table_target = "timing"
-        elif st.startswith("Thread timing"):
-            self.table_target = "timing_threads"
-        elif _TABLE_HEAD.match(st):
-            self.table_target = self.table_target or "timing"
-        elif self.table_target and "|" in st:
-            cells = [c.strip() for c in st.split("|")]
-            if len(cells) == 6:
-                keys = ("min", "avg", "max", "%varavg", "%total")
-                run.info[self.table_target][cells[0]] = {k: _float(c) for k, c in zip(keys, cells[1:])}
-        elif not st:
-            self.table_target = None
-
     # ---- result --------------------------------------------------------------------------------
     def finish(self, path: str | None = None) -> LogFile:
         if self.cur is not None:
@@ -385,19 +313,6 @@ class _Scanner:
         return RunSection(index=r.index, style=r.style, columns=list(r.columns),
                           table=_table(r), first_line=r.first_line, last_line=r.last_line,
                           status=r.status, command=r.command, **info)
-
-
-def _release(version: str) -> str | None:
-    """The release a banner's version names, whichever engine wrote it: a release date
-    ("22 Jul 2025 - Update 4" -> "2025-07-22", LAMMPS's form), else the first version number
-    ("Version LIGGGHTS-PUBLIC 3.8.0, ..." -> "3.8.0", LIGGGHTS's)."""
-    m = re.match(r"(\d{1,2})\s+([A-Z][a-z]{2})[a-z]*\s+(\d{4})", version)
-    if m and m.group(2) in _MONTHS:
-        return f"{m.group(3)}-{_MONTHS[m.group(2)]:02d}-{int(m.group(1)):02d}"
-    if m:
-        return None
-    m = re.search(r"(\d+\.\d+(?:\.\d+)?)", version)
-    return m.group(1) if m else None
 
 
 def _table(r: _Run) -> pd.DataFrame:

@@ -16,16 +16,14 @@ import json
 import os
 import shutil
 import threading
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
 
-import numpy as np
 from filelock import FileLock
 
 from orchestrator import scene as S
 from orchestrator.core.io import write_text
-from orchestrator.readers.datafile import read_atoms
 from orchestrator.core.errors import EngineError, Interrupted, PackingError
 from orchestrator.run import bed_restart, fast_packing
 from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
@@ -33,8 +31,9 @@ from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.markers import loop_stats, settle_line
 from orchestrator.scene.derived import lattice_fill
-from orchestrator.analysis.bed_core import CorePacking, core_packing
 from orchestrator.run import bedcache
+from orchestrator.run.bed_record import (VOLUME_FILE, BedInfo, _load,  # noqa: F401
+                                         _with_volume, bed_geometry)
 
 
 
@@ -46,84 +45,6 @@ def default_cache_dir() -> Path:
     env = os.environ.get("SINKDEM_CACHE")
     base = Path(env) if env else Path.home() / ".cache" / "sinkdem"
     return base / "beds"
-
-
-@dataclass
-class BedInfo:
-    key: str
-    backend: str
-    path: str
-    bead_count: int
-    settle_steps: int
-    ke_per_bead_J: float
-    wall_s: float
-    engine_version: str
-    particle_steps_per_s: float
-    surface_height_m: float
-    packing_fraction: float
-    settle_gravity_m_s2: float
-    reused: bool = False
-    # added with the target protocol; a bed.json of an earlier version loads with these defaults
-    protocol: str = "poured"
-    target_packing_fraction: Optional[float] = None
-    settle_friction: Optional[float] = None
-    youngs_modulus_bed_Pa: Optional[float] = None
-    attempts: list = field(default_factory=list)
-    particle_steps: Optional[float] = None
-    # added with settle.packing_measure: packing_fraction is the measure of record of the scene that
-    # packed the bed; a bed.json of an earlier version counted centres and has no volume figure
-    packing_measure: str = "centres"
-    packing_fraction_centres: Optional[float] = None
-    packing_fraction_volume: Optional[float] = None
-    # added with the checking cache (run/bedcache.py): bed.data as packed; an earlier version's
-    # entry has none (its figures are measured once, into bed.check.json)
-    data_sha256: Optional[str] = None
-    data_size_bytes: Optional[int] = None
-    data_atoms: Optional[int] = None
-    repacked_because: Optional[str] = None
-    # added with restart points (run/bed_restart.py): their interval while this bed packed (0 =
-    # none), and the step of the restart point its packing continued from (None: from step 0)
-    restart_every_steps: Optional[int] = None
-    resumed_from_step: Optional[int] = None
-
-    def packing_by(self, measure: str) -> Optional[float]:
-        """The core packing fraction by `measure` ("centres" or "volume"; analysis/bed_core.py)."""
-        if measure == "volume":
-            return self.packing_fraction_volume
-        return self.packing_fraction_centres if self.packing_fraction_centres is not None else (
-            self.packing_fraction if self.packing_measure == "centres" else None)
-
-    @property
-    def data_file(self) -> Path:
-        return Path(self.path) / BED_DATA_FILE
-
-
-def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, CorePacking]:
-    """(surface height, core packing) of a settled bed.
-
-    Surface: the median over lateral cells (side 4r, inside lambda - 2r) of the highest bead top.
-    Packing: of the core cylinder (radius lambda - 3r, 3r above the floor to 3r below the surface),
-    by bead centres and by solid volume (analysis/bed_core.py); NaN for both when there is no core.
-    """
-    atoms = read_atoms(data_file)
-    beads = atoms.type == 1
-    x, y, z = atoms.xyz_m[beads].T
-    r = bead_radius_m
-    rho = np.hypot(x, y)
-    cell = 4.0 * r
-    inside = rho < container_radius_m - 2 * r
-    ix = np.floor(x[inside] / cell).astype(int)
-    iy = np.floor(y[inside] / cell).astype(int)
-    tops: dict[tuple[int, int], float] = {}
-    for a, b, h in zip(ix, iy, z[inside] + r):
-        if h > tops.get((a, b), -np.inf):
-            tops[(a, b)] = h
-    surface = float(np.median(list(tops.values()))) if tops else float(z.max() + r)
-    core_r = container_radius_m - 3 * r
-    lo, hi = 3 * r, surface - 3 * r
-    if core_r <= 0 or hi <= lo:
-        return surface, CorePacking(float("nan"), float("nan"), max(core_r, 0.0), max(hi - lo, 0.0))
-    return surface, core_packing(atoms.xyz_m[beads], r, core_r, lo, hi)
 
 
 _SCRATCH = threading.local()
@@ -168,7 +89,7 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
     shows unreachable raises PackingError (no bed is cached). Packing writes restart points every
     `restart_every_steps` (None: bed_restart.restart_every_steps) and continues from those a killed
     packing of the same bed left (bed_restart.py)."""
-    scene, backend = target.scene, target.backend
+    scene = target.scene
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     key = target.bed_key
@@ -187,14 +108,7 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
         _scratch(tmp)
         every = bed_restart.restart_every_steps(target, restart_every_steps)
         try:
-            if scene.settle.protocol == "target":
-                info = _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt,
-                                       every)
-            elif scene.settle.protocol == "fast":
-                info = _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
-            else:
-                packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
-                info = _bed_info(scene, key, backend, final, [packed], packed)
+            info = _pack_new(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
             bedcache.stamp(info, tmp / BED_DATA_FILE)
             info.repacked_because = damaged
             write_text(tmp / "bed.json", json.dumps(asdict(info), indent=2))
@@ -206,6 +120,20 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
         return info
+
+
+def _pack_new(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
+              on_attempt, every: int) -> BedInfo:
+    """Pack the bed of `target` in folder tmp by its scene's protocol (target: the friction
+    search; fast; poured: one settling) and return its record."""
+    scene = target.scene
+    if scene.settle.protocol == "target":
+        return _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
+    if scene.settle.protocol == "fast":
+        return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
+    packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
+    return _bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, [packed],
+                     packed)
 
 
 def _damaged_entry(meta: Path) -> Optional[str]:
@@ -425,45 +353,6 @@ def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[
                    packing_fraction_volume=chosen.packing_fraction_volume,
                    restart_every_steps=chosen.restart.get("restart_every_steps"),
                    resumed_from_step=chosen.restart.get("resumed_from_step"))
-
-
-def _load(meta: Path, reused: bool) -> BedInfo:
-    d = json.loads(meta.read_text())
-    d["reused"] = reused
-    d["path"] = str(meta.parent)
-    known = {f.name for f in fields(BedInfo)}
-    return BedInfo(**{k: v for k, v in d.items() if k in known})
-
-
-VOLUME_FILE = "bed.volume.json"
-"""Beside an earlier version's bed.json: its solid-volume packing, measured once on first reuse."""
-
-
-def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
-    """A bed of an earlier version, whose bed.json counted centres only: its volume figure is
-    measured from the data file on first reuse and kept in bed.volume.json beside it (bed.json is
-    left as it was, so its readers never see it change; the side file is written whole, atomically,
-    and a cache that cannot be written only means measuring again next time)."""
-    if info.packing_fraction_volume is not None or not info.data_file.exists():
-        return info
-    if info.packing_fraction_centres is None:
-        info.packing_fraction_centres = info.packing_fraction
-    side = Path(info.path) / VOLUME_FILE
-    try:
-        info.packing_fraction_volume = float(json.loads(side.read_text())["packing_fraction_volume"])
-        return info
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    _, core = bed_geometry(info.data_file, scene.container.radius_m, scene.bead.radius_m)
-    info.packing_fraction_volume = float(core.volume)
-    part = side.with_name(f".{VOLUME_FILE}.{os.getpid()}")
-    try:
-        part.write_text(json.dumps({"packing_fraction_volume": info.packing_fraction_volume,
-                                    "measured_from": BED_DATA_FILE}, indent=2))
-        os.replace(part, side)
-    except OSError:
-        part.unlink(missing_ok=True)
-    return info
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:

@@ -349,6 +349,8 @@ class Scene(_Strict):
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "Scene":
+        """Geometry: a template folder that exists, an intruder no smaller than a bead, a container
+        and bed with room for both, and far-field freezing clear of the intruder."""
         if self.templates is not None and not Path(self.templates).is_dir():
             raise ValueError(f"templates = {self.templates!r}: not a directory; valid: an existing folder "
                              "of template overrides (see `sinkdem templates list`)")
@@ -374,6 +376,13 @@ class Scene(_Strict):
                 f"farfield.frozen_below_m = {ff.frozen_below_m!r} freezes the beads the intruder sinks into; "
                 f"valid: < container.bed_depth_m - 2 intruder.radius_m = "
                 f"{self.container.bed_depth_m - 2 * R:.6g} m")
+        return self
+
+    @model_validator(mode="after")
+    def _count_and_timestep_checks(self) -> "Scene":
+        """Pi_target with the Pi_floor policy, 10 to 5e7 beads, and the bed's and the sink's
+        timesteps (at the worse of settle and sink gravity) within the stable fraction of the
+        Rayleigh time."""
         if self.numerics.stiffness_policy == "Pi_floor" and self.numerics.Pi_target is None:
             raise ValueError("numerics.Pi_target is required with numerics.stiffness_policy = 'Pi_floor'; "
                              "valid: a number > 1 (the Pi below which E is not lowered)")
