@@ -1,4 +1,4 @@
-"""The shape of the package (issue 14): no module of 500 lines or more, no function over 60 lines,
+"""The shape of the package (issues 14, 25): no module over 450 lines, no function over 50 lines,
 no import circle among orchestrator's modules, and no import from a lower layer to a higher one
 (the layers of docs/design.md). Read from the source with ast; nothing is imported."""
 from __future__ import annotations
@@ -9,8 +9,14 @@ from pathlib import Path
 from helpers import ROOT
 
 PKG = ROOT / "orchestrator"
-MAX_MODULE_LINES = 499
-MAX_FUNCTION_LINES = 60
+MAX_MODULE_LINES = 450
+MAX_FUNCTION_LINES = 50
+# Functions allowed over MAX_FUNCTION_LINES, each at most its length here: they sit in files another
+# branch of issue 25 rewrites (the one Target from campaign to engine). To be emptied after that
+# merge; an entry that is no longer over the limit fails test_the_allow_list_is_still_needed.
+LONG_FUNCTIONS_ALLOWED = {
+    "orchestrator/cli/scene_cmds.py:cmd_fit": 51,
+}
 # bottom to top (docs/design.md); a module may import from its own layer and the ones below
 # (engines below scene since issue 25: a run's numbers and its bed_from ask the engine registry)
 LAYERS = ["core", "readers", "engines", "scene", "analysis", "decks", "run", "campaign", "checks",
@@ -96,21 +102,33 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
-def test_no_module_of_500_lines_or_more():
+def _function_lengths() -> dict[str, int]:
+    """Length in lines (end_lineno - lineno + 1) of every function, keyed "path:name"."""
+    out = {}
+    for p in sorted(PKG.rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                key = f"{p.relative_to(ROOT)}:{node.name}"
+                out[key] = max(out.get(key, 0), node.end_lineno - node.lineno + 1)
+    return out
+
+
+def test_no_module_over_450_lines():
     long = {str(p.relative_to(ROOT)): n for p in PKG.rglob("*.py")
             if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
     assert not long, long
 
 
-def test_no_function_over_60_lines():
-    long = {}
-    for p in PKG.rglob("*.py"):
-        for node in ast.walk(ast.parse(p.read_text())):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                n = node.end_lineno - node.lineno + 1
-                if n > MAX_FUNCTION_LINES:
-                    long[f"{p.relative_to(ROOT)}:{node.name}"] = n
+def test_no_function_over_50_lines():
+    long = {k: n for k, n in _function_lengths().items()
+            if n > LONG_FUNCTIONS_ALLOWED.get(k, MAX_FUNCTION_LINES)}
     assert not long, long
+
+
+def test_the_allow_list_is_still_needed():
+    lengths = _function_lengths()
+    stale = [k for k in LONG_FUNCTIONS_ALLOWED if lengths.get(k, 0) <= MAX_FUNCTION_LINES]
+    assert not stale, f"no longer over {MAX_FUNCTION_LINES} lines: remove from the allow-list: {stale}"
 
 
 def test_no_import_circle():
