@@ -61,7 +61,8 @@ def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
         return None
     fig, ax = plt.subplots(2, 2, figsize=(10, 7.5))
     gs = [g for g, _ in curves]
-    norm = matplotlib.colors.LogNorm(vmin=min(gs), vmax=max(gs) * (1.0001 if min(gs) == max(gs) else 1))
+    norm = matplotlib.colors.LogNorm(vmin=min(gs),
+                                     vmax=max(gs) * (1.0001 if min(gs) == max(gs) else 1))
     cmap = matplotlib.colormaps["viridis"]
     for g, t in curves:
         c = cmap(norm(g))
@@ -82,8 +83,8 @@ def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
         a.grid(alpha=0.3)
     ax[0, 0].legend(fontsize=7, loc="upper right")
     ax[1, 1].axhline(0, color="k", lw=0.5)
-    fig.suptitle("Sink dynamics, one run per g$_{eff}$ (a smoothed over 0.02 sqrt(z$_{max}$/g$_{eff}$); "
-                 "positive down)", fontsize=10)
+    fig.suptitle("Sink dynamics, one run per g$_{eff}$ (a smoothed over 0.02 "
+                 "sqrt(z$_{max}$/g$_{eff}$); positive down)", fontsize=10)
     return _save(fig, path)
 
 
@@ -114,13 +115,15 @@ def fig_engines(groups: list[tuple[str, pd.DataFrame, Path]], path: Path) -> Pat
             kw = dict(color=f"C{k}", ls=styles[k % len(styles)], lw=1.4, label=label)
             ax[0, j].plot(t["t_s"], t["z_m"] * 100, **kw)
             ax[1, j].plot(t["t_s"], t["v_m_s"], **kw)
-        ax[0, j].set(xlabel="t [s]", ylabel="z [cm]", title=f"{describe_g(g)} ({g:.3g} m/s$^2$): depth")
+        ax[0, j].set(xlabel="t [s]", ylabel="z [cm]",
+                     title=f"{describe_g(g)} ({g:.3g} m/s$^2$): depth")
         ax[1, j].set(xlabel="t [s]", ylabel="v [m/s]", title=f"{describe_g(g)}: speed")
         ax[0, j].invert_yaxis()
         for a in ax[:, j]:
             a.grid(alpha=0.3)
         ax[0, j].legend(fontsize=7, loc="upper right")
-    fig.suptitle("The same scene on each engine: the intruder's depth and speed (positive down)", fontsize=10)
+    fig.suptitle("The same scene on each engine: the intruder's depth and speed (positive down)",
+                 fontsize=10)
     return _save(fig, path)
 
 
@@ -140,7 +143,8 @@ def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     zs = fit.get("z_sink") or {}
     if zs.get("z_sink_mean_m"):
         ax[0].axhline(zs["z_sink_mean_m"] * 100, color="C1", lw=0.8,
-                      label=f"mean {zs['z_sink_mean_m'] * 100:.2f} +- {zs['z_sink_std_m'] * 100:.2f} cm")
+                      label=f"mean {zs['z_sink_mean_m'] * 100:.2f} +- "
+                            f"{zs['z_sink_std_m'] * 100:.2f} cm")
     ax[0].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="z$_{sink}$ [cm]", title="(A) final sink depth")
     ax[0].set_ylim(bottom=0)
     ax[1].loglog(g, ok["t_sink_s"], "o", mfc="none", label="DEM runs")
@@ -159,7 +163,8 @@ def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     al = fit.get("alpha") or {}
     if al.get("alpha_N_s2_m2") is not None:
         ax[2].plot(gg, al["alpha_N_s2_m2"] * gg, "k--",
-                   label=f"kappa = alpha g, alpha = {al['alpha_N_s2_m2']:.4g} +- {al['alpha_se_N_s2_m2']:.2g}")
+                   label=f"kappa = alpha g, alpha = {al['alpha_N_s2_m2']:.4g} +- "
+                         f"{al['alpha_se_N_s2_m2']:.2g}")
     ax[2].set(xlabel="g$_{eff}$ [m/s$^2$]", ylabel="kappa [N/m]", title="(C) friction parameter")
     ax[2].set_xscale("log")
     ax[2].set_yscale("log")
@@ -188,24 +193,27 @@ def fig_eq1(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
         return None
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.3))
     zd = ok["z_sink_m"].to_numpy(float) * 100
-    ax[0].plot(zd, ok["refit.z_sink_eq7_m"].to_numpy(float) * 100, "s", mfc="none", label="Eq. 7 (eta = 0)")
+    ax[0].plot(zd, ok["refit.z_sink_eq7_m"].to_numpy(float) * 100, "s", mfc="none",
+               label="Eq. 7 (eta = 0)")
     ax[0].plot(zd, ok["refit.z_sink_eq1_m"].to_numpy(float) * 100, "o", label="Eq. 1 (fitted eta)")
     lim = [0, max(np.nanmax(zd), np.nanmax(ok["refit.z_sink_eq7_m"].to_numpy(float) * 100)) * 1.1]
     ax[0].plot(lim, lim, "k-", lw=0.6, label="prediction = DEM")
     ax[0].set(xlim=lim, ylim=lim, xlabel="DEM z$_{sink}$ [cm]", ylabel="predicted z$_{sink}$ [cm]",
               title="(A) each run's own fit: Eq. 7 vs Eq. 1")
     g = ok["g_eff_m_s2"].to_numpy(float)
-    ax[1].errorbar(g, ok["refit.eta_kg_m"], yerr=1.96 * ok["refit.eta_se_kg_m"], fmt="o", ms=4, capsize=2)
+    ax[1].errorbar(g, ok["refit.eta_kg_m"], yerr=1.96 * ok["refit.eta_se_kg_m"], fmt="o", ms=4,
+                   capsize=2)
     sk = summary.get("sinking") or {}
     if sk.get("eta_kg_m") is not None:
         ax[1].axhline(sk["eta_kg_m"], color="k", ls="--",
                       label=f"mean eta = {sk['eta_kg_m']:.3g} +- {sk['eta_se_kg_m']:.2g} kg/m")
     ax[1].axhline(0, color="gray", lw=0.5)
-    ax[1].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]", ylabel="eta [kg/m]", title="(B) drag coefficient (95 % bootstrap bars)")
+    ax[1].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]", ylabel="eta [kg/m]",
+              title="(B) drag coefficient (95 % bootstrap bars)")
     ax[2].plot(g, ok["refit.kappa_eq2_N_m"] / g, "s", mfc="none", label="kappa/g, Eq. 2")
     ax[2].plot(g, ok["refit.kappa_eq1_N_m"] / g, "o", label="kappa/g, Eq. 1")
-    ax[2].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]", ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]",
-              title="(C) alpha per run")
+    ax[2].set(xscale="log", xlabel="g$_{eff}$ [m/s$^2$]",
+              ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]", title="(C) alpha per run")
     ax[2].set_ylim(bottom=0)
     for a in ax:
         a.grid(alpha=0.3, which="both")
@@ -230,23 +238,28 @@ def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     mm = np.linspace(m.min() * 0.8, m.max() * 1.15, 40)
     z7, z1 = [], []
     for mi in mm:
-        a, _, b, _ = eq1_eq7_predictions(sk["alpha_eq1_N_s2_m2"], sk["eta_kg_m"], sk["alpha_eq2_N_s2_m2"], lam, mi, None)
+        a, _, b, _ = eq1_eq7_predictions(sk["alpha_eq1_N_s2_m2"], sk["eta_kg_m"],
+                                         sk["alpha_eq2_N_s2_m2"], lam, mi, None)
         z1.append(np.nan if a is None else a * 100)
         z7.append(np.nan if b is None else b * 100)
     fig, ax = plt.subplots(1, 2, figsize=(10.5, 4.3))
     for i, (g, grp) in enumerate(ok.groupby("g_eff_m_s2")):
         col = f"C{i % 10}"
-        ax[0].plot(grp["intruder_mass_kg"] * 1e3, grp["z_sink_m"] * 100, "os^Dv"[i % 5], mfc="none", color=col,
+        m_g, mark = grp["intruder_mass_kg"] * 1e3, "os^Dv"[i % 5]
+        ax[0].plot(m_g, grp["z_sink_m"] * 100, mark, mfc="none", color=col,
                    label=f"DEM, {describe_g(float(g))} ({g:.3g} m/s$^2$)")
-        ax[1].plot(grp["intruder_mass_kg"] * 1e3, grp["refit.kappa_eq2_N_m"] / g, "os^Dv"[i % 5], mfc="none",
+        ax[1].plot(m_g, grp["refit.kappa_eq2_N_m"] / g, mark, mfc="none",
                    color=col, label=f"Eq. 2 kappa/g, {describe_g(float(g))}")
-        ax[1].plot(grp["intruder_mass_kg"] * 1e3, grp["refit.kappa_eq1_N_m"] / g, "os^Dv"[i % 5], color=col,
+        ax[1].plot(m_g, grp["refit.kappa_eq1_N_m"] / g, mark, color=col,
                    label=f"Eq. 1 kappa/g, {describe_g(float(g))}")
     ax[0].plot(mm * 1e3, z7, "k--", label=f"Eq. 7, one alpha = {sk['alpha_eq2_N_s2_m2']:.3g}")
-    ax[0].plot(mm * 1e3, z1, "C3-", label=f"Eq. 1, alpha = {sk['alpha_eq1_N_s2_m2']:.3g}, eta = {sk['eta_kg_m']:.3g}")
-    ax[0].set(xlabel="intruder mass m [g]", ylabel="z$_{sink}$ [cm]", title="(A) sink depth against mass")
+    ax[0].plot(mm * 1e3, z1, "C3-",
+               label=f"Eq. 1, alpha = {sk['alpha_eq1_N_s2_m2']:.3g}, eta = {sk['eta_kg_m']:.3g}")
+    ax[0].set(xlabel="intruder mass m [g]", ylabel="z$_{sink}$ [cm]",
+              title="(A) sink depth against mass")
     ax[0].set_ylim(bottom=0)
-    ax[1].set(xlabel="intruder mass m [g]", ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]", title="(B) alpha per run")
+    ax[1].set(xlabel="intruder mass m [g]", ylabel="kappa / g$_{eff}$ [N s$^2$/m$^2$]",
+              title="(B) alpha per run")
     ax[1].set_ylim(bottom=0)
     for a in ax:
         a.grid(alpha=0.3)
@@ -255,7 +268,8 @@ def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
 
 
 def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
-    """lambda fitted free (95 % bootstrap interval) against the container radius, lambda = R line."""
+    """lambda fitted free (95 % bootstrap interval) against the container radius, with the
+    lambda = R line."""
     ok = _ok_refit(df)
     if ok.empty or "refit.lambda_free_m" not in ok:
         return None
@@ -270,7 +284,8 @@ def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
                 label="lambda fitted with kappa (Eq. 2), 95 % bootstrap")
     rr = np.array([0, np.nanmax(R) * 1.2])
     ax.plot(rr, rr, "k--", label="lambda = container radius (the paper)")
-    ax.set(xlabel="container radius [cm]", ylabel="lambda [cm]", title="Janssen length: free fit vs container")
+    ax.set(xlabel="container radius [cm]", ylabel="lambda [cm]",
+           title="Janssen length: free fit vs container")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0, top=max(np.nanmax(R) * 1.3, np.nanmax(lf) * 1.3))
     ax.grid(alpha=0.3)
@@ -300,10 +315,13 @@ def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | N
     ax.plot(t["z_m"] * 100, t["a_m_s2"] / g, lw=0.4, color="C0", alpha=0.7,
             label=f"sampled force: kappa = {ks.kappa_az_N_m:.4g} +- {ks.kappa_az_se_N_m:.2g} N/m")
     ax.plot(tm["z_m"] * 100, tm["a_m_s2"] / g, lw=0.4, color="C1", alpha=0.7,
-            label=f"interval mean dv/dt: kappa = {ki.kappa_az_N_m:.4g} +- {ki.kappa_az_se_N_m:.2g} N/m")
+            label=f"interval mean dv/dt: kappa = {ki.kappa_az_N_m:.4g} +- "
+                  f"{ki.kappa_az_se_N_m:.2g} N/m")
     zz = np.linspace(0, float(t["z_m"].max()), 200)
-    ax.plot(zz * 100, 1 - ki.c_az * (1 - np.exp(-zz / lam)), "k--", label="Eq. 2 with the interval-mean kappa")
-    ax.set(xlabel="z [cm]", ylabel="a / g$_{eff}$", title=f"Acceleration of run {r['run_id']} ({describe_g(g)})")
+    ax.plot(zz * 100, 1 - ki.c_az * (1 - np.exp(-zz / lam)), "k--",
+            label="Eq. 2 with the interval-mean kappa")
+    ax.set(xlabel="z [cm]", ylabel="a / g$_{eff}$",
+           title=f"Acceleration of run {r['run_id']} ({describe_g(g)})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     _save(fig, path)

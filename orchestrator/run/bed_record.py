@@ -68,7 +68,8 @@ class BedInfo:
         return Path(self.path) / BED_DATA_FILE
 
 
-def bed_geometry(data_file: Path, container_radius_m: float, bead_radius_m: float) -> tuple[float, CorePacking]:
+def bed_geometry(data_file: Path, container_radius_m: float,
+                 bead_radius_m: float) -> tuple[float, CorePacking]:
     """(surface height, core packing) of a settled bed.
 
     Surface: the median over lateral cells (side 4r, inside lambda - 2r) of the highest bead top.
@@ -120,7 +121,8 @@ def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
         info.packing_fraction_centres = info.packing_fraction
     side = Path(info.path) / VOLUME_FILE
     try:
-        info.packing_fraction_volume = float(json.loads(side.read_text())["packing_fraction_volume"])
+        saved = json.loads(side.read_text())
+        info.packing_fraction_volume = float(saved["packing_fraction_volume"])
         return info
     except (OSError, ValueError, KeyError, TypeError):
         pass
