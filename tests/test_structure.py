@@ -128,7 +128,7 @@ def test_no_function_over_50_lines():
 def test_the_allow_list_is_still_needed():
     lengths = _function_lengths()
     stale = [k for k in LONG_FUNCTIONS_ALLOWED if lengths.get(k, 0) <= MAX_FUNCTION_LINES]
-    assert not stale, f"no longer over {MAX_FUNCTION_LINES} lines: remove from the allow-list: {stale}"
+    assert not stale, f"no longer over {MAX_FUNCTION_LINES} lines: take off the allow-list {stale}"
 
 
 def test_no_import_circle():

@@ -229,8 +229,8 @@ def _figure_lines(f_dyn: Path | None, f_sca: Path | None, rel) -> list[str]:
               "a/g_eff against depth, one run per g_eff.", ""]
     if f_sca:
         L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
-              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted alpha, "
-              "t_sink with its power law, kappa from a(z).", ""]
+              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted "
+              "alpha, t_sink with its power law, kappa from a(z).", ""]
     return L
 
 
