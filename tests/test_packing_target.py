@@ -57,7 +57,8 @@ def test_soft_bed_is_still_when_the_intruder_is_released(module_cache, tmp_path)
     """The bed packed at E = 1e5 Pa is stiffened to the sink's 1e6 Pa: without the damped
     re-equilibration it is released agitated (about 300x the settled kinetic energy)."""
     scene = S.load_scene(tiny(0.58).model_dump(mode="json"), sets=["g_eff=jupiter"])
-    res = run_scene(scene, tmp_path / "run", RunOptions(bed_cache=module_cache, progress=False))
+    res = run_scene(S.Target.of(scene), RunOptions(run_dir=tmp_path / "run", bed_cache=module_cache,
+                                                   progress=False)).to_dict()
     assert res["bed_reused"] and res["status"] == "ok", res.get("error")
     threshold = scene.settle.ke_per_bead_threshold * S.bead_mass_kg(scene) * scene.g_eff_m_s2 * scene.bead.radius_m
     assert res["bed_ke_per_bead_at_release_J"] < threshold

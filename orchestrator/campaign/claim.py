@@ -7,8 +7,6 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
-from typing import Optional
-
 from filelock import Timeout
 
 from orchestrator import scene as S
@@ -21,9 +19,10 @@ from orchestrator.run.result import is_finished
 from orchestrator.run.runner import RunOptions, check_target, run_scene
 
 
-def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int,
-                templates: Optional[str], label: str, progress_sink=None) -> dict:
-    """Claim and run one run of a campaign (also the Parsl app body: plain arguments only)."""
+def execute_run(target_json: str, cdir: str, run_id: str, np_ranks: int, label: str,
+                progress_sink=None) -> dict:
+    """Claim and run one run of a campaign (also the Parsl app body: plain arguments only): its
+    Target as the campaign formed it (Target.to_json), rebuilt from that and nothing else."""
     cdir_p = Path(cdir)
     lock = run_lock(cdir_p, run_id)
     try:
@@ -36,7 +35,7 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
             return {"run_id": run_id, "skipped": "done"}
         if STOP.is_set():  # the campaign is being stopped: start nothing new
             return {"run_id": run_id, "skipped": "interrupted before it started"}
-        scene = S.validate_scene(scene_data)
+        target = S.Target.from_json(target_json)
         rdir = run_dir(cdir_p, run_id)
         rdir.mkdir(parents=True, exist_ok=True)
         where = running_info()
@@ -45,18 +44,18 @@ def execute_run(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks
             slurm = f" slurm job {where['slurm_job_id']}" if where.get("slurm_job_id") else ""
             fh.write(f"{time.time():.3f} pid {os.getpid()} start{slurm}\n")
         write_json_atomic(rdir / "running.json", where)
-        opts = RunOptions(backend=backend, np_ranks=np_ranks, templates_dir=Path(templates) if templates else None,
-                          bed_cache=bed_cache_dir(cdir_p), progress=progress_sink is not None, label=label,
+        opts = RunOptions(run_dir=rdir, np_ranks=np_ranks, bed_cache=bed_cache_dir(cdir_p),
+                          progress=progress_sink is not None, label=label,
                           progress_sink=progress_sink)
         old = rdir / "result.json"
         if old.exists():  # a failed result from an earlier attempt: keep it beside the retry
             old.replace(rdir / "result.previous.json")
         try:
-            result = run_scene(scene, rdir, opts)
+            result = run_scene(target, opts)
         finally:
             (rdir / "running.json").unlink(missing_ok=True)
-        return {"run_id": run_id, "status": result["status"], "error": result.get("error"),
-                "message": result.get("message")}
+        return {"run_id": run_id, "status": result.status.value, "error": result.error,
+                "message": result.message}
     finally:
         lock.release()
 

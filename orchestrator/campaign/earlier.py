@@ -32,8 +32,9 @@ def earlier_runs(cdir: Path) -> list[dict]:
         res = read_result(run_dir(cdir, rid))
         spec_f = run_dir(cdir, rid) / "spec.json"
         spec = json.loads(spec_f.read_text()) if spec_f.exists() else {}
-        rows.append({"run_id": rid, "backend": res.backend, "g_eff_m_s2": res.g_eff_m_s2,
-                     "status": res.status.value, "z_sink_m": res.z_sink_m, "t_sink_s": res.t_sink_s,
+        rows.append({"run_id": rid, "backend": res.backend, "g_eff_m_s2": res.scene.g_eff_m_s2,
+                     "status": res.status.value, "z_sink_m": res.sink.z_sink_m,
+                     "t_sink_s": res.sink.t_sink_s,
                      "made_by": made_by(spec, res.backend, doc.get("templates"))})
     return rows
 

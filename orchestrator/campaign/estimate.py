@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
+from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -46,8 +47,14 @@ def estimate_scene(scene: S.Scene, backend: str = "lammps") -> Estimate:
     return estimate(S.Target.of(scene, backend))
 
 
+ESTIMATED: Counter = Counter()
+"""Run id -> how many times `estimate` priced it in this process (a campaign prices each run
+once: RunEntry.estimate; tests/test_campaign.py counts)."""
+
+
 def estimate(target: S.Target) -> Estimate:
     """The cost of one run, from the target's `Derived` numbers and the backend's throughput table."""
+    ESTIMATED[target.spec_hash] += 1
     from orchestrator.decks.release_context import wall_load_steps
     scene, backend, d = target.scene, target.backend, target.derived
     tab = throughput_table()[backend]
@@ -154,16 +161,17 @@ def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
     return float(tab[str(top)]) * (1.0 + 0.85 * (np_ranks - top) / top) if np_ranks > top else 1.0
 
 
-def estimate_campaign(targets: list, jobs: int = 1, cores: int | None = None,
+def estimate_campaign(runs: list, jobs: int = 1, cores: int | None = None,
                       np_ranks: int = 1) -> CampaignEstimate:
-    """Sum of the per-run estimates of `targets` (Campaign.target of each run), each distinct bed
-    (bed_key) counted once: wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
+    """Sum of the per-run estimates of `runs` (campaign RunEntry: its `estimate`, computed once;
+    or Targets), each distinct bed (bed_key) counted once: wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0
+    targets = [getattr(r, "target", r) for r in runs]
     backend = targets[0].backend if targets else "lammps"
-    for t in targets:
-        e = estimate(t)
+    for r, t in zip(runs, targets):
+        e = r.estimate if hasattr(r, "target") else estimate(t)
         key = t.bed_key
         if key not in beds:
             beds[key] = e.bed_wall_s

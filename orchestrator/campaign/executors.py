@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.campaign.estimate import estimate
 from orchestrator.campaign.local import run_local
 from orchestrator.campaign.model import Campaign, campaign_presence, fails_again_if_rerun, run_state
 from orchestrator.run.progress import Board
@@ -37,7 +36,7 @@ def runs_to_run(c: Campaign, cdir: Path, retry_failed: bool = False) -> list:
 def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool,
                       retry_failed: bool = False) -> list[dict]:
     todo = runs_to_run(c, cdir, retry_failed)
-    est = sum(estimate(c.target(r)).sink_wall_s for r in todo)
+    est = sum(r.estimate.sink_wall_s for r in todo)
     board = Board(len(todo), est, jobs, enabled=progress)
     if not todo:
         return []

@@ -4,9 +4,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from orchestrator import scene as S
 from orchestrator.campaign.claim import beds_needed, counts_as_done, execute_run, ran_to_the_end
-from orchestrator.campaign.estimate import estimate
 from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.run.beds import ensure_bed
@@ -50,8 +48,8 @@ def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
         futs = {}
         for r in todo:
             label = _label(r)
-            fut = pool.submit(execute_run, S.scene_dict(r.scene), str(cdir), r.run_id, c.backend, c.np_ranks,
-                              str(c.templates) if c.templates else None, label, board.run_update)
+            fut = pool.submit(execute_run, r.target.to_json(), str(cdir), r.run_id, c.np_ranks,
+                              label, board.run_update)
             futs[fut] = (r, label)
         for fut in as_completed(futs):
             r, label = futs[fut]
@@ -60,8 +58,8 @@ def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
             except Exception as exc:  # a bug or a disk error in one run must not stop the others
                 out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             outs.append(out)
-            board.finished(label, counts_as_done(out),
-                           estimate(c.target(r)).sink_wall_s, ran=ran_to_the_end(out))
+            board.finished(label, counts_as_done(out), r.estimate.sink_wall_s,
+                           ran=ran_to_the_end(out))
     return outs
 
 

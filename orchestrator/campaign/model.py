@@ -27,12 +27,14 @@ import subprocess
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Optional
 
 from filelock import FileLock, Timeout
 
 from orchestrator import scene as S
+from orchestrator.campaign.estimate import Estimate, estimate as estimate_of
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
 from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result, result_problem
@@ -45,9 +47,21 @@ SWEEP_MODES = ("product", "zip")
 
 @dataclass
 class RunEntry:
+    """One run of a campaign: its id, its sweep values and its Target (formed once, in `expand`;
+    the executors hand it on serialised, Target.to_json)."""
     run_id: str
     sweep: dict
-    scene: S.Scene
+    target: S.Target
+
+    @property
+    def scene(self) -> S.Scene:
+        return self.target.scene
+
+    @cached_property
+    def estimate(self) -> Estimate:
+        """The run's cost estimate (campaign/estimate.py), computed once: the plan, the progress
+        board's total and each finished run's share read this one."""
+        return estimate_of(self.target)
 
 
 @dataclass
@@ -76,8 +90,9 @@ class Campaign:
                           "bed_key": self.target(r).bed_key} for r in self.runs]}
 
     def target(self, r: RunEntry) -> S.Target:
-        """What run `r` is rendered and run from (its scene, the campaign's backend and templates)."""
-        return S.Target.of(r.scene, self.backend, self.templates)
+        """What run `r` is rendered and run from (its scene, the campaign's backend and templates):
+        the entry's Target."""
+        return r.target
 
 
 def _err(path: str, value: Any, valid: str, what: str = "") -> SpecError:
@@ -205,12 +220,13 @@ def expand(c: Campaign) -> list[RunEntry]:
         except SpecError as exc:
             raise SpecError(f"run {i + 1} of the sweep ({_describe(sweep)}): {exc}", path=exc.path,
                             value=exc.value, valid=exc.valid) from None
-        rid = S.Target.of(scene, c.backend, c.templates).spec_hash
+        target = S.Target.of(scene, c.backend, c.templates)
+        rid = target.spec_hash
         if rid in seen:
             raise SpecError(f"sweep gives run {i + 1} ({_describe(sweep)}) identical to run {seen[rid] + 1}; "
                             "valid: distinct runs", path="sweep", value=_describe(sweep), valid="distinct runs")
         seen[rid] = i
-        runs.append(RunEntry(rid, sweep, scene))
+        runs.append(RunEntry(rid, sweep, target))
     return runs
 
 

@@ -16,7 +16,6 @@ import os
 import sys
 from pathlib import Path
 
-from orchestrator import scene as S
 from orchestrator.campaign.claim import beds_needed, counts_as_done, ran_to_the_end
 from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir, mark_queued, run_dir, unmark_queued
 from orchestrator.engines.process import STOP
@@ -57,7 +56,7 @@ def load_config(c: Campaign, run_dir: str, jobs: int):
     return mod.make_config(run_dir, jobs)
 
 
-def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, templates):
+def _bed_app_body(target_json: str, cache: str, np_ranks: int):
     from pathlib import Path as _P
 
     from orchestrator import scene as _S
@@ -66,18 +65,17 @@ def _bed_app_body(scene_data: dict, backend: str, cache: str, np_ranks: int, tem
     from orchestrator.core.errors import SinkdemError
     install_stop_handlers()  # SIGTERM to the worker (walltime): the bed's engine stops, its scratch goes
     try:
-        target = _S.Target.of(_S.validate_scene(scene_data), backend, _P(templates) if templates else None)
-        ensure_bed(target, cache_dir=_P(cache), np_ranks=np_ranks)
+        ensure_bed(_S.Target.from_json(target_json), cache_dir=_P(cache), np_ranks=np_ranks)
         return None
     except SinkdemError as exc:
         return str(exc)
 
 
-def _run_app_body(scene_data: dict, cdir: str, run_id: str, backend: str, np_ranks: int, templates, label: str):
+def _run_app_body(target_json: str, cdir: str, run_id: str, np_ranks: int, label: str):
     from orchestrator.engines.process import install_stop_handlers
     from orchestrator.campaign.claim import execute_run
     install_stop_handlers()  # SIGTERM to the worker (walltime, scancel of the block): "interrupted"
-    return execute_run(scene_data, cdir, run_id, backend, np_ranks, templates, label, None)
+    return execute_run(target_json, cdir, run_id, np_ranks, label, None)
 
 
 def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -> list[dict]:
@@ -93,10 +91,9 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
     try:
         bed_app = python_app(_bed_app_body, data_flow_kernel=dfk)
         run_app = python_app(_run_app_body, data_flow_kernel=dfk)
-        tdir = str(c.templates) if c.templates else None
         beds = beds_needed(c, todo)
-        for fut in [bed_app(S.scene_dict(t.scene), t.backend, str(bed_cache_dir(Path(cdir).resolve())), c.np_ranks, tdir)
-                    for t in beds.values()]:
+        cache = str(bed_cache_dir(Path(cdir).resolve()))
+        for fut in [bed_app(t.to_json(), cache, c.np_ranks) for t in beds.values()]:
             try:
                 _result_unless_stopped(fut)
             except _Stopped:
@@ -107,10 +104,9 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
         futs = []
         for r in ([] if STOP.is_set() else todo):  # stopped while the beds were packed: submit nothing
             mark_queued(cdir, r.run_id, "parsl")
-            futs.append((r, run_app(S.scene_dict(r.scene), str(Path(cdir).resolve()), r.run_id, c.backend,
-                                    c.np_ranks, tdir, r.run_id[:8])))
+            futs.append((r, run_app(r.target.to_json(), str(Path(cdir).resolve()), r.run_id,
+                                    c.np_ranks, r.run_id[:8])))
         outs = []
-        from orchestrator.campaign.estimate import estimate
         for r, fut in futs:
             try:
                 out = _result_unless_stopped(fut)
@@ -122,8 +118,8 @@ def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -
                 _record_lost(cdir, r, c, out["error"])
             unmark_queued(cdir, r.run_id)
             outs.append(out)
-            board.finished(r.run_id[:8], counts_as_done(out),
-                           estimate(c.target(r)).sink_wall_s, ran=ran_to_the_end(out))
+            board.finished(r.run_id[:8], counts_as_done(out), r.estimate.sink_wall_s,
+                           ran=ran_to_the_end(out))
         return outs
     finally:
         for r in todo:

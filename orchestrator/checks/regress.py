@@ -28,7 +28,7 @@ from orchestrator import __version__
 from orchestrator import scene as S
 from orchestrator.core.errors import SpecError
 from orchestrator.readers.parse import parse_log
-from orchestrator.run.result import RunStatus, as_result, read_result
+from orchestrator.run.result import RunStatus, read_result
 
 RTOL = 1e-9
 COLLIDE_SPEEDS = (0.1, 1.0)
@@ -123,9 +123,10 @@ def _run_candidate(backend: str, work: Path) -> tuple[Path, dict[float, Path]]:
     from orchestrator.checks.collide import run_collision
     from orchestrator.run.runner import RunOptions, run_scene
     scene = S.load_scene("ci", g_eff="earth", seed=1)
-    result = run_scene(scene, work / "ci", RunOptions(backend=backend, bed_cache=work / "beds", progress=False))
-    if as_result(result).status is not RunStatus.ok:
-        raise RuntimeError(f"the ci run failed: {result.get('error')}")
+    result = run_scene(S.Target.of(scene, backend),
+                       RunOptions(run_dir=work / "ci", bed_cache=work / "beds", progress=False))
+    if result.status is not RunStatus.ok:
+        raise RuntimeError(f"the ci run failed: {result.error}")
     coll = {}
     for v in COLLIDE_SPEEDS:
         c = run_collision(scene, v, work / f"collide-v{v:g}", backend)

@@ -135,7 +135,7 @@ def _announce_todo(c, cdir: Path, before: dict, executor: str, jobs: int, retry_
         from orchestrator.campaign.estimate import estimate_campaign
         from orchestrator.run.progress import fmt_duration
         todo = runs_to_run(c, cdir, retry_failed)
-        est = estimate_campaign([c.target(r) for r in todo], jobs, np_ranks=c.np_ranks)
+        est = estimate_campaign(todo, jobs, np_ranks=c.np_ranks)
         print(f"predicted: {fmt_duration(est.predicted_wall_s)} for {est.runs} run(s) on up to {est.beds} "
               f"bed(s) (sinkdem estimate; cached beds make it shorter)", file=sys.stderr)
 

@@ -69,29 +69,31 @@ def cmd_run(args) -> int:
     scene = _scene(args, g_eff=args.g_eff, seed=args.seed)  # validate before the heavy imports
     tdir = _templates_arg(args)
     from orchestrator.run.runner import RunOptions, run_scene
-    opts = RunOptions(backend=args.backend, np_ranks=args.np, threads=args.threads,
-                      templates_dir=tdir, bed_cache=args.bed_cache,
-                      progress=not args.no_progress, timeout_s=args.timeout)
+    from orchestrator.scene import Target
+    target = Target.of(scene, args.backend, tdir)
+    opts = RunOptions(run_dir=args.output, np_ranks=args.np, threads=args.threads,
+                      bed_cache=args.bed_cache, progress=not args.no_progress,
+                      timeout_s=args.timeout)
     from orchestrator.engines.capabilities import engine_warnings
     from orchestrator.run.bed_from import check_given_bed
-    check_given_bed(scene, args.backend, tdir, args.bed_cache)  # a named bed that is not there: exit 2
+    check_given_bed(scene, args.backend, tdir, args.bed_cache)  # a named bed not there: exit 2
     for w in engine_warnings(scene, args.backend, tdir):
         print(f"warning: {w}", file=sys.stderr)
-    result = run_scene(scene, args.output, opts)
+    typed = run_scene(target, opts)
+    result = typed.to_dict()
     if result.get("warning"):
         print(f"warning: {result['warning']}", file=sys.stderr)
     if args.json:
         _print_json(result)
     else:
         _print_result(result)
-    from orchestrator.run.result import RunStatus, as_result
-    typed = as_result(result)
+    from orchestrator.run.result import RunStatus
     if typed.status is RunStatus.interrupted:
         print(f"sinkdem: {typed.message}", file=sys.stderr)
         return EXIT_INTERRUPTED
     ok = typed.finished
     if not ok:
-        print(f"error: {result.get('message') or result.get('error')} (run folder {result.get('run_dir')})",
+        print(f"error: {typed.message or typed.error} (run folder {typed.run_dir})",
               file=sys.stderr)
     return 0 if ok else 1
 
@@ -240,7 +242,7 @@ def cmd_estimate(args) -> int:
         if args.np is not None:
             c.np_ranks = args.np
         _campaign_warnings(c)
-        ce = estimate_campaign([c.target(r) for r in c.runs], c.jobs, np_ranks=c.np_ranks)
+        ce = estimate_campaign(c.runs, c.jobs, np_ranks=c.np_ranks)
         if args.json:
             _print_json(ce.to_dict())
             return 0

@@ -66,6 +66,8 @@ class Interrupted(SinkdemError):
     cancelled; it can be continued by running it again."""
 
     exit_code = EXIT_INTERRUPTED
+    stage: str | None = None
+    """The run stage it stopped (bed, sink), set by the stage as the error passes it."""
 
     def __init__(self, message: str, *, signal_name: str = "SIGTERM", detail: str | None = None):
         self.signal_name = signal_name
@@ -86,3 +88,26 @@ class PackingError(SinkdemError):
         self.reachable = reachable
         self.error_line = message
         super().__init__(message)
+
+
+class RunFailed(SinkdemError):
+    """A stage of a run failed (the bed, the sink, the release, the trajectory): the stage, the
+    reason, and the record keys the run had got by then (its result says status "failed" with
+    them, run/runner.py). Raised by a stage instead of returning a finished result."""
+
+    exit_code = 1
+
+    def __init__(self, stage: str, error: str, *, message: str | None = None,
+                 facts: dict | None = None):
+        self.stage = stage
+        self.error = error
+        self.message = message
+        self.facts = dict(facts or {})
+        super().__init__(message or error)
+
+    def record(self) -> dict:
+        """The result keys of the failure: the facts, then status, stage, error and message."""
+        out = {**self.facts, "status": "failed", "stage": self.stage, "error": self.error}
+        if self.message is not None:
+            out["message"] = self.message
+        return out

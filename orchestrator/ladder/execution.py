@@ -198,9 +198,9 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
         if rdir.exists():
             shutil.rmtree(rdir)
         rdir.mkdir(parents=True)
-        opts = RunOptions(np_ranks=rung.np, threads=rung.threads, bed_cache=cache, progress=False,
-                          label=f"{rung.id} s{seed}", templates_dir=cfg.templates)
-        res = run_scene(scene, rdir, opts)
+        opts = RunOptions(run_dir=rdir, np_ranks=rung.np, threads=rung.threads, bed_cache=cache,
+                          progress=False, label=f"{rung.id} s{seed}")
+        res = run_scene(S.Target.of(scene, "lammps", cfg.templates), opts).to_dict()
         (rdir / "bench.json").write_text(json.dumps({"load1_start": load0, "load1_end": os.getloadavg()[0],
                                                       "started": t0, "elapsed_s": time.time() - t0,
                                                       "jobs": 1 if alone else cfg.jobs}))

@@ -167,8 +167,9 @@ def run_one(out: Path, ladder: str, base: dict, rung: LoadRung, seed: int, np_ra
     res = _done(rdir, scene)
     if res is None:
         t0 = time.time()
-        res = run_scene(scene, rdir, RunOptions(bed_cache=out / "beds", progress=False, np_ranks=np_ranks,
-                                                label=f"{ladder}/{rung.id}/{seed}"))
+        opts = RunOptions(run_dir=rdir, bed_cache=out / "beds", progress=False,
+                          np_ranks=np_ranks, label=f"{ladder}/{rung.id}/{seed}")
+        res = run_scene(S.Target.of(scene), opts).to_dict()
         print(f"[{time.strftime('%H:%M:%S')}] {ladder}/{rung.id} seed {seed}: {res.get('status')} "
               f"in {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
     rec = {"ladder": ladder, "rung": rung.id, "group": rung.group, "label": rung.label, "seed": seed,

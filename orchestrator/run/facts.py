@@ -24,10 +24,11 @@ from orchestrator.engines.process import engine_version
 
 @dataclass
 class RunOptions:
-    backend: str = "lammps"
+    """How a target is run (`run_scene(target, options)`): where (run_dir: None for
+    runs/<name>-<id>), on how many ranks and threads, the bed cache, progress and limits."""
+    run_dir: Optional[Path] = None
     np_ranks: int = 1
     threads: int = 1
-    templates_dir: Optional[Path] = None
     bed_cache: Optional[Path] = None
     progress: bool = True
     timeout_s: Optional[float] = None
@@ -50,10 +51,13 @@ def check_options(opts: RunOptions) -> None:
                         path="--timeout", value=t, valid="> 0")
 
 
-def default_run_dir(scene: S.Scene, backend: str) -> Path:
-    """runs/<name>-<spec hash> of the scene with its own templates entry (not --templates: as before)."""
-    stamp = f"{scene.name}-{S.Target.of(scene, backend).spec_hash[:10]}"
-    return Path("runs") / stamp
+def default_run_dir(target: S.Target) -> Path:
+    """runs/<name>-<spec hash> of the scene with its own templates entry (not --templates: as
+    before): the target's id when it renders from that entry, else that of the scene's own."""
+    t = target
+    if t.templates != (Path(t.scene.templates) if t.scene.templates is not None else None):
+        t = S.Target.of(t.scene, t.backend)
+    return Path("runs") / f"{t.scene.name}-{t.spec_hash[:10]}"
 
 
 def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dict:

@@ -1,9 +1,10 @@
 """The typed run result: result.json, the last file of a run folder (written atomically: a run is
 complete when it exists), its status enum, and the one answer to "did this run finish".
 
-`RunResult` is the schema: `write_result` validates a result against it before writing, and
-`read_result` reads one back. Keys the schema does not name (a stage's extra facts) are kept as
-they are. docs/result.md is generated from this module (`make docs`; a test compares).
+`RunResult` is the schema: the run's own keys and five groups (run/result_groups.py). A run builds
+one flat record (the keys of `RunResult.to_dict`); `write_result` groups and validates it (no
+unknown key) and writes it, once; `read_result` reads it back, and reads the flat result.json of
+earlier versions too. docs/result.md is generated from this module (`make docs`; a test compares).
 """
 from __future__ import annotations
 
@@ -14,9 +15,11 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Optional
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from orchestrator.core.io import write_json_atomic
+from orchestrator.run.result_groups import (GROUPS, RENAMED, BedFacts, CostFacts, FitFacts,
+                                           SceneFacts, SinkFacts, flat_names)
 
 
 class RunStatus(str, Enum):
@@ -48,135 +51,139 @@ def fails_again(result: dict) -> bool:
     return result.get("stage") == "bed" and "not reached within" in (result.get("message") or "")
 
 
-_F = Optional[float]
+TOP_FIELDS = ("spec_hash", "backend", "engine_version", "status", "run_dir", "stage", "error",
+              "message", "warning", "stop_reason", "stop_code", "blowup_guard", "signal",
+              "resume", "resumed_from_step")
+"""The record's own keys (what the run is and how it ended), before its groups (result_groups.py)."""
+
+SCHEMA_VERSION = 2
+"""result.json's schema_version: 2 the grouped record; a file without it is the flat record that
+sinkdem wrote before (tests/data/result_main_dc95f2d), read into the groups by its key names."""
 
 
 class RunResult(BaseModel):
-    """result.json of one run. Numbers in SI units; None where a stage did not get that far."""
-    model_config = ConfigDict(extra="allow")
+    """result.json of one run: the run and how it ended, then its groups (scene, bed, sink, fits,
+    cost: run/result_groups.py). No unknown keys; a flat result.json of an earlier version is read
+    into the groups, the keys it has that no group names kept in `legacy`."""
+    model_config = ConfigDict(extra="forbid")
 
+    schema_version: int = Field(SCHEMA_VERSION, description="2: the grouped record")
     spec_hash: str = Field(description="run id: hash of the resolved scene, backend and templates")
-    backend: str = Field(description="lammps or liggghts")
-    status: RunStatus = Field(description="ok, reached_floor, failed or interrupted")
-    run_dir: str = Field(description="the run folder")
-    stage: Optional[str] = Field(None, description="failed/interrupted: bed, sink, release, trajectory, worker")
-    error: Optional[str] = Field(None, description="failed: the engine's ERROR line or the reason")
-    message: Optional[str] = Field(None, description="a sentence for the user (failed, interrupted, reached_floor)")
-    warning: Optional[str] = Field(None, description="a run that worked but deserves a note (packing)")
-    stop_reason: Optional[str] = Field(None, description="at rest, reached floor, time limit, blow-up, fixed run")
-    stop_code: Optional[int] = Field(None, description="the deck's stop code: 1 at rest, 2 floor, 4 blow-up, 0 time")
+    backend: str = Field(description="the engine the run ran on (engines/)")
     engine_version: Optional[str] = Field(None, description="the engine's version line")
-    scene: Optional[str] = Field(None, description="scene name")
-    label: Optional[str] = Field(None, description="run label")
-    seed: Optional[int] = Field(None, description="bed packing seed")
-    g_eff_m_s2: _F = Field(None, description="effective gravity")
-    intruder_mass_kg: _F = Field(None, description="intruder mass m")
-    lambda_m: _F = Field(None, description="lambda of Eq. 2 (container radius unless set)")
-    Pi: _F = Field(None, description="stiffness number E / (rho g r)")
-    timestep_s: _F = Field(None, description="sink timestep")
-    timestep_rayleigh_fraction: _F = Field(None, description="timestep over the Rayleigh time")
-    effective_contact: Optional[dict] = Field(None, description="contact parameters the engine really uses")
-    np: Optional[int] = Field(None, description="MPI ranks")
-    omp_threads: Optional[int] = Field(None, description="OpenMP threads per rank")
-    particles: Optional[int] = Field(None, description="beads + intruder")
-    bead_count: Optional[int] = Field(None, description="beads in the bed")
-    steps: Optional[int] = Field(None, description="sink steps run")
-    wall_s: _F = Field(None, description="wall time of the sink engine run")
-    total_wall_s: _F = Field(None, description="wall time of the whole run (bed included)")
-    loop_s: _F = Field(None, description="engine loop time (its Loop time lines)")
-    particle_steps: _F = Field(None, description="particles x steps of the sink")
-    particle_steps_per_s: _F = Field(None, description="throughput of the sink")
-    bed_key: Optional[str] = Field(None, description="the bed's key in the bed cache")
-    bed_origin: Optional[dict] = Field(None, description="a bed packed elsewhere (scene.bed_from): asked, backend "
-                                       "(the engine that packed it), bed_key, folder")
-    bed_reused: Optional[bool] = Field(None, description="the bed came from the cache")
-    bed_wall_s: _F = Field(None, description="wall time the bed took to pack (when it was packed)")
-    packing_fraction: _F = Field(None, description="core packing fraction of the bed, by packing_measure")
-    packing_measure: Optional[str] = Field(None, description="settle.packing_measure: centres or volume")
-    packing_fraction_centres: _F = Field(None, description="core packing by bead centres")
-    packing_fraction_volume: _F = Field(None, description="core packing by solid volume (analysis/bed_core.py)")
-    bed_depth_m: _F = Field(None, description="free-surface height of the bed")
-    packing_target: _F = Field(None,
-                               description="target packing fraction (protocol target or fast)")
-    packing_protocol: Optional[str] = Field(None, description="poured, target or fast")
-    settle_friction: _F = Field(None, description="friction the bed settled with")
-    packing_attempts: Optional[int] = Field(None, description="beds packed to reach the target")
-    release_height_m: _F = Field(None, description="intruder centre height at release")
-    floor_gap_m: _F = Field(None, description="distance left between intruder and floor at its deepest")
-    v_max_m_s: _F = Field(None, description="peak sinking speed")
-    a_peak_m_s2: _F = Field(None, description="peak acceleration (down positive)")
-    a_min_m_s2: _F = Field(None, description="most negative acceleration (deceleration)")
-    z_final_m: _F = Field(None, description="depth at the end of the record")
-    z_max_m: _F = Field(None, description="deepest point of the record")
-    z_sink_m: _F = Field(None, description="sink depth (ok runs)")
-    t_sink_s: _F = Field(None, description="sink time (ok runs)")
-    z_rest_m: _F = Field(None, description="depth at rest")
-    kappa_N_m: _F = Field(None, description="kappa from a(z) (Eq. 2)")
-    kappa_se_N_m: _F = Field(None, description="standard error of kappa_N_m")
-    kappa_energy_N_m: _F = Field(None, description="kappa from the energy balance (Eq. 4)")
-    kappa_energy_se_N_m: _F = Field(None, description="standard error of kappa_energy_N_m")
-    alpha_N_s2_m2: _F = Field(None, description="kappa / g_eff")
-    fit_points: Optional[int] = Field(None, description="trajectory points in the kappa fit")
-    fit_z_end_m: _F = Field(None, description="depth where the kappa fit's penetration phase ends (v < 0.1 v_max); "
-                                              "a reached_floor run has kappa only if it ends R above the floor")
-    kappa_fit_error: Optional[str] = Field(None, description="why kappa could not be fitted")
+    status: RunStatus = Field(description="ok, reached_floor, failed or interrupted")
+    run_dir: str = Field(description="the run folder, as it was written")
+    stage: Optional[str] = Field(
+        None, description="failed/interrupted: bed, sink, release, trajectory, worker")
+    error: Optional[str] = Field(None, description="failed: the engine's ERROR line or the reason")
+    message: Optional[str] = Field(
+        None, description="a sentence for the user (failed, interrupted, reached_floor)")
+    warning: Optional[str] = Field(
+        None, description="a run that worked but deserves a note (packing)")
+    stop_reason: Optional[str] = Field(
+        None, description="at rest, reached floor, time limit, blow-up, fixed run")
+    stop_code: Optional[int] = Field(
+        None, description="the deck's stop code: 1 at rest, 2 floor, 4 blow-up, 0 time")
     blowup_guard: Optional[str] = Field(None, description="blow-up: the guard that stopped the run")
-    timestep_check: Optional[dict] = Field(None, description="LIGGGHTS check/timestep/gran fractions")
-    bed_ke_per_bead_at_release_J: _F = Field(None, description="bed kinetic energy per bead at release")
-    surface_height_m: _F = Field(None, description="the bed's local mean surface under the "
-                                 "intruder: the mean of the beads' top envelope over a grid of "
-                                 "spacing r within R of the axis (analysis/surface.py)")
-    surface_points: Optional[int] = Field(None, description="grid points in surface_height_m")
-    surface_source: Optional[str] = Field(None, description="release: the bed as released (stress "
-                                          "snapshot or surface release); bed.data: the bed as "
-                                          "packed, before re-equilibration")
-    release_offset_m: _F = Field(None, description="the intruder's lowest point above "
-                                 "surface_height_m at release")
-    release_beads_removed: Optional[int] = Field(None, description="intruder.release_at = surface: "
-                                                 "beads removed from where the intruder was put")
-    z_sink_surface_m: _F = Field(None, description="z_sink_m - release_offset_m: the lowest "
-                                 "point's rest depth below the local surface (trajectory.csv's "
-                                 "z_surface_m is the same for the trace)")
-    z_max_surface_m: _F = Field(None, description="z_max_m - release_offset_m")
-    stress_profile: Optional[dict] = Field(None, description="output.stress_profile: the bed "
-                                           "before release (analysis/bed_stress.py, "
-                                           "docs/release.md): weight_N, floor_N, side_N (the "
-                                           "wall's vertical load), side_over_weight, K_wall, "
-                                           "mu_wall_mobilized, janssen_core / janssen_section "
-                                           "(c_per_m, lambda_m, K); the profile in "
-                                           "stress_profile.csv, its figure stress_profile.png")
-    stress_profile_error: Optional[str] = Field(None, description="why the stress profile could "
-                                                "not be analysed")
-    resumed_from_step: Optional[int] = Field(None, description="the restart step a resumed run continued from")
     signal: Optional[str] = Field(None, description="interrupted: SIGTERM or SIGINT")
-    resume: Optional[dict] = Field(None, description="interrupted: stage, from_step, restart_file, from")
+    resume: Optional[dict] = Field(
+        None, description="interrupted: stage, from_step, restart_file, from")
+    resumed_from_step: Optional[int] = Field(
+        None, description="the restart step a resumed run continued from")
+    scene: SceneFacts = Field(default_factory=SceneFacts, description="what the run is")
+    bed: BedFacts = Field(default_factory=BedFacts, description="the bed it sank into")
+    sink: SinkFacts = Field(default_factory=SinkFacts, description="the intruder's sink")
+    fits: FitFacts = Field(default_factory=FitFacts, description="kappa fitted on the trajectory")
+    cost: CostFacts = Field(default_factory=CostFacts, description="ranks, steps and wall times")
+    legacy: Optional[dict] = Field(
+        None, description="a flat result.json of an earlier version: its keys no group names")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _grouped(cls, data: Any) -> Any:
+        """A flat document (no schema_version) read into the groups by its key names."""
+        if isinstance(data, dict) and "schema_version" not in data:
+            return grouped(data, strict=False)
+        return data
+
+    @classmethod
+    def of_record(cls, record: dict) -> "RunResult":
+        """The result of a run's flat record (the keys of `to_dict`); ValueError on a key that
+        neither the record nor a group names."""
+        return cls.model_validate(grouped(record, strict=True))
 
     @property
     def finished(self) -> bool:
         """ok or reached_floor: nothing to run again (`is_finished`)."""
         return is_finished(self.status)
 
-    def to_dict(self) -> dict:
-        """The document as written (the keys the file has, extra keys included; status as text)."""
+    def to_doc(self) -> dict:
+        """result.json as written: the record's keys, then its groups (the keys each was given)."""
         return self.model_dump(mode="json", exclude_unset=True)
+
+    def to_dict(self) -> dict:
+        """The flat view (one key per field, as results.csv names its columns; status as text):
+        the keys the run recorded, those of a legacy file included."""
+        return flat_view(self.to_doc())
+
+
+_FLAT = flat_names()
+
+
+def grouped(flat: dict, strict: bool) -> dict:
+    """A flat record as the grouped document (schema_version 2); a key neither the record nor a
+    group names raises ValueError (strict) or is kept under `legacy`."""
+    doc: dict = {"schema_version": SCHEMA_VERSION}
+    groups: dict = {g: {} for g in GROUPS}
+    legacy = {}
+    for key, value in flat.items():
+        if key in TOP_FIELDS:
+            doc[key] = value
+        elif key in _FLAT:
+            group, name = _FLAT[key]
+            groups[group][name] = value
+        elif strict:
+            raise ValueError(f"result key {key!r}: no field of RunResult (run/result.py, "
+                             "run/result_groups.py) names it")
+        else:
+            legacy[key] = value
+    doc.update(groups)
+    if legacy:
+        doc["legacy"] = legacy
+    return doc
+
+
+def flat_view(doc: dict) -> dict:
+    """The flat view of a result document, grouped (schema_version 2) or flat (returned as it
+    is); not validated (a picture of a run draws partial results too)."""
+    if "schema_version" not in doc:
+        return dict(doc)
+    out = {k: v for k, v in doc.items() if k not in GROUPS and k not in ("schema_version",
+                                                                          "legacy")}
+    for group in GROUPS:
+        for name, value in (doc.get(group) or {}).items():
+            out[RENAMED.get((group, name), name)] = value
+    out.update(doc.get("legacy") or {})
+    return out
 
 
 def _finite(x: Any) -> Any:
     return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
-def write_result(run_dir: Path, result: dict) -> dict:
-    """Complete, check and write RUN_DIR/result.json (the run's last file); returns the document.
+def write_result(run_dir: Path, record: dict) -> RunResult:
+    """Complete, check and write RUN_DIR/result.json (the run's last file) from the run's flat
+    record (`RunResult.of_record`: ValueError on a key no field names); returns the result.
     Restart points go once a run is finished (they are only for unfinished runs)."""
-    result = {k: _finite(v) for k, v in result.items()}
-    if is_finished(result.get("status")):
+    record = {k: _finite(v) for k, v in record.items()}
+    for key in ("z_sink_m", "t_sink_s", "kappa_N_m", "error"):
+        record.setdefault(key, None)
+    record["run_dir"] = str(run_dir)
+    result = RunResult.of_record(record)
+    if result.finished:
         for p in Path(run_dir).glob("sink.restart.*"):
             p.unlink()
-    for key in ("z_sink_m", "t_sink_s", "kappa_N_m", "error"):
-        result.setdefault(key, None)
-    result["run_dir"] = str(run_dir)
-    RunResult.model_validate(result)
-    write_json_atomic(Path(run_dir) / "result.json", result)
+    write_json_atomic(Path(run_dir) / "result.json", result.to_doc())
     return result
 
 
@@ -207,37 +214,60 @@ def result_problem(run_dir: Path) -> Optional[str]:
 
 
 def result_doc(run_dir: Path) -> Optional[dict]:
-    """RUN_DIR/result.json as written, not validated (a picture of a run draws partial results too);
-    None when there is none; ValueError when it is not JSON."""
+    """RUN_DIR/result.json's flat view (`flat_view`), not validated (a picture of a run draws
+    partial results too); None when there is none; ValueError when it is not JSON."""
     f = Path(run_dir) / "result.json"
     if not f.is_file():
         return None
     try:
-        return json.loads(f.read_text())
+        doc = json.loads(f.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{f}: {exc}") from None
+    return flat_view(doc) if isinstance(doc, dict) else doc
 
 
 def as_result(doc: dict) -> RunResult:
-    """The typed form of a result document `run_scene` returned (validated when it was written)."""
+    """The typed form of a result document, grouped or flat (`RunResult.to_dict`)."""
     return RunResult.model_validate(doc)
 
 
-def schema_doc() -> str:
-    """docs/result.md: every key of result.json with its type and meaning."""
-    lines = ["# result.json", "",
-             "Generated by `make docs` (`python -m orchestrator.run.result docs/result.md`) from",
-             "`orchestrator/run/result.py`; a test checks that this file is up to date. result.json is the last file of a run folder, written",
-             "atomically (docs/design.md, the run-folder contract). Keys not listed here are kept as written.", "",
-             f"`status` is one of {', '.join(f'`{s.value}`' for s in RunStatus)}; a run is finished (nothing to "
-             f"run again) when it is {' or '.join(f'`{s}`' for s in FINISHED)}.", "",
-             "| key | type | required | meaning |", "| --- | --- | --- | --- |"]
-    for name, info in RunResult.model_fields.items():
+def _rows(model: type[BaseModel], group: Optional[str]) -> list[str]:
+    """Table rows of a model's fields: flat name, type, required, meaning."""
+    rows = []
+    for name, info in model.model_fields.items():
+        if group is None and name in GROUPS:
+            continue
         args = [a for a in typing.get_args(info.annotation) if a is not type(None)]
         typ = getattr(args[0] if args else info.annotation, "__name__", str(info.annotation))
         typ = {"RunStatus": "status", "str": "string", "float": "number", "int": "integer",
                "bool": "boolean", "dict": "object"}.get(typ, typ)
-        lines.append(f"| `{name}` | {typ} | {'yes' if info.is_required() else ''} | {info.description or ''} |")
+        flat = RENAMED.get((group, name), name) if group else name
+        key = f"`{name}`" + (f" (flat: `{flat}`)" if flat != name else "")
+        req = "yes" if info.is_required() else ""
+        rows.append(f"| {key} | {typ} | {req} | {info.description or ''} |")
+    return rows
+
+
+def schema_doc() -> str:
+    """docs/result.md: every key of result.json, by group, with its type and meaning."""
+    head = ["| key | type | required | meaning |", "| --- | --- | --- | --- |"]
+    lines = ["# result.json", "",
+             "Generated by `make docs` (`python -m orchestrator.run.result docs/result.md`) from",
+             "`orchestrator/run/result.py` and `orchestrator/run/result_groups.py`; a test checks",
+             "that this file is up to date. result.json is the last file of a run folder, written",
+             "atomically (docs/design.md, the run-folder contract). It holds the run's own keys,",
+             "then five groups (`scene`, `bed`, `sink`, `fits`, `cost`); no other key is accepted.",
+             "Every field keeps one name in the flat view (`RunResult.to_dict`, the columns of",
+             "results.csv). A result.json without `schema_version` is the flat record of an",
+             "earlier version: it is read into the groups by its key names (keys no group names",
+             "are kept under `legacy`).", "",
+             f"`status` is one of {', '.join(f'`{s.value}`' for s in RunStatus)}; a run is "
+             f"finished (nothing to run again) when it is "
+             f"{' or '.join(f'`{s}`' for s in FINISHED)}.", "", "## The run", ""]
+    lines += head + _rows(RunResult, None)
+    for group, model in GROUPS.items():
+        lines += ["", f"## `{group}`", "", model.__doc__.strip(), ""] + head
+        lines += _rows(model, group)
     return "\n".join(lines) + "\n"
 
 

@@ -1,5 +1,5 @@
 """Resume: whether a run folder can be continued (same spec, no result, restart points on disk), the
-continuation of a killed sink run, and the result of an interrupted run (where it continues).
+continuation of a killed sink run, and the record keys of an interrupted run (where it continues).
 """
 from __future__ import annotations
 
@@ -19,9 +19,9 @@ from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.engines.process import get_engine
 from orchestrator.readers.markers import release_line
 from orchestrator.run.bed_from import bed_of_run
-from orchestrator.run.facts import RunOptions, base_result
+from orchestrator.run.facts import RunOptions
 from orchestrator.run.progress import Progress, ThermoWatcher
-from orchestrator.run.result import read_result, write_result as _finish
+from orchestrator.run.result import read_result
 from orchestrator.run.sink import finish_sink
 
 RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
@@ -64,53 +64,63 @@ def _restart_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
     return ResumePoint(files, rel.t_release_s, rel.energy_bound_J, attempt, rel.zc0_m)
 
 
-def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions) -> dict:
-    """Continue a killed sink run from its newest readable restart point."""
-    scene, backend = target.scene, target.backend
+def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions,
+               record: dict) -> dict:
+    """Continue a killed sink run from its newest readable restart point; returns the sink's record
+    keys (sink.finish_sink), having added to `record` the bed's origin and the step it continued
+    from. Interrupted and RunFailed as the sink stage raises them (the runner records them)."""
     spec_doc = json.loads((run_dir / "spec.json").read_text())
-    base = base_result(target, spec_doc["provenance"]["engine_version"], opts)
     t_start = time.perf_counter()
     try:
-        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads)
+        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
+                         threads=opts.threads)
     except Interrupted as exc:
-        return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
+        exc.stage = "bed"
+        raise
     if target.bed_origin is not None:  # the engine that packed it, as found
-        base["bed_origin"] = target.bed_origin.to_dict(bed.backend)
+        record["bed_origin"] = target.bed_origin.to_dict(bed.backend)
     res = None
     for step, path in rp.restart_files:
-        raw = run_dir / TRAJ_FILE
-        if raw.exists():  # drop rows written after the restart point: they are written again
-            lines = raw.read_text().splitlines(keepends=True)
-            keep = [ln for ln in lines if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)]
-            write_atomic(raw, "".join(keep))
-        deck = render_target(target, "sink", resume=True, resume_file=path.name,
-                             resume_t_release_s=rp.t_release_s, resume_energy_bound_J=rp.energy_bound_J,
-                             resume_zc0_m=rp.zc0_m)
-        name = f"sink.resume{rp.attempt}.in"
-        write_text(run_dir / name, deck.text)
-        log_name = f"log.sink.resume{rp.attempt}"
-        bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {backend} (resumed)",
-                       sink=opts.progress_sink)
-        watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s)
-        try:
-            res = get_engine(backend, opts.engine_mode).run(run_dir / name, run_dir, log_name, np=opts.np_ranks,
-                                                            threads=opts.threads, on_log=watch.feed,
-                                                            timeout_s=opts.timeout_s)
-        except Interrupted as exc:
-            return interrupted(run_dir, {**base, "resumed_from_step": step}, "sink", exc,
-                                time.perf_counter() - t_start)
-        finally:
-            bar.close()
-        if res.ok or "read_restart" not in (res.error_line or "") and "restart" not in (res.error_line or ""):
+        record["resumed_from_step"] = step
+        res, name, log_name = _resume_from(target, run_dir, rp, opts, step, path)
+        error = res.error_line or ""
+        if res.ok or "read_restart" not in error and "restart" not in error:
             break
         path.unlink()  # a restart file cut by the kill: fall back to the previous one
     _drop_repeated_rows(run_dir / TRAJ_FILE)
-    spec_doc.setdefault("resumed", []).append({"from_step": step, "restart_file": path.name, "deck": name,
-                                               "log": log_name, "utc": datetime.now(timezone.utc).isoformat(
-                                                   timespec="seconds")})
+    spec_doc.setdefault("resumed", []).append({
+        "from_step": step, "restart_file": path.name, "deck": name, "log": log_name,
+        "utc": datetime.now(timezone.utc).isoformat(timespec="seconds")})
     write_json_atomic(run_dir / "spec.json", spec_doc)
-    base["resumed_from_step"] = step
-    return finish_sink(target, run_dir, res, bed, base, time.perf_counter() - t_start, release_log=run_dir / "log.sink")
+    return finish_sink(target, run_dir, res, bed, time.perf_counter() - t_start,
+                       release_log=run_dir / "log.sink")
+
+
+def _resume_from(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions, step: int,
+                 path: Path):
+    """(engine result, deck name, log name) of the sink continued from restart file `path`."""
+    raw = run_dir / TRAJ_FILE
+    if raw.exists():  # drop rows written after the restart point: they are written again
+        lines = raw.read_text().splitlines(keepends=True)
+        keep = [ln for ln in lines if ln.startswith("#")
+                or (ln.split() and int(float(ln.split()[0])) <= step)]
+        write_atomic(raw, "".join(keep))
+    deck = render_target(target, "sink", resume=True, resume_file=path.name,
+                         resume_t_release_s=rp.t_release_s,
+                         resume_energy_bound_J=rp.energy_bound_J, resume_zc0_m=rp.zc0_m)
+    name, log_name = f"sink.resume{rp.attempt}.in", f"log.sink.resume{rp.attempt}"
+    write_text(run_dir / name, deck.text)
+    label = opts.label or f"{target.scene.name} {target.backend} (resumed)"
+    bar = Progress(enabled=opts.progress, label=label, sink=opts.progress_sink)
+    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel",
+                          x_total=target.derived.expected_sink_time_s)
+    try:
+        res = get_engine(target.backend, opts.engine_mode).run(
+            run_dir / name, run_dir, log_name, np=opts.np_ranks, threads=opts.threads,
+            on_log=watch.feed, timeout_s=opts.timeout_s)
+    finally:
+        bar.close()
+    return res, name, log_name
 
 
 def _drop_repeated_rows(raw: Path) -> None:
@@ -130,10 +140,11 @@ def _drop_repeated_rows(raw: Path) -> None:
     write_atomic(raw, "".join(keep))
 
 
-def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s: float) -> dict:
-    """result.json of a run stopped by a signal or a cancelled Slurm step: where it stopped and
-    where running it again continues (the newest restart point of the sink, else the stage's start)."""
-    rp = _restart_point(run_dir, base["spec_hash"]) if stage == "sink" else None
+def interrupted(run_dir: Path, spec_hash_: str, stage: str, exc: Interrupted) -> dict:
+    """The record keys of a run stopped by a signal or a cancelled Slurm step: where it stopped and
+    where running it again continues (the newest restart point of the sink, else the stage's
+    start)."""
+    rp = _restart_point(run_dir, spec_hash_) if stage == "sink" else None
     if stage == "bed":
         resume = {"stage": "bed", "from_step": 0, "restart_file": None,
                   "from": "bed packing starts again, from its last restart point if it wrote one "
@@ -146,6 +157,6 @@ def interrupted(run_dir: Path, base: dict, stage: str, exc: Interrupted, wall_s:
         resume = {"stage": "sink", "from_step": 0, "restart_file": None,
                   "from": "the sink starts again on the cached bed (no restart point yet: "
                           "output.checkpoint_interval_s sets their interval)"}
-    return _finish(run_dir, {**base, "status": "interrupted", "stage": stage, "signal": exc.signal_name,
-                             "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
-                             "resume": resume, "wall_s": wall_s})
+    return {"status": "interrupted", "stage": stage, "signal": exc.signal_name,
+            "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
+            "resume": resume}

@@ -10,13 +10,14 @@ until the new one replaces it.
 """
 from __future__ import annotations
 
+import json
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator import scene as S
-from orchestrator.core.errors import Interrupted, SinkdemError
+from orchestrator.core.errors import Interrupted, RunFailed, SinkdemError
 from orchestrator.core.io import write_json_atomic, write_text
 from orchestrator.decks.render import RenderedDeck, render_target
 from orchestrator.engines.process import get_engine
@@ -26,7 +27,7 @@ from orchestrator.run.beds import BedInfo
 from orchestrator.run.facts import (RunOptions, base_result, check_free_space, check_options,
                                     default_run_dir, derived, effective_contact, provenance)
 from orchestrator.run.progress import Progress, ThermoWatcher
-from orchestrator.run.result import write_result
+from orchestrator.run.result import RunResult, write_result
 from orchestrator.run.resume import interrupted, resume_point, resume_run
 from orchestrator.run.sink import finish_sink
 
@@ -60,15 +61,15 @@ def check_target(target: S.Target) -> tuple[RenderedDeck, RenderedDeck]:
     return render_target(target, "bed"), render_target(target, "sink")
 
 
-def prepare_run(scene: S.Scene, run_dir: Path | str | None, opts: RunOptions) -> PreparedRun:
+def prepare_run(target: S.Target, opts: RunOptions) -> PreparedRun:
     """Every check that can refuse the run, before its folder is created or changed: the options
     (--np, --threads, --timeout), both decks (`check_target`), the engine's version (EngineError
     when it is not installed) and the free disk space (OSError naming the folder)."""
     check_options(opts)
-    target = S.Target.of(scene, opts.backend, opts.templates_dir)
-    run_dir = Path(run_dir) if run_dir else default_run_dir(scene, opts.backend)
+    scene = target.scene
+    run_dir = Path(opts.run_dir) if opts.run_dir else default_run_dir(target)
     bed_deck, sink_deck = check_target(target)
-    prov = provenance(scene, opts.backend, opts.np_ranks, opts.threads)
+    prov = provenance(scene, target.backend, opts.np_ranks, opts.threads)
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
@@ -82,30 +83,51 @@ def prepare_run(scene: S.Scene, run_dir: Path | str | None, opts: RunOptions) ->
     return PreparedRun(target, run_dir, spec_doc, sink_deck.text)
 
 
-def run_scene(scene: S.Scene, run_dir: Path | str | None = None, opts: RunOptions | None = None) -> dict:
-    """Run one scene (on opts.backend with opts.templates_dir: its Target, formed here once); returns
-    result.json's content. Engine failures give status 'failed'; invalid input raises (SpecError,
-    RenderError) with the run folder as it was."""
+def run_scene(target: S.Target, opts: RunOptions | None = None) -> RunResult:
+    """Run one target (scene, backend, templates: formed once, by its caller) with `opts`; returns
+    the result as written to result.json, once, at the end. A stage that fails raises RunFailed
+    and one stopped by a signal Interrupted; both end here as the result (status failed or
+    interrupted). Invalid input raises (SpecError, RenderError) with the run folder as it was."""
     opts = opts or RunOptions()
-    prep = prepare_run(scene, run_dir, opts)
-    target, run_dir = prep.target, prep.run_dir
+    prep = prepare_run(target, opts)
+    run_dir = prep.run_dir
     threading.Thread(target=_warm_imports, name="sinkdem-warm-imports", daemon=True).start()
     run_dir.mkdir(parents=True, exist_ok=True)
     resume = resume_point(run_dir, target.spec_hash)
-    if resume is not None:
-        return resume_run(target, run_dir, resume, opts)
+    if resume is not None:  # the engine version of the run as it started
+        prep.spec_doc = json.loads((run_dir / "spec.json").read_text())
+    record = base_result(target, prep.spec_doc["provenance"]["engine_version"], opts)
+    t_start = time.perf_counter()
+    try:
+        if resume is not None:
+            record.update(resume_run(target, run_dir, resume, opts, record))
+        else:
+            record.update(_run_stages(prep, opts, record, t_start))
+    except Interrupted as exc:
+        record.update(interrupted(run_dir, target.spec_hash, exc.stage or "sink", exc),
+                      wall_s=time.perf_counter() - t_start)
+    except RunFailed as exc:
+        record.update(exc.record())
+    return write_result(run_dir, record)
+
+
+def _run_stages(prep: PreparedRun, opts: RunOptions, record: dict, t_start: float) -> dict:
+    """spec.json and sink.in, the bed stage, then the sink stage; returns the sink's record keys
+    (the bed's origin added to `record`)."""
+    target, run_dir = prep.target, prep.run_dir
     write_json_atomic(run_dir / "spec.json", prep.spec_doc)  # the run folder's first file
     write_text(run_dir / "sink.in", prep.sink_text)
-    bar = Progress(enabled=opts.progress, label=opts.label or f"{scene.name} {opts.backend}",
+    bar = Progress(enabled=opts.progress,
+                   label=opts.label or f"{target.scene.name} {target.backend}",
                    sink=opts.progress_sink)
-    t_start = time.perf_counter()
-    base = base_result(target, prep.spec_doc["provenance"]["engine_version"], opts)
-    bed = _bed_stage(target, run_dir, opts, bar, base, t_start)
-    if isinstance(bed, dict):  # the bed stage failed or was interrupted: its result
-        return bed
+    try:
+        bed = _bed_stage(target, run_dir, opts, bar)
+    except RunFailed as exc:
+        exc.facts["wall_s"] = time.perf_counter() - t_start
+        raise
     if target.bed_origin is not None:  # the engine that packed it, as found
-        base["bed_origin"] = target.bed_origin.to_dict(bed.backend)
-    return _sink_stage(target, run_dir, opts, bar, bed, base, t_start)
+        record["bed_origin"] = target.bed_origin.to_dict(bed.backend)
+    return _sink_stage(target, run_dir, opts, bar, bed, t_start)
 
 
 def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> BedInfo:
@@ -124,38 +146,39 @@ def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> Bed
     raise AssertionError("unreachable")
 
 
-def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, base: dict, t_start: float):
-    """The bed from the cache or packed now; on failure or interruption the run's result instead."""
+def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar) -> BedInfo:
+    """The bed from the cache or packed now; RunFailed (stage bed) when it cannot be had,
+    Interrupted as the engine raises it."""
+    bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
+                              x_total=expected_bed_steps(target))
+
+    def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
+        bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
+
     try:
-        bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
-                                  x_total=expected_bed_steps(target))
-
-        def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
-            bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
-
         return _bed_into(target, run_dir, opts, on_log=bed_watch.feed, on_attempt=on_attempt)
     except Interrupted as exc:
         bar.close()
-        return interrupted(run_dir, base, "bed", exc, time.perf_counter() - t_start)
+        exc.stage = "bed"
+        raise
     except SinkdemError as exc:
         bar.close()
-        return write_result(run_dir, {**base, "status": "failed", "stage": "bed",
-                                      "error": getattr(exc, "error_line", None) or str(exc),
-                                      "message": str(exc), "wall_s": time.perf_counter() - t_start})
+        raise RunFailed("bed", getattr(exc, "error_line", None) or str(exc),
+                        message=str(exc)) from exc
 
 
-def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: BedInfo, base: dict,
+def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: BedInfo,
                 t_start: float) -> dict:
-    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s)
+    """The sink deck on the engine, then its output turned into the record keys (finish_sink)."""
+    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel",
+                          x_total=target.derived.expected_sink_time_s)
     engine = get_engine(target.backend, opts.engine_mode)
     try:
-        res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks, threads=opts.threads,
-                         on_log=watch.feed, timeout_s=opts.timeout_s)
-    except Interrupted as exc:
-        return interrupted(run_dir, base, "sink", exc, time.perf_counter() - t_start)
+        res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks,
+                         threads=opts.threads, on_log=watch.feed, timeout_s=opts.timeout_s)
     finally:
         bar.close()
-    return finish_sink(target, run_dir, res, bed, base, time.perf_counter() - t_start)
+    return finish_sink(target, run_dir, res, bed, time.perf_counter() - t_start)
 
 
 def expected_bed_steps(target: S.Target) -> int:

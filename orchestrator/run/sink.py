@@ -1,5 +1,5 @@
-"""The end of a sink run: the sink log and the intruder output turned into trajectory.csv and
-result.json (ok, reached_floor, or failed with the stage and the reason).
+"""The end of a sink run: the sink log and the intruder output turned into trajectory.csv and the
+run's record keys (ok or reached_floor), or RunFailed with the stage, the reason and the keys.
 """
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ from typing import TYPE_CHECKING, Optional
 import numpy as np
 
 from orchestrator import scene as S
-from orchestrator.core.errors import EngineError, FitError
+from orchestrator.core.errors import EngineError, FitError, RunFailed
 from orchestrator.core.io import cut_short, no_space, write_atomic
 from orchestrator.decks.variables import TRAJ_FILE
 from orchestrator.readers.markers import STOP_REASONS, end_line, loop_stats, release_line, stop_code, timestep_check
 from orchestrator.readers.trajectory import raw_to_trajectory
 from orchestrator.run.beds import BedInfo
 from orchestrator.run.release import depths_from_surface, release_facts
-from orchestrator.run.result import _finite, write_result as _finish
+from orchestrator.run.result import _finite
 
 if TYPE_CHECKING:
     from orchestrator.analysis.fit import KappaFit
@@ -29,48 +29,47 @@ BLOWUP_REASONS = {
 RELEASE_CONTACT_TOLERANCE = 0.5  # |a(0) - g_eff| above this fraction of g_eff: released in contact
 
 
-def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, base: dict, total_wall_s: float,
+def finish_sink(target: S.Target, run_dir: Path, res, bed: BedInfo, total_wall_s: float,
                 release_log: Optional[Path] = None) -> dict:
-    """Turn the sink log and intruder output into trajectory.csv and result.json."""
+    """The sink log and intruder output turned into trajectory.csv; returns the run's record keys
+    of an ok or reached_floor sink. RunFailed (the stage, the reason and the keys it had got) when
+    the engine failed, the log or trajectory is unusable, or the intruder did not come to rest."""
     scene, d = target.scene, target.derived
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
     full = _cut_by_full_disk(run_dir, res.log_path, log_text)
     if full is not None:
         raise full
-    common = _run_facts(scene, res, bed, base, log_text, total_wall_s)
+    common = _run_facts(scene, res, bed, log_text, total_wall_s)
     if not res.ok:
         contact = _release_contact(scene, d, run_dir)
         if contact:
-            return _finish(run_dir, {**common, "status": "failed", "stage": "release",
-                                     "error": f"{contact}; then the engine failed: {res.error_line}"})
-        return _finish(run_dir, {**common, "status": "failed", "stage": "sink", "error": res.error_line,
-                                 "message": f"engine failed: {res.error_line} (log: {res.log_path})"})
+            raise RunFailed("release", f"{contact}; then the engine failed: {res.error_line}",
+                            facts=common)
+        raise RunFailed("sink", res.error_line, facts=common,
+                        message=f"engine failed: {res.error_line} (log: {res.log_path})")
     end = end_line(log_text)
     release_text = release_log.read_text(errors="replace") if release_log else log_text
     rel = release_line(release_text)
     if end is None or rel is None:
-        return _finish(run_dir, {**common, "status": "failed", "stage": "sink",
-                                 "error": "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
-                                 "message": f"incomplete sink log {res.log_path}"})
+        raise RunFailed("sink", "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
+                        message=f"incomplete sink log {res.log_path}", facts=common)
     code, halt_fix = stop_code(log_text, end)
     try:
         traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, d.intruder_mass_kg)
     except (OSError, ValueError, EngineError) as exc:
-        return _finish(run_dir, {**common, "status": "failed", "stage": "trajectory", "error": str(exc)})
+        raise RunFailed("trajectory", str(exc), facts=common) from None
     facts = release_facts(target, run_dir, zc0, release_text)   # the surface, the stresses
     if "release_offset_m" in facts:
         traj["z_surface_m"] = traj["z_m"] - facts["release_offset_m"]
     write_atomic(run_dir / "trajectory.csv", traj.to_csv(index=False, float_format="%.10g"))
     common.update(facts)
-    if rel.ke_bed_J is not None:  # a bed packed at another E: how still it was when the intruder was released
+    if rel.ke_bed_J is not None:  # a bed packed at another E: how still it was at release
         common["bed_ke_per_bead_at_release_J"] = rel.ke_bed_J / max(bed.bead_count, 1)
     common.update({"release_height_m": zc0, "stop_code": code,
                    "floor_gap_m": zc0 - scene.intruder.radius_m - float(traj["z_m"].max())})
-    failed = _unusable_trajectory(scene, d, run_dir, traj, code, halt_fix)
-    if failed is not None:
-        return _finish(run_dir, {**common, **failed})
+    _check_trajectory(scene, d, run_dir, traj, code, halt_fix, common)
     out = _analysed(scene, d, traj, zc0, code, common)
-    return _finish(run_dir, {**out, **depths_from_surface(out)})
+    return {**out, **depths_from_surface(out)}
 
 
 def _cut_by_full_disk(run_dir: Path, log_path: Path, log_text: str) -> Optional[OSError]:
@@ -93,13 +92,14 @@ def _cut_by_full_disk(run_dir: Path, log_path: Path, log_text: str) -> Optional[
     return None
 
 
-def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, total_wall_s: float) -> dict:
+def _run_facts(scene: S.Scene, res, bed: BedInfo, log_text: str, total_wall_s: float) -> dict:
     """The keys of every sink result: cost, bed, packing and the engine's timestep check."""
     steps, loop_s, psteps = loop_stats(log_text)
     ts = timestep_check(log_text)  # LIGGGHTS fix check/timestep/gran, when the deck has it
-    if ts:
-        base = {**base, "timestep_check": ts}
-    return {**base, "particles": bed.bead_count + 1, "bead_count": bed.bead_count, "steps": steps,
+    out = {"timestep_check": ts} if ts else {}
+    if res.version:  # the version line of the engine that ran the sink
+        out["engine_version"] = res.version
+    return {**out, "particles": bed.bead_count + 1, "bead_count": bed.bead_count, "steps": steps,
             "wall_s": res.wall_s, "total_wall_s": total_wall_s, "loop_s": loop_s,
             "particle_steps": psteps,
             "particle_steps_per_s": psteps / loop_s if loop_s > 0 else None,
@@ -110,32 +110,33 @@ def _run_facts(scene: S.Scene, res, bed: BedInfo, base: dict, log_text: str, tot
             "packing_fraction_volume": _finite(bed.packing_by("volume")), "bed_depth_m": bed.surface_height_m,
             "packing_target": bed.target_packing_fraction, "packing_protocol": bed.protocol,
             "settle_friction": bed.settle_friction, "packing_attempts": len(bed.attempts) or 1,
-            "warning": "; ".join(packing_warnings(scene, bed)) or None,
-            "engine_version": res.version or base["engine_version"]}
+            "warning": "; ".join(packing_warnings(scene, bed)) or None}
 
 
-def _unusable_trajectory(scene: S.Scene, d: S.Derived, run_dir: Path, traj, code: int,
-                         halt_fix: str) -> Optional[dict]:
-    """The failure keys of a trajectory that cannot be analysed (NaN, blow-up, released in contact)."""
+def _check_trajectory(scene: S.Scene, d: S.Derived, run_dir: Path, traj, code: int,
+                      halt_fix: str, facts: dict) -> None:
+    """RunFailed for a trajectory that cannot be analysed (NaN, blow-up, released in contact)."""
     if not np.isfinite(traj.to_numpy()).all():
-        return {"status": "failed", "stage": "sink",
-                "error": "non-finite values (NaN) in the intruder trajectory: numerical blow-up"}
+        raise RunFailed("sink", "non-finite values (NaN) in the intruder trajectory: numerical "
+                        "blow-up", facts=facts)
     if code & 4:
         why = BLOWUP_REASONS.get(halt_fix, "energy bound or overlap guard")
         last = traj.iloc[-1]
-        return {"status": "failed", "stage": "sink", "stop_reason": "blow-up", "blowup_guard": halt_fix or None,
-                "error": f"numerical blow-up: {why} at t = {last['t_s']:.3g} s, the intruder "
-                         f"{last['z_m'] * 100:.3g} cm deep at {abs(last['v_m_s']):.2g} m/s; reduce the timestep "
-                         f"(dt = {d.timestep_s:.4g} s = {d.timestep_s / d.rayleigh_time_s:.3g} T_R) or stiffen "
-                         "the beads (material.youngs_modulus_Pa)"}
+        raise RunFailed("sink", f"numerical blow-up: {why} at t = {last['t_s']:.3g} s, the "
+                        f"intruder {last['z_m'] * 100:.3g} cm deep at {abs(last['v_m_s']):.2g} "
+                        f"m/s; reduce the timestep (dt = {d.timestep_s:.4g} s = "
+                        f"{d.timestep_s / d.rayleigh_time_s:.3g} T_R) or stiffen the beads "
+                        "(material.youngs_modulus_Pa)",
+                        facts={**facts, "stop_reason": "blow-up",
+                               "blowup_guard": halt_fix or None})
     contact = _release_contact(scene, d, run_dir)
     if contact:
-        return {"status": "failed", "stage": "release", "error": contact}
-    return None
+        raise RunFailed("release", contact, facts=facts)
 
 
 def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common: dict) -> dict:
-    """Kinematics and kappa of a usable trajectory: ok, reached_floor, or failed (not at rest)."""
+    """Kinematics and kappa of a usable trajectory: ok or reached_floor; RunFailed when the
+    intruder was not at rest (the time limit, or the engine's own rule)."""
     from orchestrator.analysis.kinematics import sink_kinematics
     kin = sink_kinematics(traj, scene.g_eff_m_s2)
     common = {**common, "v_max_m_s": kin.v_max_m_s, "a_peak_m_s2": kin.a_peak_m_s2,
@@ -145,13 +146,13 @@ def _analysed(scene: S.Scene, d: S.Derived, traj, zc0: float, code: int, common:
                 "t_sink_s": None, "message": "the intruder reached the floor: no sink depth",
                 **_kappa_above_floor(scene, d, traj, zc0)}
     if code == 0 and not scene.stop.fixed_run:
-        return {**common, "status": "failed", "stop_reason": "time limit",
-                "error": f"intruder not at rest at the time limit t = {traj['t_s'].iloc[-1]:.4g} s "
-                         "(raise stop.max_time_s)", "z_sink_m": None, "t_sink_s": None}
+        raise RunFailed("sink", f"intruder not at rest at the time limit t = "
+                        f"{traj['t_s'].iloc[-1]:.4g} s (raise stop.max_time_s)",
+                        facts={**common, "stop_reason": "time limit"})
     if not kin.at_rest:
-        return {**common, "status": "failed", "stop_reason": STOP_REASONS.get(code, "?"),
-                "error": "the trajectory does not satisfy the kinematic rest rule "
-                         "(engine stopped on its own rule); see trajectory.csv", "z_sink_m": None, "t_sink_s": None}
+        raise RunFailed("sink", "the trajectory does not satisfy the kinematic rest rule (engine "
+                        "stopped on its own rule); see trajectory.csv",
+                        facts={**common, "stop_reason": STOP_REASONS.get(code, "?")})
     out = {**common, "status": "ok", "stop_reason": STOP_REASONS.get(code, "fixed run"),
            "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s, "z_rest_m": kin.z_rest_m,
            "floor_gap_m": zc0 - scene.intruder.radius_m - (kin.z_rest_m or kin.z_sink_m)}

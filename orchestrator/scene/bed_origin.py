@@ -63,7 +63,9 @@ def folder_bed(folder: Path) -> tuple[str, str]:
     spec = json.loads((folder / "spec.json").read_text())
     for doc in ("result.json", "spec.json"):  # the origin as the run found it, else as it asked
         f = folder / doc
-        origin = (json.loads(f.read_text()).get("bed_origin") or {}) if f.is_file() else {}
+        doc = json.loads(f.read_text()) if f.is_file() else {}
+        # result.json: in its bed group (schema_version 2), or at the top (earlier flat files)
+        origin = doc.get("bed_origin") or (doc.get("bed") or {}).get("bed_origin") or {}
         if origin.get("bed_key") and origin.get("backend"):
             return origin["bed_key"], origin["backend"]
     return spec["bed_key"], spec["provenance"]["backend"]

@@ -133,6 +133,23 @@ class Target:
         t = templates_dir_of(scene, templates_dir)
         return cls(scene, backend, Path(t) if t is not None else None)
 
+    def to_json(self) -> str:
+        """The target serialised, as executors hand it on (`from_json`): the scene as validated,
+        the backend, the templates folder, and the run id and bed key that name it."""
+        return canonical_json({"scene": scene_dict(self.scene), "backend": self.backend,
+                               "templates": str(self.templates) if self.templates else None,
+                               "spec_hash": self.spec_hash, "bed_key": self.bed_key})
+
+    @classmethod
+    def from_json(cls, text: str) -> "Target":
+        """The target `to_json` wrote, with its run id and bed key as they were computed (the
+        templates fallback is not applied again, the hashes not computed again)."""
+        doc = json.loads(text)
+        t = cls(Scene.model_validate(doc["scene"]), doc["backend"],
+                Path(doc["templates"]) if doc["templates"] else None)
+        t.__dict__.update(spec_hash=doc["spec_hash"], bed_key=doc["bed_key"])  # cached_property
+        return t
+
     @cached_property
     def spec_hash(self) -> str:
         """The run id."""
