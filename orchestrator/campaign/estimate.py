@@ -164,7 +164,8 @@ def mpi_speedup(np_ranks: int, backend: str = "lammps") -> float:
 def estimate_campaign(runs: list, jobs: int = 1, cores: int | None = None,
                       np_ranks: int = 1) -> CampaignEstimate:
     """Sum of the per-run estimates of `runs` (campaign RunEntry: its `estimate`, computed once;
-    or Targets), each distinct bed (bed_key) counted once: wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
+    or Targets), each distinct bed (bed_key) counted once:
+    wall = max(longest run, (sum beds + sum sinks) / min(jobs, cores / np)) / speedup(np)."""
     cores = cores or os.cpu_count() or 1
     beds: dict[str, float] = {}
     sink_s, psteps, longest = 0.0, 0.0, 0.0

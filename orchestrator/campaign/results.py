@@ -13,8 +13,9 @@ the runs, per mass and per container radius), the cost of the campaign and what 
 from __future__ import annotations
 
 import json
-import sys
 import math
+import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +56,7 @@ def collect(cdir: Path) -> pd.DataFrame:
                       file=sys.stderr)
             continue
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
-        row.update(_flat(res.to_dict()))
+        row.update(relative_paths(_flat(res.to_dict()), cdir, Path(res.run_dir).parent.parent))
         row["run_dir"] = f"runs/{r['run_id']}"  # relative to the campaign folder, which may move
         row.update(_linear_spring_contact(cdir / "runs" / r["run_id"], res.backend))
         rows.append(row)
@@ -64,6 +65,24 @@ def collect(cdir: Path) -> pd.DataFrame:
         if col.startswith("sweep.") and df[col].map(type).nunique() > 1:
             df[col] = df[col].astype(str)
     return df
+
+
+def relative_paths(row: dict, cdir: Path, written_in: Path) -> dict:
+    """The row with paths relative to the campaign folder, which may move (or be committed to
+    docs/data): in every text, the campaign folder as the run wrote it (`written_in`, its
+    result.json's run_dir two levels up) or as it is now, so a message naming runs/<id>/log.sink
+    says it so; the folder a run's bed came from (`bed_origin.folder`), when absolute still."""
+    roots = {str(Path(p)) for p in (written_in, Path(cdir).resolve(), Path(cdir).absolute())
+             if Path(p).is_absolute() and str(p) != "/"}
+    out = {}
+    for key, value in row.items():
+        if isinstance(value, str):
+            for root in sorted(roots, key=len, reverse=True):
+                value = value.replace(root + "/", "")
+        if key == "bed_origin.folder" and isinstance(value, str) and Path(value).is_absolute():
+            value = os.path.relpath(value, Path(cdir).resolve())
+        out[key] = value
+    return out
 
 
 def _linear_spring_contact(run_dir: Path, backend: str) -> dict:

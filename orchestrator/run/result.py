@@ -18,8 +18,8 @@ from typing import Any, Optional
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from orchestrator.core.io import write_json_atomic
-from orchestrator.run.result_groups import (GROUPS, RENAMED, BedFacts, CostFacts, FitFacts,
-                                           SceneFacts, SinkFacts, flat_names)
+from orchestrator.run.result_groups import (FLAT_ORDER, GROUPS, RENAMED, BedFacts, CostFacts,
+                                           FitFacts, SceneFacts, SinkFacts, flat_names)
 
 
 class RunStatus(str, Enum):
@@ -54,7 +54,8 @@ def fails_again(result: dict) -> bool:
 TOP_FIELDS = ("spec_hash", "backend", "engine_version", "status", "run_dir", "stage", "error",
               "message", "warning", "stop_reason", "stop_code", "blowup_guard", "signal",
               "resume", "resumed_from_step")
-"""The record's own keys (what the run is and how it ended), before its groups (result_groups.py)."""
+"""The record's own keys (what the run is and how it ended), before its groups
+(result_groups.py)."""
 
 SCHEMA_VERSION = 2
 """result.json's schema_version: 2 the grouped record; a file without it is the flat record that
@@ -163,6 +164,8 @@ def flat_view(doc: dict) -> dict:
     for group in GROUPS:
         for name, value in (doc.get(group) or {}).items():
             out[RENAMED.get((group, name), name)] = value
+    rank = {k: i for i, k in enumerate(FLAT_ORDER)}
+    out = dict(sorted(out.items(), key=lambda kv: rank.get(kv[0], len(rank))))
     out.update(doc.get("legacy") or {})
     return out
 

@@ -33,7 +33,8 @@ class SceneFacts(_Group):
 
 
 class BedFacts(_Group):
-    """The bed the intruder sank into: where it came from, how it packed, its surface and stresses."""
+    """The bed the intruder sank into: where it came from, how it packed, its surface and
+    stresses."""
     bead_count: Optional[int] = Field(None, description="beads in the bed")
     bed_key: Optional[str] = Field(None, description="the bed's key in the bed cache")
     bed_origin: Optional[dict] = Field(
@@ -133,6 +134,25 @@ GROUPS: dict[str, type[_Group]] = {"scene": SceneFacts, "bed": BedFacts, "sink":
 
 RENAMED = {("scene", "name"): "scene"}
 """(group, field) -> its name in the flat view, where the two differ."""
+
+
+FLAT_ORDER = (
+    "spec_hash", "backend", "status", "run_dir", "stage", "error", "message", "warning",
+    "stop_reason", "stop_code", "engine_version", "scene", "label", "seed", "g_eff_m_s2",
+    "intruder_mass_kg", "lambda_m", "Pi", "timestep_s", "timestep_rayleigh_fraction",
+    "effective_contact", "np", "omp_threads", "particles", "bead_count", "steps", "wall_s",
+    "total_wall_s", "loop_s", "particle_steps", "particle_steps_per_s", "bed_key", "bed_origin",
+    "bed_reused", "bed_wall_s", "packing_fraction", "packing_measure", "packing_fraction_centres",
+    "packing_fraction_volume", "bed_depth_m", "packing_target", "packing_protocol",
+    "settle_friction", "packing_attempts", "release_height_m", "floor_gap_m", "v_max_m_s",
+    "a_peak_m_s2", "a_min_m_s2", "z_final_m", "z_max_m", "z_sink_m", "t_sink_s", "z_rest_m",
+    "kappa_N_m", "kappa_se_N_m", "kappa_energy_N_m", "kappa_energy_se_N_m", "alpha_N_s2_m2",
+    "fit_points", "fit_z_end_m", "kappa_fit_error", "blowup_guard", "timestep_check",
+    "bed_ke_per_bead_at_release_J", "surface_height_m", "surface_points", "surface_source",
+    "release_offset_m", "release_beads_removed", "z_sink_surface_m", "z_max_surface_m",
+    "stress_profile", "stress_profile_error", "resumed_from_step", "signal", "resume")
+"""The order of the flat view's keys (results.csv's columns): that of the flat record before the
+groups, so a table keeps its columns where they were; a new field goes at the end."""
 
 
 def flat_names() -> dict[str, tuple[str, str]]:
