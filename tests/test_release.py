@@ -25,6 +25,7 @@ from orchestrator.core.errors import RenderError, SpecError
 from orchestrator.decks.render import render_scene, shipped_dir
 from orchestrator.readers.markers import surface_line
 from orchestrator.run.release import read_release_beads
+from orchestrator.run.result import read_result
 
 STRESS = ["output.stress_profile=true"]
 LOAD = ["settle.wall_loading=gravity_ramp"]
@@ -197,7 +198,7 @@ def release_runs(tmp_path_factory):
             args += ["--set", s]
         p = sinkdem(*args)
         assert p.returncode == 0, p.stderr + p.stdout
-        runs[name] = (out, json.loads((out / "result.json").read_text()))
+        runs[name] = (out, read_result(out).to_dict())   # result.json's flat view
     return runs
 
 

@@ -25,6 +25,7 @@ from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.datafile import Atoms, read_atoms
 from orchestrator.scene.bed_origin import BED_FROM_RULE, folder_bed
 from orchestrator.run.beds import BedInfo, bed_geometry, default_cache_dir, ensure_bed, link_bed
+from orchestrator.run.result import result_doc
 
 ATOM_TYPES = 2  # beads and the intruder: both engines' decks create a box of two atom types
 DIAMETER_RTOL = 1e-9
@@ -84,7 +85,7 @@ def _run_folder_bed(folder: Path, target: S.Target) -> BedInfo:
     """The bed of a run folder: its key and engine (scene.bed_origin.folder_bed), what its
     result.json says of the bed, and its geometry measured from its bed.data."""
     key, backend = folder_bed(folder)
-    res = json.loads((folder / "result.json").read_text()) if (folder / "result.json").is_file() else {}
+    res = result_doc(folder) or {}   # result.json's flat view (grouped, or flat as earlier)
     surface, core = bed_geometry(folder / BED_DATA_FILE, target.scene.container.radius_m,
                                  target.scene.bead.radius_m)
     measure = target.scene.settle.packing_measure
