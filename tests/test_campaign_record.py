@@ -1,8 +1,9 @@
-"""A campaign's folder across issue 25: one made by main before it (tests/data/campaign_main_dc95f2d,
-`sinkdem campaign c.toml -o out` at dc95f2d; bed data and engine logs left out) resumes with nothing
-rerun and gives the same results.csv; a campaign made now prices each run once, writes the grouped
-result.json, keeps results.csv's columns, and reports from a folder moved elsewhere with no path of
-where it was made; the committed tables of docs/data hold no absolute path."""
+"""A campaign's folder across issue 25: one made by main before it
+(tests/data/campaign_main_dc95f2d, `sinkdem campaign c.toml -o out` at dc95f2d; bed data and
+engine logs left out) resumes with nothing rerun and gives the same results.csv; a campaign made
+now prices each run once, writes the grouped result.json, keeps results.csv's columns, and reports
+from a folder moved elsewhere with no path of where it was made; the committed tables of
+docs/data hold no absolute path."""
 from __future__ import annotations
 
 import csv

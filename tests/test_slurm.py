@@ -203,7 +203,8 @@ def test_campaign_run_with_two_mpi_ranks_through_the_allocation(slurm, tmp_path)
     assert proc.returncode == 1, err
     (rdir,) = [d for d in (out / "runs").iterdir() if d.is_dir()]
     res = json.loads((rdir / "result.json").read_text())
-    assert res["status"] == "interrupted" and res["cost"]["np"] == 2 and "CANCELLED" in res["message"], res
+    assert res["status"] == "interrupted" and res["cost"]["np"] == 2, res
+    assert "CANCELLED" in res["message"], res
     assert "slurm job" in (rdir / "attempts.log").read_text()
     assert campaign_status(out)["interrupted"] == 1
 

@@ -1,4 +1,6 @@
-"""One sink run, end to end: spec -> bed (cached) -> sink deck -> engine -> trajectory -> result.
+"""One sink run, end to end: `run_scene(target, options)`: spec -> bed (cached) -> sink deck ->
+engine -> trajectory -> result. The stages add their keys to one record or raise (RunFailed,
+Interrupted); the record is written once, at the end, whatever happened.
 
 Every check that can refuse a run (its options, the target and its templates, both decks rendered,
 what the backend can do, the engine, the free disk space: `prepare_run`) passes before RUN_DIR is
