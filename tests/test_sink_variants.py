@@ -61,9 +61,14 @@ def test_a_blow_up_says_where_the_intruder_was(tmp_path):
     floor at 0.70 m/s: the error says so (it used to name only the timestep)."""
     import pandas as pd
     from orchestrator import scene as S
-    from orchestrator.run.sink import _unusable_trajectory
+    from orchestrator.core.errors import RunFailed
+    from orchestrator.run.sink import _check_trajectory
     traj = pd.DataFrame({"t_s": [0.0, 0.3139], "z_m": [0.0, 0.2603], "v_m_s": [0.0, 0.7018], "a_m_s2": [9.8, -11.2]})
     scene = S.load_scene("ci")
-    out = _unusable_trajectory(scene, S.Derived.of(scene), tmp_path, traj, 4, "guard_overlap")
+    with pytest.raises(RunFailed) as raised:   # the sink stage raises it; the runner records it
+        _check_trajectory(scene, S.Derived.of(scene), tmp_path, traj, 4, "guard_overlap",
+                          {"steps": 10})
+    out = raised.value.record()
     assert out["stop_reason"] == "blow-up" and out["blowup_guard"] == "guard_overlap"
+    assert out["status"] == "failed" and out["stage"] == "sink" and out["steps"] == 10
     assert "at t = 0.314 s, the intruder 26 cm deep at 0.7 m/s" in out["error"], out["error"]
