@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: setup demo test decks docs clean
+.PHONY: setup demo test lint decks docs clean
 
 setup: $(VENV)/.installed
 
@@ -16,8 +16,13 @@ $(VENV)/.installed: pyproject.toml
 demo: setup
 	$(BIN)/sinkdem campaign examples/demo.toml -o runs/demo --jobs 2
 
-test: setup
+test: setup lint
 	$(BIN)/python -m pytest -q
+
+# style: ruff's linter and formatter (configured in pyproject.toml, lines at most 100 characters)
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 # re-render the committed decks of every preset (a test diffs them)
 decks: setup

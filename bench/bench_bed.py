@@ -12,6 +12,7 @@ markdown table of docs/benchmarks.md: wall time (the engine's, every attempt; an
 ensure_bed call), attempts, settle steps, packing by the scene's measure and its error against the
 target, and whether the bed is at rest by the scene's kinetic-energy threshold.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,8 +28,10 @@ from orchestrator.scene.derived import bead_mass_kg, settle_gravity_m_s2
 
 SIZES = {
     "quick": ("quick", []),
-    "mid": ("examples/scenes/paper-fast-v1.toml",
-            ["container.radius_m=0.1", "container.bed_depth_m=0.17"]),
+    "mid": (
+        "examples/scenes/paper-fast-v1.toml",
+        ["container.radius_m=0.1", "container.bed_depth_m=0.17"],
+    ),
     "full": ("examples/scenes/paper-fast-v1.toml", []),
 }
 ROUTES = {"target": ["settle.protocol=target"], "fast": ["settle.protocol=fast"]}
@@ -51,44 +54,70 @@ def bench_one(size: str, route: str, sets: list[str], out: Path, np_ranks: int) 
     measure = scene.settle.packing_measure
     phi = info.packing_by(measure)
     target = scene.container.packing_fraction
-    threshold_J = (scene.settle.ke_per_bead_threshold * bead_mass_kg(scene)
-                   * settle_gravity_m_s2(scene) * scene.bead.radius_m)
-    return {"size": size, "route": route, "sets": sets, "np": np_ranks, "beads": info.bead_count,
-            "bed_key": info.key, "engine_wall_s": round(info.wall_s, 1),
-            "total_wall_s": round(total_s, 1),
-            "attempts": len(info.attempts), "frictions": [a["friction"] for a in info.attempts],
-            "settle_steps": [a["settle_steps"] for a in info.attempts], "measure": measure,
-            "target": target, "tolerance": scene.settle.target_tolerance,
-            "packing_fraction": round(phi, 4),
-            "packing_error": round(phi - target, 4),
-            "packing_fraction_centres": round(info.packing_fraction_centres, 4),
-            "packing_fraction_volume": round(info.packing_fraction_volume, 4),
-            "ke_per_bead_J": info.ke_per_bead_J, "ke_threshold_J": threshold_J,
-            "at_rest": info.ke_per_bead_J < threshold_J, "path": info.path}
+    threshold_J = (
+        scene.settle.ke_per_bead_threshold
+        * bead_mass_kg(scene)
+        * settle_gravity_m_s2(scene)
+        * scene.bead.radius_m
+    )
+    return {
+        "size": size,
+        "route": route,
+        "sets": sets,
+        "np": np_ranks,
+        "beads": info.bead_count,
+        "bed_key": info.key,
+        "engine_wall_s": round(info.wall_s, 1),
+        "total_wall_s": round(total_s, 1),
+        "attempts": len(info.attempts),
+        "frictions": [a["friction"] for a in info.attempts],
+        "settle_steps": [a["settle_steps"] for a in info.attempts],
+        "measure": measure,
+        "target": target,
+        "tolerance": scene.settle.target_tolerance,
+        "packing_fraction": round(phi, 4),
+        "packing_error": round(phi - target, 4),
+        "packing_fraction_centres": round(info.packing_fraction_centres, 4),
+        "packing_fraction_volume": round(info.packing_fraction_volume, 4),
+        "ke_per_bead_J": info.ke_per_bead_J,
+        "ke_threshold_J": threshold_J,
+        "at_rest": info.ke_per_bead_J < threshold_J,
+        "path": info.path,
+    }
 
 
 def table(rows: list[dict]) -> str:
     """The markdown table of docs/benchmarks.md."""
-    lines = ["| size | route | beads | attempts (mu_s) | settle steps | engine wall s | "
-             "total wall s | packing (measure) | error | at rest |",
-             "|---|---|---:|---|---|---:|---:|---|---:|---|"]
+    lines = [
+        "| size | route | beads | attempts (mu_s) | settle steps | engine wall s | "
+        "total wall s | packing (measure) | error | at rest |",
+        "|---|---|---:|---|---|---:|---:|---|---:|---|",
+    ]
     for r in rows:
         mus = ", ".join(f"{m:g}" for m in r["frictions"])
         steps = ", ".join(map(str, r["settle_steps"]))
-        lines.append(f"| {r['size']} | {r['route']} | {r['beads']} | {r['attempts']} ({mus}) | "
-                     f"{steps} | {r['engine_wall_s']} | {r['total_wall_s']} | "
-                     f"{r['packing_fraction']} ({r['measure']}) | {r['packing_error']:+.4f} | "
-                     f"{'yes' if r['at_rest'] else 'no'} |")
+        lines.append(
+            f"| {r['size']} | {r['route']} | {r['beads']} | {r['attempts']} ({mus}) | "
+            f"{steps} | {r['engine_wall_s']} | {r['total_wall_s']} | "
+            f"{r['packing_fraction']} ({r['measure']}) | {r['packing_error']:+.4f} | "
+            f"{'yes' if r['at_rest'] else 'no'} |"
+        )
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", nargs="+", choices=list(SIZES), default=["quick", "mid"],
-                    help="quick and mid by default; full (1.75e5 beads) only when named")
+    ap.add_argument(
+        "--sizes",
+        nargs="+",
+        choices=list(SIZES),
+        default=["quick", "mid"],
+        help="quick and mid by default; full (1.75e5 beads) only when named",
+    )
     ap.add_argument("--routes", nargs="+", choices=list(ROUTES), default=list(ROUTES))
-    ap.add_argument("--set", action="append", default=[],
-                    help="scene overrides for every bed, key=value")
+    ap.add_argument(
+        "--set", action="append", default=[], help="scene overrides for every bed, key=value"
+    )
     ap.add_argument("--np", type=int, default=1, help="MPI ranks per bed")
     ap.add_argument("-o", "--out", type=Path, default=Path.home() / "sinkdem-bench" / "beds")
     args = ap.parse_args(argv)

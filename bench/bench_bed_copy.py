@@ -12,6 +12,7 @@ the source in the page cache), the disk the run folder's file adds (statvfs free
 fsync'ed), and whether truncating the cache's file afterwards (as this process's user) changes the
 run folder's file. The checksum the cache verifies with (sha256 of the file) is timed too.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,9 +38,19 @@ from orchestrator.run.bedcache import FICLONE  # noqa: E402
 def synthetic_bed(path: Path, atoms: int, seed: int = 1) -> None:
     """A bed.data of `atoms` beads in write_data's sphere format (shortest round-trip floats)."""
     rng = random.Random(seed)
-    lines = ["LAMMPS data file via write_data, synthetic (bench/bench_bed_copy.py)", "",
-             f"{atoms} atoms", "2 atom types", "", "-0.1 0.1 xlo xhi", "-0.1 0.1 ylo yhi",
-             "-0.01 0.4 zlo zhi", "", "Atoms # sphere", ""]
+    lines = [
+        "LAMMPS data file via write_data, synthetic (bench/bench_bed_copy.py)",
+        "",
+        f"{atoms} atoms",
+        "2 atom types",
+        "",
+        "-0.1 0.1 xlo xhi",
+        "-0.1 0.1 ylo yhi",
+        "-0.01 0.4 zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
     for i in range(1, atoms + 1):
         x, y, z = (rng.uniform(-0.1, 0.1) for _ in range(3))
         lines.append(f"{i} 1 0.005 14 {x!r} {y!r} {z!r} 0 0 0")
@@ -74,8 +85,9 @@ WAYS = {
     "reflink (ioctl FICLONE)": _reflink,
     "os.copy_file_range": _copy_file_range,
     "shutil.copyfile (sendfile)": lambda s, d: shutil.copyfile(s, d),
-    "cp --reflink=auto": lambda s, d: subprocess.run(["cp", "--reflink=auto", str(s), str(d)],
-                                                     check=True),
+    "cp --reflink=auto": lambda s, d: subprocess.run(
+        ["cp", "--reflink=auto", str(s), str(d)], check=True
+    ),
 }
 
 
@@ -123,6 +135,7 @@ def _survives(way, src: Path, work: Path) -> bool:
 
 def _sha256_s(src: Path, reps: int) -> float:
     from orchestrator.run.bedcache import file_facts
+
     times = []
     for _ in range(reps):
         t0 = time.perf_counter()
@@ -133,17 +146,22 @@ def _sha256_s(src: Path, reps: int) -> float:
 
 def table(src: Path, rows: dict, sha_s: float, atoms: int) -> str:
     size = src.stat().st_size
-    out = [f"bed.data of {atoms} beads: {size / 1e6:.1f} MB; sha256 of it (the cache's check, "
-           f"run/bedcache.py): {sha_s * 1e3:.0f} ms.", "",
-           "| way | time [ms] | disk added [MB] | run folder's file whole after the cache's is "
-           "truncated |",
-           "|---|---:|---:|---|"]
+    out = [
+        f"bed.data of {atoms} beads: {size / 1e6:.1f} MB; sha256 of it (the cache's check, "
+        f"run/bedcache.py): {sha_s * 1e3:.0f} ms.",
+        "",
+        "| way | time [ms] | disk added [MB] | run folder's file whole after the cache's is "
+        "truncated |",
+        "|---|---:|---:|---|",
+    ]
     for name, r in rows.items():
         if "error" in r:
             out.append(f"| {name} | not supported here: {r['error']} | | |")
         else:
-            out.append(f"| {name} | {r['time_s'] * 1e3:.1f} | {r['disk_bytes'] / 1e6:.1f} | "
-                       f"{'yes' if r['survives'] else 'no'} |")
+            out.append(
+                f"| {name} | {r['time_s'] * 1e3:.1f} | {r['disk_bytes'] / 1e6:.1f} | "
+                f"{'yes' if r['survives'] else 'no'} |"
+            )
     return "\n".join(out)
 
 
@@ -161,16 +179,18 @@ def main(argv=None) -> int:
         src.read_bytes()  # into the page cache
         rows = {name: {"times": [], "disks": []} for name in WAYS}
         for rep in range(args.reps):  # the ways alternate: forward, then backward
-            for name in (list(WAYS) if rep % 2 == 0 else list(WAYS)[::-1]):
+            for name in list(WAYS) if rep % 2 == 0 else list(WAYS)[::-1]:
                 if "error" not in rows[name]:
                     r = measure(WAYS[name], src, work, 1, f"{rep}-{len(rows[name]['times'])}")
                     rows[name] = r if "error" in r else {k: rows[name][k] + r[k] for k in r}
                 os.chmod(src, 0o644)
         for name, r in rows.items():
             if "error" not in r:
-                r.update(time_s=statistics.median(r["times"]),
-                         disk_bytes=statistics.median(r["disks"]),
-                         survives=_survives(WAYS[name], src, work))
+                r.update(
+                    time_s=statistics.median(r["times"]),
+                    disk_bytes=statistics.median(r["disks"]),
+                    survives=_survives(WAYS[name], src, work),
+                )
         body = table(src, rows, _sha256_s(src, args.reps), args.atoms)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -179,11 +199,13 @@ def main(argv=None) -> int:
     doc = f" --doc {args.doc}" if args.doc else ""
     fs_type = fs[-6] if len(fs) >= 7 else "?"
     user = "root" if os.geteuid() == 0 else "non-root"
-    head = (f"Command: `python bench/bench_bed_copy.py --atoms {args.atoms} --reps {args.reps}"
-            f"{doc}`. "
-            f"Machine: {info['host']}, {info['cores']} cores, file system {fs_type} ({args.dir}), "
-            f"user {user}. Date: {info['date']}; 1-min load average {info['load1']:.2f} "
-            "(shared machine).")
+    head = (
+        f"Command: `python bench/bench_bed_copy.py --atoms {args.atoms} --reps {args.reps}"
+        f"{doc}`. "
+        f"Machine: {info['host']}, {info['cores']} cores, file system {fs_type} ({args.dir}), "
+        f"user {user}. Date: {info['date']}; 1-min load average {info['load1']:.2f} "
+        "(shared machine)."
+    )
     text = head + "\n\n" + body
     print(text)
     if args.doc:

@@ -10,6 +10,7 @@ scene is the campaign's run with that bed key (examples/*.toml). Estimate: `esti
 (orchestrator/campaign/estimate.py) on the bed's number of MPI ranks (mpi_speedup). The settling
 steps the price is built from are compared where the measurement has them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,15 +22,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 from orchestrator import scene as S  # noqa: E402
-from orchestrator.campaign.estimate import (bed_frictions, estimate, mpi_speedup,  # noqa: E402
-                                            settle_factor)
+from orchestrator.campaign.estimate import (  # noqa: E402
+    bed_frictions,
+    estimate,
+    mpi_speedup,
+    settle_factor,
+)
 from orchestrator.campaign.model import load_campaign  # noqa: E402
 from orchestrator.ladder.report import write_doc_block  # noqa: E402
 
 DATA = ROOT / "docs" / "data"
-CAMPAIGNS = {"paper-full": "paper_full.toml", "paper-full-gaps": "paper_full_gaps.toml",
-             "paper-full-liggghts": "paper_full_liggghts.toml",
-             "paper-full-liggghts-nodamp": "paper_full_liggghts_nodamp.toml"}
+CAMPAIGNS = {
+    "paper-full": "paper_full.toml",
+    "paper-full-gaps": "paper_full_gaps.toml",
+    "paper-full-liggghts": "paper_full_liggghts.toml",
+    "paper-full-liggghts-nodamp": "paper_full_liggghts_nodamp.toml",
+}
 V1 = ROOT / "examples" / "scenes" / "paper-fast-v1.toml"
 MEASURED_ELSEWHERE = {
     # docs/scenes.md ("The paper's scene"): the study's bed was packed on one rank (its runs went on
@@ -40,12 +48,12 @@ MEASURED_ELSEWHERE = {
 it."""
 NOTES = {
     "397837f7cb558264": "the study's bed (one rank, machine at load 8-11); issue 29's repeat of "
-                        "it on 2 ranks of an idle machine took 989 s: price {idle:.0f} s, ratio "
-                        "{idler:.2f}",
+    "it on 2 ranks of an idle machine took 989 s: price {idle:.0f} s, ratio "
+    "{idler:.2f}",
     "3574cc38eaeef7b8": "ranks as its runs' (the gaps campaign ran on one rank first); were it "
-                        "packed on 2, the price would be {np2:.0f} s (ratio {np2r:.2f})",
+    "packed on 2, the price would be {np2:.0f} s (ratio {np2r:.2f})",
     "95f56bc103b16d07": "settle.ke_per_bead_threshold = 1e-3 (10x the others'): it settles "
-                        "sooner, which the price does not model",
+    "sooner, which the price does not model",
     "b512a5ba1545b878": "in sample: its cost per particle-step is the table's full-scale bed cost",
     "b940f673927e6bb8": "in sample: the LIGGGHTS full-scale bed cost",
 }
@@ -63,11 +71,19 @@ def campaign_beds() -> list[dict]:
             if not key or key in seen or key not in targets:
                 continue
             seen.add(key)
-            rows.append({"key": key, "campaign": name, "target": targets[key],
-                         "np": int(float(r["np"])), "measured_s": float(r["bed_wall_s"]),
-                         "attempts": int(float(r["packing_attempts"])),
-                         "friction": float(r["settle_friction"]), "steps": None,
-                         **MEASURED_ELSEWHERE.get(key, {})})
+            rows.append(
+                {
+                    "key": key,
+                    "campaign": name,
+                    "target": targets[key],
+                    "np": int(float(r["np"])),
+                    "measured_s": float(r["bed_wall_s"]),
+                    "attempts": int(float(r["packing_attempts"])),
+                    "friction": float(r["settle_friction"]),
+                    "steps": None,
+                    **MEASURED_ELSEWHERE.get(key, {}),
+                }
+            )
     return rows
 
 
@@ -75,20 +91,32 @@ def json_beds() -> list[dict]:
     """The two full-scale beds whose bed.json / attempt files are committed (with their settling
     steps)."""
     pf = json.loads((DATA / "paper-fast-run" / "bed.json").read_text())
-    lg = [json.loads((DATA / "paper-full-liggghts" / f"bed-b940f673-attempt-{n}.json").read_text())
-          for n in (1, 2)]
-    return [{"key": pf["key"],
-             "campaign": "paper-fast-run (paper-fast of that day: v1, settle.friction 0.09)",
-             "target": S.Target.of(S.load_scene(V1, sets=["settle.friction=0.09"])), "np": 2,
-             "measured_s": pf["wall_s"], "attempts": len(pf["attempts"]),
-             "friction": pf["settle_friction"],
-             "steps": [a["settle_steps"] for a in pf["attempts"]]},
-            {"key": "b940f673927e6bb8",
-             "campaign": "paper-full-liggghts (first bed, from the prior)",
-             "target": S.Target.of(S.load_scene(V1), "liggghts"), "np": 2,
-             "measured_s": sum(a["wall_s"] for a in lg), "attempts": 2,
-             "friction": lg[-1]["friction"],
-             "steps": [a["settle_steps"] for a in lg]}]
+    lg = [
+        json.loads((DATA / "paper-full-liggghts" / f"bed-b940f673-attempt-{n}.json").read_text())
+        for n in (1, 2)
+    ]
+    return [
+        {
+            "key": pf["key"],
+            "campaign": "paper-fast-run (paper-fast of that day: v1, settle.friction 0.09)",
+            "target": S.Target.of(S.load_scene(V1, sets=["settle.friction=0.09"])),
+            "np": 2,
+            "measured_s": pf["wall_s"],
+            "attempts": len(pf["attempts"]),
+            "friction": pf["settle_friction"],
+            "steps": [a["settle_steps"] for a in pf["attempts"]],
+        },
+        {
+            "key": "b940f673927e6bb8",
+            "campaign": "paper-full-liggghts (first bed, from the prior)",
+            "target": S.Target.of(S.load_scene(V1), "liggghts"),
+            "np": 2,
+            "measured_s": sum(a["wall_s"] for a in lg),
+            "attempts": 2,
+            "friction": lg[-1]["friction"],
+            "steps": [a["settle_steps"] for a in lg],
+        },
+    ]
 
 
 def price(row: dict) -> dict:
@@ -98,8 +126,14 @@ def price(row: dict) -> dict:
     mus = bed_frictions(t.scene)
     tab = S.throughput_table()[t.backend]
     steps = [int(settle_factor(tab, mu) * t.derived.bed.min_steps) for mu in mus]
-    return {**row, "estimate_s": e.bed_wall_s / sp, "one_core_s": e.bed_wall_s, "frictions": mus,
-            "steps_est": steps, "ratio": e.bed_wall_s / sp / row["measured_s"]}
+    return {
+        **row,
+        "estimate_s": e.bed_wall_s / sp,
+        "one_core_s": e.bed_wall_s,
+        "frictions": mus,
+        "steps_est": steps,
+        "ratio": e.bed_wall_s / sp / row["measured_s"],
+    }
 
 
 def note(r: dict) -> str:
@@ -109,20 +143,27 @@ def note(r: dict) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| bed | campaign | backend | ranks | beds est / meas | frictions priced | "
-           "estimate [s] | "
-           "measured [s] | ratio | note |", "|---|---|---|---:|---:|---|---:|---:|---:|---|"]
+    out = [
+        "| bed | campaign | backend | ranks | beds est / meas | frictions priced | "
+        "estimate [s] | "
+        "measured [s] | ratio | note |",
+        "|---|---|---|---:|---:|---|---:|---:|---:|---|",
+    ]
     for r in rows:
         mus = ", ".join(f"{m:g}" for m in r["frictions"])
-        out.append(f"| `{r['key'][:8]}` | {r['campaign']} | {r['target'].backend} | {r['np']} | "
-                   f"{len(r['frictions'])} / {r['attempts']} | {mus} (last measured: "
-                   f"{r['friction']:g}) | {r['estimate_s']:.0f} | {r['measured_s']:.0f} | "
-                   f"{r['ratio']:.2f} | {note(r)} |")
+        out.append(
+            f"| `{r['key'][:8]}` | {r['campaign']} | {r['target'].backend} | {r['np']} | "
+            f"{len(r['frictions'])} / {r['attempts']} | {mus} (last measured: "
+            f"{r['friction']:g}) | {r['estimate_s']:.0f} | {r['measured_s']:.0f} | "
+            f"{r['ratio']:.2f} | {note(r)} |"
+        )
     steps = ["| bed | settling steps per bed, estimate | measured |", "|---|---|---|"]
     for r in rows:
         if r["steps"]:
-            steps.append(f"| `{r['key'][:8]}` | {', '.join(map(str, r['steps_est']))} | "
-                         f"{', '.join(map(str, r['steps']))} |")
+            steps.append(
+                f"| `{r['key'][:8]}` | {', '.join(map(str, r['steps_est']))} | "
+                f"{', '.join(map(str, r['steps']))} |"
+            )
     return "\n".join(out) + "\n\n" + "\n".join(steps) + "\n"
 
 
@@ -133,11 +174,12 @@ def main(argv=None) -> int:
     rows = [price(r) for r in json_beds() + campaign_beds()]
     ratios = [r["ratio"] for r in rows]
     within = sum(0.75 <= x <= 1.25 for x in ratios)
-    text = ("Command: `python bench/bench_bed_price.py --doc docs/benchmarks.md` (committed data "
-            "only; the price is `sinkdem estimate`'s bed_wall_s over the measured speed-up of the "
-            "bed's ranks).\n\n"
-            + table(rows) + f"\n{within} of {len(rows)} beds within 25 % (ratios "
-            f"{min(ratios):.2f} to {max(ratios):.2f}).\n")
+    text = (
+        "Command: `python bench/bench_bed_price.py --doc docs/benchmarks.md` (committed data "
+        "only; the price is `sinkdem estimate`'s bed_wall_s over the measured speed-up of the "
+        "bed's ranks).\n\n" + table(rows) + f"\n{within} of {len(rows)} beds within 25 % (ratios "
+        f"{min(ratios):.2f} to {max(ratios):.2f}).\n"
+    )
     print(text)
     if a.doc:
         write_doc_block(Path(a.doc), "bed-price", text, "## Bed prices")

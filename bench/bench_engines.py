@@ -7,9 +7,11 @@ Runs three campaigns of one scene at one g_eff over N seeds:
 and writes a markdown section (z_sink and t_sink mean +- standard error over seeds, the
 difference between engines against the combined error, particle-steps per second).
 
-Usage: python bench/bench_engines.py [--scene ci] [--g earth] [--seeds 5] [--jobs 1] [-o runs/bench-engines]
+Usage: python bench/bench_engines.py [--scene ci] [--g earth] [--seeds 5] [--jobs 1] [-o
+runs/bench-engines]
        [--md docs/benchmarks.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,22 +58,43 @@ def main(argv=None) -> int:
     configs = {
         "lammps": ("lammps", {}),
         "liggghts": ("liggghts", {}),
-        "lammps-lratios": ("lammps", {"material.kt_over_kn": kt, "material.gammat_over_gamman": gt}),
+        "lammps-lratios": (
+            "lammps",
+            {"material.kt_over_kn": kt, "material.gammat_over_gamman": gt},
+        ),
     }
     rows = {}
     for name, (backend, sets) in configs.items():
         f = campaign(out / f"{name}.toml", a.scene, a.g, a.seeds, backend, sets)
-        cmd = [sys.executable, "-m", "orchestrator.cli", "campaign", str(f), "-o", str(out / name),
-               "--jobs", str(a.jobs), "--no-progress", "--no-report"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "campaign",
+            str(f),
+            "-o",
+            str(out / name),
+            "--jobs",
+            str(a.jobs),
+            "--no-progress",
+            "--no-report",
+        ]
         print("+", " ".join(cmd), flush=True)
         subprocess.run(cmd, check=False)
         rows[name] = pd.read_csv(out / name / "results.csv")
     stats = {}
     for name, df in rows.items():
         ok = df[df["status"] == "ok"]
-        stats[name] = {"n": len(ok), "of": len(df), "z": mean_se(ok["z_sink_m"]), "t": mean_se(ok["t_sink_s"]),
-                       "kappa": mean_se(ok["kappa_N_m"]), "psps": mean_se(ok["particle_steps_per_s"]),
-                       "z_sd": float(ok["z_sink_m"].std(ddof=1)), "t_sd": float(ok["t_sink_s"].std(ddof=1))}
+        stats[name] = {
+            "n": len(ok),
+            "of": len(df),
+            "z": mean_se(ok["z_sink_m"]),
+            "t": mean_se(ok["t_sink_s"]),
+            "kappa": mean_se(ok["kappa_N_m"]),
+            "psps": mean_se(ok["particle_steps_per_s"]),
+            "z_sd": float(ok["z_sink_m"].std(ddof=1)),
+            "t_sd": float(ok["t_sink_s"].std(ddof=1)),
+        }
 
     def diff(a_, b_, key):
         (ma, sa), (mb, sb) = stats[a_][key], stats[b_][key]
@@ -79,31 +102,54 @@ def main(argv=None) -> int:
         se = math.hypot(sa, sb)
         return d, se, abs(d) / se if se > 0 else math.inf
 
-    L = ["## Cross-engine comparison: LAMMPS and LIGGGHTS on the same scene", "",
-         f"Machine: {platform.machine()}, 2 cores (shared); date {date.today().isoformat()}; "
-         f"engines: {engine_version('lammps')}, {engine_version('liggghts')}.",
-         f"Command: `python bench/bench_engines.py --scene {a.scene} --g {a.g} --seeds {a.seeds} --jobs {a.jobs}`; "
-         f"scene `{a.scene}` at g_eff = {a.g}, seeds 1-{a.seeds}, one rank per run.", "",
-         "| configuration | runs ok | z_sink [mm] | seed sd [mm] | t_sink [s] | seed sd [s] | kappa [N/m] | particle-steps/s |",
-         "|---|---|---|---|---|---|---|---|"]
-    label = {"lammps": "LAMMPS, paper model (kt/kn 2/7, gt/gn 0.1)",
-             "liggghts": f"LIGGGHTS hertz (kt/kn {kt:.3f}, gt/gn {gt:.3f} from nu)",
-             "lammps-lratios": f"LAMMPS with LIGGGHTS's ratios ({kt:.3f}, {gt:.3f})"}
+    L = [
+        "## Cross-engine comparison: LAMMPS and LIGGGHTS on the same scene",
+        "",
+        f"Machine: {platform.machine()}, 2 cores (shared); date {date.today().isoformat()}; "
+        f"engines: {engine_version('lammps')}, {engine_version('liggghts')}.",
+        f"Command: `python bench/bench_engines.py --scene {a.scene} --g {a.g} --seeds {a.seeds} "
+        f"--jobs {a.jobs}`; "
+        f"scene `{a.scene}` at g_eff = {a.g}, seeds 1-{a.seeds}, one rank per run.",
+        "",
+        "| configuration | runs ok | z_sink [mm] | seed sd [mm] | t_sink [s] | seed sd [s] | "
+        "kappa [N/m] | particle-steps/s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    label = {
+        "lammps": "LAMMPS, paper model (kt/kn 2/7, gt/gn 0.1)",
+        "liggghts": f"LIGGGHTS hertz (kt/kn {kt:.3f}, gt/gn {gt:.3f} from nu)",
+        "lammps-lratios": f"LAMMPS with LIGGGHTS's ratios ({kt:.3f}, {gt:.3f})",
+    }
     for name, s in stats.items():
-        L.append(f"| {label[name]} | {s['n']}/{s['of']} | {s['z'][0] * 1e3:.2f} +- {s['z'][1] * 1e3:.2f} | "
-                 f"{s['z_sd'] * 1e3:.2f} | {s['t'][0]:.3f} +- {s['t'][1]:.3f} | {s['t_sd']:.3f} | "
-                 f"{s['kappa'][0]:.3f} +- {s['kappa'][1]:.3f} | {s['psps'][0]:.3g} |")
+        L.append(
+            f"| {label[name]} | {s['n']}/{s['of']} | {s['z'][0] * 1e3:.2f} +- "
+            f"{s['z'][1] * 1e3:.2f} | "
+            f"{s['z_sd'] * 1e3:.2f} | {s['t'][0]:.3f} +- {s['t'][1]:.3f} | {s['t_sd']:.3f} | "
+            f"{s['kappa'][0]:.3f} +- {s['kappa'][1]:.3f} | {s['psps'][0]:.3g} |"
+        )
     L += ["", "Means +- standard error over seeds; sd is the seed-to-seed standard deviation.", ""]
-    for (x, y) in (("lammps", "liggghts"), ("lammps-lratios", "liggghts"), ("lammps", "lammps-lratios")):
+    for x, y in (
+        ("lammps", "liggghts"),
+        ("lammps-lratios", "liggghts"),
+        ("lammps", "lammps-lratios"),
+    ):
         dz, sez, nz = diff(x, y, "z")
         dt, set_, nt = diff(x, y, "t")
-        L.append(f"- {y} - {x}: z_sink {dz * 1e3:+.2f} +- {sez * 1e3:.2f} mm ({nz:.1f} sigma), "
-                 f"t_sink {dt:+.3f} +- {set_:.3f} s ({nt:.1f} sigma)")
+        L.append(
+            f"- {y} - {x}: z_sink {dz * 1e3:+.2f} +- {sez * 1e3:.2f} mm ({nz:.1f} sigma), "
+            f"t_sink {dt:+.3f} +- {set_:.3f} s ({nt:.1f} sigma)"
+        )
     ratio = stats["liggghts"]["psps"][0] / stats["lammps"]["psps"][0]
-    L += ["", f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene (sink phase, "
-          "from each engine's own loop time).", ""]
+    L += [
+        "",
+        f"Throughput: LIGGGHTS / LAMMPS particle-steps per second = {ratio:.2f} on this scene "
+        f"(sink phase, "
+        "from each engine's own loop time).",
+        "",
+    ]
     text = "\n".join(L) + "\n"
     from orchestrator.ladder.report import write_doc_section
+
     write_doc_section(Path(a.md), "engines", text)
     print(text)
     return 0
@@ -111,4 +157,3 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

@@ -5,11 +5,13 @@
     .venv/bin/python bench/ladder.py --quick -o runs/bench --doc docs/benchmarks.md \
         --figure docs/figures/bench_pareto_quick.png
     .venv/bin/python bench/ladder.py --dry-run            # the plan: rungs, beds, references
-    .venv/bin/python bench/ladder.py --report-only --doc docs/benchmarks.md   # tables from finished runs
+    .venv/bin/python bench/ladder.py --report-only --doc docs/benchmarks.md   # tables from finished
+    runs
 
 Finished runs are reused (a run folder with a result.json of the same spec hash), so the command
 can be interrupted and started again. Without --doc it writes OUT/<ladder>/ladder.md only.
 """
+
 from __future__ import annotations
 
 import sys

@@ -1,5 +1,6 @@
 """Shared fixtures: a session-wide bed cache (beds are packed once per test session) and the
 real ci runs that several tests read."""
+
 from __future__ import annotations
 
 import json
@@ -29,13 +30,29 @@ _CI_RUNS: dict[tuple[str, str], dict] = {}
 @pytest.fixture(scope="session")
 def ci_run(tmp_path_factory):
     """`sinkdem run ci --g-eff G [--backend B] --json` (real engine), run once per (g, backend)."""
+
     def get(g_eff: str, backend: str = "lammps") -> dict:
         key = (g_eff, backend)
         if key not in _CI_RUNS:
             out = tmp_path_factory.mktemp(f"ci-{backend}-{g_eff}")
-            proc = sinkdem("run", "ci", "--g-eff", g_eff, "--backend", backend, "--json", "--no-progress",
-                           "-o", out / "run")
+            proc = sinkdem(
+                "run",
+                "ci",
+                "--g-eff",
+                g_eff,
+                "--backend",
+                backend,
+                "--json",
+                "--no-progress",
+                "-o",
+                out / "run",
+            )
             assert proc.returncode == 0, proc.stderr + proc.stdout
-            _CI_RUNS[key] = {"result": json.loads(proc.stdout), "dir": out / "run", "stderr": proc.stderr}
+            _CI_RUNS[key] = {
+                "result": json.loads(proc.stdout),
+                "dir": out / "run",
+                "stderr": proc.stderr,
+            }
         return _CI_RUNS[key]
+
     return get

@@ -2,15 +2,19 @@
 solver integrates from the sinking equation with a known alpha, every method must give that
 alpha back (Eq. 1 with its drag too), and the methods must differ where the trajectory is not
 Eq. 2's."""
+
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from orchestrator.analysis import solver as S
 from orchestrator.analysis.synthetic import synthetic_trajectory
-from orchestrator.analysis.alpha_methods import (METHODS, alpha_by_method, kappa_by_method,
-                                                 kappa_trimmed)
+from orchestrator.analysis.alpha_methods import (
+    METHODS,
+    alpha_by_method,
+    kappa_by_method,
+    kappa_trimmed,
+)
 from orchestrator.core.errors import FitError
 
 ALPHA, LAM, MASS = 0.415, 0.15, 0.023457
@@ -18,8 +22,9 @@ GS = (1.62, 3.71, 9.80665, 24.79)
 
 
 def _traj(g, eta=0.0, seed=0, noise=0.02):
-    return synthetic_trajectory(ALPHA, LAM, MASS, g, eta_kg_m=eta, rate_hz=1e4,
-                                  noise_a_frac=noise, seed=seed)
+    return synthetic_trajectory(
+        ALPHA, LAM, MASS, g, eta_kg_m=eta, rate_hz=1e4, noise_a_frac=noise, seed=seed
+    )
 
 
 def test_every_method_gives_back_the_alpha_of_eq2():
@@ -38,11 +43,13 @@ def test_every_method_gives_back_the_alpha_of_eq2():
 
 def test_eq1_gives_back_alpha_with_drag_and_the_eq2_methods_do_not():
     eta = 0.05
-    per_run = [kappa_by_method(_traj(g, eta=eta, seed=i, noise=0.005), g, MASS, LAM)
-               for i, g in enumerate(GS)]
+    per_run = [
+        kappa_by_method(_traj(g, eta=eta, seed=i, noise=0.005), g, MASS, LAM)
+        for i, g in enumerate(GS)
+    ]
     rows = {r["method"]: r for r in alpha_by_method(GS, per_run)}
     assert rows["eq1"]["alpha_N_s2_m2"] == pytest.approx(ALPHA, rel=0.01)
-    assert abs(rows["az"]["alpha_N_s2_m2"] / ALPHA - 1) > 0.03      # the drag is read as resistance
+    assert abs(rows["az"]["alpha_N_s2_m2"] / ALPHA - 1) > 0.03  # the drag is read as resistance
     assert rows["energy"]["alpha_N_s2_m2"] != pytest.approx(rows["eq1"]["alpha_N_s2_m2"], rel=0.01)
 
 

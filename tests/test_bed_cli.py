@@ -1,5 +1,6 @@
 """`sinkdem bed SCENE` (the bed of a scene alone) and `sinkdem campaign --beds-only` (every bed of a
 campaign, no sink), on the ci preset's beds (748 beads), with the real engine."""
+
 from __future__ import annotations
 
 import json
@@ -44,8 +45,10 @@ def test_campaign_beds_only_packs_every_bed_and_runs_no_sink(cache, tmp_path):
     is the one the first test packed (found in the shared cache), seed 2's is packed; no run
     folder."""
     f = tmp_path / "c.toml"
-    f.write_text('name = "beds-only"\nscene = "ci"\n[sweep]\nmode = "product"\n'
-                 'g_eff = ["earth", "moon"]\nseed = [1, 2]\n')
+    f.write_text(
+        'name = "beds-only"\nscene = "ci"\n[sweep]\nmode = "product"\n'
+        'g_eff = ["earth", "moon"]\nseed = [1, 2]\n'
+    )
     cdir = tmp_path / "out"
     env = {**__import__("os").environ, "SINKDEM_CACHE": str(cache.parent)}
     proc = sinkdem("campaign", f, "-o", cdir, "--beds-only", "--no-progress", "--json", env=env)
@@ -66,8 +69,21 @@ def test_sinkdem_bed_takes_runs_options_and_refuses_bad_ones(cache, tmp_path):
     invalid input exits 2 and writes nothing."""
     key = S.bed_key(S.load_scene("ci", seed=2))
     for opts in (["--seed", "2"], ["--set", "seed=2"]):
-        doc = json.loads(sinkdem("bed", "ci", *opts, "--np", "1", "--backend", "lammps",
-                                 "--bed-cache", cache, "--json", check=True).stdout)
+        doc = json.loads(
+            sinkdem(
+                "bed",
+                "ci",
+                *opts,
+                "--np",
+                "1",
+                "--backend",
+                "lammps",
+                "--bed-cache",
+                cache,
+                "--json",
+                check=True,
+            ).stdout
+        )
         assert doc["key"] == key and doc["reused"] is True
     bad = sinkdem("bed", "ci", "--np", "0", "--bed-cache", tmp_path)
     assert bad.returncode == 2 and "--np" in bad.stderr and not list(tmp_path.iterdir())

@@ -4,6 +4,7 @@ its last restart point, and the next start clears the dead process's temporary f
 The bed is the ci preset's (748 beads, about 64 000 settling steps), with a restart point every
 2 898 steps (two rest-test intervals) instead of the default's 2 min of one core (none at this
 size); the bed key does not change with the interval."""
+
 from __future__ import annotations
 
 import json
@@ -26,8 +27,12 @@ from orchestrator.scene.numbers import bed_particle_step_s
 EVERY = 2898
 
 
-INSERTION = ("# ---- the insertion happens", "run             1", "if              \"$(atoms) !=",
-             "unfix           ins")
+INSERTION = (
+    "# ---- the insertion happens",
+    "run             1",
+    'if              "$(atoms) !=',
+    "unfix           ins",
+)
 """LIGGGHTS's bed deck: the insertion step between its settle variables and its settle loop."""
 
 
@@ -44,21 +49,39 @@ def test_the_resume_deck_settles_as_the_bed_deck(backend):
     rendered decks agree from `compute ke` on, but for `run N upto` (continue to the same limit)."""
     target = S.Target.of(S.load_scene("ci", sets=["settle.friction=0.1"]), backend)
     bed = render_target(target, "bed", friction=0.1).text
-    resume = render_target(target, "bed_resume", friction=0.1, resume_file="bed.restart.1",
-                           bed_restart_every_steps=EVERY).text
+    resume = render_target(
+        target,
+        "bed_resume",
+        friction=0.1,
+        resume_file="bed.restart.1",
+        bed_restart_every_steps=EVERY,
+    ).text
     assert _settle_block(resume) == _settle_block(bed)
     assert "read_restart    bed.restart.1" in resume and f"restart         {EVERY} " in resume
-    physics = ("pair_", "fix             walls", "fix             floor", "fix             gravity",
-               "fix             integrate", "fix             tscheck", "neighbor", "neigh_modify",
-               "timestep", "units", "atom_style", "comm_modify", "communicate")
+    physics = (
+        "pair_",
+        "fix             walls",
+        "fix             floor",
+        "fix             gravity",
+        "fix             integrate",
+        "fix             tscheck",
+        "neighbor",
+        "neigh_modify",
+        "timestep",
+        "units",
+        "atom_style",
+        "comm_modify",
+        "communicate",
+    )
     lines = [ln for ln in bed.splitlines() if ln.startswith(physics)]
     # the same contacts, walls, gravity and timestep
     assert len(lines) >= 7 and all(ln in resume.splitlines() for ln in lines)
     assert "create_atoms" not in resume and "insert/pack" not in resume
     assert R.resumable(render_target(target, "bed", friction=0.1), backend)
     assert not R.resumable(render_target(target, "sink"), backend)
-    wrapper = render_target(target, "bed_restart", bed_deck_file="bed.in",
-                            bed_restart_every_steps=EVERY).text
+    wrapper = render_target(
+        target, "bed_restart", bed_deck_file="bed.in", bed_restart_every_steps=EVERY
+    ).text
     assert f"restart         {EVERY} bed.restart.1 bed.restart.2" in wrapper
     assert "include         bed.in" in wrapper
 
@@ -117,8 +140,9 @@ def started():
 
 
 def _bed(cache: Path, started: list, out=subprocess.DEVNULL) -> subprocess.Popen:
-    proc = subprocess.Popen(SINKDEM + BED + ["--bed-cache", str(cache)], stdout=out, stderr=out,
-                            text=True)
+    proc = subprocess.Popen(
+        SINKDEM + BED + ["--bed-cache", str(cache)], stdout=out, stderr=out, text=True
+    )
     started.append(proc)
     return proc
 
@@ -171,11 +195,17 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     proc = _bed(cache, started, out=subprocess.PIPE)
     t_started = time.time()
     points = cache / f".{key}.tmp-{proc.pid}"
+
     def own_point():
-        return any((points / f).exists() and (points / f).stat().st_mtime > t_started + 0.5
-                   for f in R.RESTART_FILES)
-    _wait_for(lambda: proc.poll() is not None or (_resumed_at(points / "log.bed") and own_point()),
-              "the continuation's own restart point")
+        return any(
+            (points / f).exists() and (points / f).stat().st_mtime > t_started + 0.5
+            for f in R.RESTART_FILES
+        )
+
+    _wait_for(
+        lambda: proc.poll() is not None or (_resumed_at(points / "log.bed") and own_point()),
+        "the continuation's own restart point",
+    )
     assert proc.poll() is None, "the second start ended without continuing from a restart point"
     assert not tmp.exists(), "the dead process's folder was not cleared"
     first = _resumed_at(points / "log.bed").step
@@ -186,8 +216,9 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     assert proc.returncode == 3, err
     assert (cache / f".{key}.restart" / "bed.in").exists() and not list(cache.glob(f".{key}.tmp-*"))
     # ---- 3: the third start finishes the bed from the second piece's restart point
-    done = subprocess.run(SINKDEM + BED + ["--bed-cache", str(cache)], capture_output=True,
-                          text=True, timeout=900)
+    done = subprocess.run(
+        SINKDEM + BED + ["--bed-cache", str(cache)], capture_output=True, text=True, timeout=900
+    )
     assert done.returncode == 0, done.stderr
     bed = json.loads(done.stdout)
     assert bed["key"] == key and not bed["reused"] and bed["restart_every_steps"] == EVERY
@@ -201,9 +232,22 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     assert not [p.name for p in cache.iterdir() if p.name.startswith(".")], "temporary folders left"
     assert not list(folder.glob("bed.restart.*")), "restart files kept in the cached bed"
     # ---- the continued bed against one packed without a stop (the same deck, the same seed)
-    ref = subprocess.run(SINKDEM + ["bed", "ci", "--bed-cache", str(tmp_path / "ref"),
-                                    "--restart-steps", "0", "--no-progress", "--json"],
-                         capture_output=True, text=True, timeout=900)
+    ref = subprocess.run(
+        SINKDEM
+        + [
+            "bed",
+            "ci",
+            "--bed-cache",
+            str(tmp_path / "ref"),
+            "--restart-steps",
+            "0",
+            "--no-progress",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert ref.returncode == 0, ref.stderr
     ref = json.loads(ref.stdout)
     assert ref["key"] == key and ref["resumed_from_step"] is None

@@ -4,6 +4,7 @@ engine logs left out) resumes with nothing rerun and gives the same results.csv;
 now prices each run once, writes the grouped result.json, keeps results.csv's columns, and reports
 from a folder moved elsewhere with no path of where it was made; the committed tables of
 docs/data hold no absolute path."""
+
 from __future__ import annotations
 
 import csv
@@ -21,8 +22,11 @@ ABSOLUTE = re.compile(r"(^|[\s(\"'=:,;])/(root|home|tmp|work|Users|scratch|var|o
 
 
 def _files(folder) -> dict:
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*")
-            if p.is_file() and p.parent.name != "figures"}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes()
+        for p in folder.rglob("*")
+        if p.is_file() and p.parent.name != "figures"
+    }
 
 
 def _absolute_paths(folder, extra: str | None = None) -> list[str]:
@@ -33,8 +37,11 @@ def _absolute_paths(folder, extra: str | None = None) -> list[str]:
         with table.open() as fh:
             rows = list(csv.DictReader(fh))
         for row in rows:
-            bad += [f"{table}: {k} = {v}" for k, v in row.items()
-                    if v and (v.startswith("/") or ABSOLUTE.search(v) or extra and extra in v)]
+            bad += [
+                f"{table}: {k} = {v}"
+                for k, v in row.items()
+                if v and (v.startswith("/") or ABSOLUTE.search(v) or extra and extra in v)
+            ]
 
     def walk(obj, where):
         if isinstance(obj, dict):
@@ -43,8 +50,9 @@ def _absolute_paths(folder, extra: str | None = None) -> list[str]:
         elif isinstance(obj, list):
             for i, v in enumerate(obj):
                 walk(v, f"{where}[{i}]")
-        elif isinstance(obj, str) and (obj.startswith("/") or ABSOLUTE.search(obj)
-                                       or extra and extra in obj):
+        elif isinstance(obj, str) and (
+            obj.startswith("/") or ABSOLUTE.search(obj) or extra and extra in obj
+        ):
             bad.append(f"{where} = {obj}")
 
     for summary in sorted(folder.rglob("summary.json")):
@@ -64,11 +72,18 @@ def test_a_campaign_folder_of_main_resumes_with_nothing_rerun(tmp_path):
     runs_before = _files(tmp_path / "out" / "runs")
     st = json.loads(sinkdem("status", tmp_path / "out", "--json").stdout)
     assert (st["done"], st["total"]) == (2, 2)
-    p = sinkdem("campaign", tmp_path / "c.toml", "-o", tmp_path / "out", "--no-progress",
-                "--no-report", timeout=300)
+    p = sinkdem(
+        "campaign",
+        tmp_path / "c.toml",
+        "-o",
+        tmp_path / "out",
+        "--no-progress",
+        "--no-report",
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     assert "2 runs, 2 done, 0 to run" in p.stderr
-    assert _files(tmp_path / "out" / "runs") == runs_before   # nothing started, nothing rewritten
+    assert _files(tmp_path / "out" / "runs") == runs_before  # nothing started, nothing rewritten
     new = pd.read_csv(tmp_path / "out" / "results.csv")
     pd.testing.assert_frame_equal(new, pd.read_csv(MAIN / "out" / "results.csv"))
 
@@ -78,6 +93,7 @@ def test_a_campaign_prices_each_run_once_and_reports_from_elsewhere(tmp_path, mo
     from orchestrator.campaign.estimate import ESTIMATED
     from orchestrator.campaign.model import load_campaign
     from orchestrator.cli.main import main
+
     monkeypatch.delenv("SINKDEM_CACHE", raising=False)
     toml = tmp_path / "c.toml"
     shutil.copy(MAIN / "c.toml", toml)
@@ -86,7 +102,7 @@ def test_a_campaign_prices_each_run_once_and_reports_from_elsewhere(tmp_path, mo
     assert main(["campaign", str(toml), "-o", str(made), "--no-progress"]) == 0
     ids = [r.run_id for r in load_campaign(toml).runs]
     assert ids == sorted(p.name for p in (MAIN / "out" / "runs").iterdir())  # the same ids as main
-    assert dict(ESTIMATED) == {rid: 1 for rid in ids}     # plan, board and each run: one estimate
+    assert dict(ESTIMATED) == {rid: 1 for rid in ids}  # plan, board and each run: one estimate
     doc = json.loads((made / "runs" / ids[0] / "result.json").read_text())
     assert doc["schema_version"] == 2 and doc["sink"]["z_sink_m"] > 0 and "z_sink_m" not in doc
     table = pd.read_csv(made / "results.csv")
@@ -112,16 +128,23 @@ def test_results_name_what_is_inside_the_campaign_folder_relative_to_it(tmp_path
     """A run's result.json says where it was made (run_dir, a message naming its log, the folder
     its bed came from); the table of the folder moved elsewhere names them inside itself."""
     from orchestrator.campaign.results import collect
+
     made = tmp_path / "made"
     shutil.copytree(MAIN / "out", made)
-    rid, key = sorted(p.name for p in (made / "runs").iterdir() if p.is_dir())[0], \
-        "fd8c44c3d610a8e3"
+    rid, key = (
+        sorted(p.name for p in (made / "runs").iterdir() if p.is_dir())[0],
+        "fd8c44c3d610a8e3",
+    )
     f = made / "runs" / rid / "result.json"
     doc = json.loads(f.read_text())
     bed = str(made / "beds" / key)
-    doc.update(run_dir=str(made / "runs" / rid), status="failed", stage="sink",
-               message=f"engine failed: ERROR: Lost atoms (log: {made}/runs/{rid}/log.sink)",
-               bed_origin={"asked": bed, "backend": "lammps", "bed_key": key, "folder": bed})
+    doc.update(
+        run_dir=str(made / "runs" / rid),
+        status="failed",
+        stage="sink",
+        message=f"engine failed: ERROR: Lost atoms (log: {made}/runs/{rid}/log.sink)",
+        bed_origin={"asked": bed, "backend": "lammps", "bed_key": key, "folder": bed},
+    )
     f.write_text(json.dumps(doc))
     moved = tmp_path / "elsewhere"
     shutil.move(made, moved)

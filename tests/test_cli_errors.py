@@ -1,6 +1,7 @@
 """Every non-zero exit of every `sinkdem` command says why on stderr (issue 16, item 7): one handler
 in the cli layer maps typed errors to exit codes 1/2/3 and prints the message; a command that
 returns non-zero without a message gets one line naming the command."""
+
 from __future__ import annotations
 
 import pytest
@@ -23,7 +24,7 @@ FAILURES = [
     (["templates", "copy"], 2),
     (["collide", "--scene", "no-such-preset"], 2),
     (["regress", "--reference", "{tmp}", "--candidate", "{tmp}"], 2),
-    (["run"], 2),                      # argparse: a missing argument
+    (["run"], 2),  # argparse: a missing argument
     (["no-such-command"], 2),
 ]
 
@@ -49,12 +50,15 @@ def test_the_real_cli_prints_the_reason(tmp_path):
     assert p.returncode == 2 and "sinkdem: error:" in p.stderr and "Traceback" not in p.stderr
 
 
-@pytest.mark.parametrize("argv", [["run", "no-such-preset"], ["campaign", "/nonexistent/missing.toml"]])
+@pytest.mark.parametrize(
+    "argv", [["run", "no-such-preset"], ["campaign", "/nonexistent/missing.toml"]]
+)
 def test_an_in_process_command_gives_the_signal_handlers_back(argv, capsys):
     """run and campaign turn SIGTERM/SIGINT into "stop the engines" while they run; called
     in-process (tests, notebooks) they leave the caller's handlers as they were, so a Ctrl-C after
     them still interrupts."""
     import signal
+
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert main(argv) == 2
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

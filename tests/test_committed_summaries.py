@@ -1,5 +1,6 @@
 """The committed summaries are what `sinkdem report --table` writes from the committed tables:
 a reader who recomputes docs/data/NAME/summary.json from its results.csv finds the same numbers."""
+
 from __future__ import annotations
 
 import json
@@ -37,8 +38,12 @@ def test_committed_summary_is_recomputed_from_its_table(tmp_path, name):
     src = ROOT / "docs" / "data" / name
     work = tmp_path / name
     shutil.copytree(src, work)
-    p = subprocess.run([sys.executable, "-m", "orchestrator.cli", "report", str(work), "--table"],
-                       capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "report", str(work), "--table"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stderr
     old = dict(_flat(json.loads((src / "summary.json").read_text())))
     new = dict(_flat(json.loads((work / "summary.json").read_text())))
@@ -55,7 +60,11 @@ def test_the_full_scale_jupiter_run_counts_as_rescaled():
 
 
 def test_table_mode_needs_a_table(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "orchestrator.cli", "report", str(tmp_path),
-                        "--table"], capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "report", str(tmp_path), "--table"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2 and "results.csv" in p.stderr
     assert not (tmp_path / "summary.json").exists()

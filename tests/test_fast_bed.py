@@ -4,6 +4,7 @@ the scene (scene/fast_bed.py, run/fast_packing.py, templates/lammps/bed_fast.in.
 The engine tests pack the tiny scene of test_packing_target.py (the quick container 16 r deep, soft
 E = 1e5 Pa, about 1900 beads, the target by solid volume) with real LAMMPS.
 """
+
 import importlib.util
 import json
 import math
@@ -22,9 +23,12 @@ from orchestrator.scene.fast_bed import START_PACKING_FRACTION, fast_bed_numbers
 
 from helpers import ROOT
 
-TINY = {"base": "quick", "name": "tiny-fast",
-        "container": {"bed_depth_m": 0.04, "packing_fraction": 0.6},
-        "settle": {"protocol": "fast", "youngs_modulus_Pa": 1.0e5, "friction": None}}
+TINY = {
+    "base": "quick",
+    "name": "tiny-fast",
+    "container": {"bed_depth_m": 0.04, "packing_fraction": 0.6},
+    "settle": {"protocol": "fast", "youngs_modulus_Pa": 1.0e5, "friction": None},
+}
 
 
 def tiny(**settle) -> S.Scene:
@@ -38,12 +42,14 @@ def test_curve_inverts_and_interpolates_between_calibrated_sizes():
     for mu in (0.0, 0.05, 0.3):
         assert c.mu(c.phi(mu)) == pytest.approx(mu, abs=1e-12)
     assert c.mu(0.64) == 0.0 and c.mu(0.5) == F.MU_MAX
-    rows = sorted((r for r in F.calibration()["curves"] if r["measure"] == "volume"),
-                  key=lambda r: r["r_over_lambda"])
+    rows = sorted(
+        (r for r in F.calibration()["curves"] if r["measure"] == "volume"),
+        key=lambda r: r["r_over_lambda"],
+    )
     a, b = rows[0], rows[1]
     mid = F.curve_for(0.5 * (a["r_over_lambda"] + b["r_over_lambda"]), "volume")
     assert mid.loose == pytest.approx(0.5 * (a["loose"] + b["loose"]))
-    assert F.curve_for(0.0, "volume").loose == a["loose"]      # outside the table: the nearest size
+    assert F.curve_for(0.0, "volume").loose == a["loose"]  # outside the table: the nearest size
     assert F.curve_for(1.0, "volume").loose == rows[-1]["loose"]
 
 
@@ -61,16 +67,17 @@ def test_a_miss_is_followed_along_the_curve_shifted_through_it():
 
 
 def test_the_start_lattice_holds_the_scenes_beads_without_overlap():
-    paper = S.load_scene(str(ROOT / "examples/scenes/paper-fast-v1.toml"),
-                         sets=["settle.protocol=fast"])
+    paper = S.load_scene(
+        str(ROOT / "examples/scenes/paper-fast-v1.toml"), sets=["settle.protocol=fast"]
+    )
     for scene in (tiny(), paper):
         f = fast_bed_numbers(scene)
         assert f.layers * f.per_layer - f.extra_beads == S.lattice_fill(scene).count
         assert 0 <= f.extra_beads < f.per_layer
         assert f.spacing_m - 2 * f.jitter_m > 2 * scene.bead.radius_m
-        phi_0 = 4 / 3 * math.pi * scene.bead.radius_m ** 3 / f.spacing_m ** 3
+        phi_0 = 4 / 3 * math.pi * scene.bead.radius_m**3 / f.spacing_m**3
         assert phi_0 == pytest.approx(START_PACKING_FRACTION)
-        assert f.insert_height_m < S.lattice_fill(scene).height_m   # shorter than the poured column
+        assert f.insert_height_m < S.lattice_fill(scene).height_m  # shorter than the poured column
 
 
 def test_only_a_fast_scene_renders_the_fast_deck_and_only_on_lammps():
@@ -86,13 +93,14 @@ def test_only_a_fast_scene_renders_the_fast_deck_and_only_on_lammps():
 def test_fast_bed_reaches_its_target_at_rest(tmp_path):
     scene = tiny()
     attempts = []
-    bed = ensure_bed(S.Target.of(scene), cache_dir=tmp_path,
-                     on_attempt=lambda n, mu: attempts.append(mu))
+    bed = ensure_bed(
+        S.Target.of(scene), cache_dir=tmp_path, on_attempt=lambda n, mu: attempts.append(mu)
+    )
     assert attempts[0] == F.predicted_friction(scene)
     assert bed.protocol == "fast" and bed.target_packing_fraction == 0.6
     assert abs(bed.packing_fraction_volume - 0.6) <= scene.settle.target_tolerance, bed.attempts
     # at rest by the scene's own rule: mean KE per bead below threshold m_b g r (the engine's log)
-    m_b = 4 / 3 * math.pi * scene.bead.radius_m ** 3 * scene.bead.density_kg_m3
+    m_b = 4 / 3 * math.pi * scene.bead.radius_m**3 * scene.bead.density_kg_m3
     threshold_J = scene.settle.ke_per_bead_threshold * m_b * 9.80665 * scene.bead.radius_m
     log = (tmp_path / bed.key / "log.bed").read_text()
     m = re.search(r"SINKDEM_SETTLE steps (\d+) ke_per_bead (\S+) settled 1", log)
@@ -120,8 +128,21 @@ def test_bench_bed_sizes_and_routes():
     a, b = (bench.scene_of("mid", r, []) for r in ("target", "fast"))
     assert (a.settle.protocol, b.settle.protocol) == ("target", "fast")
     assert a.model_dump(exclude={"settle"}) == b.model_dump(exclude={"settle"})
-    row = {"size": "quick", "route": "fast", "beads": 2880, "attempts": 1, "frictions": [0.18],
-           "settle_steps": [17985], "engine_wall_s": 107.8, "total_wall_s": 108.0,
-           "packing_fraction": 0.5977, "measure": "volume", "packing_error": -0.0023, "at_rest": True}
+    row = {
+        "size": "quick",
+        "route": "fast",
+        "beads": 2880,
+        "attempts": 1,
+        "frictions": [0.18],
+        "settle_steps": [17985],
+        "engine_wall_s": 107.8,
+        "total_wall_s": 108.0,
+        "packing_fraction": 0.5977,
+        "measure": "volume",
+        "packing_error": -0.0023,
+        "at_rest": True,
+    }
     assert bench.table([row]).splitlines()[-1] == (
-        "| quick | fast | 2880 | 1 (0.18) | 17985 | 107.8 | 108.0 | 0.5977 (volume) | -0.0023 | yes |")
+        "| quick | fast | 2880 | 1 (0.18) | 17985 | 107.8 | 108.0 | 0.5977 (volume) | -0.0023 | "
+        "yes |"
+    )

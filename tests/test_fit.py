@@ -1,4 +1,5 @@
 """kappa per run (Eq. 2 on a(z), Eq. 4 on v^2(z)) and the campaign fits (alpha, t_sink, z_sink)."""
+
 from __future__ import annotations
 
 import functools
@@ -37,7 +38,7 @@ def test_kappa_at_10_khz():
     assert abs(f.kappa_az_N_m / kappa - 1) < 0.01
     assert abs(f.kappa_az_N_m - kappa) < 4 * f.kappa_az_se_N_m
     assert f.kappa_az_se_N_m / kappa < 0.003
-    assert f.kappa_energy_N_m == pytest.approx(kappa, rel=1e-8)   # v, z are exact here
+    assert f.kappa_energy_N_m == pytest.approx(kappa, rel=1e-8)  # v, z are exact here
     assert f.c_az == pytest.approx(f.kappa_az_N_m * LAM / (MASS * g))
     assert f.alpha_energy_N_s2_m2 == pytest.approx(ALPHA, rel=1e-8)
     assert f.rms_residual_a_m_s2 == pytest.approx(0.1 * g, rel=0.05)
@@ -122,7 +123,7 @@ def test_alpha_exact_and_against_linregress():
     rng = np.random.default_rng(0)
     k = ALPHA * g + rng.normal(0, 0.05, g.size)
     a = F.fit_alpha(g, k)
-    lr = stats.linregress(g, k)     # its errors go through 1 - r^2: ~1e-10 relative roundoff
+    lr = stats.linregress(g, k)  # its errors go through 1 - r^2: ~1e-10 relative roundoff
     assert a.alpha_icpt_N_s2_m2 == pytest.approx(lr.slope, rel=1e-12)
     assert a.alpha_icpt_se_N_s2_m2 == pytest.approx(lr.stderr, rel=1e-8)
     assert a.kappa0_N_m == pytest.approx(lr.intercept, rel=1e-10, abs=1e-12)
@@ -147,8 +148,9 @@ def test_t_sink_power_law_from_the_ode():
     p = F.fit_t_sink_power_law(g, t)
     assert p.exponent == pytest.approx(-0.5, abs=1e-9)
     assert p.consistent_with_minus_half
-    assert p.t_sink_at_earth_g_s == pytest.approx(S.t_sink_quadrature(ALPHA, LAM, MASS, G0),
-                                                  rel=1e-8)
+    assert p.t_sink_at_earth_g_s == pytest.approx(
+        S.t_sink_quadrature(ALPHA, LAM, MASS, G0), rel=1e-8
+    )
     assert p.dof == 3
 
 
@@ -183,7 +185,7 @@ def test_z_sink_stats_flat_and_trend():
     lr = stats.linregress(np.log10(g), z)
     assert s.slope_m_per_decade == pytest.approx(lr.slope, rel=1e-10)
     assert s.slope_se_m_per_decade == pytest.approx(lr.stderr, rel=1e-10)
-    zt = z + 0.01 * np.log10(g / G0)                 # 1 cm per decade of g
+    zt = z + 0.01 * np.log10(g / G0)  # 1 cm per decade of g
     st = F.z_sink_stats(g, zt)
     assert not st.flat
     assert st.slope_m_per_decade == pytest.approx(0.01, abs=3 * st.slope_se_m_per_decade)
@@ -195,8 +197,14 @@ def campaign_table() -> pd.DataFrame:
         df = traj(g, seed=i)
         k = K.sink_kinematics(df, g)
         f = F.fit_kappa(df, g, MASS, LAM)
-        rows.append({"g_eff_m_s2": g, "kappa_N_m": f.kappa_az_N_m, "t_sink_s": k.t_sink_s,
-                     "z_sink_m": k.z_sink_m})
+        rows.append(
+            {
+                "g_eff_m_s2": g,
+                "kappa_N_m": f.kappa_az_N_m,
+                "t_sink_s": k.t_sink_s,
+                "z_sink_m": k.z_sink_m,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -208,25 +216,40 @@ def test_campaign_end_to_end():
     assert c.t_sink.exponent == pytest.approx(-0.5, abs=1e-6)
     assert c.z_sink.z_sink_rel_spread < 1e-6
     assert abs(c.z_sink.slope_m_per_decade) < 1e-6 * LAM
-    assert c.z_sink.z_sink_mean_m == pytest.approx(S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m,
-                                                   rel=1e-6)
+    assert c.z_sink.z_sink_mean_m == pytest.approx(
+        S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-6
+    )
     d = json.loads(json.dumps(c.to_dict(), allow_nan=False))
     assert d["alpha"]["n_used"] == 5 and isinstance(d["t_sink"]["consistent_with_minus_half"], bool)
-    assert d["t_sink"]["exponent_ci95_low"] < d["t_sink"]["exponent"] < d["t_sink"]["exponent_ci95_high"]
+    assert (
+        d["t_sink"]["exponent_ci95_low"]
+        < d["t_sink"]["exponent"]
+        < d["t_sink"]["exponent_ci95_high"]
+    )
 
 
 def test_nan_rows_dropped_and_counted():
     tab = campaign_table()
-    extra = pd.DataFrame({"g_eff_m_s2": [G0, 3 * G0], "kappa_N_m": [np.nan, np.nan],
-                          "t_sink_s": [np.nan, 0.2], "z_sink_m": [np.nan, 0.15]})
+    extra = pd.DataFrame(
+        {
+            "g_eff_m_s2": [G0, 3 * G0],
+            "kappa_N_m": [np.nan, np.nan],
+            "t_sink_s": [np.nan, 0.2],
+            "z_sink_m": [np.nan, 0.15],
+        }
+    )
     tab = pd.concat([tab, extra], ignore_index=True)
     c = F.fit_campaign(tab)
     assert (c.alpha.n_used, c.alpha.n_dropped) == (5, 2)
     assert (c.t_sink.n_used, c.t_sink.n_dropped) == (6, 1)
     assert (c.z_sink.n_used, c.z_sink.n_dropped) == (6, 1)
     # arrays work as well as a table
-    a = F.fit_campaign(g_eff_m_s2=tab["g_eff_m_s2"], kappa_N_m=tab["kappa_N_m"],
-                       t_sink_s=tab["t_sink_s"], z_sink_m=tab["z_sink_m"])
+    a = F.fit_campaign(
+        g_eff_m_s2=tab["g_eff_m_s2"],
+        kappa_N_m=tab["kappa_N_m"],
+        t_sink_s=tab["t_sink_s"],
+        z_sink_m=tab["z_sink_m"],
+    )
     assert a.alpha.alpha_N_s2_m2 == c.alpha.alpha_N_s2_m2
 
 
@@ -236,8 +259,14 @@ def test_too_few_points_name_what_is_missing():
         F.fit_alpha(g, [1.0, np.nan, 3.0, np.nan])
     with pytest.raises(FitError, match="distinct g_eff"):
         F.fit_t_sink_power_law([G0] * 4, [0.3, 0.31, 0.29, 0.3])
-    tab = pd.DataFrame({"g_eff_m_s2": g, "kappa_N_m": [1.0, 2.0, 3.0, 4.0],
-                        "t_sink_s": [np.nan] * 4, "z_sink_m": [0.15] * 4})
+    tab = pd.DataFrame(
+        {
+            "g_eff_m_s2": g,
+            "kappa_N_m": [1.0, 2.0, 3.0, 4.0],
+            "t_sink_s": [np.nan] * 4,
+            "z_sink_m": [0.15] * 4,
+        }
+    )
     with pytest.raises(FitError, match="t_sink_s") as ei:
         F.fit_campaign(tab)
     assert ei.value.exit_code == 1

@@ -1,4 +1,5 @@
 """Stop rule, penetration window and kinematics on synthetic Eq. 2 trajectories, 0.01 g to 10 g."""
+
 from __future__ import annotations
 
 import functools
@@ -33,8 +34,9 @@ def traj(g: float, rate: float = 1e4, seed: int = 0) -> pd.DataFrame:
     return _traj(g, rate, seed).copy()
 
 
-def dem_like(df: pd.DataFrame, g: float, *, rebound: float = 0.06, rattle: float = 0.01,
-             seed: int = 1) -> pd.DataFrame:
+def dem_like(
+    df: pd.DataFrame, g: float, *, rebound: float = 0.06, rattle: float = 0.01, seed: int = 1
+) -> pd.DataFrame:
     """Add what a DEM arrest looks like, scaled with g: a damped rebound of amplitude
     rebound*sqrt(gL) (period and decay 0.05 sqrt(L/g)) and a bounded rattle of v of
     +-rattle*sqrt(gL) once at rest."""
@@ -71,7 +73,7 @@ def test_stop_rule_at_120_hz(g):
     r = truth(g)
     k = K.sink_kinematics(df, g)
     assert k.at_rest
-    assert abs(k.t_sink_s - r.t_sink_s) < 0.05 / 120.0      # a twentieth of a sample
+    assert abs(k.t_sink_s - r.t_sink_s) < 0.05 / 120.0  # a twentieth of a sample
     assert k.z_sink_m == pytest.approx(r.z_sink_m, rel=1e-4)
 
 
@@ -81,8 +83,9 @@ def insert_pause(df: pd.DataFrame, t_p: float, pause_s: float) -> tuple[pd.DataF
     dt = t[1] - t[0]
     i = int(np.searchsorted(t, t_p))
     n = int(round(pause_s / dt))
-    pause = pd.DataFrame({"t_s": t[i] + dt * np.arange(n), "z_m": df["z_m"].iat[i],
-                          "v_m_s": 0.0, "a_m_s2": 0.0})
+    pause = pd.DataFrame(
+        {"t_s": t[i] + dt * np.arange(n), "z_m": df["z_m"].iat[i], "v_m_s": 0.0, "a_m_s2": 0.0}
+    )
     tail = df.iloc[i:].copy()
     tail["t_s"] += n * dt
     return pd.concat([df.iloc[:i], pause, tail], ignore_index=True), n * dt
@@ -91,7 +94,7 @@ def insert_pause(df: pd.DataFrame, t_p: float, pause_s: float) -> tuple[pd.DataF
 @pytest.mark.parametrize("g", GS)
 def test_stick_slip_pause_is_not_rest(g):
     r = truth(g)
-    pause = 0.1 * math.sqrt(r.z_sink_m / g)               # shorter than the hold time
+    pause = 0.1 * math.sqrt(r.z_sink_m / g)  # shorter than the hold time
     df, shift = insert_pause(traj(g), 0.7 * r.t_sink_s, pause)
     k = K.sink_kinematics(df, g)
     assert k.at_rest
@@ -109,7 +112,7 @@ def test_runs_that_end_moving(g):
     assert not k.at_rest and k.t_sink_s is None and k.z_sink_m is None
     d = json.loads(json.dumps(k.to_dict(), allow_nan=False))
     assert d["t_sink_s"] is None and d["at_rest"] is False
-    assert not K.came_to_rest(df[df["t_s"] < r.t_sink_s + 0.5 * hold], g)   # hold unverified
+    assert not K.came_to_rest(df[df["t_s"] < r.t_sink_s + 0.5 * hold], g)  # hold unverified
     assert K.came_to_rest(df[df["t_s"] < r.t_sink_s + 1.5 * hold], g)
 
 
@@ -120,7 +123,7 @@ def test_speed_and_acceleration_extremes():
     u_star = -math.log1p(-1 / c)
     v_max = math.sqrt(2 * g * LAM * (u_star * (1 - c) - c * math.expm1(-u_star)))
     assert k.v_max_m_s == pytest.approx(v_max, rel=1e-6)
-    a_stop = g * (1 - c * -math.expm1(-truth(g).z_sink_m / LAM))   # model a just before arrest
+    a_stop = g * (1 - c * -math.expm1(-truth(g).z_sink_m / LAM))  # model a just before arrest
     assert k.a_min_m_s2 == pytest.approx(a_stop, abs=0.05 * g)
     assert k.a_peak_m_s2 == pytest.approx(g, abs=0.05 * g)
     assert k.z_final_m == pytest.approx(truth(g).z_sink_m)
@@ -143,7 +146,7 @@ def test_penetration_window_is_the_same_depth_range_at_every_g():
         assert w.z_start_m == pytest.approx(wins[1].z_start_m, abs=1e-4 * LAM)
         assert w.z_end_m == pytest.approx(wins[1].z_end_m, abs=1e-4 * LAM)
     for g, w in zip(GS, wins):
-        assert w.t_end_s < truth(g).t_sink_s              # the arrest is cut off
+        assert w.t_end_s < truth(g).t_sink_s  # the arrest is cut off
         df = traj(g)
         v = df["v_m_s"].to_numpy()
         assert v[w.i_start] >= 0.1 * w.v_max_m_s > v[w.i_start - 1]
@@ -163,7 +166,7 @@ def test_penetration_window_needs_samples_and_valid_fractions():
 def test_length_scale_override():
     g = G0
     df = dem_like(traj(g), g, rattle=0.002)
-    k = K.sink_kinematics(df, g, length_scale_m=0.02)     # e.g. the intruder radius
+    k = K.sink_kinematics(df, g, length_scale_m=0.02)  # e.g. the intruder radius
     assert k.length_scale_m == 0.02
     assert k.v_threshold_m_s == pytest.approx(0.02 * math.sqrt(g * 0.02))
     assert abs(k.t_sink_s - truth(g).t_sink_s) < 0.02 * math.sqrt(0.02 / g)
@@ -218,6 +221,6 @@ def test_creep_to_rest_without_zero_crossing():
     df["v_m_s"] = v
     k = K.sink_kinematics(df, g)
     j = np.flatnonzero(v[:i1] > k0.v_threshold_m_s)[-1]
-    expected = np.interp(k0.v_threshold_m_s, v[j:j + 2][::-1], t[j:j + 2][::-1])
+    expected = np.interp(k0.v_threshold_m_s, v[j : j + 2][::-1], t[j : j + 2][::-1])
     assert k.at_rest and k.t_sink_s == pytest.approx(expected, rel=1e-12)
     assert k.t_sink_s < k0.t_sink_s

@@ -1,9 +1,10 @@
-"""A campaign folder and a bed cache made before issue 14's restructuring (tests/data/legacy_campaign,
-made by `sinkdem campaign legacy.toml -o out` with the code of that time; engine outputs other than
-result.json, spec.json and bed.json left out) still read, and its bed is found: the bed keys the
-code computes today are those of then. Its run id is not: the at-rest test's template changed on
-purpose since (issue 29), so a campaign on the folder keeps the old run as made by earlier templates
-and runs the new id into the old bed."""
+"""A campaign folder and a bed cache made before issue 14's restructuring
+(tests/data/legacy_campaign, made by `sinkdem campaign legacy.toml -o out` with the code of that
+time; engine outputs other than result.json, spec.json and bed.json left out) still read, and its
+bed is found: the bed keys the code computes today are those of then. Its run id is not: the at-rest
+test's template changed on purpose since (issue 29), so a campaign on the folder keeps the old run
+as made by earlier templates and runs the new id into the old bed."""
+
 from __future__ import annotations
 
 import json
@@ -35,8 +36,11 @@ def test_legacy_campaign_reads_and_its_run_is_kept_when_the_templates_moved_on(t
     st = sinkdem("status", tmp_path / "out", "--json", env=env)
     assert json.loads(st.stdout)["done"] == 1  # as made: campaign.json names the old id
     res = read_result(old_run)  # the typed result reads the old result.json
-    assert res is not None and res.status is RunStatus.ok and res.finished and res.spec_hash == RUN_ID
-    # what `sinkdem campaign` does first on the folder (the test stops there: the legacy folder keeps
+    assert (
+        res is not None and res.status is RunStatus.ok and res.finished and res.spec_hash == RUN_ID
+    )
+    # what `sinkdem campaign` does first on the folder (the test stops there: the legacy folder
+    # keeps
     # no bed.data to sink into): the resolved campaign is written with today's ids
     write_campaign_json(load_campaign(tmp_path / "legacy.toml"), tmp_path / "out")
     assert {p.name: p.read_bytes() for p in old_run.iterdir()} == before
@@ -44,12 +48,18 @@ def test_legacy_campaign_reads_and_its_run_is_kept_when_the_templates_moved_on(t
     doc = json.loads((tmp_path / "out" / "campaign.json").read_text())
     assert doc["runs_not_in_this_version"] == [RUN_ID]
     assert [r["run_id"] for r in doc["runs"]] != [RUN_ID]
-    write_campaign_json(load_campaign(tmp_path / "legacy.toml"), tmp_path / "out")  # and again: kept
-    assert json.loads((tmp_path / "out" / "campaign.json").read_text())["runs_not_in_this_version"] == [RUN_ID]
+    write_campaign_json(
+        load_campaign(tmp_path / "legacy.toml"), tmp_path / "out"
+    )  # and again: kept
+    assert json.loads((tmp_path / "out" / "campaign.json").read_text())[
+        "runs_not_in_this_version"
+    ] == [RUN_ID]
     st = sinkdem("status", tmp_path / "out", env=env)
     assert st.returncode == 0 and "0 done" in st.stdout and "1 pending" in st.stdout, st.stdout
     assert "1 finished run(s) made by earlier templates" in st.stdout, st.stdout
-    assert json.loads(sinkdem("status", tmp_path / "out", "--json", env=env).stdout)["earlier_done"] == [RUN_ID]
+    assert json.loads(sinkdem("status", tmp_path / "out", "--json", env=env).stdout)[
+        "earlier_done"
+    ] == [RUN_ID]
 
 
 def test_legacy_bed_cache_is_found_without_an_engine(tmp_path):
@@ -67,8 +77,11 @@ def test_results_name_run_folders_relative_to_the_campaign_folder(tmp_path):
     or committed to docs/data, points inside itself), whatever path its result.json was written at;
     the committed tables hold no machine path."""
     from orchestrator.campaign.results import collect
+
     shutil.copytree(LEGACY / "out", tmp_path / "moved")
-    written = json.loads((tmp_path / "moved" / "runs" / RUN_ID / "result.json").read_text())["run_dir"]
+    written = json.loads((tmp_path / "moved" / "runs" / RUN_ID / "result.json").read_text())[
+        "run_dir"
+    ]
     assert written.startswith("/")  # the machine it was made on
     assert list(collect(tmp_path / "moved")["run_dir"]) == [f"runs/{RUN_ID}"]
     for table in sorted((ROOT / "docs" / "data").glob("*/results.csv")):

@@ -10,10 +10,10 @@ layout alone (split, float, startswith; none of the reader's code or regexes), c
 against counts read off the files by hand (`HAND`). Cut variants (every run boundary, mid-row,
 mid-Loop line) are generated here from the stored logs, not stored.
 """
+
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +30,9 @@ ID = {p: str(p.relative_to(TESTS)) for p in LOGS}
 MEMORY = ("Memory usage per processor", "Per MPI rank memory allocation")
 
 
-# ---- the independent scanner ----------------------------------------------------------------------
+# ---- the independent scanner
+# ----------------------------------------------------------------------
+
 
 def _floats(tokens):
     try:
@@ -43,7 +45,7 @@ class Run:
     def __init__(self, header_line, header):
         self.header_line, self.header = header_line, header
         self.body: list[tuple[int, str]] = []
-        self.loop = None            # (time, procs, steps) from its "Loop time of" line
+        self.loop = None  # (time, procs, steps) from its "Loop time of" line
         self.failed = False
         self.ranks = None
 
@@ -51,22 +53,28 @@ class Run:
         """(style, columns, rows as lists of floats) read off the header and body lines."""
         h = self.header
         if h.startswith("keywords:"):
-            cols = [c.strip().strip("'") for c in h[len("keywords:"):].strip(" []").split(",")]
+            cols = [c.strip().strip("'") for c in h[len("keywords:") :].strip(" []").split(",")]
             cols = [c for c in cols if c]
-            rows = [_floats(b.strip()[3:-1].replace(",", " ").split()) for _, b in self.body
-                    if b.strip().startswith("- [") and b.strip().endswith("]")]
+            rows = [
+                _floats(b.strip()[3:-1].replace(",", " ").split())
+                for _, b in self.body
+                if b.strip().startswith("- [") and b.strip().endswith("]")
+            ]
             return "yaml", cols, [r for r in rows if r is not None and len(r) == len(cols)]
-        if h.startswith("-----"):              # multi: "---- Step N ----- CPU = t (sec) ----"
+        if h.startswith("-----"):  # multi: "---- Step N ----- CPU = t (sec) ----"
             records = []
             for text in [h] + [b for _, b in self.body]:
                 t = text.split()
                 if text.startswith("-----"):
                     records.append({"Step": float(t[2]), "CPU": float(t[6])})
-                elif " = " in text:                  # "Name = value" triples
+                elif " = " in text:  # "Name = value" triples
                     for i in range(0, len(t) - 2, 3):
                         records[-1][t[i]] = float(t[i + 2])
-            if records and self.loop is None and (
-                    cut_inside or len(records[-1]) < len(records[0]) or len(records[-1]) <= 2):
+            if (
+                records
+                and self.loop is None
+                and (cut_inside or len(records[-1]) < len(records[0]) or len(records[-1]) <= 2)
+            ):
                 records.pop()
             cols = list(records[0]) if records else []
             return "multi", cols, [list(r.values()) for r in records]
@@ -79,7 +87,7 @@ def scan(text: str):
     """Runs, warning and error line numbers of a log's text, and whether it ends inside a run's
     setup (a memory line and no header yet). A final line without a newline is not read."""
     lines = text.split("\n")
-    partial = lines.pop()                        # "" when the text ends with a newline
+    partial = lines.pop()  # "" when the text ends with a newline
     runs: list[Run] = []
     warnings = [i for i, s in enumerate(lines, 1) if s.startswith("WARNING")]
     errors = [i for i, s in enumerate(lines, 1) if s.startswith("ERROR")]
@@ -98,7 +106,7 @@ def scan(text: str):
             continue
         if cur is None:
             if t[:1] == ["Step"] and prev.split()[:1] in (["run"], ["minimize"]):
-                cur = Run(i, s.strip())                  # `run N pre no`: no memory line
+                cur = Run(i, s.strip())  # `run N pre no`: no memory line
                 runs.append(cur)
             elif s.startswith("Loop time of") and runs and runs[-1].loop is None:
                 runs[-1].loop = "no table"
@@ -116,7 +124,8 @@ def scan(text: str):
     return runs, warnings, errors, setup and bool(lines), bool(partial)
 
 
-# ---- counts read off the files by hand (grep and eyes), to check the scanner itself ---------------
+# ---- counts read off the files by hand (grep and eyes), to check the scanner itself
+# ---------------
 
 HAND = {  # log -> [(number of columns, rows), ...] per run
     "logs_corpus/liggghts-3.8.0/log.packing.packing": [(5, 2), (5, 52), (5, 22)],
@@ -135,25 +144,32 @@ def test_scanner_agrees_with_hand_counts(name):
 
 # ---- the corpus ---------------------------------------------------------------------------------
 
+
 def test_corpus_size_and_sources():
     """Every corpus log has its source, engine release, rank count and how it was produced."""
     files = MANIFEST["files"]
     mine = {str(p.relative_to(CORPUS)) for p in LOGS if CORPUS in p.parents}
     assert mine == set(files), "MANIFEST.json and tests/logs_corpus/ disagree"
     refs = {str(p.relative_to(TESTS / "reference")) for p in LOGS if CORPUS not in p.parents}
-    assert refs == set(MANIFEST["reference"]), "MANIFEST.json does not name every tests/reference log"
+    assert refs == set(MANIFEST["reference"]), (
+        "MANIFEST.json does not name every tests/reference log"
+    )
     for name, entry in files.items():
         assert {"source", "release", "ranks", "produced"} <= set(entry), name
-    for name, entry in MANIFEST["reference"].items():     # "source" says how they were produced
+    for name, entry in MANIFEST["reference"].items():  # "source" says how they were produced
         assert {"source", "release", "ranks"} <= set(entry), name
     lig = [n for n in files if n.startswith("liggghts-3.8.0/")]
     lmp = [n for n in files if n.startswith("lammps-2025/")]
     assert len(lig) >= 18 and len(lmp) >= 8 and len(LOGS) >= 50
     assert {files[n]["ranks"] for n in lmp} == {1, 2, 4}
-    assert all(files[n]["source"].startswith("liggghts-doc:examples/LIGGGHTS/Tutorials_public/")
-               for n in lig)
-    print(f"\ncorpus: {len(LOGS)} logs ({len(lig)} of LIGGGHTS tutorials, {len(lmp)} LAMMPS 2025 "
-          f"decks here, {len(LOGS) - len(lig) - len(lmp)} in tests/reference)")
+    assert all(
+        files[n]["source"].startswith("liggghts-doc:examples/LIGGGHTS/Tutorials_public/")
+        for n in lig
+    )
+    print(
+        f"\ncorpus: {len(LOGS)} logs ({len(lig)} of LIGGGHTS tutorials, {len(lmp)} LAMMPS 2025 "
+        f"decks here, {len(LOGS) - len(lig) - len(lmp)} in tests/reference)"
+    )
 
 
 def check(log, text, where):
@@ -162,20 +178,23 @@ def check(log, text, where):
     assert [w[0] for w in log.warnings] == warnings, where
     assert [e[0] for e in log.errors] == errors, where
     assert log.unparsed == [], where
-    assert len(log.runs) == len(runs), (where, [r.first_line for r in log.runs],
-                                        [r.header_line for r in runs])
+    assert len(log.runs) == len(runs), (
+        where,
+        [r.first_line for r in log.runs],
+        [r.header_line for r in runs],
+    )
     for k, (got, exp) in enumerate(zip(log.runs, runs), 1):
         at = f"{where}: run {k} (header at line {exp.header_line})"
         style, cols, rows = exp.table(cut_inside=cut and got is log.runs[-1])
         assert got.first_line == exp.header_line, at
         assert got.style == style, at
         if style == "columns":
-            assert got.columns == cols, at              # exactly as printed: `1`, `ts[2]`, `c_x[1]`
+            assert got.columns == cols, at  # exactly as printed: `1`, `ts[2]`, `c_x[1]`
         else:
-            assert got.columns[:len(cols)] == cols, at
+            assert got.columns[: len(cols)] == cols, at
         assert len(got.table) == len(rows), at
         if rows:
-            vals = got.table.to_numpy(float)[:, :len(cols)]
+            vals = got.table.to_numpy(float)[:, : len(cols)]
             assert np.allclose(vals, np.array(rows), rtol=1e-12, atol=0, equal_nan=True), at
         if isinstance(exp.loop, tuple):
             assert got.status == "complete", at
@@ -184,8 +203,13 @@ def check(log, text, where):
         else:
             assert got.status == ("failed" if exp.failed else "truncated"), at
             assert got.loop_time_s is None and got.steps is None, at
-    status = ("failed" if errors else "truncated" if in_setup or any(
-        not isinstance(r.loop, tuple) for r in runs) else "complete")
+    status = (
+        "failed"
+        if errors
+        else "truncated"
+        if in_setup or any(not isinstance(r.loop, tuple) for r in runs)
+        else "complete"
+    )
     assert log.status == status, where
     return runs
 
@@ -199,13 +223,17 @@ def test_corpus_log_read_right(path):
     for r in log.runs:
         # never a command line: a header follows the memory line (YAML: its "---"), or, for
         # `run N pre no`, the echoed run command
-        before = [s for s in lines[:r.first_line - 1] if s.strip() and s != "---"][-1]
-        assert before.lstrip().startswith(MEMORY) or before.split()[0] in ("run", "minimize"), \
-            (ID[path], r.first_line)
+        before = [s for s in lines[: r.first_line - 1] if s.strip() and s != "---"][-1]
+        assert before.lstrip().startswith(MEMORY) or before.split()[0] in ("run", "minimize"), (
+            ID[path],
+            r.first_line,
+        )
     assert log.runs or "Loop time" not in text
 
 
-# ---- cut variants ---------------------------------------------------------------------------------
+# ---- cut variants
+# ---------------------------------------------------------------------------------
+
 
 def _cuts(text):
     """(label, cut text) at every run boundary, inside rows and inside the Loop line, for every run
@@ -222,16 +250,20 @@ def _cuts(text):
         r = runs[k]
         hl = r.header_line
         if lines[hl - 2].lstrip().startswith(MEMORY):
-            yield k, "after setup", text[:offs[hl - 1]]
-        yield k, "after header", text[:offs[hl]]
-        nums = [i for i, s in r.body if _floats(s.replace("- [", "").replace(",", " ").replace("]", "").split())
-                and s.strip()]
+            yield k, "after setup", text[: offs[hl - 1]]
+        yield k, "after header", text[: offs[hl]]
+        nums = [
+            i
+            for i, s in r.body
+            if _floats(s.replace("- [", "").replace(",", " ").replace("]", "").split())
+            and s.strip()
+        ]
         for i in sorted({nums[0], nums[len(nums) // 2], nums[-1]} if nums else ()):
-            yield k, f"mid-row line {i}", text[:offs[i - 1] + len(lines[i - 1]) // 2]
+            yield k, f"mid-row line {i}", text[: offs[i - 1] + len(lines[i - 1]) // 2]
         if isinstance(r.loop, tuple):
             end = max((i for i, _ in r.body), default=hl) + 1
-            yield k, "mid-Loop line", text[:offs[end - 1] + 20]
-            yield k, "after Loop line", text[:offs[end]]
+            yield k, "mid-Loop line", text[: offs[end - 1] + 20]
+            yield k, "after Loop line", text[: offs[end]]
 
 
 @pytest.mark.parametrize("path", LOGS, ids=lambda p: ID[p])
@@ -245,21 +277,27 @@ def test_cut_variants_read_right(path):
         finished = label == "after Loop line"
         assert len(log.runs) == k + (0 if label == "after setup" else 1), where
         assert [a.status for a in log.runs[:k]] == [b.status for b in full.runs[:k]], where
-        for a, b in list(zip(log.runs[:k], full.runs[:k]))[-4:]:     # (check() saw all of them)
+        for a, b in list(zip(log.runs[:k], full.runs[:k]))[-4:]:  # (check() saw all of them)
             assert a.table.equals(b.table), where
         if label == "after setup":
-            assert log.setup_line == full.runs[k].first_line - 1 and log.status in ("truncated", "failed")
+            assert log.setup_line == full.runs[k].first_line - 1 and log.status in (
+                "truncated",
+                "failed",
+            )
         elif not finished:
             assert log.runs[-1].status in ("truncated", "failed"), where
             assert log.status in ("truncated", "failed"), where
 
 
-# ---- the follower reads the same rows, chunk by chunk -------------------------------------------------
+# ---- the follower reads the same rows, chunk by chunk
+# -------------------------------------------------
+
 
 def _same(a, b):
     return len(a) == len(b) and all(
         x.keys() == y.keys() and all(x[k] == y[k] or (x[k] != x[k] and y[k] != y[k]) for k in x)
-        for x, y in zip(a, b))
+        for x, y in zip(a, b)
+    )
 
 
 @pytest.mark.parametrize("path", [p for p in LOGS if CORPUS in p.parents], ids=lambda p: ID[p])
@@ -268,11 +306,12 @@ def test_follower_matches_reader_on_corpus(path):
     expect = [rec for r in parse_log(text).runs for rec in r.table.to_dict("records")]
     fol, got = ThermoFollower(), []
     for i in range(0, len(text), 613):
-        got += fol.feed(text[i:i + 613])
+        got += fol.feed(text[i : i + 613])
     assert _same(got, expect)
 
 
-# ---- sections it cannot read, and command lines ------------------------------------------------------
+# ---- sections it cannot read, and command lines
+# ------------------------------------------------------
 
 PACKING = CORPUS / "liggghts-3.8.0/log.packing.packing"
 
@@ -289,34 +328,46 @@ def test_loop_time_without_table_is_reported_with_line_and_reason():
     text = PACKING.read_text()
     lines = text.split("\n")
     h = next(i for i, s in enumerate(lines) if s.lstrip().startswith("Step"))
-    broken = "\n".join(lines[:h] + ["   0 0 0 0 0"] + lines[h + 1:])     # header replaced by numbers
+    broken = "\n".join(lines[:h] + ["   0 0 0 0 0"] + lines[h + 1 :])  # header replaced by numbers
     log = parse_log(broken)
     assert log.status == "unparsed" and len(log.runs) == 2
-    assert log.unparsed == [(h + 1, "a line of 5 numbers where the thermo header was expected "
-                                    "(after the memory line)")]
+    assert log.unparsed == [
+        (h + 1, "a line of 5 numbers where the thermo header was expected (after the memory line)")
+    ]
     no_memory = "\n".join(s for s in lines if not s.startswith("Memory usage")) + "\n"
     log = parse_log(no_memory)
     assert log.status == "unparsed" and log.runs == []
-    assert [u[0] for u in log.unparsed] == [i + 1 for i, s in enumerate(
-        s for s in lines if not s.startswith("Memory usage")) if s.startswith("Loop time")]
+    assert [u[0] for u in log.unparsed] == [
+        i + 1
+        for i, s in enumerate(s for s in lines if not s.startswith("Memory usage"))
+        if s.startswith("Loop time")
+    ]
     assert all("Loop time line with no thermo table" in u[1] for u in log.unparsed)
 
 
 def test_rows_that_do_not_fit_the_header_are_reported():
     lines = PACKING.read_text().split("\n")
     h = next(i for i, s in enumerate(lines) if s.lstrip().startswith("Step"))
-    lines[h] = "Step Atoms KinEng 1"                 # a header of 4 over rows of 5
+    lines[h] = "Step Atoms KinEng 1"  # a header of 4 over rows of 5
     log = parse_log("\n".join(lines))
     assert log.status == "unparsed" and log.runs[0].table.empty
-    assert log.unparsed == [(h + 2, f"lines of 5 numbers under the thermo header of line {h + 1}, "
-                                    "which has 4 columns: no row of that table could be read")]
+    assert log.unparsed == [
+        (
+            h + 2,
+            f"lines of 5 numbers under the thermo header of line {h + 1}, "
+            "which has 4 columns: no row of that table could be read",
+        )
+    ]
 
 
 def test_command_lines_between_runs_are_never_headers():
     # a log without memory lines and with echoed commands of keyword-like words after a run:
     # `unfix ins`, `Step` printed by a print command; only `run N pre no` headers are bare
-    text = ("run 10 pre no\nStep Atoms\n0 1\n10 1\nLoop time of 0.1 on 1 procs for 10 steps with 1 atoms\n"
-            "unfix ins\nprint \"Step Atoms\"\nStep Atoms\nunfix grow\n")
+    text = (
+        "run 10 pre no\nStep Atoms\n0 1\n10 1\nLoop time of 0.1 on 1 procs for 10 steps with 1 "
+        "atoms\n"
+        'unfix ins\nprint "Step Atoms"\nStep Atoms\nunfix grow\n'
+    )
     log = parse_log(text)
     assert [r.first_line for r in log.runs] == [2] and log.status == "complete"
     assert log.runs[0].table["Step"].tolist() == [0, 10]
@@ -330,7 +381,10 @@ def test_liggghts_error_source_line_joins_the_message():
 
 
 def test_four_rank_logs():
-    for name, runs in (("lammps-2025/log.lj-columns.np4", 6), ("lammps-2025/log.gran-pour-lost.np4", 2)):
+    for name, runs in (
+        ("lammps-2025/log.lj-columns.np4", 6),
+        ("lammps-2025/log.gran-pour-lost.np4", 2),
+    ):
         log = parse_log(CORPUS / name)
         assert len(log.runs) == runs and log.status == "complete"
         assert {(r.procs, r.threads) for r in log.runs} == {(4, 1)}
@@ -342,11 +396,20 @@ def test_four_rank_logs():
 
 def test_renamed_and_numbered_columns_lammps():
     log = parse_log(CORPUS / "lammps-2025/log.lj-columns.np1")
-    assert log.runs[0].columns == ["Step", "Temp", "c_x[1]", "c_x[4]", "v_y", "c_1", "f_ave[2]", "Press"]
+    assert log.runs[0].columns == [
+        "Step",
+        "Temp",
+        "c_x[1]",
+        "c_x[4]",
+        "v_y",
+        "c_1",
+        "f_ave[2]",
+        "Press",
+    ]
     assert log.runs[1].columns == ["Step", "Temp", "c_x[1]", "c_x[4]", "v_y", "1", "ts[2]", "Press"]
     assert log.runs[2].style == "yaml" and log.runs[2].columns == ["Step", "PotEng", "c_x[2]"]
     assert [n[1] for n in log.runs[2].notes][:1] == ["INFO: step 70 atoms 256"]
-    multi = log.runs[3]          # `thermo_modify line multi`: "----- Step 80 ---" + "Step = 80 Temp = ..."
+    multi = log.runs[3]  # `thermo_modify line multi`: "----- Step 80 ---" + "Step = 80 Temp = ..."
     assert multi.style == "multi" and multi.columns == ["Step", "CPU", "Temp", "TotEng"]
     assert multi.table["Step"].tolist() == [80, 90, 100]
 
@@ -356,7 +419,9 @@ def test_unparsed_reaches_json_cli_and_follower(tmp_path):
     text = "\n".join(s for s in lines if not s.startswith("Memory usage")) + "\n"
     first_loop = next(i for i, s in enumerate(text.split("\n"), 1) if s.startswith("Loop time"))
     d = parse_log(text).to_dict()
-    assert d["status"] == "unparsed" and d["unparsed"][0][0] == first_loop and d["setup_line"] is None
+    assert (
+        d["status"] == "unparsed" and d["unparsed"][0][0] == first_loop and d["setup_line"] is None
+    )
     (tmp_path / "log.broken").write_text(text)
     with pytest.raises(ParseError, match=rf"status unparsed: line {first_loop}: a Loop time line"):
         parse_log_command(tmp_path / "log.broken", None, "csv")

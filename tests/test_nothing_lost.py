@@ -4,6 +4,7 @@ is touched, the bed cache checks itself, and every message names its file and it
 One finished ci run folder (real LAMMPS) is made once for the module; each invalid input is given
 to a copy of it, compared byte for byte (every file's name and content) before and after; a
 finished campaign folder is made from it without an engine (its one run is that run)."""
+
 from __future__ import annotations
 
 import json
@@ -26,8 +27,10 @@ CAMPAIGN = 'name = "nl"\nscene = "ci"\n[sweep]\ng_eff = ["earth"]\n'
 
 def tree(folder: Path) -> dict:
     """Every file and folder under `folder`: relative name -> its bytes (None for a folder)."""
-    return {str(p.relative_to(folder)): (None if p.is_dir() else p.read_bytes())
-            for p in sorted(Path(folder).rglob("*"))}
+    return {
+        str(p.relative_to(folder)): (None if p.is_dir() else p.read_bytes())
+        for p in sorted(Path(folder).rglob("*"))
+    }
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +48,10 @@ def bad_templates(tmp_path_factory) -> dict:
     """User template folders that fail to render: a missing include, a Jinja syntax error."""
     root = tmp_path_factory.mktemp("bad-templates")
     folders = {}
-    for name, text in (("include", '{% include "lammps/no_such_block.j2" %}\n'),
-                       ("syntax", "{% if %}\n")):
+    for name, text in (
+        ("include", '{% include "lammps/no_such_block.j2" %}\n'),
+        ("syntax", "{% if %}\n"),
+    ):
         (root / name / "lammps").mkdir(parents=True)
         (root / name / "lammps" / "sink.in.j2").write_text(text)
         folders[name] = root / name
@@ -54,8 +59,10 @@ def bad_templates(tmp_path_factory) -> dict:
 
 
 INVALID = {  # the input, what stderr must name
-    "liggghts-snapshot": (["--backend", "liggghts", "--set", "output.snapshot_at_rest=true"],
-                          "output.snapshot_at_rest"),
+    "liggghts-snapshot": (
+        ["--backend", "liggghts", "--set", "output.snapshot_at_rest=true"],
+        "output.snapshot_at_rest",
+    ),
     "templates-include": (["--templates", "{include}"], "no_such_block.j2"),
     "templates-syntax": (["--templates", "{syntax}"], "sink.in.j2, line 1"),
     "np-0": (["--np", "0"], "--np = 0"),
@@ -67,8 +74,9 @@ INVALID = {  # the input, what stderr must name
 
 
 @pytest.mark.parametrize("case", list(INVALID))
-def test_invalid_input_leaves_a_finished_run_folder_byte_for_byte(finished, bad_templates, case,
-                                                                  tmp_path):
+def test_invalid_input_leaves_a_finished_run_folder_byte_for_byte(
+    finished, bad_templates, case, tmp_path
+):
     args, named = INVALID[case]
     args = [a.format(**bad_templates) for a in args]
     run = tmp_path / "run"  # a copy of the finished folder: each case on a folder as it was made
@@ -94,11 +102,20 @@ def _finished_campaign(finished: Path, tmp_path: Path) -> tuple[Path, Path]:
 
 @pytest.mark.parametrize("which", ["include", "syntax"])
 def test_a_bad_templates_folder_leaves_a_finished_campaign_folder_byte_for_byte(
-        finished, bad_templates, tmp_path, which):
+    finished, bad_templates, tmp_path, which
+):
     camp, cdir = _finished_campaign(finished, tmp_path)
     before = tree(cdir)
-    p = sinkdem("campaign", camp, "-o", cdir, "--templates", bad_templates[which], "--no-progress",
-                "--no-report")
+    p = sinkdem(
+        "campaign",
+        camp,
+        "-o",
+        cdir,
+        "--templates",
+        bad_templates[which],
+        "--no-progress",
+        "--no-report",
+    )
     assert p.returncode == 2, p.stderr
     assert "run 1 of the sweep" in p.stderr and str(bad_templates[which]) in p.stderr, p.stderr
     assert tree(cdir) == before
@@ -116,6 +133,7 @@ def test_status_names_a_half_written_result(finished, tmp_path):
     assert f"the run will be redone ({res})" in p.stdout and "None" not in p.stdout, p.stdout
     from orchestrator.campaign.executors import runs_to_run
     from orchestrator.campaign.model import load_campaign
+
     assert len(runs_to_run(load_campaign(tmp_path / "nl.toml"), cdir)) == 1  # and it is redone
 
 
@@ -129,6 +147,7 @@ def test_run_folders_hold_their_own_copy_of_the_bed(finished):
     meta = json.loads((entry / "bed.json").read_text())
     data = (entry / "bed.data").read_bytes()
     import hashlib
+
     assert meta["data_sha256"] == hashlib.sha256(data).hexdigest()
     assert meta["data_size_bytes"] == len(data) and meta["data_atoms"] == meta["bead_count"]
     for name in ("bed.data", "bed.in", "log.bed"):
@@ -141,6 +160,7 @@ def test_a_hard_link_left_by_an_earlier_version_is_replaced_not_written_through(
     bed again replaces the link and leaves the cache's file as it was."""
     from orchestrator.run.bedcache import file_facts, place
     from types import SimpleNamespace
+
     entry, run = tmp_path / "beds" / "key", tmp_path / "run"
     entry.mkdir(parents=True)
     run.mkdir()
@@ -160,6 +180,7 @@ def test_an_earlier_versions_entry_is_measured_once_beside_its_bed_json(finished
     from orchestrator import scene as S
     from orchestrator.run.bedcache import CHECK_FILE, damage
     from orchestrator.run.beds import _load, ensure_bed
+
     src = _entry(finished)
     cache = tmp_path / "beds"
     shutil.copytree(src, cache / src.name, ignore=shutil.ignore_patterns(CHECK_FILE))
@@ -179,7 +200,8 @@ def test_an_earlier_versions_entry_is_measured_once_beside_its_bed_json(finished
 
 
 def test_a_damaged_cache_entry_is_named_set_aside_and_repacked_and_no_finished_run_changes(
-        finished, tmp_path):
+    finished, tmp_path
+):
     entry = _entry(finished)
     before = tree(finished)
     data = entry / "bed.data"
@@ -200,8 +222,9 @@ def test_a_damaged_cache_entry_is_named_set_aside_and_repacked_and_no_finished_r
 
 def _mount_tmpfs(path: Path, size: str) -> None:
     path.mkdir(parents=True, exist_ok=True)
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
-                       capture_output=True)
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True
+    )
     if r.returncode != 0:
         if os.environ.get("CI"):
             pytest.fail("CI runs as root and must be able to mount a small tmpfs")
@@ -217,6 +240,7 @@ def small_disk(tmp_path):
         _mount_tmpfs(mnt, size)
         mounted.append(mnt)
         return mnt
+
     yield make
     for mnt in mounted:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
@@ -245,10 +269,13 @@ def test_a_full_disk_during_the_bed_names_the_file(small_disk, tmp_path):
 def test_a_full_disk_during_the_sink_names_the_file(finished, small_disk):
     disk = small_disk("4m")
     run = disk / "run"
-    proc = subprocess.Popen(SINKDEM + ["run", "ci", "-o", str(run), "--no-progress",
-                                       "--timeout", "40"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=os.environ.copy())
+    proc = subprocess.Popen(
+        SINKDEM + ["run", "ci", "-o", str(run), "--no-progress", "--timeout", "40"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ.copy(),
+    )
     log, deadline = run / "log.sink", time.time() + 120
     while not (log.is_file() and log.stat().st_size) and time.time() < deadline:
         time.sleep(0.2)  # the sink has started and its log has had its first write
@@ -261,6 +288,7 @@ def test_a_full_disk_during_the_sink_names_the_file(finished, small_disk):
 
 def test_write_errors_name_their_file(small_disk):
     from orchestrator.core.io import write_atomic, write_text
+
     disk = small_disk("64k")
     _fill(disk)
     for write, name in ((write_atomic, "result.json"), (write_text, "sink.in")):
@@ -274,9 +302,13 @@ def test_a_second_campaign_on_a_folder_names_the_process_that_holds_it(finished,
     camp = tmp_path / "two.toml"
     camp.write_text(CAMPAIGN.replace('"earth"', '"2g"'))
     cdir = tmp_path / "camp"
-    first = subprocess.Popen(SINKDEM + ["campaign", str(camp), "-o", str(cdir), "--no-progress",
-                                        "--no-report"], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    first = subprocess.Popen(
+        SINKDEM + ["campaign", str(camp), "-o", str(cdir), "--no-progress", "--no-report"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ.copy(),
+    )
     try:
         deadline = time.time() + 120
         while not list(cdir.glob("runs/*/running.json")) and time.time() < deadline:

@@ -2,6 +2,7 @@
 
 The model phi(mu) is not the prior: the search must find the target from measured points only.
 """
+
 import math
 
 import pytest
@@ -77,6 +78,7 @@ def test_estimator_prices_each_attempt_of_the_search():
 
     from orchestrator import scene as S
     from orchestrator.campaign.estimate import bed_frictions, estimate_scene, settle_factor
+
     v1 = str(Path(__file__).resolve().parents[1] / "examples" / "scenes" / "paper-fast-v1.toml")
     tab = S.throughput_table()["lammps"]
     searched = S.load_scene(v1)
@@ -88,8 +90,9 @@ def test_estimator_prices_each_attempt_of_the_search():
     assert estimate_scene(searched).bed_steps == priced
     fast = S.load_scene("paper-fast")
     assert bed_frictions(fast) == [0.09]
-    poured = estimate_scene(S.load_scene("paper-fast", sets=['settle.protocol="poured"',
-                                                             "settle.friction=0.09"]))
+    poured = estimate_scene(
+        S.load_scene("paper-fast", sets=['settle.protocol="poured"', "settle.friction=0.09"])
+    )
     assert estimate_scene(fast).bed_steps == poured.bed_steps
     dense = S.load_scene(v1, sets=["container.packing_fraction=0.64"])  # the gaps' 0.64 bed
     assert bed_frictions(dense) == [0.0]
@@ -111,8 +114,10 @@ def test_weak_friction_response_is_followed_by_its_measured_slope():
     """A bed whose packing responds to friction five times more weakly than the prior says (as
     LIGGGHTS's full-scale bed does: 0.635 at mu 0.025, 0.632 at 0.053) is found in three beds,
     not crept up on along the prior's slope."""
+
     def weak(mu):
         return model_phi(mu, dense=0.6365, loose=0.58, scale=0.5)
+
     v, attempts = search(0.62, tol=0.005, model=weak)
     assert v.accepted is not None, attempts
     assert len(attempts) <= 3, attempts
@@ -122,8 +127,10 @@ def test_search_toward_a_looser_bed_does_not_leap_to_the_highest_friction():
     """From a bed denser than the prior says (0.61 at mu 0.14), the prior shifted through it runs
     out below its loose end and would send the next bed to mu_max; the prior's local slope takes a
     measured step instead (the tiny target bed of tests/test_packing_target.py went 0.14 -> 1.0)."""
+
     def dense(mu):
         return model_phi(mu, dense=0.64, loose=0.56, scale=0.3)
+
     v, attempts = search(0.58, tol=0.005, model=dense)
     assert v.accepted is not None, attempts
     assert attempts[1].friction < 0.5, attempts
@@ -152,6 +159,7 @@ def test_the_ci_search_of_issue_29_goes_to_zero_friction_not_back_to_0_0309():
 def flat(level, noise, seed):
     """A bed whose packing does not respond to friction: `level`, uniform scatter of +- noise."""
     import random
+
     rng = random.Random(seed)
     return lambda mu: level + rng.uniform(-noise, noise)
 
@@ -176,9 +184,14 @@ def test_noisy_beds_are_searched_without_repeats(seed, target):
     """The model bed with a scatter of +- 0.004 per bed (what one seed to another gives): reached
     within 0.005 or stopped, never at a friction tried before, within the attempt budget."""
     import random
+
     rng = random.Random(1000 * seed + int(1000 * target))
-    v, attempts = search(target, tol=0.005, max_attempts=8,
-                         model=lambda mu: model_phi(mu) + rng.uniform(-0.004, 0.004))
+    v, attempts = search(
+        target,
+        tol=0.005,
+        max_attempts=8,
+        model=lambda mu: model_phi(mu) + rng.uniform(-0.004, 0.004),
+    )
     assert v.done and len(attempts) <= 8
     assert _frictions_distinct(attempts, 0.005), attempts
     if v.accepted is not None:
@@ -189,8 +202,9 @@ def test_a_jump_across_the_target_stops_once_the_bracket_is_below_the_step():
     """Packing that jumps from 0.62 to 0.58 at mu = 0.1 (no friction gives 0.60 +- 0.005): the
     bracket closes on the jump and the search stops there, naming both sides, well before its
     attempt budget."""
-    v, attempts = search(0.60, tol=0.005, max_attempts=20,
-                         model=lambda mu: 0.62 if mu < 0.1 else 0.58)
+    v, attempts = search(
+        0.60, tol=0.005, max_attempts=20, model=lambda mu: 0.62 if mu < 0.1 else 0.58
+    )
     assert v.done and v.accepted is None and v.unreachable, attempts
     assert "minimum step" in v.reason and len(attempts) < 20
     assert _frictions_distinct(attempts, 0.005)

@@ -1,5 +1,6 @@
 """Issue 28's corrections to what the tables say: a rescaled copy is counted as one, the linear
 spring is named, and a free lambda at the grid's ceiling is flagged and not averaged."""
+
 from __future__ import annotations
 
 import json
@@ -17,12 +18,12 @@ from orchestrator.run.facts import effective_contact
 
 RHO, R_BEAD = 14.0, 0.0025
 STUDY_G = np.array([1.62, 3.71, 8.87, 9.80665, 11.15, 24.79])
-STUDY_E = np.array([1e6] * 5 + [2.5e6])          # docs/paper-reproduction.md: Jupiter at 2.5e6 Pa
+STUDY_E = np.array([1e6] * 5 + [2.5e6])  # docs/paper-reproduction.md: Jupiter at 2.5e6 Pa
 
 
 def test_the_study_jupiter_run_is_a_rescaled_copy_of_the_1g_run():
     Pi = STUDY_E / (RHO * STUDY_G * R_BEAD)
-    assert abs(Pi[-1] / Pi[3] - 1) < 0.02     # 1.1 % apart: "about the Pi of the 1 g run"
+    assert abs(Pi[-1] / Pi[3] - 1) < 0.02  # 1.1 % apart: "about the Pi of the 1 g run"
     labels = list(stiffness_groups(STUDY_G, Pi))
     assert labels == ["independent"] * 5 + ["rescaled"]
     t = 0.28 * (STUDY_G / 9.80665) ** -0.5
@@ -31,7 +32,7 @@ def test_the_study_jupiter_run_is_a_rescaled_copy_of_the_1g_run():
 
 
 def test_constant_pi_runs_stay_rescaled_with_replicates():
-    g = np.repeat([1.62, 9.80665, 24.79], 3)   # three seeds per gravity, E scaled with g
+    g = np.repeat([1.62, 9.80665, 24.79], 3)  # three seeds per gravity, E scaled with g
     assert set(stiffness_groups(g, np.full(g.size, 2.9e6))) == {"rescaled"}
     # a fixed-E sweep in which two gravities happen to match Pi within 2 % stays independent
     g2 = np.array([3.70, 3.71, 9.80665])
@@ -65,10 +66,15 @@ def test_a_free_lambda_at_the_ceiling_is_flagged_and_not_averaged():
     top = fit_kappa_lambda(linear, g, m, n_boot=50)
     assert top.at_ceiling and np.isinf(top.lambda_ci95_high_m)
     assert not fit_kappa_lambda(saturating, g, m, n_boot=50).at_ceiling
-    d = pd.DataFrame({"lambda_m": 0.15, "refit.lambda_free_m": [top.lambda_m, 0.5, 0.7],
-                      "refit.lambda_free_ci95_low_m": [0.3, 0.2, 0.3],
-                      "refit.lambda_free_ci95_high_m": [np.inf, 2.0, 3.0],
-                      "refit.lambda_free_at_ceiling": [True, False, False]})
+    d = pd.DataFrame(
+        {
+            "lambda_m": 0.15,
+            "refit.lambda_free_m": [top.lambda_m, 0.5, 0.7],
+            "refit.lambda_free_ci95_low_m": [0.3, 0.2, 0.3],
+            "refit.lambda_free_ci95_high_m": [np.inf, 2.0, 3.0],
+            "refit.lambda_free_at_ceiling": [True, False, False],
+        }
+    )
     row = _lambda_by_container(d)[0]
     assert row["n_at_ceiling"] == 1 and row["n"] == 3
     assert row["lambda_free_mean_m"] == pytest.approx(0.6)

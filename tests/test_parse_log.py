@@ -1,5 +1,6 @@
 """orchestrator.parse logs against real engine logs (tests/reference/README.md lists the values
 read off each file by hand)."""
+
 from __future__ import annotations
 
 import json
@@ -35,6 +36,7 @@ def row(run, i):
 
 # ---- the five shared reference logs -----------------------------------------------------------
 
+
 def test_pour_2007_two_runs_old_timing():
     log = parse_log(POUR)
     assert (log.engine, log.version, log.release) == ("LAMMPS", "22 June 2007", "2007-06-22")
@@ -66,10 +68,20 @@ def test_restitution_2025_feb_modern_timing():
     assert row(r, -1) == [1000000, 5.3616513e-05, -0.0040558808, -0.79999999, 0.79999999, 0, 0]
     assert (r.loop_time_s, r.steps, r.atoms, r.procs, r.threads) == (0.572025, 1000000, 2, 1, 1)
     assert r.cpu_use_pct == 99.3
-    assert r.timing["Pair"] == {"min": 0.1248, "avg": 0.1248, "max": 0.1248, "%varavg": 0.0,
-                                "%total": 21.82}
-    assert r.timing["Other"] == {"min": None, "avg": 0.108, "max": None, "%varavg": None,
-                                 "%total": 18.89}
+    assert r.timing["Pair"] == {
+        "min": 0.1248,
+        "avg": 0.1248,
+        "max": 0.1248,
+        "%varavg": 0.0,
+        "%total": 21.82,
+    }
+    assert r.timing["Other"] == {
+        "min": None,
+        "avg": 0.108,
+        "max": None,
+        "%varavg": None,
+        "%total": 18.89,
+    }
     # the physics the README quotes: e = 0.8 head-on, velocities +1/-1 -> -0.79999999/+0.79999999
     assert -r.table["c_v1"].iloc[-1] / r.table["c_v1"].iloc[0] == pytest.approx(0.8, abs=1e-7)
 
@@ -77,8 +89,9 @@ def test_restitution_2025_feb_modern_timing():
 def test_bed_settle_2025_wheel():
     log = parse_log(BED)
     assert log.version == "22 Jul 2025 - Update 4" and log.release == "2025-07-22"
-    assert log.warnings == [(19, "WARNING: Only inserted 11605 particles out of 12000 "
-                                 "(src/src/create_atoms.cpp:937)")]
+    assert log.warnings == [
+        (19, "WARNING: Only inserted 11605 particles out of 12000 (src/src/create_atoms.cpp:937)")
+    ]
     assert log.wall_time_s == 247.0
     (r,) = log.runs
     assert r.columns == ["Step", "Atoms", "c_ke", "v_zmax", "CPU"] and len(r.table) == 16
@@ -95,7 +108,7 @@ def test_sink_killed_midrun_drops_cut_row():
     assert log.status == "truncated" and log.cut_line == 110 and log.errors == []
     (r,) = log.runs
     assert r.status == "truncated" and not r.complete
-    assert len(r.table) == 5                       # the 6th row (step 100000) is cut: dropped
+    assert len(r.table) == 5  # the 6th row (step 100000) is cut: dropped
     assert row(r, -1) == [80000, 11606, 0.16327454, -0.67629963, 273.66885]
     assert r.loop_time_s is None and r.particle_steps_per_s is None
     assert (r.procs, r.threads, r.command) == (2, 1, "run 400000")
@@ -116,6 +129,7 @@ def test_liggghts_bed_settle_info_lines_skipped():
 
 # ---- fixtures written by the real engines (tests/reference/make_parser_fixtures.py) ------------
 
+
 def test_yaml_thermo_two_runs():
     log = parse_log(YAML)
     r1, r2 = log.runs
@@ -134,7 +148,10 @@ def test_multi_one_pre_no_run0_minimize():
     assert [r.style for r in log.runs] == ["multi"] + ["columns"] * 4
     assert [len(r.table) for r in log.runs] == [3, 3, 3, 1, 5]
     multi = log.runs[0]
-    assert multi.columns[:5] == ["Step", "CPU", "TotEng", "KinEng", "Temp"] and len(multi.columns) == 14
+    assert (
+        multi.columns[:5] == ["Step", "CPU", "TotEng", "KinEng", "Temp"]
+        and len(multi.columns) == 14
+    )
     assert multi.table["Step"].tolist() == [0, 25, 50]
     assert multi.table["CPU"].tolist() == [0, 0.004837823, 0.009730419]
     assert multi.table["Press"].tolist() == [-3.7078, 5.772, 5.4242]
@@ -147,7 +164,7 @@ def test_multi_one_pre_no_run0_minimize():
 
 
 def test_openmp_threads_not_counted_as_ranks():
-    (r,) = parse_log(OMP).runs                    # "Loop time of ... on 2 procs" = 1 MPI x 2 OpenMP
+    (r,) = parse_log(OMP).runs  # "Loop time of ... on 2 procs" = 1 MPI x 2 OpenMP
     assert (r.procs, r.threads, r.loop_time_s, r.atoms) == (1, 2, 0.00109195, 108)
 
 
@@ -155,12 +172,22 @@ def test_warning_inside_thermo_rows_and_error_between_runs():
     log = parse_log(LOST_WARN)
     r1, r2 = log.runs
     assert len(r1.table) == 16 and r1.table["Atoms"].tolist()[:4] == [30, 30, 29, 27]
-    assert r1.warnings == [(47, "WARNING: Lost atoms: original 30 current 29 For more information "
-                                "see https://docs.lammps.org/err0008 (src/src/thermo.cpp:532)")]
+    assert r1.warnings == [
+        (
+            47,
+            "WARNING: Lost atoms: original 30 current 29 For more information "
+            "see https://docs.lammps.org/err0008 (src/src/thermo.cpp:532)",
+        )
+    ]
     assert r2.columns == ["Step", "Atoms", "KinEng"] and r2.table["KinEng"].dtype == "float64"
     assert [w[0] for w in log.warnings] == [47, 88, 91, 92]
-    assert log.errors == [(126, "ERROR on proc 0: Cannot open fix print file /nonexistent/dir/"
-                                "out.txt: No such file or directory (src/src/fix_print.cpp:67)")]
+    assert log.errors == [
+        (
+            126,
+            "ERROR on proc 0: Cannot open fix print file /nonexistent/dir/"
+            "out.txt: No such file or directory (src/src/fix_print.cpp:67)",
+        )
+    ]
     assert log.status == "failed" and r1.complete and r2.complete
 
 
@@ -176,8 +203,13 @@ def test_error_mid_run_marks_run_failed():
 def test_unknown_style_error_carries_input_line():
     log = parse_log(UNKNOWN)
     assert log.runs[0].complete and log.status == "failed"
-    assert log.errors == [(70, "ERROR: Unrecognized fix style 'nve/bogus' (src/src/modify.cpp:929) "
-                               "Last input line: fix 2 all nve/bogus")]
+    assert log.errors == [
+        (
+            70,
+            "ERROR: Unrecognized fix style 'nve/bogus' (src/src/modify.cpp:929) "
+            "Last input line: fix 2 all nve/bogus",
+        )
+    ]
 
 
 def test_liggghts_insertion_lines_inside_rows_two_runs():
@@ -198,11 +230,14 @@ def test_liggghts_error_mid_run():
     assert log.errors == [(74, "ERROR: Lost atoms: original 15 current 15 (./src/thermo.cpp:445)")]
 
 
-@pytest.mark.parametrize("name, rows, cut", [
-    ("lammps-2025/log.lj-yaml.np1.cut", [2], 46),
-    ("lammps-2025/log.lj-multi-one.np2.cut", [1], 47),
-    ("liggghts-3.8.0/log.insert-two-runs.np2.cut", [7, 2], 86),
-])
+@pytest.mark.parametrize(
+    "name, rows, cut",
+    [
+        ("lammps-2025/log.lj-yaml.np1.cut", [2], 46),
+        ("lammps-2025/log.lj-multi-one.np2.cut", [1], 47),
+        ("liggghts-3.8.0/log.insert-two-runs.np2.cut", [7, 2], 86),
+    ],
+)
 def test_cut_logs(name, rows, cut):
     log = parse_log(FIX / name)
     assert [len(r.table) for r in log.runs] == rows
@@ -211,6 +246,7 @@ def test_cut_logs(name, rows, cut):
 
 
 # ---- properties over every log ------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("path", ALL_LOGS, ids=lambda p: p.name)
 def test_message_line_numbers_point_at_the_line(path):
@@ -243,7 +279,7 @@ def test_follower_matches_parse_log_in_any_chunking(path):
         fol, got, i = ThermoFollower(), [], 0
         while i < len(text):
             n = rng.choice(sizes)
-            got += fol.feed(text[i:i + n])
+            got += fol.feed(text[i : i + n])
             i += n
         assert got == expect
     assert fol.run_index == len(parse_log(path).runs) - 1
@@ -252,12 +288,14 @@ def test_follower_matches_parse_log_in_any_chunking(path):
 def test_follower_reports_progress_state():
     fol = ThermoFollower()
     text = SINK.read_text()
-    assert fol.feed(text[:text.index("     20000")]) == [
-        {"Step": 0.0, "Atoms": 11606.0, "v_zi": 0.19274451, "v_vz": 0.0, "CPU": 0.0}]
+    assert fol.feed(text[: text.index("     20000")]) == [
+        {"Step": 0.0, "Atoms": 11606.0, "v_zi": 0.19274451, "v_vz": 0.0, "CPU": 0.0}
+    ]
     assert fol.in_run and fol.command == "run 400000" and fol.run_index == 0
 
 
 # ---- parse_log_command (sinkdem parse-log) ------------------------------------------------------
+
 
 def test_command_csv_one_run():
     out = parse_log_command(POUR, 2, "csv").splitlines()

@@ -1,11 +1,18 @@
-"""Progress at any scale: thermo lines every few seconds of wall time, a line at least every 10 s."""
+"""Progress at any scale: thermo lines every few seconds of wall time, a line at least every 10
+s."""
+
 import io
 
 import pytest
 
 from orchestrator.run import progress as P
 from orchestrator import scene as S
-from orchestrator.decks.variables import PROGRESS_WALL_S, deck_context, progress_cap_steps, throughput_table
+from orchestrator.decks.variables import (
+    PROGRESS_WALL_S,
+    deck_context,
+    progress_cap_steps,
+    throughput_table,
+)
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-fast", "standard", "ci"])
@@ -39,7 +46,7 @@ def test_progress_line_at_least_every_10_s(monkeypatch):
     out = io.StringIO()
     bar = P.Progress(label="run", stream=out)
     printed = []
-    for i in range(60):               # thermo lines every PROGRESS_WALL_S, 1 % each: never a 10 % step
+    for i in range(60):  # thermo lines every PROGRESS_WALL_S, 1 % each: never a 10 % step
         clock.t += PROGRESS_WALL_S
         n = out.getvalue().count("\n")
         bar.update("sink", 0.01 * i, "")
@@ -54,6 +61,7 @@ def test_board_does_not_count_stopped_runs_as_done():
     """A campaign stopped by a signal: the runs it did not run are not `done` (they used to be)."""
     import io
     from orchestrator.run.progress import Board
+
     out = io.StringIO()
     b = Board(total=3, estimated_total_s=30.0, jobs=1, stream=out)
     b.finished("a", ok=True, est_s=10.0)
@@ -68,9 +76,10 @@ def test_no_eta_past_the_expected_total():
     """Past its expected step count a run has no ETA to give (it showed 'ETA 7 s' for minutes)."""
     import io
     from orchestrator.run.progress import Progress, ThermoWatcher
+
     out = io.StringIO()
     bar = Progress(enabled=True, label="r", stream=out)
-    bar._phase_t0 -= 100.0   # 100 s into the phase
+    bar._phase_t0 -= 100.0  # 100 s into the phase
     bar._phase = "sink"
     w = ThermoWatcher(bar, phase="sink", x_column="Step", x_total=100)
     w.feed("Step Time\n50 0.1\n")
@@ -86,8 +95,9 @@ def test_campaign_eta_moves_while_the_first_run_sinks():
     45 min of a full-scale run). It now counts the sink fraction of the runs in flight."""
     import io
     from orchestrator.run.progress import Board
+
     b = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
-    b._t0 -= 50.0                       # 50 s in, nothing measured yet: the estimate counts down
+    b._t0 -= 50.0  # 50 s in, nothing measured yet: the estimate counts down
     assert abs(b.eta_s() - 150.0) < 1.0
     b.run_update("a", "sink", 0.5, "")  # half of one run (100 s of estimate) done in 50 s
     assert abs(b.eta_s() - 150.0) < 1.0  # 150 s of work left at 1 s per s
@@ -95,7 +105,7 @@ def test_campaign_eta_moves_while_the_first_run_sinks():
     assert abs(b.eta_s() - 350.0) < 2.0
     late = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
     late._t0 -= 1000.0
-    assert late.eta_s() is None          # past the estimate with nothing measured: no ETA
+    assert late.eta_s() is None  # past the estimate with nothing measured: no ETA
 
 
 def test_campaign_eta_does_not_count_the_bed_search_as_sink_work():
@@ -104,8 +114,9 @@ def test_campaign_eta_does_not_count_the_bed_search_as_sink_work():
     the whole elapsed time gave (a full-scale run after a 25-min search read 2.3 h for 20 min)."""
     import io
     from orchestrator.run.progress import Board
+
     b = Board(total=2, estimated_total_s=200.0, jobs=1, stream=io.StringIO())
-    b._t0 -= 1500.0                     # the bed search
+    b._t0 -= 1500.0  # the bed search
     b.runs_start()
     b._t0 -= 50.0
     b.run_update("a", "sink", 0.5, "")
@@ -120,9 +131,12 @@ def test_the_local_executor_starts_the_eta_clock_after_the_beds(monkeypatch, tmp
     from orchestrator.campaign import local
     from orchestrator.campaign.model import load_campaign
     from orchestrator.run.progress import Board
+
     order = []
     monkeypatch.setattr(local, "pack_beds", lambda *a, **k: order.append("beds") or {})
-    monkeypatch.setattr(local, "execute_run", lambda *a, **k: order.append("run") or {"status": "ok"})
+    monkeypatch.setattr(
+        local, "execute_run", lambda *a, **k: order.append("run") or {"status": "ok"}
+    )
     board = Board(total=1, estimated_total_s=1.0, jobs=1, stream=io.StringIO())
     monkeypatch.setattr(board, "runs_start", lambda: order.append("clock"))
     c = load_campaign(Path(__file__).resolve().parents[1] / "examples" / "demo.toml")

@@ -1,5 +1,6 @@
 """Regression against the reference runs in tests/reference/regression/ (same engine build and
 ranks: the thermo columns, trajectory and results reproduce to 1e-9 of each column's scale)."""
+
 from __future__ import annotations
 
 import json
@@ -19,10 +20,13 @@ REF = default_reference_dir()
 def _require(backend):
     if backend == "liggghts":
         from test_liggghts import require_liggghts
+
         require_liggghts()
 
 
-@pytest.mark.parametrize("backend", ["lammps", pytest.param("liggghts", marks=pytest.mark.liggghts)])
+@pytest.mark.parametrize(
+    "backend", ["lammps", pytest.param("liggghts", marks=pytest.mark.liggghts)]
+)
 def test_this_install_reproduces_the_reference_ci_run(backend, ci_run):
     _require(backend)
     meta = json.loads((REF / backend / "meta.json").read_text())

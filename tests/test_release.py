@@ -9,6 +9,7 @@ beads (the floor carries it all when the walls are frictionless), the force bala
 (its weight less the wall's shear) against the per-bead stresses, and a release into the very bed
 the plain run releases into.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,12 @@ from orchestrator.run.result import read_result
 STRESS = ["output.stress_profile=true"]
 LOAD = ["settle.wall_loading=gravity_ramp"]
 SURFACE = ["intruder.release_at=surface"]
-VARIANTS = [[], ["material.wall_friction=0.3"], ["material.tangential_model=linear_history"],
-            ["material.rolling_friction=0.1"]]
+VARIANTS = [
+    [],
+    ["material.wall_friction=0.3"],
+    ["material.tangential_model=linear_history"],
+    ["material.rolling_friction=0.1"],
+]
 
 
 def _wall_lines(text: str) -> list[str]:
@@ -42,18 +47,24 @@ def _wall_lines(text: str) -> list[str]:
 
 
 def test_options_at_their_defaults_keep_every_id_and_deck():
-    defaults = ["output.stress_profile=false", "settle.wall_loading=none",
-                "intruder.release_at=touch"]
+    defaults = [
+        "output.stress_profile=false",
+        "settle.wall_loading=none",
+        "intruder.release_at=touch",
+    ]
     for name in S.preset_names():
         plain = S.load_scene(name)
         off = S.load_scene(name, sets=defaults)
         on = S.load_scene(name, sets=STRESS + LOAD + SURFACE)
-        for section, key in (("output", "stress_profile"), ("settle", "wall_loading"),
-                             ("intruder", "release_at")):
+        for section, key in (
+            ("output", "stress_profile"),
+            ("settle", "wall_loading"),
+            ("intruder", "release_at"),
+        ):
             assert key not in S.scene_dict(plain)[section]
         for backend in ("lammps", "liggghts"):
             assert S.spec_hash(off, backend) == S.spec_hash(plain, backend)
-            assert S.bed_key(on, backend) == S.bed_key(plain, backend)   # sink-only: the same bed
+            assert S.bed_key(on, backend) == S.bed_key(plain, backend)  # sink-only: the same bed
         assert S.spec_hash(on) != S.spec_hash(plain)
         text = render_scene(off, "sink").text
         assert text == render_scene(plain, "sink").text
@@ -66,10 +77,11 @@ def test_release_deck_is_the_sink_deck_with_its_steps(sets):
     plain = render_scene(S.load_scene("ci", sets=sets), "sink").text
     deck = render_scene(S.load_scene("ci", sets=sets + STRESS), "sink").text
     head, rest = deck.split("# ---- the bed's stress state before release", 1)
-    block, tail = rest.split('SINKDEM_STRESS step $(step)', 1)
+    block, tail = rest.split("SINKDEM_STRESS step $(step)", 1)
     assert "write_dump      all custom dump.release.gz" in block
-    stripped = (head + tail.split("\n", 1)[1]).replace(" region container contacts\n",
-                                                       " region container\n")
+    stripped = (head + tail.split("\n", 1)[1]).replace(
+        " region container contacts\n", " region container\n"
+    )
     body = lambda t: t.split("\n", 1)[1]  # noqa: E731  (line 1 names the spec hash)
     assert body(stripped) == body(plain)
     assert all(ln.endswith(" contacts") for ln in _wall_lines(deck))
@@ -112,13 +124,14 @@ def test_the_release_templates_count_only_for_scenes_that_use_them(tmp_path):
 def test_the_estimate_counts_the_wall_loading():
     from orchestrator.campaign.estimate import estimate
     from orchestrator.decks.release_context import wall_load_steps
+
     plain, loaded = S.load_scene("ci"), S.load_scene("ci", sets=LOAD)
     extra = estimate(S.Target.of(loaded)).sink_steps - estimate(S.Target.of(plain)).sink_steps
     t = S.Target.of(loaded).derived.sink
     assert extra == wall_load_steps(loaded, t.timestep_s) > 0
     deck = render_scene(loaded, "sink").text
     steps = [int(ln.split()[1]) for ln in deck.splitlines() if ln.startswith("run ")]
-    assert extra == sum(steps[1:4])           # relax, ramp and hold: the runs after the re-equilibration
+    assert extra == sum(steps[1:4])  # relax, ramp and hold: the runs after the re-equilibration
 
 
 # ------------------------------------------------------------------ the analysis, on made-up beds
@@ -128,7 +141,7 @@ def test_envelope_of_a_flat_layer_and_of_a_hole():
     r = 0.001
     lattice = np.arange(-9, 10) * 2 * r
     pts = [(x, y, r + 2 * r * k) for x in lattice for y in lattice for k in range(3)]
-    flat = np.array([p for p in pts if p[2] > 4 * r])            # the top layer: centres at 5 r
+    flat = np.array([p for p in pts if p[2] > 4 * r])  # the top layer: centres at 5 r
     # a square layer of touching beads: the mean of sqrt(r^2 - s^2) over its discs is 2 r / 3 (the
     # points between four discs, which no bead covers, are left out); a fine grid gets it
     h, n = envelope_mean_m(flat, r, 8 * r, spacing_m=0.05 * r)
@@ -139,7 +152,7 @@ def test_envelope_of_a_flat_layer_and_of_a_hole():
     holed = np.array([p for p in pts if not (p[0] == 0 and p[1] == 0 and p[2] > 4 * r)])
     expected = pytest.approx((8 * 6 * r + 4 * r) / 9, rel=1e-12)
     assert envelope_mean_m(holed, r, 4 * r) == (expected, 9)
-    assert len(envelope_points(4 * r, r)) == 45                   # i^2 + j^2 < 16
+    assert len(envelope_points(4 * r, r)) == 45  # i^2 + j^2 < 16
     assert median_cell_top_m(holed, r, 10 * r) == pytest.approx(6 * r)
 
 
@@ -160,13 +173,24 @@ def test_wall_loads_are_counted_once_and_the_corner_from_the_balance():
     stored); the walls' whole load comes from the total forces, the corner's from what is
     missing."""
     m, g, r = 1e-3, 10.0, 0.001
-    rows = pd.DataFrame({"x": [0.0, 0.009, 0.009], "y": 0.0, "z": [r, 0.03, r], "mass": m,
-                         **{f"s_{ab}": 0.0 for ab in ("xx", "yy", "zz", "xy", "xz", "yz")},
-                         "wall_flag": [1.0, 1.0, 1.0], "wall_fx": [0.0, -2e-3, 0.0], "wall_fy": 0.0,
-                         "wall_fz": [6e-3, 3e-3, 5e-3], "wall_cz": [0.0, 0.03, 0.0]})
-    rows["fz"] = [0.0, 0.0, 1e-3]     # the corner bead's unstored side contact holds 1e-3 N more up
-    p = bed_stress_profile(rows, bead_radius_m=r, container_radius_m=0.01, g_m_s2=g,
-                           wall_friction=0.5)
+    rows = pd.DataFrame(
+        {
+            "x": [0.0, 0.009, 0.009],
+            "y": 0.0,
+            "z": [r, 0.03, r],
+            "mass": m,
+            **{f"s_{ab}": 0.0 for ab in ("xx", "yy", "zz", "xy", "xz", "yz")},
+            "wall_flag": [1.0, 1.0, 1.0],
+            "wall_fx": [0.0, -2e-3, 0.0],
+            "wall_fy": 0.0,
+            "wall_fz": [6e-3, 3e-3, 5e-3],
+            "wall_cz": [0.0, 0.03, 0.0],
+        }
+    )
+    rows["fz"] = [0.0, 0.0, 1e-3]  # the corner bead's unstored side contact holds 1e-3 N more up
+    p = bed_stress_profile(
+        rows, bead_radius_m=r, container_radius_m=0.01, g_m_s2=g, wall_friction=0.5
+    )
     s = p.summary
     assert s["weight_N"] == pytest.approx(3e-2) and s["floor_N"] == pytest.approx(11e-3)
     assert s["side_stored_N"] == pytest.approx(3e-3)
@@ -180,10 +204,13 @@ def test_wall_loads_are_counted_once_and_the_corner_from_the_balance():
 
 
 SCENE = ROOT / "tests" / "data" / "scenes" / "stress-bed.toml"
-RUNS = {"plain": [], "stress": STRESS,
-        # frictionless walls: the bed slides down them as it re-equilibrates: time to stop
-        "frictionless": STRESS + ["material.wall_friction=0.0", "settle.equilibrate_time_s=0.1"],
-        "loaded": STRESS + LOAD + SURFACE}
+RUNS = {
+    "plain": [],
+    "stress": STRESS,
+    # frictionless walls: the bed slides down them as it re-equilibrates: time to stop
+    "frictionless": STRESS + ["material.wall_friction=0.0", "settle.equilibrate_time_s=0.1"],
+    "loaded": STRESS + LOAD + SURFACE,
+}
 
 
 @pytest.fixture(scope="module")
@@ -198,7 +225,7 @@ def release_runs(tmp_path_factory):
             args += ["--set", s]
         p = sinkdem(*args)
         assert p.returncode == 0, p.stderr + p.stdout
-        runs[name] = (out, read_result(out).to_dict())   # result.json's flat view
+        runs[name] = (out, read_result(out).to_dict())  # result.json's flat view
     return runs
 
 
@@ -211,7 +238,7 @@ def test_the_snapshot_is_the_bed_the_intruder_is_released_into(release_runs):
     (d0, r0), (d1, r1) = release_runs["plain"], release_runs["stress"]
     assert r1["release_height_m"] == r0["release_height_m"]
     t0, t1 = pd.read_csv(d0 / "trajectory.csv"), pd.read_csv(d1 / "trajectory.csv")
-    early = t0["z_m"] < 1e-3                                        # the first millimetre
+    early = t0["z_m"] < 1e-3  # the first millimetre
     assert early.sum() > 20
     assert np.abs(t0["z_m"][early] - t1["z_m"][early]).max() < 1e-10
     # the plain run's surface is from its bed.data (as packed), the snapshot's from the bed as
@@ -232,10 +259,10 @@ def test_floor_and_wall_carry_the_beads_weight_and_the_stresses_balance_it(relea
     w = sp["weight_N"]
     mass = read_release_beads(release_runs[name][0])["mass"].sum()
     assert sp["weight_N"] == pytest.approx(mass * 9.80665)
-    assert abs(sp["net_force_N"]) < 0.01 * w                       # the bed is at rest
-    if sp["wall_friction"] == 0:   # no corner is missed: the wall contacts balance the total forces
+    assert abs(sp["net_force_N"]) < 0.01 * w  # the bed is at rest
+    if sp["wall_friction"] == 0:  # no corner is missed: the wall contacts balance the total forces
         assert sp["floor_N"] + sp["side_stored_N"] == pytest.approx(w + sp["net_force_N"], rel=1e-6)
-    assert abs(sp["side_corner_N"]) < 0.15 * w     # the corner's side contacts: bottom layer only
+    assert abs(sp["side_corner_N"]) < 0.15 * w  # the corner's side contacts: bottom layer only
     # stress/atom against the weight of the layers above minus the wall's shear
     assert sp["stress_balance_ratio"] == pytest.approx(1.0, abs=0.03)
 
@@ -247,7 +274,7 @@ def test_frictionless_walls_leave_a_hydrostatic_bed(release_runs):
     assert sp["floor_over_weight"] == pytest.approx(1.0, abs=0.01)
     assert abs(sp["side_over_weight"]) < 0.01
     assert sp["hydrostatic_ratio_core"] == pytest.approx(1.0, abs=0.05)
-    assert sp["janssen_core"]["K"] is None                         # no wall friction, no Janssen K
+    assert sp["janssen_core"]["K"] is None  # no wall friction, no Janssen K
 
 
 @pytest.mark.engine
@@ -269,9 +296,10 @@ def test_surface_release_puts_the_lowest_point_at_the_local_surface(release_runs
     line = surface_line((d / "log.sink").read_text())
     beads = read_release_beads(d)
     scene = S.load_scene(str(SCENE))
-    h, n = envelope_mean_m(beads[["x", "y", "z"]].to_numpy(), scene.bead.radius_m,
-                           scene.intruder.radius_m)
-    assert line.surface_m == pytest.approx(h, abs=1e-9)    # the deck's rule: analysis/surface.py
+    h, n = envelope_mean_m(
+        beads[["x", "y", "z"]].to_numpy(), scene.bead.radius_m, scene.intruder.radius_m
+    )
+    assert line.surface_m == pytest.approx(h, abs=1e-9)  # the deck's rule: analysis/surface.py
     assert line.points == n > 10
     assert res["surface_height_m"] == line.surface_m and res["surface_source"] == "release"
     assert res["release_offset_m"] == pytest.approx(0.0, abs=1e-12)
@@ -290,6 +318,6 @@ def test_sinkdem_stress_draws_the_runs_and_refuses_a_run_without_a_snapshot(rele
     assert p.returncode == 0, p.stderr
     rows = json.loads(p.stdout)
     assert [r["label"] for r in rows] == ["as packed", "loaded"]
-    for row, res in zip(rows, (r1, r2)):   # analysed again: the numbers of the run's own result
+    for row, res in zip(rows, (r1, r2)):  # analysed again: the numbers of the run's own result
         assert row["side_over_weight"] == pytest.approx(res["stress_profile"]["side_over_weight"])
     assert fig.stat().st_size > 10_000

@@ -1,4 +1,5 @@
 """Deck rendering: golden decks, exact numbers, strict templates, no injection."""
+
 from __future__ import annotations
 
 import re
@@ -21,13 +22,23 @@ def test_committed_decks_match_the_templates():
     for rel, text in decks.items():
         committed = ROOT / "decks" / rel
         assert committed.is_file(), f"{committed} missing: run `make decks`"
-        assert committed.read_text() == text, f"{committed} differs from the templates: run `make decks`"
+        assert committed.read_text() == text, (
+            f"{committed} differs from the templates: run `make decks`"
+        )
 
 
-@pytest.mark.parametrize("value, text", [
-    (1e-6, "1e-06"), (0.1, "0.1"), (2 / 7, "0.2857142857142857"), (10, "10"), (True, "yes"),
-    (1e7, "10000000.0"), (-0.0025, "-0.0025"),
-])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (1e-6, "1e-06"),
+        (0.1, "0.1"),
+        (2 / 7, "0.2857142857142857"),
+        (10, "10"),
+        (True, "yes"),
+        (1e7, "10000000.0"),
+        (-0.0025, "-0.0025"),
+    ],
+)
 def test_numbers_are_exact(value, text):
     assert format_value(value) == text
     if isinstance(value, float):
@@ -52,7 +63,9 @@ def test_a_template_that_echoes_a_bad_string_fails(tmp_path):
 def test_misspelt_variable_names_template_and_line(tmp_path):
     d = tmp_path / "lammps"
     d.mkdir()
-    (d / "gravity.j2").write_text("# gravity\nfix gravity all gravity {{ gravty_m_s2 }} vector 0 0 -1\n")
+    (d / "gravity.j2").write_text(
+        "# gravity\nfix gravity all gravity {{ gravty_m_s2 }} vector 0 0 -1\n"
+    )
     with pytest.raises(RenderError) as exc:
         render_scene(S.load_scene("ci"), "sink", templates_dir=tmp_path)
     msg = str(exc.value)
@@ -62,7 +75,9 @@ def test_misspelt_variable_names_template_and_line(tmp_path):
 def test_template_can_refuse(tmp_path):
     d = tmp_path / "lammps"
     d.mkdir()
-    (d / "gravity.j2").write_text("{% if g_eff_m_s2 > 20 %}{{ refuse('too strong for this block') }}{% endif %}\n")
+    (d / "gravity.j2").write_text(
+        "{% if g_eff_m_s2 > 20 %}{{ refuse('too strong for this block') }}{% endif %}\n"
+    )
     render_scene(S.load_scene("ci"), "sink", templates_dir=tmp_path)
     with pytest.raises(RenderError, match="too strong for this block"):
         render_scene(S.load_scene("ci", g_eff="jupiter"), "sink", templates_dir=tmp_path)
@@ -72,8 +87,11 @@ def test_sink_deck_has_the_physics():
     s = S.load_scene("ci", g_eff="mars")
     text = render_scene(s, "sink").text
     assert "fix             gravity all gravity 3.71 vector 0 0 -1" in text
-    assert re.search(r"pair_coeff\s+\* \* hertz/material 10000000.0 0.2 0.3 tangential mindlin "
-                     r"2093144.950287807 0.1 0.5 damping coeff_restitution", text)
+    assert re.search(
+        r"pair_coeff\s+\* \* hertz/material 10000000.0 0.2 0.3 tangential mindlin "
+        r"2093144.950287807 0.1 0.5 damping coeff_restitution",
+        text,
+    )
     assert "wall/gran/region granular hertz/material" in text and "region container" in text
     assert "fix             stop all halt" in text and "read_data       bed.data" in text
     bed = render_scene(s, "bed").text
@@ -90,6 +108,7 @@ def test_an_edited_user_template_is_rendered_again_in_the_same_process(tmp_path)
     """Compiled templates are cached per process; an edit to a template must still show, and the
     provenance of a cached render must still name every template with the file's checksum."""
     import hashlib
+
     (tmp_path / "lammps").mkdir()
     user = tmp_path / "lammps" / "contact.j2"
     scene = S.load_scene("ci")
@@ -98,9 +117,13 @@ def test_an_edited_user_template_is_rendered_again_in_the_same_process(tmp_path)
     one = render_scene(scene, "sink", "lammps", tmp_path)
     user.write_text("# contact override two, longer\n")
     two = render_scene(scene, "sink", "lammps", tmp_path)
-    assert "override one" in one.text and "override two" in two.text and "override one" not in two.text
+    assert (
+        "override one" in one.text and "override two" in two.text and "override one" not in two.text
+    )
     used = {u.name: u for u in two.templates}
     assert used["lammps/contact.j2"].origin == "user"
     assert used["lammps/contact.j2"].sha256 == hashlib.sha256(user.read_bytes()).hexdigest()
     again = render_scene(scene, "sink", "lammps")
-    assert again.text == first.text and [u.name for u in again.templates] == [u.name for u in first.templates]
+    assert again.text == first.text and [u.name for u in again.templates] == [
+        u.name for u in first.templates
+    ]

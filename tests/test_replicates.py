@@ -1,6 +1,7 @@
 """The bed-to-bed error bar (analysis/replicates.py) against statistics computed independently
 (the standard library's stdev, scipy's t), the paired equivalence test on beds with known trends,
 and the report section of a synthetic replicate campaign folder."""
+
 from __future__ import annotations
 
 import json
@@ -21,15 +22,29 @@ G_EARTH, G_MOON = 9.80665, 1.62
 def _table(z_by_bed_g: dict[tuple[str, float], float], kappa_per_g: float = 0.45) -> pd.DataFrame:
     rows = []
     for i, ((bed, g), z) in enumerate(z_by_bed_g.items()):
-        rows.append({"bed_key": bed, "seed": int(bed[-1]), "g_eff_m_s2": g, "z_sink_m": z,
-                     "t_sink_s": 0.9 / math.sqrt(g), "v_max_m_s": 0.1 * math.sqrt(g),
-                     "kappa_N_m": kappa_per_g * g * (1 + 0.01 * i), "status": "ok"})
+        rows.append(
+            {
+                "bed_key": bed,
+                "seed": int(bed[-1]),
+                "g_eff_m_s2": g,
+                "z_sink_m": z,
+                "t_sink_s": 0.9 / math.sqrt(g),
+                "v_max_m_s": 0.1 * math.sqrt(g),
+                "kappa_N_m": kappa_per_g * g * (1 + 0.01 * i),
+                "status": "ok",
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def test_bed_spread_matches_an_independent_computation():
-    z = {("bed1", G_EARTH): 0.150, ("bed2", G_EARTH): 0.147, ("bed3", G_EARTH): 0.156,
-         ("bed1", G_MOON): 0.152, ("bed2", G_MOON): 0.146}
+    z = {
+        ("bed1", G_EARTH): 0.150,
+        ("bed2", G_EARTH): 0.147,
+        ("bed3", G_EARTH): 0.156,
+        ("bed1", G_MOON): 0.152,
+        ("bed2", G_MOON): 0.146,
+    }
     sp = bed_spread(_table(z))["z_sink_m"]
     earth = next(s for s in sp["by_g"] if s["g_eff_m_s2"] == G_EARTH)
     ze = [0.150, 0.147, 0.156]
@@ -59,8 +74,9 @@ def _beds_with_trend(trend_per_decade: float, offsets=(-0.06, 0.0, 0.05), noise=
     for i, off in enumerate(offsets):
         for g in (G_MOON, G_EARTH):
             x = math.log10(g / G_MOON) / dec
-            z[(f"bed{i + 1}", g)] = 0.15 * math.exp(off + trend_per_decade * dec * x
-                                                    + noise * rng.standard_normal())
+            z[(f"bed{i + 1}", g)] = 0.15 * math.exp(
+                off + trend_per_decade * dec * x + noise * rng.standard_normal()
+            )
     return _table(z)
 
 
@@ -93,12 +109,18 @@ def test_beds_of_different_scenes_are_not_replicates():
     assert replicate_summary(t) is None
     t2 = _beds_with_trend(0.0)
     t2["sweep.seed"] = t2["seed"]
-    both = pd.concat([t2.assign(**{"sweep.material.wall_friction": mu},
-                                bed_key=t2["bed_key"] + f"-{mu}") for mu in (0.0, 0.5)],
-                     ignore_index=True)
+    both = pd.concat(
+        [
+            t2.assign(**{"sweep.material.wall_friction": mu}, bed_key=t2["bed_key"] + f"-{mu}")
+            for mu in (0.0, 0.5)
+        ],
+        ignore_index=True,
+    )
     reps = replicate_summary(both)
-    assert [r["scene"] for r in reps] == ["material.wall_friction = 0.0",
-                                          "material.wall_friction = 0.5"]
+    assert [r["scene"] for r in reps] == [
+        "material.wall_friction = 0.0",
+        "material.wall_friction = 0.5",
+    ]
     assert all(r["n_beds"] == 3 for r in reps)
 
 
@@ -108,19 +130,33 @@ def _write_campaign(cdir, table: pd.DataFrame):
         rid = f"run{i:02d}"
         rd = cdir / "runs" / rid
         rd.mkdir(parents=True)
-        res = dict(r) | {"spec_hash": rid, "backend": "lammps", "run_dir": f"runs/{rid}",
-                         "intruder_mass_kg": 0.0283, "lambda_m": 0.15, "wall_s": 1.0,
-                         "particle_steps": 1.0, "engine_version": "synthetic"}
+        res = dict(r) | {
+            "spec_hash": rid,
+            "backend": "lammps",
+            "run_dir": f"runs/{rid}",
+            "intruder_mass_kg": 0.0283,
+            "lambda_m": 0.15,
+            "wall_s": 1.0,
+            "particle_steps": 1.0,
+            "engine_version": "synthetic",
+        }
         (rd / "result.json").write_text(json.dumps(res))
-        runs.append({"run_id": rid, "sweep": {"g_eff": r["g_eff_m_s2"], "seed": int(r["seed"])},
-                     "bed_key": r["bed_key"]})
-    (cdir / "campaign.json").write_text(json.dumps({"name": "replicates", "scene": "synthetic",
-                                                    "backend": "lammps", "runs": runs}))
+        runs.append(
+            {
+                "run_id": rid,
+                "sweep": {"g_eff": r["g_eff_m_s2"], "seed": int(r["seed"])},
+                "bed_key": r["bed_key"],
+            }
+        )
+    (cdir / "campaign.json").write_text(
+        json.dumps({"name": "replicates", "scene": "synthetic", "backend": "lammps", "runs": runs})
+    )
 
 
 def test_replicate_campaign_summary_and_report(tmp_path):
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
+
     _write_campaign(tmp_path, _beds_with_trend(0.0))
     df, summary = write_results(tmp_path)
     (rep,) = summary["replicates"]

@@ -1,5 +1,6 @@
 """The typed reader of result.json (run.result.read_result) gives back the document as written: the
 campaign tables, regress and the ladders read every result through it (issue 14)."""
+
 from __future__ import annotations
 
 import json
@@ -9,8 +10,9 @@ import pytest
 from helpers import ROOT
 from orchestrator.run.result import RunStatus, is_finished, read_result
 
-DOCS = sorted((ROOT / "tests").glob("data/legacy_campaign/out/runs/*/result.json")) + \
-    sorted((ROOT / "tests" / "reference" / "regression").glob("*/ci/result.json"))
+DOCS = sorted((ROOT / "tests").glob("data/legacy_campaign/out/runs/*/result.json")) + sorted(
+    (ROOT / "tests" / "reference" / "regression").glob("*/ci/result.json")
+)
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: str(p.relative_to(ROOT)))

@@ -1,4 +1,6 @@
-"""A real ci run on LAMMPS at 1 g, 0.1 g and 2.5 g: the files of the contract and a physical result."""
+"""A real ci run on LAMMPS at 1 g, 0.1 g and 2.5 g: the files of the contract and a physical
+result."""
+
 from __future__ import annotations
 
 import json
@@ -11,9 +13,25 @@ from orchestrator import scene as S
 
 pytestmark = pytest.mark.engine
 
-RESULT_KEYS = {"status", "z_sink_m", "t_sink_s", "v_max_m_s", "a_peak_m_s2", "g_eff_m_s2", "intruder_mass_kg",
-               "lambda_m", "kappa_N_m", "particles", "steps", "wall_s", "particle_steps_per_s", "backend",
-               "engine_version", "spec_hash", "error"}
+RESULT_KEYS = {
+    "status",
+    "z_sink_m",
+    "t_sink_s",
+    "v_max_m_s",
+    "a_peak_m_s2",
+    "g_eff_m_s2",
+    "intruder_mass_kg",
+    "lambda_m",
+    "kappa_N_m",
+    "particles",
+    "steps",
+    "wall_s",
+    "particle_steps_per_s",
+    "backend",
+    "engine_version",
+    "spec_hash",
+    "error",
+}
 
 
 def test_ci_run_at_earth_gravity(ci_run):
@@ -21,21 +39,33 @@ def test_ci_run_at_earth_gravity(ci_run):
     r, d = run["result"], run["dir"]
     assert r["status"] == "ok", r
     assert RESULT_KEYS <= set(r)
-    for name in ("spec.json", "bed.in", "sink.in", "log.bed", "log.sink", "trajectory.csv", "result.json"):
+    for name in (
+        "spec.json",
+        "bed.in",
+        "sink.in",
+        "log.bed",
+        "log.sink",
+        "trajectory.csv",
+        "result.json",
+    ):
         assert (d / name).is_file(), name
     spec = json.loads((d / "spec.json").read_text())
     assert spec["spec_hash"] == r["spec_hash"] and spec["scene"]["seed"] == 1
     assert spec["provenance"]["engine_version"].startswith("LAMMPS python module 2025.7.22")
     assert r["engine_version"].startswith("LAMMPS (22 Jul 2025")
-    assert any(t["name"] == "lammps/contact.j2" and t["origin"] == "shipped" for t in spec["templates"])
+    assert any(
+        t["name"] == "lammps/contact.j2" and t["origin"] == "shipped" for t in spec["templates"]
+    )
     traj = pd.read_csv(d / "trajectory.csv")
     # the depth trace from release, and from the bed's local surface (docs/release.md)
     assert list(traj.columns) == ["t_s", "z_m", "v_m_s", "a_m_s2", "z_surface_m"]
     assert np.allclose(traj["z_surface_m"], traj["z_m"] - r["release_offset_m"])
     assert traj["t_s"].iloc[0] == 0 and traj["z_m"].iloc[0] == 0 and traj["v_m_s"].iloc[0] == 0
-    assert traj["a_m_s2"].iloc[0] == pytest.approx(S.G_EARTH_M_S2 if hasattr(S, "G_EARTH_M_S2") else 9.80665, rel=0.05)
+    assert traj["a_m_s2"].iloc[0] == pytest.approx(
+        S.G_EARTH_M_S2 if hasattr(S, "G_EARTH_M_S2") else 9.80665, rel=0.05
+    )
     # z rises from 0 and settles: the last 10 % of the record moves less than 1 % of z_sink
-    tail = traj["z_m"].iloc[int(0.9 * len(traj)):]
+    tail = traj["z_m"].iloc[int(0.9 * len(traj)) :]
     assert r["z_sink_m"] > 0.005 and tail.max() - tail.min() < 0.01 * r["z_sink_m"]
     assert np.all(np.diff(traj["t_s"]) > 0)
     # well above the floor: more than an intruder diameter of beads below it
@@ -65,15 +95,16 @@ def test_sink_time_falls_with_gravity_and_depth_does_not_depend_much_on_it(ci_ru
     assert 3.0 < t["0.1g"] / t["2.5g"] < 8.0
 
 
-
 def test_two_mpi_ranks_share_the_beads(ci_run, tmp_path):
     """`--np 2` runs two ranks, and both hold beads (the domain is split across the bed, not
     along z, where one rank would hold the whole bed and the run would gain nothing)."""
     import re
 
     from orchestrator.ladder.execution import NLOCAL_RE
-    ci_run("earth")                        # the bed of seed 1 is in the session cache
+
+    ci_run("earth")  # the bed of seed 1 is in the session cache
     from helpers import sinkdem
+
     p = sinkdem("run", "ci", "--np", "2", "--json", "--no-progress", "-o", tmp_path / "np2")
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)

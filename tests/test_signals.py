@@ -2,6 +2,7 @@
 sends) during the bed packing and again during the sink leaves result.json with status
 "interrupted", the stage and the resume point, exit code 3, no temporary folder in the bed cache
 and no engine; the same command again continues from there and ends ok."""
+
 from __future__ import annotations
 
 import json
@@ -17,12 +18,25 @@ from helpers import SINKDEM
 
 pytestmark = pytest.mark.engine
 
-ARGS = ["run", "ci", "--g-eff", "jupiter", "--set", "output.checkpoint_interval_s=0.02", "--no-progress"]
+ARGS = [
+    "run",
+    "ci",
+    "--g-eff",
+    "jupiter",
+    "--set",
+    "output.checkpoint_interval_s=0.02",
+    "--no-progress",
+]
 
 
 def _start(out: Path, env: dict) -> subprocess.Popen:
-    return subprocess.Popen(SINKDEM + ARGS + ["-o", str(out)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        SINKDEM + ARGS + ["-o", str(out)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_for(cond, what: str, timeout: float = 300):
@@ -39,8 +53,11 @@ def _engine_pids(marker: str) -> list[int]:
     """Engines (orchestrator.engines.lammps.worker children) still running in the folder named
     by `marker`."""
     out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
-    return [int(ln.split()[0]) for ln in out.splitlines()[1:]
-            if "orchestrator.engines.lammps.worker" in ln and marker in ln]
+    return [
+        int(ln.split()[0])
+        for ln in out.splitlines()[1:]
+        if "orchestrator.engines.lammps.worker" in ln and marker in ln
+    ]
 
 
 def _term(proc: subprocess.Popen) -> tuple[int, str]:
@@ -50,13 +67,21 @@ def _term(proc: subprocess.Popen) -> tuple[int, str]:
 
 
 def test_sigterm_in_bed_then_in_sink_then_resume(tmp_path):
-    env = {**os.environ, "SINKDEM_CACHE": str(tmp_path / "cache")}  # a fresh cache: the bed is packed here
+    env = {
+        **os.environ,
+        "SINKDEM_CACHE": str(tmp_path / "cache"),
+    }  # a fresh cache: the bed is packed here
     beds = tmp_path / "cache" / "beds"
     out = tmp_path / "run"
     # ---- 1: SIGTERM while the bed is being packed
     proc = _start(out, env)
-    _wait_for(lambda: any((d / "log.bed").exists() and (d / "log.bed").stat().st_size > 2000
-                          for d in beds.glob(".*.tmp-*")), "bed packing under way")
+    _wait_for(
+        lambda: any(
+            (d / "log.bed").exists() and (d / "log.bed").stat().st_size > 2000
+            for d in beds.glob(".*.tmp-*")
+        ),
+        "bed packing under way",
+    )
     rc, err = _term(proc)
     assert rc == 3, err
     res = json.loads((out / "result.json").read_text())
@@ -81,8 +106,13 @@ def test_sigterm_in_bed_then_in_sink_then_resume(tmp_path):
     time.sleep(1.0)
     assert (out / "traj.raw").stat().st_size == size, "the engine still writes after sinkdem exited"
     # ---- 3: the same command continues from the restart point and ends ok
-    again = subprocess.run(SINKDEM + ARGS + ["-o", str(out), "--json"], env=env, capture_output=True,
-                           text=True, timeout=600)
+    again = subprocess.run(
+        SINKDEM + ARGS + ["-o", str(out), "--json"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert again.returncode == 0, again.stderr
     final = json.loads(again.stdout)
     assert final["status"] == "ok" and final["resumed_from_step"] == restarts[-1]

@@ -2,6 +2,7 @@
 trajectory's own rest rule (analysis/kinematics.py) is met, and never before it (the record then
 holds the rest window the rule needs). Measured on the real `ci` run of each engine, against the
 trajectory it wrote; the deck's rest window and timestep come from the run's spec.json."""
+
 from __future__ import annotations
 
 import json
@@ -23,10 +24,13 @@ def _rule_met_s(df: pd.DataFrame, g_eff_m_s2: float) -> float:
     return float(df["t_s"].iat[i_rest]) + t_hold
 
 
-@pytest.mark.parametrize("backend", ["lammps", pytest.param("liggghts", marks=pytest.mark.liggghts)])
+@pytest.mark.parametrize(
+    "backend", ["lammps", pytest.param("liggghts", marks=pytest.mark.liggghts)]
+)
 def test_the_run_stops_within_half_a_rest_window_of_the_rest_rule(backend, ci_run):
     if backend == "liggghts":
         from test_liggghts import require_liggghts
+
         require_liggghts()
     run = ci_run("earth", backend)
     assert run["result"]["status"] == "ok", run["result"]

@@ -1,5 +1,6 @@
 """Sink-only contact variants (material.wall_friction, material.tangential_model): the bed is the
 same bed, the sink deck changes, and the engine accepts it."""
+
 import json
 
 import pytest
@@ -21,11 +22,15 @@ def test_variants_keep_the_bed_and_change_the_sink_deck():
         assert S.spec_hash(s) != S.spec_hash(base)
         assert render_scene(s, "bed").text == render_scene(base, "bed").text
     wall = render_scene(S.load_scene("ci", sets=VARIANTS[:1]), "sink").text
-    assert "region container" in wall.split("unfix           walls", 1)[1] and " 0.0 damping" in wall
+    assert (
+        "region container" in wall.split("unfix           walls", 1)[1] and " 0.0 damping" in wall
+    )
     lin = render_scene(S.load_scene("ci", sets=VARIANTS[1:]), "sink").text
-    assert "tangential linear_history" in lin and "tangential mindlin" in lin  # bed-deck walls, then replaced
+    assert (
+        "tangential linear_history" in lin and "tangential mindlin" in lin
+    )  # bed-deck walls, then replaced
     assert "sink only" not in render_scene(base, "sink").text
-    assert "wall_friction" not in json.dumps(S.scene_dict(base))            # hash-stable dump
+    assert "wall_friction" not in json.dumps(S.scene_dict(base))  # hash-stable dump
 
 
 def test_linear_tangential_stiffness_is_mindlin_at_a_typical_contact():
@@ -48,8 +53,17 @@ def test_variants_refused_on_liggghts():
 
 @pytest.mark.engine
 def test_variant_run_ends_ok(tmp_path):
-    p = sinkdem("run", "ci", "--g-eff", "jupiter", *[a for v in VARIANTS for a in ("--set", v)],
-                "--json", "--no-progress", "-o", tmp_path / "run")
+    p = sinkdem(
+        "run",
+        "ci",
+        "--g-eff",
+        "jupiter",
+        *[a for v in VARIANTS for a in ("--set", v)],
+        "--json",
+        "--no-progress",
+        "-o",
+        tmp_path / "run",
+    )
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)
     assert res["status"] == "ok" and res["z_sink_m"] > 0
@@ -63,11 +77,15 @@ def test_a_blow_up_says_where_the_intruder_was(tmp_path):
     from orchestrator import scene as S
     from orchestrator.core.errors import RunFailed
     from orchestrator.run.sink import _check_trajectory
-    traj = pd.DataFrame({"t_s": [0.0, 0.3139], "z_m": [0.0, 0.2603], "v_m_s": [0.0, 0.7018], "a_m_s2": [9.8, -11.2]})
+
+    traj = pd.DataFrame(
+        {"t_s": [0.0, 0.3139], "z_m": [0.0, 0.2603], "v_m_s": [0.0, 0.7018], "a_m_s2": [9.8, -11.2]}
+    )
     scene = S.load_scene("ci")
-    with pytest.raises(RunFailed) as raised:   # the sink stage raises it; the runner records it
-        _check_trajectory(scene, S.Derived.of(scene), tmp_path, traj, 4, "guard_overlap",
-                          {"steps": 10})
+    with pytest.raises(RunFailed) as raised:  # the sink stage raises it; the runner records it
+        _check_trajectory(
+            scene, S.Derived.of(scene), tmp_path, traj, 4, "guard_overlap", {"steps": 10}
+        )
     out = raised.value.record()
     assert out["stop_reason"] == "blow-up" and out["blowup_guard"] == "guard_overlap"
     assert out["status"] == "failed" and out["stage"] == "sink" and out["steps"] == 10

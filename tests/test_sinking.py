@@ -6,6 +6,7 @@ known kappa, eta, lambda and a noisy force (synthetic.synthetic_trajectory with 
 velocity-Verlet integration of the noisy force, like the engine), the closed-form drag solution,
 and synthetic campaigns drawn from kappa = alpha g (1 + e).
 """
+
 from __future__ import annotations
 
 import functools
@@ -28,10 +29,27 @@ ALPHA, LAM, MASS, G0 = 0.415, 0.15, 0.023, 9.80665
 
 
 @functools.lru_cache(maxsize=None)
-def _noisy(eta: float, seed: int, tau: float = 0.0, lam: float = LAM, noise: float = 0.3,
-           rate: float = 1e4, g: float = G0) -> pd.DataFrame:
-    return synthetic_trajectory(ALPHA, lam, MASS, g, eta_kg_m=eta, rate_hz=rate, noise_a_frac=noise,
-                                  seed=seed, noise_substeps=4, noise_corr_time_s=tau)
+def _noisy(
+    eta: float,
+    seed: int,
+    tau: float = 0.0,
+    lam: float = LAM,
+    noise: float = 0.3,
+    rate: float = 1e4,
+    g: float = G0,
+) -> pd.DataFrame:
+    return synthetic_trajectory(
+        ALPHA,
+        lam,
+        MASS,
+        g,
+        eta_kg_m=eta,
+        rate_hz=rate,
+        noise_a_frac=noise,
+        seed=seed,
+        noise_substeps=4,
+        noise_corr_time_s=tau,
+    )
 
 
 def noisy(*a, **k) -> pd.DataFrame:
@@ -79,7 +97,7 @@ def test_eq2_fit_of_a_drag_trajectory_is_biased_and_eq1_is_not():
     k2 = F.fit_kappa(df, G0, MASS, LAM, accel="interval_mean")
     k1 = F.fit_kappa_eta(df, G0, MASS, LAM, predict=False)
     assert abs(k1.kappa_N_m / kappa - 1) < 0.01
-    assert k2.kappa_az_N_m / kappa - 1 > 0.03          # the drag is absorbed into kappa
+    assert k2.kappa_az_N_m / kappa - 1 > 0.03  # the drag is absorbed into kappa
 
 
 def test_block_bootstrap_se_is_calibrated_for_correlated_force_noise():
@@ -93,7 +111,7 @@ def test_block_bootstrap_se_is_calibrated_for_correlated_force_noise():
     # the ordinary (white-noise) least-squares SE would be several times too small
     df = noisy(0.0, 0, tau=1e-3)
     w = K.penetration_window(df)
-    z, a = (df[c].to_numpy()[w.i_start:w.i_end] for c in ("z_m", "a_m_s2"))
+    z, a = (df[c].to_numpy()[w.i_start : w.i_end] for c in ("z_m", "a_m_s2"))
     x = -(LAM / MASS) * np.expm1(-z / LAM)
     r = (G0 - a) - fits[0].kappa_az_N_m * x
     se_ols = math.sqrt(float(r @ r) / (x.size - 1) / float(x @ x))
@@ -118,7 +136,8 @@ def test_block_bootstrap_matches_ols_for_white_noise():
 
 
 def _aliased(df: pd.DataFrame, amp: float, f_hz: float, phase: float) -> pd.DataFrame:
-    """Add a force oscillation amp sin(2 pi f t + phase) [m/s^2] with its exact integrals in v, z."""
+    """Add a force oscillation amp sin(2 pi f t + phase) [m/s^2] with its exact integrals in v,
+    z."""
     t = df["t_s"].to_numpy()
     w = 2 * math.pi * f_hz
     out = df.copy()
@@ -170,9 +189,10 @@ def test_z_sink_with_drag_closed_form_against_the_ode():
         ode = S.integrate_motion(ALPHA, LAM, MASS, G0, eta_kg_m=eta).z_sink_m
         assert z == pytest.approx(ode, rel=1e-9)
     assert S.solve_z_sink_drag(ALPHA, LAM, MASS, 0.0) == pytest.approx(
-        S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12)
+        S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12
+    )
     assert S.solve_z_sink_drag(ALPHA, LAM, MASS, -0.01) > S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m
-    assert math.isinf(S.solve_z_sink_drag(0.1, LAM, MASS, 0.0))     # c < 1: never stops
+    assert math.isinf(S.solve_z_sink_drag(0.1, LAM, MASS, 0.0))  # c < 1: never stops
     with pytest.raises(SpecError, match="eta_kg_m"):
         S.solve_z_sink_drag(ALPHA, LAM, MASS, math.nan)
 
@@ -277,7 +297,7 @@ def test_t_sink_exponent_split_by_stiffness():
     assert list(lab) == ["rescaled"] * 4 + ["independent"] * 4
     rng = np.random.default_rng(0)
     t = 0.19 * (g / 9.8) ** -0.5 * (1 + 0.01 * rng.standard_normal(g.size))
-    t[4:] *= (g[4:] / 9.8) ** 0.1           # the independent runs deviate from -1/2
+    t[4:] *= (g[4:] / 9.8) ** 0.1  # the independent runs deviate from -1/2
     sp = F.t_sink_exponent_split(g, t, Pi)
     assert sp["n_rescaled"] == 4 and sp["n_independent"] == 4
     assert sp["rescaled"]["consistent"] is True
@@ -307,26 +327,51 @@ def _fake_campaign(cdir, eta: float, masses=(0.018, 0.023), gs=(0.1 * G0, G0, 10
         rid = f"run{i:02d}"
         rd = cdir / "runs" / rid
         rd.mkdir(parents=True)
-        df = synthetic_trajectory(ALPHA, LAM, m, g, eta_kg_m=eta, rate_hz=4e3 * math.sqrt(g / G0),
-                                    noise_a_frac=0.03, seed=i, noise_substeps=3,
-                                    noise_corr_time_s=2.5e-4 * math.sqrt(G0 / g))
+        df = synthetic_trajectory(
+            ALPHA,
+            LAM,
+            m,
+            g,
+            eta_kg_m=eta,
+            rate_hz=4e3 * math.sqrt(g / G0),
+            noise_a_frac=0.03,
+            seed=i,
+            noise_substeps=3,
+            noise_corr_time_s=2.5e-4 * math.sqrt(G0 / g),
+        )
         df.to_csv(rd / "trajectory.csv", index=False)
         kin = K.sink_kinematics(df, g)
         kf = F.fit_kappa(df, g, m, LAM)
-        res = {"spec_hash": rid, "backend": "lammps", "run_dir": str(rd), "status": "ok", "g_eff_m_s2": g, "intruder_mass_kg": m, "lambda_m": LAM, "seed": 1,
-               "Pi": 3e6 if g <= G0 else 3e7 / g, "z_sink_m": kin.z_sink_m, "t_sink_s": kin.t_sink_s,
-               "v_max_m_s": kin.v_max_m_s, "kappa_N_m": kf.kappa_az_N_m,
-               "kappa_energy_N_m": kf.kappa_energy_N_m, "wall_s": 1.0, "particle_steps": 1.0,
-               "engine_version": "synthetic"}
+        res = {
+            "spec_hash": rid,
+            "backend": "lammps",
+            "run_dir": str(rd),
+            "status": "ok",
+            "g_eff_m_s2": g,
+            "intruder_mass_kg": m,
+            "lambda_m": LAM,
+            "seed": 1,
+            "Pi": 3e6 if g <= G0 else 3e7 / g,
+            "z_sink_m": kin.z_sink_m,
+            "t_sink_s": kin.t_sink_s,
+            "v_max_m_s": kin.v_max_m_s,
+            "kappa_N_m": kf.kappa_az_N_m,
+            "kappa_energy_N_m": kf.kappa_energy_N_m,
+            "wall_s": 1.0,
+            "particle_steps": 1.0,
+            "engine_version": "synthetic",
+        }
         (rd / "result.json").write_text(json.dumps(res))
         runs.append({"run_id": rid, "sweep": {"g_eff": g, "intruder.density_kg_m3": m}})
-    (cdir / "campaign.json").write_text(json.dumps({"name": "synthetic", "scene": "synthetic",
-                                                    "backend": "lammps", "runs": runs}))
+    (cdir / "campaign.json").write_text(
+        json.dumps({"name": "synthetic", "scene": "synthetic", "backend": "lammps", "runs": runs})
+    )
 
 
 def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
+
     eta = 0.03
     _fake_campaign(tmp_path, eta)
     df, summary = write_results(tmp_path)
@@ -338,14 +383,14 @@ def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
         assert grp["z_sink_dem_mean_m"] == pytest.approx(z_true, rel=0.005)
         assert abs(grp["gap_eq1_rel"]) < 0.01
         assert grp["gap_eq1_ci95"][0] <= grp["gap_eq1_rel"] <= grp["gap_eq1_ci95"][1]
-        assert grp["gap_eq7_rel"] > 0.01                      # Eq. 7 overshoots a drag run
+        assert grp["gap_eq7_rel"] > 0.01  # Eq. 7 overshoots a drag run
     assert summary["fit"]["z_sink_equivalence"]["verdict"] == "passed"
     ts = summary["t_sink_split"]
     # 0.1 g: copies of the 1 g run at the Pi floor; 1 g and 10 g: the fixed-E line (an E shared at
     # two g), independent (campaign_fit.stiffness_groups)
     assert ts["n_rescaled"] == 2 and ts["n_independent"] == 4
     assert ts["independent"]["consistent"] is True
-    assert ts["rescaled"] is None and ts["problems"]                  # one g only: no exponent
+    assert ts["rescaled"] is None and ts["problems"]  # one g only: no exponent
     assert "refit.eta_kg_m" in df and df["refit.eta_kg_m"].notna().all()
     rep = write_report(tmp_path, df, summary).read_text()
     assert "## Eq. 1: kappa and eta fitted together" in rep and "TOST" in rep
@@ -357,10 +402,15 @@ def test_eq7_model_needs_one_mass_and_one_lambda():
     """results.eq7_model: one (m, lambda) gives the solver's Eq. 7 depth; runs of two masses give no
     single line (the first run's mass used to stand for all of them)."""
     from orchestrator.campaign.results import eq7_model
+
     one = pd.DataFrame({"intruder_mass_kg": [MASS, MASS], "lambda_m": [LAM, LAM]})
     m = eq7_model(ALPHA, one)
     assert m["z_sink_eq7_m"] == pytest.approx(S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12)
     assert m["mass_kg"] == pytest.approx(MASS)
     two = pd.DataFrame({"intruder_mass_kg": [MASS, 2 * MASS], "lambda_m": [LAM, LAM]})
     v = eq7_model(ALPHA, two)
-    assert v["status"] == "varies" and v["z_sink_eq7_m"] is None and "2 intruder masses" in v["message"]
+    assert (
+        v["status"] == "varies"
+        and v["z_sink_eq7_m"] is None
+        and "2 intruder masses" in v["message"]
+    )

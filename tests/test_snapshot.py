@@ -4,6 +4,7 @@ The option (output.snapshot_at_rest, output.contact_forces) must leave every exi
 key and deck as it was; a slice must draw the intruder where the run left it: on a real ci run the
 drawn centre is checked against result.json (release height minus the sink depth).
 """
+
 import gzip
 import json
 import struct
@@ -33,15 +34,20 @@ def _png_size(path):
 def test_option_off_keeps_every_hash_and_deck():
     for name in S.preset_names():
         plain = S.load_scene(name)
-        off = S.load_scene(name, sets=["output.snapshot_at_rest=false", "output.contact_forces=false"])
+        off = S.load_scene(
+            name, sets=["output.snapshot_at_rest=false", "output.contact_forces=false"]
+        )
         on = S.load_scene(name, sets=CONTACTS)
         assert "snapshot_at_rest" not in S.scene_dict(plain)["output"]
         assert "contact_forces" not in S.scene_dict(plain)["output"]
         for backend in ("lammps", "liggghts"):
             assert S.spec_hash(off, backend) == S.spec_hash(plain, backend)
-            assert S.bed_key(on, backend) == S.bed_key(plain, backend)   # the same bed
+            assert S.bed_key(on, backend) == S.bed_key(plain, backend)  # the same bed
         assert S.spec_hash(on) != S.spec_hash(plain)
-        assert S.spec_hash(S.load_scene(name, sets=OPT)) not in (S.spec_hash(on), S.spec_hash(plain))
+        assert S.spec_hash(S.load_scene(name, sets=OPT)) not in (
+            S.spec_hash(on),
+            S.spec_hash(plain),
+        )
         assert render_scene(off, "sink").text == render_scene(plain, "sink").text
         assert "write_dump" not in render_scene(plain, "sink").text
 
@@ -71,40 +77,66 @@ def test_deck_with_the_option_is_the_sink_deck_then_the_snapshot():
     assert "lammps backend only" in str(exc.value)
 
 
-# ------------------------------------------------------------------ drawing, on a made-up run folder
+# ------------------------------------------------------------------ drawing, on a made-up run
+# folder
 
 
 def _write_dump(path, step, rows):
-    lines = [f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(rows)}\nITEM: BOX BOUNDS ff ff ff\n"
-             "-0.04 0.04\n-0.04 0.04\n-0.01 0.1\nITEM: ATOMS id type radius x y z vx vy vz fx fy fz\n"]
-    lines += [" ".join(repr(float(v)) if k > 1 else str(int(v)) for k, v in enumerate(r)) + "\n" for r in rows]
+    lines = [
+        f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(rows)}\nITEM: BOX BOUNDS ff ff ff\n"
+        "-0.04 0.04\n-0.04 0.04\n-0.01 0.1\nITEM: ATOMS id type radius x y z vx vy vz fx fy fz\n"
+    ]
+    lines += [
+        " ".join(repr(float(v)) if k > 1 else str(int(v)) for k, v in enumerate(r)) + "\n"
+        for r in rows
+    ]
     with gzip.open(path, "wt") as fh:
         fh.write("".join(lines))
 
 
 def _fake_run(tmp_path, with_dump=True):
     """A run folder: 3 x 3 beads in the plane y = 0, one bead off it, the intruder on top."""
-    r, R, lam, dt = 0.0025, 0.0075, 0.025, 1e-5
+    r, R, _lam, dt = 0.0025, 0.0075, 0.025, 1e-5
     run = tmp_path / "run"
     run.mkdir()
     scene = S.scene_dict(S.load_scene("ci", sets=CONTACTS))
     (run / "spec.json").write_text(json.dumps({"scene": scene, "derived": {"timestep_s": dt}}))
     zc = 0.0123
-    (run / "result.json").write_text(json.dumps({"status": "ok", "release_height_m": 0.0303,
-                                                 "z_rest_m": 0.018, "z_sink_m": 0.018, "g_eff_m_s2": 9.80665,
-                                                 "seed": 1}))
-    rows = [(1 + i + 3 * j, 1, r, (i - 1) * 2 * r, 0.0, r + 2 * r * j, 0.01 * i, 0, 0, 0, 0, 0)
-            for i in range(3) for j in range(3)]
-    rows.append((10, 1, r, 0.01, 0.004, r, 0, 0, 0, 0, 0, 0))         # behind the plane: not cut
-    rows.append((11, 2, R, 0.0004, 0.0, zc, 0, 0, -1e-6, 0, 0, 0))     # the intruder
+    (run / "result.json").write_text(
+        json.dumps(
+            {
+                "status": "ok",
+                "release_height_m": 0.0303,
+                "z_rest_m": 0.018,
+                "z_sink_m": 0.018,
+                "g_eff_m_s2": 9.80665,
+                "seed": 1,
+            }
+        )
+    )
+    rows = [
+        (1 + i + 3 * j, 1, r, (i - 1) * 2 * r, 0.0, r + 2 * r * j, 0.01 * i, 0, 0, 0, 0, 0)
+        for i in range(3)
+        for j in range(3)
+    ]
+    rows.append((10, 1, r, 0.01, 0.004, r, 0, 0, 0, 0, 0, 0))  # behind the plane: not cut
+    rows.append((11, 2, R, 0.0004, 0.0, zc, 0, 0, -1e-6, 0, 0, 0))  # the intruder
     if with_dump:
         _write_dump(run / "dump.rest.gz", 27000, rows)
-        contacts = [(1, 5, 8, 2 * r, 1e-3), (2, 8, 11, R + r, 3e-3), (3, 2, 5, 2 * r, 2e-3),
-                    (4, 1, 10, 0.0105, 1e-3), (5, 4, 7, 2 * r, -1e-6)]  # 10 is 4 mm off: inside 4 r
+        contacts = [
+            (1, 5, 8, 2 * r, 1e-3),
+            (2, 8, 11, R + r, 3e-3),
+            (3, 2, 5, 2 * r, 2e-3),
+            (4, 1, 10, 0.0105, 1e-3),
+            (5, 4, 7, 2 * r, -1e-6),
+        ]  # 10 is 4 mm off: inside 4 r
         with gzip.open(run / "dump.contacts.gz", "wt") as fh:
-            fh.write(f"ITEM: TIMESTEP\n27000\nITEM: NUMBER OF ENTRIES\n{len(contacts)}\n"
-                     "ITEM: BOX BOUNDS ff ff ff\n-0.04 0.04\n-0.04 0.04\n-0.01 0.1\n"
-                     "ITEM: ENTRIES index c_rest_pairs[1] c_rest_pairs[2] c_rest_force[1] c_rest_force[2]\n")
+            fh.write(
+                f"ITEM: TIMESTEP\n27000\nITEM: NUMBER OF ENTRIES\n{len(contacts)}\n"
+                "ITEM: BOX BOUNDS ff ff ff\n-0.04 0.04\n-0.04 0.04\n-0.01 0.1\n"
+                "ITEM: ENTRIES index c_rest_pairs[1] c_rest_pairs[2] c_rest_force[1] "
+                "c_rest_force[2]\n"
+            )
             fh.write("".join(" ".join(str(v) for v in c) + "\n" for c in contacts))
     return run, zc
 
@@ -115,9 +147,11 @@ def test_slice_draws_the_intruder_and_chains_of_the_dump(tmp_path):
     assert s.path == run / "snapshot-rest.png" and _png_size(s.path)[0] > 200
     assert s.source == "dump.rest.gz" and s.label == "at rest" and s.color == "force"
     assert s.time_s == pytest.approx(27000 * 1e-5)
-    assert (s.intruder_x_m, s.intruder_z_m, s.intruder_radius_m) == pytest.approx((0.0004, zc, 0.0075), abs=1e-12)
-    assert s.beads_drawn == 9                        # the bead 4 mm behind the plane is not cut
-    assert s.contacts_drawn == 4                     # the attractive (damping) one is no chain
+    assert (s.intruder_x_m, s.intruder_z_m, s.intruder_radius_m) == pytest.approx(
+        (0.0004, zc, 0.0075), abs=1e-12
+    )
+    assert s.beads_drawn == 9  # the bead 4 mm behind the plane is not cut
+    assert s.contacts_drawn == 4  # the attractive (damping) one is no chain
     (narrow,) = snapshot(run, chain_slab_m=0.005, out_dir=tmp_path / "narrow")
     assert narrow.contacts_drawn == 3
     (speed,) = snapshot(run, color="speed", out_dir=tmp_path / "o")
@@ -129,9 +163,13 @@ def test_slice_draws_the_intruder_and_chains_of_the_dump(tmp_path):
 
 def test_slice_without_a_dump_places_the_intruder_from_the_trajectory(tmp_path):
     run, _ = _fake_run(tmp_path, with_dump=False)
-    (run / "bed.data").write_text("x\n\n2 atoms\n1 atom types\n\nAtoms # sphere\n\n"
-                                  "1 1 0.005 14 0 0 0.0025 0 0 0\n2 1 0.005 14 0.005 0.001 0.0025 0 0 0\n")
-    (run / "trajectory.csv").write_text("t_s,z_m,v_m_s,a_m_s2\n0,0,0,9.8\n0.1,0.015,0.01,-1\n0.2,0.0175,0,0\n")
+    (run / "bed.data").write_text(
+        "x\n\n2 atoms\n1 atom types\n\nAtoms # sphere\n\n"
+        "1 1 0.005 14 0 0 0.0025 0 0 0\n2 1 0.005 14 0.005 0.001 0.0025 0 0 0\n"
+    )
+    (run / "trajectory.csv").write_text(
+        "t_s,z_m,v_m_s,a_m_s2\n0,0,0,9.8\n0.1,0.015,0.01,-1\n0.2,0.0175,0,0\n"
+    )
     (s,) = snapshot(run)
     assert s.source == "bed.data + trajectory.csv" and "before the sink" in s.note
     assert s.intruder_z_m == pytest.approx(0.0303 - 0.0175) and s.beads_drawn == 2
@@ -158,12 +196,24 @@ def test_snapshot_of_a_folder_that_is_no_run_exits_2(tmp_path):
 
 @pytest.mark.engine
 def test_ci_snapshot_shows_the_intruder_at_its_rest_depth(tmp_path):
-    proc = sinkdem("run", "ci", "--set", CONTACTS[0], "--set", "output.bed_dump_interval_s=0.05",
-                   "--json", "--no-progress", "-o", tmp_path / "run")
+    proc = sinkdem(
+        "run",
+        "ci",
+        "--set",
+        CONTACTS[0],
+        "--set",
+        "output.bed_dump_interval_s=0.05",
+        "--json",
+        "--no-progress",
+        "-o",
+        tmp_path / "run",
+    )
     assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout)
     assert res["status"] == "ok"
-    snap = sinkdem("snapshot", tmp_path / "run", "--rest", "--time", "0.05", "--json", "-o", tmp_path / "png")
+    snap = sinkdem(
+        "snapshot", tmp_path / "run", "--rest", "--time", "0.05", "--json", "-o", tmp_path / "png"
+    )
     assert snap.returncode == 0, snap.stderr
     rest, mid = json.loads(snap.stdout)
     assert _png_size(tmp_path / "png" / "snapshot-rest.png")[0] > 300
@@ -180,7 +230,9 @@ def test_ci_snapshot_shows_the_intruder_at_its_rest_depth(tmp_path):
     run = load_run(tmp_path / "run")
     fr = rest_frame(run)
     intr = int(fr.atoms.loc[fr.atoms["type"] == 2, "id"].iloc[0])
-    c = fr.contacts[((fr.contacts.id1 == intr) | (fr.contacts.id2 == intr)) & (fr.contacts.force > 0)]
+    c = fr.contacts[
+        ((fr.contacts.id1 == intr) | (fr.contacts.id2 == intr)) & (fr.contacts.force > 0)
+    ]
     atoms = fr.atoms.set_index("id")
     other = np.where(c.id1 == intr, c.id2, c.id1)
     assert (atoms.loc[other, "z"] < rest["intruder_z_m"]).sum() >= 3

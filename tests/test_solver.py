@@ -1,4 +1,5 @@
 """Eq. 7 root, Eq. 6 quadrature, Eq. 1 ODE: checked against independent evaluations (mpmath)."""
+
 from __future__ import annotations
 
 import json
@@ -12,7 +13,7 @@ from orchestrator.analysis import solver as S
 from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.core.errors import FitError, SpecError
 
-ALPHA, LAM, MASS = 0.415, 0.15, 0.023      # the paper's numbers
+ALPHA, LAM, MASS = 0.415, 0.15, 0.023  # the paper's numbers
 G0 = 9.80665
 
 
@@ -21,7 +22,10 @@ def eq7_mpmath(c: float, dps: int = 60) -> mp.mpf:
     bracketed root finding at high precision. The bracket (1/(c-1), c/(c-1)) excludes u = 0."""
     with mp.workdps(dps):
         cm = mp.mpf(c)
-        f = lambda u: (1 - cm) * u - cm * (mp.exp(-u) - 1)
+
+        def f(u):
+            return (1 - cm) * u - cm * (mp.exp(-u) - 1)
+
         return mp.findroot(f, (1 / (cm - 1), cm / (cm - 1)), solver="anderson")
 
 
@@ -53,8 +57,9 @@ def test_paper_numbers():
     assert round(r.z_sink_m, 4) == 0.1509
 
 
-@pytest.mark.parametrize("c", [1 + 1e-9, 1 + 1e-3, 1 + 2.0**-52, 1.5, 1.999, 2.0, 2.7065, 10.0,
-                               1e3, 1e6, 1e12])
+@pytest.mark.parametrize(
+    "c", [1 + 1e-9, 1 + 1e-3, 1 + 2.0**-52, 1.5, 1.999, 2.0, 2.7065, 10.0, 1e3, 1e6, 1e12]
+)
 def test_hard_cases_against_lambertw(c):
     u = S.solve_u_sink(c)
     ref = eq7_lambertw(c)
@@ -76,12 +81,21 @@ def test_large_lambda_scales_only():
     ref = float(eq7_mpmath(ALPHA * lam / MASS)) * lam
     assert r.z_sink_m == pytest.approx(ref, rel=1e-13)
     # lambda -> inf: the Janssen term is linear, m g = alpha g z/2 at the stop: z -> 2 m/alpha
-    assert r.z_sink_m == pytest.approx(2 * MASS / ALPHA + 4 * MASS**2 / (3 * ALPHA**2 * lam),
-                                       rel=1e-8)
+    assert r.z_sink_m == pytest.approx(
+        2 * MASS / ALPHA + 4 * MASS**2 / (3 * ALPHA**2 * lam), rel=1e-8
+    )
 
 
-@pytest.mark.parametrize("alpha, lam, mass", [(0.0, LAM, MASS), (0.5, 1.0, 1.0), (1.0, 1.0, 1.0),
-                                              (1 - 1e-12, 1.0, 1.0), (0.5, 0.046, 0.023)])
+@pytest.mark.parametrize(
+    "alpha, lam, mass",
+    [
+        (0.0, LAM, MASS),
+        (0.5, 1.0, 1.0),
+        (1.0, 1.0, 1.0),
+        (1 - 1e-12, 1.0, 1.0),
+        (0.5, 0.046, 0.023),
+    ],
+)
 def test_no_finite_root_is_infinite_penetration(alpha, lam, mass):
     r = S.solve_z_sink(alpha, lam, mass)
     assert r.c <= 1
@@ -100,9 +114,14 @@ def test_solve_u_sink_c_le_1(c):
     assert S.solve_u_sink(c) == math.inf
 
 
-@pytest.mark.parametrize("kw, path", [({"alpha_N_s2_m2": -0.1}, "alpha_N_s2_m2"),
-                                      ({"lambda_m": 0.0}, "lambda_m"),
-                                      ({"mass_kg": float("nan")}, "mass_kg")])
+@pytest.mark.parametrize(
+    "kw, path",
+    [
+        ({"alpha_N_s2_m2": -0.1}, "alpha_N_s2_m2"),
+        ({"lambda_m": 0.0}, "lambda_m"),
+        ({"mass_kg": float("nan")}, "mass_kg"),
+    ],
+)
 def test_invalid_input_names_the_field(kw, path):
     args = {"alpha_N_s2_m2": ALPHA, "lambda_m": LAM, "mass_kg": MASS, **kw}
     with pytest.raises(SpecError) as ei:
@@ -179,11 +198,15 @@ def test_ode_eta0_reproduces_eq7_and_eq6(c):
 
 def drag_root_mpmath(c: float, beta: float) -> float:
     """z_sink/lambda with drag: v^2 = w solves w' + k w = 2 g (1 - c + c e^{-z/lam}), w(0) = 0,
-    k = 2 eta/m, so w/(2 g lam) = (1-c)(1-e^{-K u})/K + c (e^{-u} - e^{-K u})/(K - 1), K = 2 beta."""
+    k = 2 eta/m, so w/(2 g lam) = (1-c)(1-e^{-K u})/K + c (e^{-u} - e^{-K u})/(K - 1), K = 2
+    beta."""
     with mp.workdps(40):
         K = 2 * mp.mpf(beta)
-        w = lambda u: (1 - c) * (1 - mp.exp(-K * u)) / K + c * (mp.exp(-u) - mp.exp(-K * u)) / (K - 1)
-        u_eq = -mp.log(1 - mp.mpf(1) / c)      # the intruder passes the force balance depth
+
+        def w(u):
+            return (1 - c) * (1 - mp.exp(-K * u)) / K + c * (mp.exp(-u) - mp.exp(-K * u)) / (K - 1)
+
+        u_eq = -mp.log(1 - mp.mpf(1) / c)  # the intruder passes the force balance depth
         return float(mp.findroot(w, (u_eq, eq7_mpmath(c, 40)), solver="anderson"))
 
 
@@ -210,7 +233,7 @@ def test_t_sink_scales_as_g_to_minus_half(eta):
     b = np.polyfit(np.log(g), np.log(t), 1)[0]
     assert b == pytest.approx(-0.5, abs=1e-8)
     z = np.array([r.z_sink_m for r in res])
-    assert np.ptp(z) < 1e-9 * z.mean()       # z_sink independent of g, with and without drag
+    assert np.ptp(z) < 1e-9 * z.mean()  # z_sink independent of g, with and without drag
 
 
 def test_infinite_penetration_has_terminal_speed_and_bounded_time():
@@ -220,9 +243,9 @@ def test_infinite_penetration_has_terminal_speed_and_bounded_time():
     assert r.status == "infinite_penetration" and r.z_sink_m is None and r.t_sink_s is None
     vt = math.sqrt(MASS * G0 * (1 - c) / eta)
     assert r.terminal_speed_m_s == pytest.approx(vt, rel=1e-12)
-    assert r.v_m_s[-1] == pytest.approx(vt, rel=1e-3)   # integrated to t_max: close to terminal
+    assert r.v_m_s[-1] == pytest.approx(vt, rel=1e-3)  # integrated to t_max: close to terminal
     assert math.isfinite(r.t_max_s)
-    r0 = S.integrate_motion(alpha, LAM, MASS, G0)     # no drag: no terminal speed
+    r0 = S.integrate_motion(alpha, LAM, MASS, G0)  # no drag: no terminal speed
     assert r0.status == "infinite_penetration" and r0.terminal_speed_m_s is None
     assert "infinite penetration" in r0.message
 
@@ -241,7 +264,7 @@ def test_predict_to_dict_is_json():
     assert d["z_sink_eq7_m"] == pytest.approx(0.150909, rel=1e-5)
     assert d["z_sink_ode_m"] < d["z_sink_eq7_m"]
     assert d["t_sink_eq6_s"] == pytest.approx(S.t_sink_quadrature(ALPHA, LAM, MASS, G0))
-    p2 = S.predict(ALPHA, LAM, MASS, eta_kg_m=0.02)      # no g: z_sink with drag still defined
+    p2 = S.predict(ALPHA, LAM, MASS, eta_kg_m=0.02)  # no g: z_sink with drag still defined
     assert p2.z_sink_ode_m == pytest.approx(d["z_sink_ode_m"], rel=1e-9)
     assert p2.t_sink_ode_s is None and p2.t_sink_eq6_s is None
     inf = S.predict(0.5 * MASS / LAM, LAM, MASS, g_eff_m_s2=G0).to_dict()

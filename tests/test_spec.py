@@ -1,4 +1,5 @@
 """Scene specs: presets, g_eff forms, --set, hashing, and bad inputs with their messages."""
+
 from __future__ import annotations
 
 import math
@@ -16,8 +17,12 @@ def test_presets_load_and_paper_matches_the_paper():
     assert p.bead.radius_m == 2.5e-3 and p.bead.density_kg_m3 == 14.0
     assert p.intruder.radius_m == pytest.approx(8 * p.bead.radius_m)
     assert p.intruder.density_kg_m3 == pytest.approx(50 * p.bead.density_kg_m3)
-    assert (p.material.youngs_modulus_Pa, p.material.poisson_ratio, p.material.restitution,
-            p.material.friction) == (1e7, 0.3, 0.2, 0.5)
+    assert (
+        p.material.youngs_modulus_Pa,
+        p.material.poisson_ratio,
+        p.material.restitution,
+        p.material.friction,
+    ) == (1e7, 0.3, 0.2, 0.5)
     assert p.material.kt_over_kn == pytest.approx(2 / 7) and p.material.gammat_over_gamman == 0.1
     assert (p.container.radius_m, p.container.bed_depth_m) == (0.15, 0.26)
     assert S.timestep_s(p) == 1e-6
@@ -26,25 +31,45 @@ def test_presets_load_and_paper_matches_the_paper():
     assert 1.6e5 < S.bead_count(p) < 1.8e5
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("3.71", 3.71), ("0.38g", 0.38 * G_EARTH_M_S2), ("2.5g", 2.5 * G_EARTH_M_S2),
-    ("mars", 3.71), ("Jupiter", 24.79), ("earth", G_EARTH_M_S2), ("ceres", 0.28), (9.81, 9.81),
-    ("1e-3g", 1e-3 * G_EARTH_M_S2),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("3.71", 3.71),
+        ("0.38g", 0.38 * G_EARTH_M_S2),
+        ("2.5g", 2.5 * G_EARTH_M_S2),
+        ("mars", 3.71),
+        ("Jupiter", 24.79),
+        ("earth", G_EARTH_M_S2),
+        ("ceres", 0.28),
+        (9.81, 9.81),
+        ("1e-3g", 1e-3 * G_EARTH_M_S2),
+    ],
+)
 def test_g_eff_forms(text, expected):
     assert parse_g_eff(text) == pytest.approx(expected)
 
 
 def test_body_table_has_sources_and_spans_asteroids_to_jupiter():
     b = bodies()
-    assert {"moon", "mars", "venus", "earth", "uranus", "neptune", "jupiter", "ceres", "eros"} <= set(b)
+    assert {
+        "moon",
+        "mars",
+        "venus",
+        "earth",
+        "uranus",
+        "neptune",
+        "jupiter",
+        "ceres",
+        "eros",
+    } <= set(b)
     assert all(x.source for x in b.values())
     assert min(x.g_m_s2 for x in b.values()) < 0.01 < 20 < max(x.g_m_s2 for x in b.values())
 
 
 def test_set_overrides_and_g_eff_and_seed():
-    s = S.load_scene("ci", sets=["intruder.density_kg_m3=300", "material.friction=0.3"],
-                     g_eff="0.5g", seed=7)
+    s = S.load_scene(
+        "ci", sets=["intruder.density_kg_m3=300", "material.friction=0.3"], g_eff="0.5g", seed=7
+    )
     assert s.intruder.density_kg_m3 == 300 and s.material.friction == 0.3
     assert s.g_eff_m_s2 == pytest.approx(0.5 * G_EARTH_M_S2) and s.seed == 7
 
@@ -72,10 +97,12 @@ def test_hashes_identify_what_shapes_run_and_bed():
 
 def test_derived_quantities():
     s = S.load_scene("ci")
-    assert S.bead_mass_kg(s) == pytest.approx(4 / 3 * math.pi * 2.5e-3 ** 3 * 14)
+    assert S.bead_mass_kg(s) == pytest.approx(4 / 3 * math.pi * 2.5e-3**3 * 14)
     # Rayleigh time: pi r sqrt(rho/G)/(0.1631 nu + 0.8766)
     G = 1e7 / 2.6
-    assert S.rayleigh_time_s(s) == pytest.approx(math.pi * 2.5e-3 * math.sqrt(14 / G) / (0.1631 * 0.3 + 0.8766))
+    assert S.rayleigh_time_s(s) == pytest.approx(
+        math.pi * 2.5e-3 * math.sqrt(14 / G) / (0.1631 * 0.3 + 0.8766)
+    )
     assert S.stiffness_number_Pi(s) == pytest.approx(1e7 / (14 * G_EARTH_M_S2 * 2.5e-3))
     # constant_Pi scales E with g_eff, so Pi is the same at every g
     lo = S.load_scene("ci", g_eff="0.01g", sets=["numerics.stiffness_policy=constant_Pi"])
@@ -95,7 +122,11 @@ BAD = [
     (["bead.radius_m=abc"], None, ["bead.radius_m", "'abc'", "valid number"]),
     (["intruder.colour=3"], None, ["intruder.colour", "unknown key", "radius_m"]),
     (["nonsense=1"], None, ["nonsense", "unknown key"]),
-    (["numerics.timestep_rayleigh_fraction=0.5"], None, ["Rayleigh time", "0.35", "allow_unstable_timestep"]),
+    (
+        ["numerics.timestep_rayleigh_fraction=0.5"],
+        None,
+        ["Rayleigh time", "0.35", "allow_unstable_timestep"],
+    ),
     (["container.radius_m=0.01"], None, ["container.radius_m", "too narrow", "0.0175"]),
     (["settle.gravity=moon"], None, ["settle.gravity", "'moon'", "'earth'", "'g_eff'"]),
     (["seed=0"], None, ["seed", "0", ">= 1"]),
@@ -107,7 +138,11 @@ BAD = [
     ([], "-1g", ["--g-eff", "-1g"]),
     (["intruder.radius_m=0.001"], None, ["intruder.radius_m", "smaller than bead.radius_m"]),
     (["container.bed_depth_m=0.005"], None, ["container.bed_depth_m", "four bead radii"]),
-    (["numerics.stiffness_policy=soft"], None, ["numerics.stiffness_policy", "'fixed_E'", "'constant_Pi'"]),
+    (
+        ["numerics.stiffness_policy=soft"],
+        None,
+        ["numerics.stiffness_policy", "'fixed_E'", "'constant_Pi'"],
+    ),
     (["intruder.release_gap_m=-0.001"], None, ["intruder.release_gap_m", ">= 0"]),
     (["container.radius_m=5", "container.bed_depth_m=5"], None, ["beads", "5e7"]),
 ]
@@ -124,8 +159,10 @@ def test_bad_inputs_name_field_value_and_range(sets, g, fragments):
 
 
 def test_unstable_timestep_accepted_only_with_override():
-    s = S.load_scene("ci", sets=["numerics.timestep_rayleigh_fraction=3",
-                                 "numerics.allow_unstable_timestep=true"])
+    s = S.load_scene(
+        "ci",
+        sets=["numerics.timestep_rayleigh_fraction=3", "numerics.allow_unstable_timestep=true"],
+    )
     assert S.timestep_s(s) == pytest.approx(3 * S.rayleigh_time_s(s))
 
 

@@ -1,6 +1,7 @@
 """The shape of the package (issues 14, 25): no module over 450 lines, no function over 50 lines,
 no import circle among orchestrator's modules, and no import from a lower layer to a higher one
 (the layers of docs/design.md). Read from the source with ast; nothing is imported."""
+
 from __future__ import annotations
 
 import ast
@@ -19,8 +20,19 @@ LONG_FUNCTIONS_ALLOWED = {
 }
 # bottom to top (docs/design.md); a module may import from its own layer and the ones below
 # (engines below scene since issue 25: a run's numbers and its bed_from ask the engine registry)
-LAYERS = ["core", "readers", "engines", "scene", "analysis", "decks", "run", "campaign", "checks",
-          "ladder", "cli"]
+LAYERS = [
+    "core",
+    "readers",
+    "engines",
+    "scene",
+    "analysis",
+    "decks",
+    "run",
+    "campaign",
+    "checks",
+    "ladder",
+    "cli",
+]
 
 
 def _modules() -> dict[str, Path]:
@@ -114,14 +126,20 @@ def _function_lengths() -> dict[str, int]:
 
 
 def test_no_module_over_450_lines():
-    long = {str(p.relative_to(ROOT)): n for p in PKG.rglob("*.py")
-            if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    long = {
+        str(p.relative_to(ROOT)): n
+        for p in PKG.rglob("*.py")
+        if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES
+    }
     assert not long, long
 
 
 def test_no_function_over_50_lines():
-    long = {k: n for k, n in _function_lengths().items()
-            if n > LONG_FUNCTIONS_ALLOWED.get(k, MAX_FUNCTION_LINES)}
+    long = {
+        k: n
+        for k, n in _function_lengths().items()
+        if n > LONG_FUNCTIONS_ALLOWED.get(k, MAX_FUNCTION_LINES)
+    }
     assert not long, long
 
 
@@ -147,8 +165,13 @@ def test_no_import_from_a_lower_layer_to_a_higher_one():
 
 
 def test_every_module_lives_in_a_layer_and_every_layer_says_what_it_owns():
-    stray = [m for m in _modules() if m != "orchestrator" and _layer(m) is None
-             and not m.startswith(("orchestrator.data", "orchestrator.templates"))]
+    stray = [
+        m
+        for m in _modules()
+        if m != "orchestrator"
+        and _layer(m) is None
+        and not m.startswith(("orchestrator.data", "orchestrator.templates"))
+    ]
     assert not stray, stray
     for layer in LAYERS:
         doc = ast.get_docstring(ast.parse((PKG / layer / "__init__.py").read_text())) or ""
@@ -183,15 +206,24 @@ def engine_name_dispatch(source: str) -> list[int]:
         if any(_is_name(x) for x in sides):
             lines.append(node.lineno)
         elif isinstance(node, ast.match_case) and any(
-                isinstance(p, ast.MatchValue) and _is_name(p.value) for p in ast.walk(node.pattern)):
+            isinstance(p, ast.MatchValue) and _is_name(p.value) for p in ast.walk(node.pattern)
+        ):
             lines.append(node.pattern.lineno)
         elif isinstance(node, ast.Dict) and any(k is not None and _is_name(k) for k in node.keys):
             lines.append(node.lineno)
-        elif (isinstance(node, ast.Subscript) and _is_name(node.slice)
-              and not (isinstance(node.value, ast.Name) and node.value.id == "Literal")):
+        elif (
+            isinstance(node, ast.Subscript)
+            and _is_name(node.slice)
+            and not (isinstance(node.value, ast.Name) and node.value.id == "Literal")
+        ):
             lines.append(node.lineno)
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-              and node.func.attr in ("get", "pop") and node.args and _is_name(node.args[0])):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr in ("get", "pop")
+            and node.args
+            and _is_name(node.args[0])
+        ):
             lines.append(node.lineno)
     return sorted(lines)
 
@@ -210,8 +242,10 @@ def test_no_code_outside_engines_compares_an_engine_name():
 
 
 def test_the_engine_name_check_can_fail():
-    src = ('if backend == "liggghts":\n    pass\nx = b in ("lammps", "other")\n'
-           'match b:\n    case "lammps":\n        pass\nt = {"lammps": 1}\ny = tab["LIGGGHTS"]\n'
-           'z = tab.get("lammps", 0)\nok = backend == other and f("lammps")\n'
-           'law: Literal["paper", "liggghts"] = "paper"\n')
+    src = (
+        'if backend == "liggghts":\n    pass\nx = b in ("lammps", "other")\n'
+        'match b:\n    case "lammps":\n        pass\nt = {"lammps": 1}\ny = tab["LIGGGHTS"]\n'
+        'z = tab.get("lammps", 0)\nok = backend == other and f("lammps")\n'
+        'law: Literal["paper", "liggghts"] = "paper"\n'
+    )
     assert engine_name_dispatch(src) == [1, 3, 5, 7, 8, 9]

@@ -1,4 +1,5 @@
 """Editable templates: a user folder overrides one block, safely, and the run records it."""
+
 from __future__ import annotations
 
 import difflib
@@ -13,8 +14,10 @@ from orchestrator.decks.variables import VAR_NAMES, templates_doc
 
 from helpers import ROOT, sinkdem
 
-HOOKE = ("hooke 1000.0 {{ restitution }} tangential linear_history 285.7 {{ gammat_over_gamman }} "
-         "{{ friction }} damping coeff_restitution\n")
+HOOKE = (
+    "hooke 1000.0 {{ restitution }} tangential linear_history 285.7 {{ gammat_over_gamman }} "
+    "{{ friction }} damping coeff_restitution\n"
+)
 
 
 def _user_dir(tmp_path):
@@ -53,7 +56,9 @@ def test_templates_list_shows_origin_and_variables(tmp_path):
 def test_templates_copy(tmp_path):
     p = sinkdem("templates", "copy", "lammps/stop.j2", tmp_path)
     assert p.returncode == 0
-    assert (tmp_path / "lammps" / "stop.j2").read_text() == (shipped_dir() / "lammps" / "stop.j2").read_text()
+    assert (tmp_path / "lammps" / "stop.j2").read_text() == (
+        shipped_dir() / "lammps" / "stop.j2"
+    ).read_text()
     again = sinkdem("templates", "copy", "lammps/stop.j2", tmp_path)
     assert again.returncode == 2 and "not overwritten" in again.stderr
     assert sinkdem("templates", "copy", "lammps/nope.j2", tmp_path).returncode == 2
@@ -65,13 +70,18 @@ def test_overriding_the_contact_block_changes_the_deck_there_and_nowhere_else(tm
     for kind in ("bed", "sink"):
         a = render_scene(scene, kind).text.splitlines()
         b = render_scene(scene, kind, templates_dir=tdir).text.splitlines()
-        changed = [ln for ln in difflib.unified_diff(a, b, lineterm="", n=0)
-                   if ln[:1] in "+-" and not ln.startswith(("+++", "---"))]
+        changed = [
+            ln
+            for ln in difflib.unified_diff(a, b, lineterm="", n=0)
+            if ln[:1] in "+-" and not ln.startswith(("+++", "---"))
+        ]
         assert changed, "the override had no effect"
         assert len(a) == len(b)
         for ln in changed:  # only the lines that carry the contact model (and the header's hashes,
             # which identify the templates a deck was made from)
-            assert ("pair_coeff" in ln or "wall/gran/region" in ln or ln[1:].startswith("# sinkdem")), ln
+            assert (
+                "pair_coeff" in ln or "wall/gran/region" in ln or ln[1:].startswith("# sinkdem")
+            ), ln
         assert sum(1 for ln in changed if ln[1:].startswith("# sinkdem")) == 2
         assert any("hooke 1000.0 0.2" in ln for ln in changed if ln.startswith("+"))
 
@@ -79,7 +89,9 @@ def test_overriding_the_contact_block_changes_the_deck_there_and_nowhere_else(tm
 def test_misspelt_variable_in_a_user_template_exits_2_naming_template_and_line(tmp_path):
     d = tmp_path / "tpl" / "lammps"
     d.mkdir(parents=True)
-    (d / "walls.j2").write_text("# walls\n\nregion container cylinder z 0 0 {{ container_radius }} 0 1 side in\n")
+    (d / "walls.j2").write_text(
+        "# walls\n\nregion container cylinder z 0 0 {{ container_radius }} 0 1 side in\n"
+    )
     p = sinkdem("render", "ci", "--templates", tmp_path / "tpl")
     assert p.returncode == 2
     assert "walls.j2, line 3" in p.stderr and "container_radius" in p.stderr
@@ -88,8 +100,18 @@ def test_misspelt_variable_in_a_user_template_exits_2_naming_template_and_line(t
 @pytest.mark.engine
 def test_a_run_with_the_hooke_override_works_and_records_its_templates(tmp_path):
     tdir = _user_dir(tmp_path)
-    p = sinkdem("run", "ci", "--g-eff", "jupiter", "--templates", tdir, "--json", "--no-progress",
-                "-o", tmp_path / "run")
+    p = sinkdem(
+        "run",
+        "ci",
+        "--g-eff",
+        "jupiter",
+        "--templates",
+        tdir,
+        "--json",
+        "--no-progress",
+        "-o",
+        tmp_path / "run",
+    )
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
     assert r["status"] == "ok" and r["z_sink_m"] > 0
@@ -119,4 +141,5 @@ def test_user_templates_change_run_ids_and_bed_keys(tmp_path):
 
 def test_docs_result_md_is_generated_from_the_result_schema():
     from orchestrator.run.result import schema_doc
+
     assert (ROOT / "docs" / "result.md").read_text() == schema_doc(), "run `make docs`"

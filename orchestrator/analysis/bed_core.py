@@ -16,6 +16,7 @@ below the surface. Two estimators of its packing fraction:
   by Gauss-Legendre quadrature in z - z_i = r sin(theta) (smooth at the poles). Beads wholly inside
   count V_b, beads wholly outside nothing; only the ones cut by the core's boundary are integrated.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,6 +32,7 @@ QUADRATURE_NODES = 48
 @dataclass(frozen=True)
 class CorePacking:
     """Packing of the core by both estimators, with the core's size."""
+
     centres: float
     volume: float
     core_radius_m: float
@@ -52,15 +54,22 @@ def lens_area_m2(a: np.ndarray, core_radius_m: float, d: np.ndarray) -> np.ndarr
     out[inside] = math.pi * np.minimum(a[inside], R) ** 2
     cut = ~inside & (d < R + a) & (a > 0)
     ac, dc = a[cut], d[cut]
-    c1 = np.clip((dc ** 2 + ac ** 2 - R ** 2) / (2 * dc * ac), -1.0, 1.0)
-    c2 = np.clip((dc ** 2 + R ** 2 - ac ** 2) / (2 * dc * R), -1.0, 1.0)
+    c1 = np.clip((dc**2 + ac**2 - R**2) / (2 * dc * ac), -1.0, 1.0)
+    c2 = np.clip((dc**2 + R**2 - ac**2) / (2 * dc * R), -1.0, 1.0)
     k = (-dc + ac + R) * (dc + ac - R) * (dc - ac + R) * (dc + ac + R)
-    out[cut] = ac ** 2 * np.arccos(c1) + R ** 2 * np.arccos(c2) - 0.5 * np.sqrt(np.clip(k, 0.0, None))
+    out[cut] = ac**2 * np.arccos(c1) + R**2 * np.arccos(c2) - 0.5 * np.sqrt(np.clip(k, 0.0, None))
     return out
 
 
-def sphere_in_core_m3(rho_m: np.ndarray, z_m: np.ndarray, radius_m: float, core_radius_m: float,
-                      lo_m: float, hi_m: float, nodes: int = QUADRATURE_NODES) -> np.ndarray:
+def sphere_in_core_m3(
+    rho_m: np.ndarray,
+    z_m: np.ndarray,
+    radius_m: float,
+    core_radius_m: float,
+    lo_m: float,
+    hi_m: float,
+    nodes: int = QUADRATURE_NODES,
+) -> np.ndarray:
     """V(B_i intersect core) for spheres of radius r centred at (rho_i, z_i): the integral above,
     with z = z_i + r sin(theta), dz = r cos(theta) dtheta, theta over the part of [-pi/2, pi/2]
     inside [lo, hi]."""
@@ -77,14 +86,16 @@ def sphere_in_core_m3(rho_m: np.ndarray, z_m: np.ndarray, radius_m: float, core_
     return (area * r * np.cos(theta) * w[None, :]).sum(axis=1) * half
 
 
-def core_packing(xyz_m: np.ndarray, radius_m: float, core_radius_m: float, lo_m: float, hi_m: float) -> CorePacking:
+def core_packing(
+    xyz_m: np.ndarray, radius_m: float, core_radius_m: float, lo_m: float, hi_m: float
+) -> CorePacking:
     """Packing fraction of the core (radius R_c about the axis, heights lo to hi) by bead centres
     and by solid volume (module docstring), for equal beads of radius r at `xyz_m` (n, 3)."""
     r = radius_m
     x, y, z = np.asarray(xyz_m, dtype=float).T
     rho = np.hypot(x, y)
-    v_core = math.pi * core_radius_m ** 2 * (hi_m - lo_m)
-    v_bead = 4.0 / 3.0 * math.pi * r ** 3
+    v_core = math.pi * core_radius_m**2 * (hi_m - lo_m)
+    v_bead = 4.0 / 3.0 * math.pi * r**3
     n_centres = np.count_nonzero((rho < core_radius_m) & (z > lo_m) & (z < hi_m))
     whole = (rho + r <= core_radius_m) & (z - r >= lo_m) & (z + r <= hi_m)
     near = ~whole & (rho - r < core_radius_m) & (z + r > lo_m) & (z - r < hi_m)

@@ -12,6 +12,7 @@ Every threshold is scaled with g_eff so that one rule works from 0.01 g to 10 g:
 scales of Eq. 2, whose trajectories at different g_eff collapse in (z/L, v/sqrt(gL), t sqrt(g/L)).
 The rules are documented here and in docs/physics.md.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,12 +28,12 @@ from orchestrator.core.io import clean_json as jsonable  # noqa: F401 (used by f
 from orchestrator.scene.derived import REST_HOLD_FRAC, REST_V_FRAC
 
 COLUMNS = ("t_s", "z_m", "v_m_s", "a_m_s2")
-V_FRAC = REST_V_FRAC        # rest: |v| <= V_FRAC * sqrt(g L) ... (the sink deck's stop rule uses
+V_FRAC = REST_V_FRAC  # rest: |v| <= V_FRAC * sqrt(g L) ... (the sink deck's stop rule uses
 HOLD_FRAC = REST_HOLD_FRAC  # ... for HOLD_FRAC * sqrt(L / g)      the same two: scene/derived.py)
-DEPTH_FRAC = 0.02    # t_sink: first stop of v within DEPTH_FRAC * L of the resting depth
-SMOOTH_FRAC = 0.05   # a is smoothed over SMOOTH_FRAC * sqrt(L / g) for its extremes
-ON_FRAC = 0.1        # penetration phase: from v >= ON_FRAC * v_max ...
-OFF_FRAC = 0.1       # ... to the last sample before v < OFF_FRAC * v_max after the peak
+DEPTH_FRAC = 0.02  # t_sink: first stop of v within DEPTH_FRAC * L of the resting depth
+SMOOTH_FRAC = 0.05  # a is smoothed over SMOOTH_FRAC * sqrt(L / g) for its extremes
+ON_FRAC = 0.1  # penetration phase: from v >= ON_FRAC * v_max ...
+OFF_FRAC = 0.1  # ... to the last sample before v < OFF_FRAC * v_max after the peak
 
 Trajectory = Union[pd.DataFrame, str, "os.PathLike[str]"]
 
@@ -44,8 +45,9 @@ def positive(name: str, value: Any) -> float:
     except (TypeError, ValueError):
         x = math.nan
     if not (math.isfinite(x) and x > 0):
-        raise SpecError(f"{name} = {value!r} must be finite and > 0", path=name, value=value,
-                        valid="> 0")
+        raise SpecError(
+            f"{name} = {value!r} must be finite and > 0", path=name, value=value, valid="> 0"
+        )
     return x
 
 
@@ -62,8 +64,11 @@ def load_trajectory(source: Trajectory) -> pd.DataFrame:
             raise SpecError(f"cannot read trajectory {where}: {exc}", path=where) from exc
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
-        raise SpecError(f"{where}: missing column(s) {', '.join(missing)}; need {', '.join(COLUMNS)}",
-                        path=missing[0], valid=", ".join(COLUMNS))
+        raise SpecError(
+            f"{where}: missing column(s) {', '.join(missing)}; need {', '.join(COLUMNS)}",
+            path=missing[0],
+            valid=", ".join(COLUMNS),
+        )
     try:
         out = df.loc[:, list(COLUMNS)].astype(float).reset_index(drop=True)
     except (TypeError, ValueError) as exc:
@@ -73,13 +78,21 @@ def load_trajectory(source: Trajectory) -> pd.DataFrame:
     bad = ~np.isfinite(out.to_numpy())
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise SpecError(f"{where}: non-finite {COLUMNS[col]} at row {row}", path=COLUMNS[col],
-                        value=out.iat[row, col], valid="finite")
+        raise SpecError(
+            f"{where}: non-finite {COLUMNS[col]} at row {row}",
+            path=COLUMNS[col],
+            value=out.iat[row, col],
+            valid="finite",
+        )
     dt = np.diff(out["t_s"].to_numpy())
     if np.any(dt <= 0):
         row = int(np.argmax(dt <= 0)) + 1
-        raise SpecError(f"{where}: t_s not strictly increasing at row {row}", path="t_s",
-                        value=float(out["t_s"].iat[row]), valid="strictly increasing")
+        raise SpecError(
+            f"{where}: t_s not strictly increasing at row {row}",
+            path="t_s",
+            value=float(out["t_s"].iat[row]),
+            valid="strictly increasing",
+        )
     return out
 
 
@@ -101,8 +114,10 @@ def _find_stop(t: np.ndarray, v: np.ndarray, v_thr: float, t_hold: float) -> tup
     rest window: a later start in the same run sees the same end, t_hold later."""
     i_pk = int(np.argmax(v))
     if not v[i_pk] > v_thr:
-        raise FitError(f"peak speed {v[i_pk]:.3g} m/s never exceeds the rest threshold "
-                       f"{v_thr:.3g} m/s: the intruder did not sink")
+        raise FitError(
+            f"peak speed {v[i_pk]:.3g} m/s never exceeds the rest threshold "
+            f"{v_thr:.3g} m/s: the intruder did not sink"
+        )
     fast = np.abs(v) > v_thr
     fast_idx = np.flatnonzero(fast)
     slow = ~fast
@@ -117,7 +132,9 @@ def _find_stop(t: np.ndarray, v: np.ndarray, v_thr: float, t_hold: float) -> tup
     return None, i_pk
 
 
-def came_to_rest(traj: Trajectory, g_eff_m_s2: float, *, length_scale_m: float | None = None) -> bool:
+def came_to_rest(
+    traj: Trajectory, g_eff_m_s2: float, *, length_scale_m: float | None = None
+) -> bool:
     """True if the trajectory comes to rest by the stop rule of sink_kinematics (same thresholds);
     False for runs that end still moving or end before the hold time could be verified."""
     df = load_trajectory(traj)
@@ -137,8 +154,8 @@ class SinkKinematics:
     z_rest_m: float | None  # median z over the hold window (the resting depth)
     v_max_m_s: float
     t_v_max_s: float
-    a_peak_m_s2: float      # largest smoothed a (downward), release to stop
-    a_min_m_s2: float       # smallest smoothed a (peak deceleration, < 0), release to stop
+    a_peak_m_s2: float  # largest smoothed a (downward), release to stop
+    a_min_m_s2: float  # smallest smoothed a (peak deceleration, < 0), release to stop
     z_max_m: float
     z_final_m: float
     g_eff_m_s2: float
@@ -159,10 +176,10 @@ def _crossing(t0: float, t1: float, y0: float, y1: float, level: float) -> float
 def _arrival(t: np.ndarray, z: np.ndarray, v: np.ndarray, k: int, i_pk: int) -> tuple[float, float]:
     """(t, z) where v reaches 0 between samples k-1 (v > 0) and k (v <= 0)."""
     tc = _crossing(t[k - 1], t[k], v[k - 1], v[k], 0.0)
-    if k - 2 >= i_pk and v[k - 2] > v[k - 1]:       # extend the approach (arrest/rebound after)
+    if k - 2 >= i_pk and v[k - 2] > v[k - 1]:  # extend the approach (arrest/rebound after)
         t_ext = _crossing(t[k - 2], t[k - 1], v[k - 2], v[k - 1], 0.0)
         tc = t_ext if t_ext <= t[k] else tc
-    return tc, float(z[k - 1] + 0.5 * v[k - 1] * (tc - t[k - 1]))   # v linear to 0: trapezoid
+    return tc, float(z[k - 1] + 0.5 * v[k - 1] * (tc - t[k - 1]))  # v linear to 0: trapezoid
 
 
 def _smoothed_acceleration(t: np.ndarray, a: np.ndarray, width_s: float) -> np.ndarray:
@@ -174,8 +191,9 @@ def _smoothed_acceleration(t: np.ndarray, a: np.ndarray, width_s: float) -> np.n
     return (cs[w:] - cs[:-w]) / w
 
 
-def sink_kinematics(traj: Trajectory, g_eff_m_s2: float, *,
-                    length_scale_m: float | None = None) -> SinkKinematics:
+def sink_kinematics(
+    traj: Trajectory, g_eff_m_s2: float, *, length_scale_m: float | None = None
+) -> SinkKinematics:
     """t_sink, z_sink, v_max, a extremes of a trajectory at effective gravity g_eff [m/s^2].
 
     Stop rule (L [m] = length_scale_m, default max z; g = g_eff):
@@ -205,21 +223,35 @@ def sink_kinematics(traj: Trajectory, g_eff_m_s2: float, *,
     if i_rest is not None:
         i_hold = int(np.searchsorted(t, t[i_rest] + t_hold, side="right"))
         z_rest = float(np.median(z[i_rest:i_hold]))
-        ks = np.flatnonzero((v[i_pk:i_hold - 1] > 0) & (v[i_pk + 1:i_hold] <= 0)) + i_pk + 1
+        ks = np.flatnonzero((v[i_pk : i_hold - 1] > 0) & (v[i_pk + 1 : i_hold] <= 0)) + i_pk + 1
         for k in ks:
             tc, zc = _arrival(t, z, v, int(k), i_pk)
             if zc >= z_rest - DEPTH_FRAC * L:
                 t_sink, z_sink = tc, zc
                 break
         else:
-            j = int(np.flatnonzero(v[:i_rest] > v_thr)[-1])   # exists: v[i_pk] > v_thr
+            j = int(np.flatnonzero(v[:i_rest] > v_thr)[-1])  # exists: v[i_pk] > v_thr
             t_sink = _crossing(t[j], t[j + 1], v[j], v[j + 1], v_thr)
             z_sink = float(np.interp(t_sink, t, z))
         i_end = int(np.searchsorted(t, t_sink, side="right"))
-    seg = _smoothed_acceleration(t, a[:max(i_end, 1)], SMOOTH_FRAC * math.sqrt(L / g))
-    return SinkKinematics(i_rest is not None, t_sink, z_sink, z_rest, float(v[i_pk]),
-                          float(t[i_pk]), float(seg.max()), float(seg.min()), float(z.max()),
-                          float(z[-1]), g, L, v_thr, t_hold, int(t.size))
+    seg = _smoothed_acceleration(t, a[: max(i_end, 1)], SMOOTH_FRAC * math.sqrt(L / g))
+    return SinkKinematics(
+        i_rest is not None,
+        t_sink,
+        z_sink,
+        z_rest,
+        float(v[i_pk]),
+        float(t[i_pk]),
+        float(seg.max()),
+        float(seg.min()),
+        float(z.max()),
+        float(z[-1]),
+        g,
+        L,
+        v_thr,
+        t_hold,
+        int(t.size),
+    )
 
 
 @dataclass(frozen=True)
@@ -244,8 +276,9 @@ class PenetrationWindow:
         return d
 
 
-def penetration_window(traj: Trajectory, *, on_frac: float = ON_FRAC,
-                       off_frac: float = OFF_FRAC) -> PenetrationWindow:
+def penetration_window(
+    traj: Trajectory, *, on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC
+) -> PenetrationWindow:
     """Penetration phase: from the first sample with v >= on_frac v_max to the last sample before
     v first falls below off_frac v_max after the peak (to the end of the record if it never does).
 
@@ -255,8 +288,11 @@ def penetration_window(traj: Trajectory, *, on_frac: float = ON_FRAC,
     """
     df = load_trajectory(traj)
     if not (0 < on_frac < 1 and 0 < off_frac < 1):
-        raise SpecError(f"on_frac = {on_frac}, off_frac = {off_frac} must lie in (0, 1)",
-                        path="on_frac" if not 0 < on_frac < 1 else "off_frac", valid="(0, 1)")
+        raise SpecError(
+            f"on_frac = {on_frac}, off_frac = {off_frac} must lie in (0, 1)",
+            path="on_frac" if not 0 < on_frac < 1 else "off_frac",
+            valid="(0, 1)",
+        )
     t, z, v = (df[c].to_numpy() for c in COLUMNS[:3])
     i_pk = int(np.argmax(v))
     v_max = float(v[i_pk])
@@ -266,14 +302,18 @@ def penetration_window(traj: Trajectory, *, on_frac: float = ON_FRAC,
     slow = np.flatnonzero(v[i_pk:] < off_frac * v_max)
     i1 = i_pk + int(slow[0]) if slow.size else t.size
     if i1 - i0 < 5:
-        raise FitError(f"penetration phase has {i1 - i0} samples (need >= 5): the sampling is too "
-                       f"coarse for this run (dt = {np.median(np.diff(t)):.3g} s)")
-    return PenetrationWindow(i0, i1, float(t[i0]), float(t[i1 - 1]), float(z[i0]),
-                             float(z[i1 - 1]), v_max)
+        raise FitError(
+            f"penetration phase has {i1 - i0} samples (need >= 5): the sampling is too "
+            f"coarse for this run (dt = {np.median(np.diff(t)):.3g} s)"
+        )
+    return PenetrationWindow(
+        i0, i1, float(t[i0]), float(t[i1 - 1]), float(z[i0]), float(z[i1 - 1]), v_max
+    )
 
 
-def a_over_g_vs_z(traj: Trajectory, g_eff_m_s2: float, *, on_frac: float = ON_FRAC,
-                  off_frac: float = OFF_FRAC) -> pd.DataFrame:
+def a_over_g_vs_z(
+    traj: Trajectory, g_eff_m_s2: float, *, on_frac: float = ON_FRAC, off_frac: float = OFF_FRAC
+) -> pd.DataFrame:
     """Table t_s, z_m, a_over_g (= a/g_eff [1], the collapse of Fig. 2D / Eq. 2: a/g =
     1 - c (1 - exp(-z/lambda))) and in_window (True inside the penetration phase; all False
     when there is no usable window)."""
@@ -282,11 +322,12 @@ def a_over_g_vs_z(traj: Trajectory, g_eff_m_s2: float, *, on_frac: float = ON_FR
     inside = np.zeros(len(df), dtype=bool)
     try:
         w = penetration_window(df, on_frac=on_frac, off_frac=off_frac)
-        inside[w.i_start:w.i_end] = True
+        inside[w.i_start : w.i_end] = True
     except FitError:
-        pass                                          # no usable window: all False
-    return pd.DataFrame({"t_s": df["t_s"], "z_m": df["z_m"], "a_over_g": df["a_m_s2"] / g,
-                         "in_window": inside})
+        pass  # no usable window: all False
+    return pd.DataFrame(
+        {"t_s": df["t_s"], "z_m": df["z_m"], "a_over_g": df["a_m_s2"] / g, "in_window": inside}
+    )
 
 
 ACCEL_MODES = ("sampled", "interval_mean")
@@ -304,8 +345,14 @@ def interval_mean_acceleration(traj: Trajectory) -> pd.DataFrame:
     """
     df = load_trajectory(traj)
     t, z, v = (df[c].to_numpy() for c in COLUMNS[:3])
-    return pd.DataFrame({"t_s": 0.5 * (t[1:] + t[:-1]), "z_m": 0.5 * (z[1:] + z[:-1]),
-                         "v_m_s": 0.5 * (v[1:] + v[:-1]), "a_m_s2": np.diff(v) / np.diff(t)})
+    return pd.DataFrame(
+        {
+            "t_s": 0.5 * (t[1:] + t[:-1]),
+            "z_m": 0.5 * (z[1:] + z[:-1]),
+            "v_m_s": 0.5 * (v[1:] + v[:-1]),
+            "a_m_s2": np.diff(v) / np.diff(t),
+        }
+    )
 
 
 def acceleration_table(traj: Trajectory, accel: str = "sampled") -> pd.DataFrame:
@@ -315,5 +362,9 @@ def acceleration_table(traj: Trajectory, accel: str = "sampled") -> pd.DataFrame
         return load_trajectory(traj)
     if accel == "interval_mean":
         return interval_mean_acceleration(traj)
-    raise SpecError(f"accel = {accel!r} is not a known acceleration mode", path="accel", value=accel,
-                    valid=" | ".join(ACCEL_MODES))
+    raise SpecError(
+        f"accel = {accel!r} is not a known acceleration mode",
+        path="accel",
+        value=accel,
+        valid=" | ".join(ACCEL_MODES),
+    )

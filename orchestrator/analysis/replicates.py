@@ -15,6 +15,7 @@ key) at each g_eff. Two statistics follow, with the bed as the unit:
   interval inside (-bound, bound) -> passed, entirely outside -> failed, else undecided. With the
   bed as the unit, the bed-to-bed offset cancels in each s_b.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,7 +30,7 @@ from orchestrator.analysis.stats import t_quantile
 from orchestrator.core.errors import FitError
 
 QUANTITIES = ("z_sink_m", "t_sink_s", "v_max_m_s", "kappa_N_m", "alpha_N_s2_m2")
-Z_SINK_BOUND_REL_PER_DECADE = 0.05     # as analysis.campaign_fit: < 5 % per decade of g
+Z_SINK_BOUND_REL_PER_DECADE = 0.05  # as analysis.campaign_fit: < 5 % per decade of g
 
 
 def _replicate_rows(ok: pd.DataFrame) -> pd.DataFrame:
@@ -58,10 +59,20 @@ def replicate_groups(ok: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
         return []
     d = ok.dropna(subset=["bed_key", "g_eff_m_s2"])
     axes = [c for c in d if c.startswith("sweep.") and c not in ("sweep.seed", "sweep.g_eff")]
-    parts = [("", d)] if not axes else [
-        (", ".join(f"{a[6:]} = {v}" for a, v in zip(axes, key if isinstance(key, tuple)
-                                                   else (key,))), grp)
-        for key, grp in d.groupby(axes, dropna=False)]
+    parts = (
+        [("", d)]
+        if not axes
+        else [
+            (
+                ", ".join(
+                    f"{a[6:]} = {v}"
+                    for a, v in zip(axes, key if isinstance(key, tuple) else (key,))
+                ),
+                grp,
+            )
+            for key, grp in d.groupby(axes, dropna=False)
+        ]
+    )
     out = []
     for label, grp in parts:
         per_g = grp.groupby("g_eff_m_s2").agg(beds=("bed_key", "nunique"), seeds=(seed, "nunique"))
@@ -75,7 +86,7 @@ class Spread:
     """One quantity at one g_eff (or pooled): mean, bed-to-bed sd and the mean's 95 % interval."""
 
     quantity: str
-    g_eff_m_s2: float | None      # None: pooled over the g_eff levels
+    g_eff_m_s2: float | None  # None: pooled over the g_eff levels
     n_beds: int
     mean: float
     sd: float
@@ -105,7 +116,7 @@ def _pooled_sd(levels: list[Spread]) -> tuple[float, int]:
     dof = sum(s.n_beds - 1 for s in use)
     if dof == 0:
         return math.nan, 0
-    return math.sqrt(sum((s.n_beds - 1) * s.sd ** 2 for s in use) / dof), dof
+    return math.sqrt(sum((s.n_beds - 1) * s.sd**2 for s in use) / dof), dof
 
 
 def bed_spread(ok: pd.DataFrame) -> dict[str, Any]:
@@ -124,8 +135,11 @@ def bed_spread(ok: pd.DataFrame) -> dict[str, Any]:
             per_bed = grp.groupby("bed_key")[q].mean().to_numpy(float)
             levels.append(_spread(q, float(g), per_bed))
         sd, dof = _pooled_sd(levels)
-        out[q] = {"by_g": [s.to_dict() for s in levels], "pooled_sd": jsonable(sd),
-                  "pooled_dof": dof}
+        out[q] = {
+            "by_g": [s.to_dict() for s in levels],
+            "pooled_sd": jsonable(sd),
+            "pooled_dof": dof,
+        }
     if "alpha_N_s2_m2" in d:
         per_bed = d.groupby("bed_key")["alpha_N_s2_m2"].mean().to_numpy(float)
         out["alpha_N_s2_m2"]["over_beds"] = _spread("alpha_N_s2_m2", None, per_bed).to_dict()
@@ -137,7 +151,7 @@ class PairedEquivalence:
     """The beds' mean trend of ln y per decade of g_eff, tested against +-bound (TOST)."""
 
     quantity: str
-    verdict: str                  # passed | failed | undecided
+    verdict: str  # passed | failed | undecided
     bound_rel_per_decade: float
     slope_rel_per_decade: float
     slope_sd_rel_per_decade: float
@@ -161,9 +175,12 @@ def _bed_slope(grp: pd.DataFrame, q: str) -> float | None:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def paired_equivalence(ok: pd.DataFrame, quantity: str = "z_sink_m", *,
-                       bound_rel_per_decade: float = Z_SINK_BOUND_REL_PER_DECADE
-                       ) -> PairedEquivalence:
+def paired_equivalence(
+    ok: pd.DataFrame,
+    quantity: str = "z_sink_m",
+    *,
+    bound_rel_per_decade: float = Z_SINK_BOUND_REL_PER_DECADE,
+) -> PairedEquivalence:
     """TOST of the beds' mean slope s = mean_b s_b against +-bound (see module doc).
 
     Needs at least two beds with runs at two or more g_eff; raises FitError otherwise.
@@ -176,8 +193,10 @@ def paired_equivalence(ok: pd.DataFrame, quantity: str = "z_sink_m", *,
             slopes[str(key)] = s
     n = len(slopes)
     if n < 2:
-        raise FitError(f"the paired equivalence test of {quantity} needs two or more beds with "
-                       f"runs at two or more g_eff; {n} bed(s) have them")
+        raise FitError(
+            f"the paired equivalence test of {quantity} needs two or more beds with "
+            f"runs at two or more g_eff; {n} bed(s) have them"
+        )
     s_b = np.array(list(slopes.values()))
     mean, sd = float(s_b.mean()), float(s_b.std(ddof=1))
     h = t_quantile(0.95, n - 1) * sd / math.sqrt(n)
@@ -200,10 +219,13 @@ def replicate_summary(ok: pd.DataFrame) -> list[dict[str, Any]] | None:
         return None
     out = []
     for label, grp in groups:
-        entry: dict[str, Any] = {"unit": "bed (one bed key per seed)", "scene": label,
-                                 "n_beds": int(grp["bed_key"].nunique()),
-                                 "bed_keys": sorted(str(k) for k in grp["bed_key"].unique()),
-                                 "spread": bed_spread(grp)}
+        entry: dict[str, Any] = {
+            "unit": "bed (one bed key per seed)",
+            "scene": label,
+            "n_beds": int(grp["bed_key"].nunique()),
+            "bed_keys": sorted(str(k) for k in grp["bed_key"].unique()),
+            "spread": bed_spread(grp),
+        }
         try:
             entry["z_sink_equivalence_paired"] = paired_equivalence(grp).to_dict()
         except FitError as exc:

@@ -12,11 +12,12 @@ Paper (Altshuler et al., "Extraterrestrial sink dynamics in granular matter"), p
 Units: m [kg], g [m/s^2], z, lambda [m], v [m/s], eta [kg/m] (= N s^2/m^2), kappa [N/m],
 alpha [N s^2/m^2 = kg/m], c [1], u = z/lambda [1]. The numerics are explained in docs/physics.md.
 """
+
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from orchestrator.core.io import clean_json as _jsonable
 from orchestrator.scene.gravity import G_EARTH_M_S2
 
 _SERIES_MAX = 0.5  # |u| below which phi(u) is summed as a series (no cancellation)
-_N_SERIES = 20     # terms: 0.5**22/22! ~ 2e-28, far below one ulp of phi(0.5)
+_N_SERIES = 20  # terms: 0.5**22/22! ~ 2e-28, far below one ulp of phi(0.5)
 
 
 def _check(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -33,13 +34,18 @@ def _check(name: str, value: float, *, allow_zero: bool = False) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise SpecError(f"{name} must be a number, got {value!r}", path=name, value=value,
-                        valid="a finite number") from None
+        raise SpecError(
+            f"{name} must be a number, got {value!r}",
+            path=name,
+            value=value,
+            valid="a finite number",
+        ) from None
     ok = math.isfinite(x) and (x >= 0.0 if allow_zero else x > 0.0)
     if not ok:
         valid = ">= 0 and finite" if allow_zero else "> 0 and finite"
-        raise SpecError(f"{name} = {value!r} is out of range ({valid})", path=name, value=value,
-                        valid=valid)
+        raise SpecError(
+            f"{name} = {value!r} is out of range ({valid})", path=name, value=value, valid=valid
+        )
     return x
 
 
@@ -53,7 +59,7 @@ def phi(u: Any) -> Any:
     small = np.abs(u) < _SERIES_MAX
     us = u[small]
     s = np.zeros_like(us)
-    for k in range(_N_SERIES + 1, 1, -1):       # Horner: sum_{k>=2} (-u)^k / k!
+    for k in range(_N_SERIES + 1, 1, -1):  # Horner: sum_{k>=2} (-u)^k / k!
         s = (s + 1.0) * (-us) / k
     out[small] = s * (-us)
     big = u[~small]
@@ -84,13 +90,21 @@ def solve_u_sink(c: float) -> float:
     lo, hi = 1.0 / (c - 1.0), c / (c - 1.0)
     if c >= 2.0:
         eps = 1.0 / c
-        f: Callable[[float], float] = lambda u: float(phi(u)) / u - eps
+
+        def f(u: float) -> float:
+            return float(phi(u)) / u - eps
+
         from scipy.optimize import brentq  # scipy on first use: `sinkdem run` starts faster
+
         return brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
     inv_b = hi
-    L = math.log(inv_b) - inv_b              # < -1
-    g_s = lambda s: s - math.exp(s) - L      # increasing on s < 0, root in (L, min(L + 1, 0))
+    L = math.log(inv_b) - inv_b  # < -1
+
+    def g_s(s):
+        return s - math.exp(s) - L  # increasing on s < 0, root in (L, min(L + 1, 0))
+
     from scipy.optimize import brentq
+
     s = brentq(g_s, L, min(L + 1.0, 0.0), xtol=1e-300, rtol=4 * np.finfo(float).eps)
     return inv_b - math.exp(s)
 
@@ -121,8 +135,10 @@ class ZSinkResult:
 
 
 def _infinite_message(c: float) -> str:
-    return (f"infinite penetration: c = alpha*lambda/m = {c:.6g} <= 1, so the saturated bed "
-            "resistance kappa*lambda never exceeds the weight m*g_eff and the intruder never stops")
+    return (
+        f"infinite penetration: c = alpha*lambda/m = {c:.6g} <= 1, so the saturated bed "
+        "resistance kappa*lambda never exceeds the weight m*g_eff and the intruder never stops"
+    )
 
 
 def solve_z_sink(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float) -> ZSinkResult:
@@ -143,7 +159,7 @@ def solve_z_sink(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float) -> ZSink
 def _e_over_lambda(u: float, d: float, c: float, u_s: float) -> float:
     """e(u) = v^2/(2 g lambda) [1] of Eq. 4, accurate at both ends of (0, u_s); d = u_s - u is
     passed in (computed without cancellation by the caller)."""
-    if u <= 0.5 * u_s:                       # near release: e = u - c phi(u)   (c >= 2 form)
+    if u <= 0.5 * u_s:  # near release: e = u - c phi(u)   (c >= 2 form)
         if c >= 2.0:
             return u - c * float(phi(u))
         return -c * math.expm1(-u) - (c - 1.0) * u
@@ -154,8 +170,9 @@ def _e_over_lambda(u: float, d: float, c: float, u_s: float) -> float:
     return slope * d - c * (math.exp(-u) - math.exp(-u_s) * (1.0 + d))
 
 
-def t_sink_quadrature(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
-                      g_eff_m_s2: float) -> float:
+def t_sink_quadrature(
+    alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_eff_m_s2: float
+) -> float:
     """t_sink [s] by quadrature of Eq. 6 (eta = 0): t = int_0^z_sink dz / v(z), v from Eq. 4.
 
     = sqrt(lambda/(2 g)) int_0^u_s du / sqrt(e(u)). Both ends are 1/sqrt singularities; with
@@ -174,17 +191,30 @@ def t_sink_quadrature(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
         sn, cs = math.sin(theta), math.cos(theta)
         u, d = u_s * sn * sn, u_s * cs * cs
         if u == 0.0 or d == 0.0:
-            return math.sqrt(u_s) if u == 0.0 else math.sqrt(u_s / abs(1.0 - c + c * math.exp(-u_s)))
+            return (
+                math.sqrt(u_s) if u == 0.0 else math.sqrt(u_s / abs(1.0 - c + c * math.exp(-u_s)))
+            )
         return math.sqrt(u * d / _e_over_lambda(u, d, c, u_s))
 
     # for c -> 1+ (u_s >> 1) the integrand turns over where u ~ 1 and u_s - u ~ 1, on scales
     # ~ u_s^-1/2 in theta: break the interval at every decade of u and of u_s - u
-    ths = [math.asin(math.sqrt(10.0**k / u_s)) for k in range(int(math.log10(u_s / 2)) + 1)
-           if 10.0**k < 0.5 * u_s]
+    ths = [
+        math.asin(math.sqrt(10.0**k / u_s))
+        for k in range(int(math.log10(u_s / 2)) + 1)
+        if 10.0**k < 0.5 * u_s
+    ]
     pts = sorted(ths + [0.5 * math.pi - th for th in ths]) or None
     from scipy.integrate import quad
-    val, _err = quad(integrand, 0.0, 0.5 * math.pi, epsabs=0.0, epsrel=1e-12,
-                     limit=200 + 50 * len(ths), points=pts)
+
+    val, _err = quad(
+        integrand,
+        0.0,
+        0.5 * math.pi,
+        epsabs=0.0,
+        epsrel=1e-12,
+        limit=200 + 50 * len(ths),
+        points=pts,
+    )
     return math.sqrt(2.0 * lam / g) * val
 
 
@@ -199,12 +229,12 @@ class MotionResult:
     status: str
     message: str
     c: float
-    beta: float                         # eta lambda / m [1]
+    beta: float  # eta lambda / m [1]
     g_eff_m_s2: float
     z_sink_m: float | None
     t_sink_s: float | None
     v_max_m_s: float | None
-    terminal_speed_m_s: float | None    # only for c < 1 with eta > 0 (c == 1: 0, never reached)
+    terminal_speed_m_s: float | None  # only for c < 1 with eta > 0 (c == 1: 0, never reached)
     t_max_s: float
     t_s: np.ndarray = field(repr=False)
     z_m: np.ndarray = field(repr=False)
@@ -224,16 +254,27 @@ class MotionResult:
         return z, v
 
     def to_dict(self, include_trajectory: bool = False) -> dict[str, Any]:
-        d = {k: _jsonable(v) for k, v in self.__dict__.items()
-             if not isinstance(v, np.ndarray) and not k.startswith("_")}
+        d = {
+            k: _jsonable(v)
+            for k, v in self.__dict__.items()
+            if not isinstance(v, np.ndarray) and not k.startswith("_")
+        }
         if include_trajectory:
             d.update(t_s=self.t_s.tolist(), z_m=self.z_m.tolist(), v_m_s=self.v_m_s.tolist())
         return d
 
 
-def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_eff_m_s2: float,
-                     *, eta_kg_m: float = 0.0, t_max_s: float | None = None,
-                     n_out: int = 2001, rtol: float = 1e-11) -> MotionResult:
+def integrate_motion(
+    alpha_N_s2_m2: float,
+    lambda_m: float,
+    mass_kg: float,
+    g_eff_m_s2: float,
+    *,
+    eta_kg_m: float = 0.0,
+    t_max_s: float | None = None,
+    n_out: int = 2001,
+    rtol: float = 1e-11,
+) -> MotionResult:
     """Integrate Eq. 1, m dv/dt = m g - eta v^2 - alpha g lambda (1 - exp(-z/lambda)), dz/dt = v,
     from z = 0, v = 0 until v returns to 0 from above (terminal event) or t_max_s.
 
@@ -279,12 +320,21 @@ def integrate_motion(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, g_ef
         else:
             status = "not_stopped"
             msg = f"still moving at t_max_s = {t_max_s:.6g} s; integrate longer (t_max_s)"
-    return MotionResult(status, msg, c, beta, g, z_s, t_s, v_max, terminal, t_max_s,
-                        t, y[0], y[1], sol.sol)
+    return MotionResult(
+        status, msg, c, beta, g, z_s, t_s, v_max, terminal, t_max_s, t, y[0], y[1], sol.sol
+    )
 
 
-def _solve_eq1(c: float, g: float, lam: float, em: float, z_scale: float, t_ref: float, t_max_s: float,
-               rtol: float):
+def _solve_eq1(
+    c: float,
+    g: float,
+    lam: float,
+    em: float,
+    z_scale: float,
+    t_ref: float,
+    t_max_s: float,
+    rtol: float,
+):
     """solve_ivp of Eq. 1 in (z, v) from rest, with a terminal event at v = 0 (from above) and an
     event at the speed maximum (a = 0)."""
     cg = c * g
@@ -295,24 +345,35 @@ def _solve_eq1(c: float, g: float, lam: float, em: float, z_scale: float, t_ref:
 
     def ev_stop(_t: float, y: np.ndarray) -> float:
         return y[1]
+
     ev_stop.terminal, ev_stop.direction = True, -1.0  # type: ignore[attr-defined]
 
     def ev_vmax(t: float, y: np.ndarray) -> float:
         return rhs(t, y)[1]
+
     ev_vmax.direction = -1.0  # type: ignore[attr-defined]
 
     atol = [1e-3 * rtol * z_scale, 1e-3 * rtol * math.sqrt(g * z_scale)]
     from scipy.integrate import solve_ivp
-    return solve_ivp(rhs, (0.0, t_max_s), [0.0, 0.0], method="DOP853", rtol=rtol, atol=atol,
-                     events=[ev_stop, ev_vmax], dense_output=True,
-                     first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s))
+
+    return solve_ivp(
+        rhs,
+        (0.0, t_max_s),
+        [0.0, 0.0],
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        events=[ev_stop, ev_vmax],
+        dense_output=True,
+        first_step=1e-4 * min(t_ref, math.sqrt(lam / g), t_max_s),
+    )
 
 
 @dataclass(frozen=True)
 class Prediction:
     """What Eqs. 1, 4, 6, 7 predict for one intruder/bed (None where not applicable)."""
 
-    status: str               # 'finite' | 'infinite_penetration'
+    status: str  # 'finite' | 'infinite_penetration'
     message: str
     c: float
     alpha_N_s2_m2: float
@@ -321,18 +382,24 @@ class Prediction:
     eta_kg_m: float
     g_eff_m_s2: float | None
     z_sink_eq7_m: float | None
-    t_sink_eq6_s: float | None         # needs g_eff
-    v_max_eq4_m_s: float | None        # needs g_eff; eta = 0
-    z_sink_ode_m: float | None         # Eq. 1 with eta (independent of g; needs eta > 0)
-    t_sink_ode_s: float | None         # needs g_eff and eta > 0
-    terminal_speed_m_s: float | None   # c < 1, eta > 0, g_eff given
+    t_sink_eq6_s: float | None  # needs g_eff
+    v_max_eq4_m_s: float | None  # needs g_eff; eta = 0
+    z_sink_ode_m: float | None  # Eq. 1 with eta (independent of g; needs eta > 0)
+    t_sink_ode_s: float | None  # needs g_eff and eta > 0
+    terminal_speed_m_s: float | None  # c < 1, eta > 0, g_eff given
 
     def to_dict(self) -> dict[str, Any]:
         return {k: _jsonable(v) for k, v in self.__dict__.items()}
 
 
-def predict(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, *, eta_kg_m: float = 0.0,
-            g_eff_m_s2: float | None = None) -> Prediction:
+def predict(
+    alpha_N_s2_m2: float,
+    lambda_m: float,
+    mass_kg: float,
+    *,
+    eta_kg_m: float = 0.0,
+    g_eff_m_s2: float | None = None,
+) -> Prediction:
     """z_sink from Eq. 7; with g: t_sink (Eq. 6) and v_max (Eq. 4 at a = 0, u* = -ln(1 - 1/c));
     with eta > 0: z_sink and t_sink from the ODE of Eq. 1 (z_sink does not depend on g: v^2 is
     g times a function of z, docs/physics.md; g = G_EARTH_M_S2 is used when none is given).
@@ -357,8 +424,22 @@ def predict(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, *, eta_kg_m: 
         else:
             term = mr.terminal_speed_m_s
             msg = mr.message
-    return Prediction(zr.status, msg, c, float(alpha_N_s2_m2), lam, m, eta, g, zr.z_sink_m, t6,
-                      vmax, z_ode, t_ode, term)
+    return Prediction(
+        zr.status,
+        msg,
+        c,
+        float(alpha_N_s2_m2),
+        lam,
+        m,
+        eta,
+        g,
+        zr.z_sink_m,
+        t6,
+        vmax,
+        z_ode,
+        t_ode,
+        term,
+    )
 
 
 def _h(x: float, u: float) -> float:
@@ -385,24 +466,33 @@ def solve_u_sink_drag(c: float, beta: float) -> float:
     geometric scan from u = 1e-12 (where w > 0) and refined by brentq."""
     c, beta = float(c), float(beta)
     if not (math.isfinite(c) and c >= 0 and math.isfinite(beta)):
-        raise SpecError(f"c = {c!r}, beta = {beta!r} must be finite (c >= 0)", path="c",
-                        value=c, valid="c >= 0, beta finite")
-    f = lambda u: drag_energy(u, c, beta)
+        raise SpecError(
+            f"c = {c!r}, beta = {beta!r} must be finite (c >= 0)",
+            path="c",
+            value=c,
+            valid="c >= 0, beta finite",
+        )
+
+    def f(u):
+        return drag_energy(u, c, beta)
+
     u_prev, u = 1e-12, 1e-9
     while u < 1e9:
         try:
             fu = f(u)
-        except OverflowError:      # exponentials beyond 1e308 at u > 700/|K|: no stop there
+        except OverflowError:  # exponentials beyond 1e308 at u > 700/|K|: no stop there
             return math.inf
         if fu <= 0:
             from scipy.optimize import brentq
+
             return brentq(f, u_prev, u, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=300)
         u_prev, u = u, u * 1.05
     return math.inf
 
 
-def solve_z_sink_drag(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
-                      eta_kg_m: float) -> float:
+def solve_z_sink_drag(
+    alpha_N_s2_m2: float, lambda_m: float, mass_kg: float, eta_kg_m: float
+) -> float:
     """z_sink [m] of Eq. 1 (with drag eta [kg/m], any sign) from the closed form: u lambda, with
     u the first root of drag_energy; c = alpha lambda/m, beta = eta lambda/m. inf if no stop.
     Independent of g, like Eq. 7 (to which it reduces at eta = 0)."""
@@ -414,6 +504,10 @@ def solve_z_sink_drag(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
     except (TypeError, ValueError):
         eta = math.nan
     if not math.isfinite(eta):
-        raise SpecError(f"eta_kg_m = {eta_kg_m!r} must be finite", path="eta_kg_m", value=eta_kg_m,
-                        valid="finite")
+        raise SpecError(
+            f"eta_kg_m = {eta_kg_m!r} must be finite",
+            path="eta_kg_m",
+            value=eta_kg_m,
+            valid="finite",
+        )
     return solve_u_sink_drag(c, eta * lam / m) * lam

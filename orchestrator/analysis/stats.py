@@ -20,6 +20,7 @@ deterministic: bootstraps use a fixed seed unless one is passed.
   -> "failed" (a trend larger than the bound shown); otherwise "undecided" (too few or too noisy
   runs to tell).
 """
+
 from __future__ import annotations
 
 import math
@@ -38,6 +39,7 @@ BOOT_SEED = 20261215
 def t_quantile(p: float, dof: float) -> float:
     """Quantile p of Student's t with dof degrees of freedom."""
     from scipy import stats
+
     return float(stats.t.ppf(p, dof))
 
 
@@ -58,11 +60,11 @@ def block_length(resid: np.ndarray) -> int:
     return int(min(max(1, 2 * lag), cap))
 
 
-def circular_block_indices(n: int, l: int, n_boot: int, rng: np.random.Generator) -> np.ndarray:
-    """(n_boot, n) indices of a circular block bootstrap with block length l."""
-    k = -(-n // l)
+def circular_block_indices(n: int, block: int, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+    """(n_boot, n) indices of a circular block bootstrap with block length `block`."""
+    k = -(-n // block)
     starts = rng.integers(0, n, size=(n_boot, k))
-    idx = (starts[:, :, None] + np.arange(l)[None, None, :]).reshape(n_boot, k * l)[:, :n]
+    idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(n_boot, k * block)[:, :n]
     return idx % n
 
 
@@ -77,11 +79,17 @@ class BootFit:
     block_len: int
     n_boot: int
     n: int
-    boot: np.ndarray           # (n_boot, n_params) refitted parameters
+    boot: np.ndarray  # (n_boot, n_params) refitted parameters
 
 
-def block_bootstrap_lstsq(X: np.ndarray, y: np.ndarray, *, n_boot: int = N_BOOT,
-                          block_len: int | None = None, seed: int = BOOT_SEED) -> BootFit:
+def block_bootstrap_lstsq(
+    X: np.ndarray,
+    y: np.ndarray,
+    *,
+    n_boot: int = N_BOOT,
+    block_len: int | None = None,
+    seed: int = BOOT_SEED,
+) -> BootFit:
     """Least squares y = X p (X: n x k, no intercept unless a column of ones is passed) with the
     residual circular block bootstrap described in the module docstring."""
     X = np.asarray(X, dtype=float)
@@ -90,23 +98,26 @@ def block_bootstrap_lstsq(X: np.ndarray, y: np.ndarray, *, n_boot: int = N_BOOT,
     y = np.asarray(y, dtype=float)
     n, k = X.shape
     if n < k + 2:
-        raise FitError(f"least squares with {k} parameter(s) needs at least {k + 2} points, got {n}")
+        raise FitError(
+            f"least squares with {k} parameter(s) needs at least {k + 2} points, got {n}"
+        )
     G = X.T @ X
     if not np.all(np.isfinite(G)) or np.linalg.cond(G) > 1e14:
         raise FitError("degenerate fit: the regressors are zero or collinear on the fit window")
-    P = np.linalg.solve(G, X.T)            # k x n: p = P y
+    P = np.linalg.solve(G, X.T)  # k x n: p = P y
     p = P @ y
     r = y - X @ p
-    l = block_length(r) if block_len is None else int(block_len)
+    blk = block_length(r) if block_len is None else int(block_len)
     rng = np.random.default_rng(seed)
-    idx = circular_block_indices(n, l, n_boot, rng)
-    boot = p[None, :] + (r[idx] @ P.T)     # p* = P (X p + r*) = p + P r*
+    idx = circular_block_indices(n, blk, n_boot, rng)
+    boot = p[None, :] + (r[idx] @ P.T)  # p* = P (X p + r*) = p + P r*
     cov = np.atleast_2d(np.cov(boot, rowvar=False))
-    return BootFit(p, np.sqrt(np.diag(cov)), cov, math.sqrt(float(r @ r) / n), l, n_boot, n, boot)
+    return BootFit(p, np.sqrt(np.diag(cov)), cov, math.sqrt(float(r @ r) / n), blk, n_boot, n, boot)
 
 
-def _arrays(what: str, g: Any, y: Any, y_name: str, min_n: int = 3, groups: Any = None
-            ) -> tuple[np.ndarray, np.ndarray, int, int] | tuple[np.ndarray, np.ndarray, int, int, np.ndarray]:
+def _arrays(
+    what: str, g: Any, y: Any, y_name: str, min_n: int = 3, groups: Any = None
+) -> tuple[np.ndarray, np.ndarray, int, int] | tuple[np.ndarray, np.ndarray, int, int, np.ndarray]:
     g = np.asarray(g, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if g.size != y.size:
@@ -120,14 +131,22 @@ def _arrays(what: str, g: Any, y: Any, y_name: str, min_n: int = 3, groups: Any 
     for name, a in (("g_eff_m_s2", g), (y_name, y)):
         if not np.all(np.isfinite(a)):
             bad = a[~np.isfinite(a)][0]
-            raise SpecError(f"{what}: {name} = {bad!r} must be finite", path=name, value=float(bad),
-                            valid="finite")
-        if np.any(a <= 0):   # a fitted kappa can come out <= 0: the fit fails, the input is valid
-            raise FitError(f"{what}: {name} = {a[a <= 0][0]!r}; this fit needs every value > 0 "
-                           "(it works on ratios or logarithms)")
+            raise SpecError(
+                f"{what}: {name} = {bad!r} must be finite",
+                path=name,
+                value=float(bad),
+                valid="finite",
+            )
+        if np.any(a <= 0):  # a fitted kappa can come out <= 0: the fit fails, the input is valid
+            raise FitError(
+                f"{what}: {name} = {a[a <= 0][0]!r}; this fit needs every value > 0 "
+                "(it works on ratios or logarithms)"
+            )
     if g.size < min_n or np.unique(g).size < 2:
-        raise FitError(f"{what} needs at least {min_n} runs with finite {y_name} at 2 or more distinct "
-                       f"g_eff_m_s2; got {g.size} usable ({int((~keep).sum())} dropped: NaN)")
+        raise FitError(
+            f"{what} needs at least {min_n} runs with finite {y_name} at 2 or more distinct "
+            f"g_eff_m_s2; got {g.size} usable ({int((~keep).sum())} dropped: NaN)"
+        )
     if groups is not None:
         return g, y, int(g.size), int((~keep).sum()), grp
     return g, y, int(g.size), int((~keep).sum())
@@ -141,7 +160,7 @@ class RelativeAlphaFit:
     alpha_se_N_s2_m2: float
     alpha_ci95_low_N_s2_m2: float
     alpha_ci95_high_N_s2_m2: float
-    rel_scatter: float              # sd(kappa/g) / alpha [1]
+    rel_scatter: float  # sd(kappa/g) / alpha [1]
     n_used: int
     n_dropped: int
 
@@ -168,8 +187,8 @@ class PowerLaw:
     exponent_se: float
     exponent_ci95_low: float
     exponent_ci95_high: float
-    prefactor: float                 # y at g_eff = 1 m/s^2
-    expected: float                  # the exponent the theory predicts
+    prefactor: float  # y at g_eff = 1 m/s^2
+    expected: float  # the exponent the theory predicts
     n_used: int
     n_dropped: int
 
@@ -184,7 +203,9 @@ class PowerLaw:
         return d
 
 
-def _ols(x: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None) -> tuple[float, float, float, int]:
+def _ols(
+    x: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None
+) -> tuple[float, float, float, int]:
     """y = p0 + p1 x (one intercept per group if groups is given, a common slope): (p1, se(p1),
     p0 of the pooled means, dof = n - n_groups - 1)."""
     if groups is None:
@@ -198,20 +219,33 @@ def _ols(x: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None) -> tupl
     sxx = float(xd @ xd)
     dof = x.size - labels.size - 1
     if not sxx > 0 or dof < 1:
-        raise FitError(f"slope fit: {x.size} runs in {labels.size} group(s) leave {dof} degrees of "
-                       "freedom or no spread in g_eff within a group; need more runs or g values")
+        raise FitError(
+            f"slope fit: {x.size} runs in {labels.size} group(s) leave {dof} degrees of "
+            "freedom or no spread in g_eff within a group; need more runs or g values"
+        )
     p1 = float(xd @ yd) / sxx
     r = yd - p1 * xd
     p0 = float(y.mean() - p1 * x.mean())
     return p1, math.sqrt(float(r @ r) / dof / sxx), p0, dof
 
 
-def fit_power_law(g_eff_m_s2: Sequence[float], y: Sequence[float], *, expected: float = 1.0,
-                  name: str = "kappa_N_m", groups: Sequence[Any] | None = None) -> PowerLaw:
+def fit_power_law(
+    g_eff_m_s2: Sequence[float],
+    y: Sequence[float],
+    *,
+    expected: float = 1.0,
+    name: str = "kappa_N_m",
+    groups: Sequence[Any] | None = None,
+) -> PowerLaw:
     """Exponent s of y = A g_eff^s (kappa: the paper's s = 1; t_sink: -1/2). groups (e.g. the
     intruder mass of each run): one prefactor per group, a common exponent."""
-    g, yy, n, nd, grp = _arrays(f"power law of {name}", g_eff_m_s2, y, name,
-                                groups=np.zeros(np.size(y)) if groups is None else groups)
+    g, yy, n, nd, grp = _arrays(
+        f"power law of {name}",
+        g_eff_m_s2,
+        y,
+        name,
+        groups=np.zeros(np.size(y)) if groups is None else groups,
+    )
     s, se, lnA, dof = _ols(np.log(g), np.log(yy), grp)
     q = t_quantile(0.975, dof)
     return PowerLaw(s, se, s - q * se, s + q * se, math.exp(lnA), float(expected), n, nd)
@@ -221,14 +255,14 @@ def fit_power_law(g_eff_m_s2: Sequence[float], y: Sequence[float], *, expected: 
 class Equivalence:
     """TOST of "y does not depend on g_eff": relative change per decade within +-bound."""
 
-    verdict: str                         # passed | failed | undecided
-    bound_rel_per_decade: float          # the stated bound (e.g. 0.05 = 5 % per decade)
-    slope_rel_per_decade: float          # d ln y / d log10 g_eff
+    verdict: str  # passed | failed | undecided
+    bound_rel_per_decade: float  # the stated bound (e.g. 0.05 = 5 % per decade)
+    slope_rel_per_decade: float  # d ln y / d log10 g_eff
     slope_se_rel_per_decade: float
     ci90_low_rel_per_decade: float
     ci90_high_rel_per_decade: float
-    p_equivalence: float                 # TOST p-value (max of the two one-sided p's)
-    decades: float                       # log10(g_max / g_min)
+    p_equivalence: float  # TOST p-value (max of the two one-sided p's)
+    decades: float  # log10(g_max / g_min)
     n_used: int
     n_dropped: int
 
@@ -236,9 +270,14 @@ class Equivalence:
         return {k: jsonable(v) for k, v in self.__dict__.items()}
 
 
-def equivalence_trend(g_eff_m_s2: Sequence[float], y: Sequence[float], *,
-                      bound_rel_per_decade: float = 0.05, name: str = "z_sink_m",
-                      groups: Sequence[Any] | None = None) -> Equivalence:
+def equivalence_trend(
+    g_eff_m_s2: Sequence[float],
+    y: Sequence[float],
+    *,
+    bound_rel_per_decade: float = 0.05,
+    name: str = "z_sink_m",
+    groups: Sequence[Any] | None = None,
+) -> Equivalence:
     """Two one-sided tests (5 % each) of |d ln y / d log10 g_eff| < bound [1 per decade].
 
     passed: the 90 % interval lies inside (-bound, bound); failed: it lies entirely outside;
@@ -247,16 +286,26 @@ def equivalence_trend(g_eff_m_s2: Sequence[float], y: Sequence[float], *,
     """
     b = float(bound_rel_per_decade)
     if not (math.isfinite(b) and b > 0):
-        raise SpecError(f"bound_rel_per_decade = {bound_rel_per_decade!r} must be finite and > 0",
-                        path="bound_rel_per_decade", value=bound_rel_per_decade, valid="> 0")
-    g, yy, n, nd, grp = _arrays(f"equivalence test of {name}", g_eff_m_s2, y, name,
-                                groups=np.zeros(np.size(y)) if groups is None else groups)
+        raise SpecError(
+            f"bound_rel_per_decade = {bound_rel_per_decade!r} must be finite and > 0",
+            path="bound_rel_per_decade",
+            value=bound_rel_per_decade,
+            valid="> 0",
+        )
+    g, yy, n, nd, grp = _arrays(
+        f"equivalence test of {name}",
+        g_eff_m_s2,
+        y,
+        name,
+        groups=np.zeros(np.size(y)) if groups is None else groups,
+    )
     x = np.log10(g)
     s, se, _, dof = _ols(x, np.log(yy), grp)
     from scipy import stats
+
     if se > 0:
-        p_lo = float(stats.t.sf((s + b) / se, dof))       # H0: s <= -b
-        p_hi = float(stats.t.cdf((s - b) / se, dof))      # H0: s >= +b
+        p_lo = float(stats.t.sf((s + b) / se, dof))  # H0: s <= -b
+        p_hi = float(stats.t.cdf((s - b) / se, dof))  # H0: s >= +b
     else:
         p_lo = p_hi = 0.0 if abs(s) < b else 1.0
     q = t_quantile(0.95, dof)
@@ -271,6 +320,8 @@ def equivalence_trend(g_eff_m_s2: Sequence[float], y: Sequence[float], *,
 
 
 def _t975(dof: float) -> float:
-    """Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (scipy loaded on first use)."""
+    """Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (scipy loaded on first
+    use)."""
     from scipy import stats
+
     return float(stats.t.ppf(0.975, dof))

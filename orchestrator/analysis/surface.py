@@ -19,26 +19,32 @@ columns of side 2 r falls up to 2 r below it on a loose bed, where a column's hi
 covered by a neighbour's cap. run/beds.py's bed_depth_m (the median over cells of side 4 r of the
 highest bead top) lies above it (median_cell_top_m, for comparison).
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-ENVELOPE_DEPTH_RADII = 6.0   # beads more than 6 r below the highest one cannot form the envelope
-POINT_BLOCK = 200            # grid points per dense distance block
+ENVELOPE_DEPTH_RADII = 6.0  # beads more than 6 r below the highest one cannot form the envelope
+POINT_BLOCK = 200  # grid points per dense distance block
 
 
 def envelope_points(disk_radius_m: float, spacing_m: float) -> np.ndarray:
     """The grid points (i s, j s) with (i^2 + j^2) s^2 < a^2, as an (n, 2) array, row by row."""
     n = int(math.floor(disk_radius_m / spacing_m))
-    pts = [(i * spacing_m, j * spacing_m) for j in range(-n, n + 1) for i in range(-n, n + 1)
-           if (i * i + j * j) * spacing_m ** 2 < disk_radius_m ** 2]
+    pts = [
+        (i * spacing_m, j * spacing_m)
+        for j in range(-n, n + 1)
+        for i in range(-n, n + 1)
+        if (i * i + j * j) * spacing_m**2 < disk_radius_m**2
+    ]
     return np.array(pts, dtype=float).reshape(-1, 2)
 
 
-def envelope_mean_m(xyz_m: np.ndarray, bead_radius_m: float, disk_radius_m: float,
-                    spacing_m: float | None = None) -> tuple[float, int]:
+def envelope_mean_m(
+    xyz_m: np.ndarray, bead_radius_m: float, disk_radius_m: float, spacing_m: float | None = None
+) -> tuple[float, int]:
     """(h_s [m], points covered) of the beads at `xyz_m` (n, 3) over the disk (module docstring);
     grid spacing r unless given; (nan, 0) when no bead lies near the disk."""
     r = float(bead_radius_m)
@@ -51,7 +57,7 @@ def envelope_mean_m(xyz_m: np.ndarray, bead_radius_m: float, disk_radius_m: floa
     pts = envelope_points(disk_radius_m, spacing_m if spacing_m is not None else r)
     tops = []
     for k in range(0, len(pts), POINT_BLOCK):
-        p = pts[k:k + POINT_BLOCK]
+        p = pts[k : k + POINT_BLOCK]
         s2 = (p[:, :1] - bx[None, :]) ** 2 + (p[:, 1:] - by[None, :]) ** 2
         h = np.where(s2 < r * r, bz[None, :] + np.sqrt(np.abs(r * r - s2)), -np.inf).max(axis=1)
         tops.append(h[np.isfinite(h)])

@@ -4,6 +4,7 @@ The clean motion is solver.integrate_motion sampled at an output rate, held at r
 stop; the noise is either white noise on the a column or, as in a DEM run, a noisy force on a
 finer engine step that v and z integrate (velocity Verlet). Units as in solver: SI, positive DOWN.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,8 +16,9 @@ from orchestrator.analysis.solver import MotionResult, integrate_motion
 from orchestrator.core.errors import FitError
 
 
-def _force_noise(rng: np.random.Generator, sigma: float, n: int, dt_s: float,
-                 corr_time_s: float) -> list[float]:
+def _force_noise(
+    rng: np.random.Generator, sigma: float, n: int, dt_s: float, corr_time_s: float
+) -> list[float]:
     """n noise samples [m/s^2] of standard deviation sigma on a step dt_s [s]: an AR(1) with
     correlation exp(-dt_s / corr_time_s) between steps (white noise if corr_time_s = 0)."""
     white = rng.normal(0.0, sigma, n)
@@ -24,11 +26,13 @@ def _force_noise(rng: np.random.Generator, sigma: float, n: int, dt_s: float,
         return white.tolist()
     rho = math.exp(-dt_s / float(corr_time_s))
     from scipy.signal import lfilter
+
     return lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], white).tolist()
 
 
-def _verlet_with_noise(res: MotionResult, lam: float, em: float, noise: list[float], n_out: int,
-                       k: int, dt_s: float) -> pd.DataFrame:
+def _verlet_with_noise(
+    res: MotionResult, lam: float, em: float, noise: list[float], n_out: int, k: int, dt_s: float
+) -> pd.DataFrame:
     """Eq. 1 plus a noisy force, integrated by velocity Verlet on steps dt_s [s] up to the stop
     (v <= 0 past half of z_sink); every k-th step is one output sample (t, z, v, a)."""
     g, c_g = res.g_eff_m_s2, res.c * res.g_eff_m_s2
@@ -37,7 +41,7 @@ def _verlet_with_noise(res: MotionResult, lam: float, em: float, noise: list[flo
     af = g + noise[0]
     z_half = 0.5 * res.z_sink_m
     stopped = False
-    for j in range(n_out * k):     # velocity Verlet with the noisy force, as in the engine
+    for j in range(n_out * k):  # velocity Verlet with the noisy force, as in the engine
         if j % k == 0:
             q = j // k
             zs[q], vs[q], acs[q] = zf, vf, (0.0 if stopped else af)
@@ -52,11 +56,20 @@ def _verlet_with_noise(res: MotionResult, lam: float, em: float, noise: list[flo
     return pd.DataFrame({"z_m": zs, "v_m_s": vs, "a_m_s2": acs})
 
 
-def synthetic_trajectory(alpha_N_s2_m2: float, lambda_m: float, mass_kg: float,
-                         g_eff_m_s2: float, *, eta_kg_m: float = 0.0, rate_hz: float = 1e4,
-                         noise_a_frac: float = 0.1, seed: int = 0,
-                         t_after_s: float | None = None, noise_substeps: int = 0,
-                         noise_corr_time_s: float = 0.0) -> pd.DataFrame:
+def synthetic_trajectory(
+    alpha_N_s2_m2: float,
+    lambda_m: float,
+    mass_kg: float,
+    g_eff_m_s2: float,
+    *,
+    eta_kg_m: float = 0.0,
+    rate_hz: float = 1e4,
+    noise_a_frac: float = 0.1,
+    seed: int = 0,
+    t_after_s: float | None = None,
+    noise_substeps: int = 0,
+    noise_corr_time_s: float = 0.0,
+) -> pd.DataFrame:
     """Trajectory table (t_s, z_m, v_m_s, a_m_s2) from Eq. 1 (Eq. 2 if eta = 0) with arrest.
 
     Sampled at rate_hz [Hz] from t = 0 to t_sink + t_after_s (default t_after_s = t_sink). After

@@ -2,6 +2,7 @@
 and of a Parsl app alike), the beds the pending runs need, and whether an executor's answer counts
 as done.
 """
+
 from __future__ import annotations
 
 import os
@@ -10,8 +11,16 @@ from pathlib import Path
 from filelock import Timeout
 
 from orchestrator import scene as S
-from orchestrator.campaign.model import (Campaign, RunEntry, bed_cache_dir, run_dir, run_lock, run_state,
-                                         running_info, unmark_queued)
+from orchestrator.campaign.model import (
+    Campaign,
+    RunEntry,
+    bed_cache_dir,
+    run_dir,
+    run_lock,
+    run_state,
+    running_info,
+    unmark_queued,
+)
 from orchestrator.core.errors import RenderError
 from orchestrator.core.io import naming, write_json_atomic
 from orchestrator.engines.process import STOP
@@ -19,8 +28,9 @@ from orchestrator.run.result import is_finished
 from orchestrator.run.runner import RunOptions, check_target, run_scene
 
 
-def execute_run(target_json: str, cdir: str, run_id: str, np_ranks: int, label: str,
-                progress_sink=None) -> dict:
+def execute_run(
+    target_json: str, cdir: str, run_id: str, np_ranks: int, label: str, progress_sink=None
+) -> dict:
     """Claim and run one run of a campaign (also the Parsl app body: plain arguments only): its
     Target as the campaign formed it (Target.to_json), rebuilt from that and nothing else."""
     cdir_p = Path(cdir)
@@ -44,9 +54,14 @@ def execute_run(target_json: str, cdir: str, run_id: str, np_ranks: int, label: 
             slurm = f" slurm job {where['slurm_job_id']}" if where.get("slurm_job_id") else ""
             fh.write(f"{time.time():.3f} pid {os.getpid()} start{slurm}\n")
         write_json_atomic(rdir / "running.json", where)
-        opts = RunOptions(run_dir=rdir, np_ranks=np_ranks, bed_cache=bed_cache_dir(cdir_p),
-                          progress=progress_sink is not None, label=label,
-                          progress_sink=progress_sink)
+        opts = RunOptions(
+            run_dir=rdir,
+            np_ranks=np_ranks,
+            bed_cache=bed_cache_dir(cdir_p),
+            progress=progress_sink is not None,
+            label=label,
+            progress_sink=progress_sink,
+        )
         old = rdir / "result.json"
         if old.exists():  # a failed result from an earlier attempt: keep it beside the retry
             old.replace(rdir / "result.previous.json")
@@ -54,8 +69,12 @@ def execute_run(target_json: str, cdir: str, run_id: str, np_ranks: int, label: 
             result = run_scene(target, opts)
         finally:
             (rdir / "running.json").unlink(missing_ok=True)
-        return {"run_id": run_id, "status": result.status.value, "error": result.error,
-                "message": result.message}
+        return {
+            "run_id": run_id,
+            "status": result.status.value,
+            "error": result.error,
+            "message": result.message,
+        }
     finally:
         lock.release()
 
@@ -73,7 +92,8 @@ def check_runs(c: Campaign) -> None:
 
 
 def beds_needed(c: Campaign, todo: list[RunEntry]) -> dict:
-    """bed key -> the target of a run that needs it, one entry per distinct bed of the pending runs."""
+    """bed key -> the target of a run that needs it, one entry per distinct bed of the pending
+    runs."""
     beds = {}
     for r in todo:
         t = c.target(r)

@@ -1,5 +1,5 @@
-"""Executors of a campaign's runs: local (campaign/local.py: threads supervising engine child processes)
-or Parsl (campaign/parsl_executor.py); what both share is in campaign/claim.py.
+"""Executors of a campaign's runs: local (campaign/local.py: threads supervising engine child
+processes) or Parsl (campaign/parsl_executor.py); what both share is in campaign/claim.py.
 
 Beds are packed first (each unique bed once, in parallel), then the runs. A run is claimed by
 taking its lock file without waiting; a run another process holds is skipped, a run with a
@@ -11,6 +11,7 @@ records status "interrupted" with its resume point) and starts no new one; the c
 again continues them. A run records where it runs (host, pid, Slurm job id) in running.json
 while it runs; `sinkdem status` shows it.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -21,20 +22,22 @@ from orchestrator.run.progress import Board
 
 
 def runs_to_run(c: Campaign, cdir: Path, retry_failed: bool = False) -> list:
-    """The runs a campaign (started again) runs: pending, queued, interrupted, and failed ones unless
-    their failure repeats with the same inputs (a blow-up guard, the time limit...: fails_again),
-    which only --retry-failed runs again."""
+    """The runs a campaign (started again) runs: pending, queued, interrupted, and failed ones
+    unless their failure repeats with the same inputs (a blow-up guard, the time limit...:
+    fails_again), which only --retry-failed runs again."""
     todo = []
     for r in c.runs:
         state = run_state(cdir, r.run_id)
         if state in ("pending", "interrupted", "queued") or (
-                state == "failed" and (retry_failed or not fails_again_if_rerun(cdir, r.run_id))):
+            state == "failed" and (retry_failed or not fails_again_if_rerun(cdir, r.run_id))
+        ):
             todo.append(r)
     return todo
 
 
-def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool,
-                      retry_failed: bool = False) -> list[dict]:
+def run_campaign_runs(
+    c: Campaign, cdir: Path, *, jobs: int, executor: str, progress: bool, retry_failed: bool = False
+) -> list[dict]:
     todo = runs_to_run(c, cdir, retry_failed)
     est = sum(r.estimate.sink_wall_s for r in todo)
     board = Board(len(todo), est, jobs, enabled=progress)
@@ -43,5 +46,6 @@ def run_campaign_runs(c: Campaign, cdir: Path, *, jobs: int, executor: str, prog
     with campaign_presence(cdir):
         if executor == "parsl":
             from orchestrator.campaign.parsl_executor import run_parsl
+
             return run_parsl(c, cdir, todo, jobs, board)
         return run_local(c, cdir, todo, jobs, board)

@@ -1,4 +1,5 @@
 """The local executor: the beds packed first (once each), then the runs on a thread pool."""
+
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -24,11 +25,16 @@ def pack_beds(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
         bar = Progress(enabled=board.enabled, label=label, sink=board.run_update)
         watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(target))
         try:
-            out[key] = ensure_bed(target, cache_dir=bed_cache_dir(cdir), np_ranks=c.np_ranks,
-                                  on_log=watch.feed,
-                                  on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1
-                                                                         else "bed"))
-        except Interrupted as exc:  # each of its runs records "interrupted" (its bed stage stops at once)
+            out[key] = ensure_bed(
+                target,
+                cache_dir=bed_cache_dir(cdir),
+                np_ranks=c.np_ranks,
+                on_log=watch.feed,
+                on_attempt=lambda n, mu: watch.restart(f"bed#{n}" if n > 1 else "bed"),
+            )
+        except (
+            Interrupted
+        ) as exc:  # each of its runs records "interrupted" (its bed stage stops at once)
             out[key] = str(exc)
         except SinkdemError as exc:
             out[key] = str(exc)
@@ -48,18 +54,30 @@ def run_local(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board: B
         futs = {}
         for r in todo:
             label = _label(r)
-            fut = pool.submit(execute_run, r.target.to_json(), str(cdir), r.run_id, c.np_ranks,
-                              label, board.run_update)
+            fut = pool.submit(
+                execute_run,
+                r.target.to_json(),
+                str(cdir),
+                r.run_id,
+                c.np_ranks,
+                label,
+                board.run_update,
+            )
             futs[fut] = (r, label)
         for fut in as_completed(futs):
             r, label = futs[fut]
             try:
                 out = fut.result()
             except Exception as exc:  # a bug or a disk error in one run must not stop the others
-                out = {"run_id": r.run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                out = {
+                    "run_id": r.run_id,
+                    "status": "failed",
+                    "error": f"{type(exc).__name__}: {exc}",
+                }
             outs.append(out)
-            board.finished(label, counts_as_done(out), r.estimate.sink_wall_s,
-                           ran=ran_to_the_end(out))
+            board.finished(
+                label, counts_as_done(out), r.estimate.sink_wall_s, ran=ran_to_the_end(out)
+            )
     return outs
 
 

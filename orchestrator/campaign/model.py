@@ -6,8 +6,8 @@ zipped. Each run's id is the hash of its resolved spec. The campaign folder hold
 
     campaign.json         the resolved campaign: every run's id and sweep values
     beds/                 beds packed once per campaign, keyed by what shapes them
-    runs/<id>/            one run folder each (runner.py's contract); complete when result.json exists
-    runs/<id>.lock        held while a process runs it: two campaigns never run the same run
+    runs/<id>/            one run folder each (runner.py's contract); complete when result.json
+    exists runs/<id>.lock        held while a process runs it: two campaigns never run the same run
     runs/<id>.queued      submitted to an executor (Parsl, Slurm), not started yet
     runs/<id>/running.json  where it runs: host, pid, Slurm job id (while it runs)
     campaign.lock         read-locked by every campaign process working on the folder
@@ -15,6 +15,7 @@ zipped. Each run's id is the hash of its resolved spec. The campaign folder hold
 
 Status is derived from disk only, so running the campaign again runs only what is not done.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -41,8 +42,18 @@ from orchestrator.engines import registry
 from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result, result_problem
 from orchestrator.scene.gravity import parse_g_eff
 
-CAMPAIGN_KEYS = {"name", "description", "scene", "backend", "templates", "set", "sweep", "executor",
-                 "parsl", "report"}
+CAMPAIGN_KEYS = {
+    "name",
+    "description",
+    "scene",
+    "backend",
+    "templates",
+    "set",
+    "sweep",
+    "executor",
+    "parsl",
+    "report",
+}
 SWEEP_MODES = ("product", "zip")
 
 
@@ -50,6 +61,7 @@ SWEEP_MODES = ("product", "zip")
 class RunEntry:
     """One run of a campaign: its id, its sweep values and its Target (formed once, in `expand`;
     the executors hand it on serialised, Target.to_json)."""
+
     run_id: str
     sweep: dict
     target: S.Target
@@ -83,12 +95,20 @@ class Campaign:
     runs: list[RunEntry] = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "description": self.description, "scene": self.base,
-                "backend": self.backend, "templates": str(self.templates) if self.templates else None,
-                "set": self.sets, "sweep": {"mode": self.mode, **self.axes},
-                "executor": {"kind": self.executor, "jobs": self.jobs, "np": self.np_ranks},
-                "runs": [{"run_id": r.run_id, "sweep": r.sweep,
-                          "bed_key": self.target(r).bed_key} for r in self.runs]}
+        return {
+            "name": self.name,
+            "description": self.description,
+            "scene": self.base,
+            "backend": self.backend,
+            "templates": str(self.templates) if self.templates else None,
+            "set": self.sets,
+            "sweep": {"mode": self.mode, **self.axes},
+            "executor": {"kind": self.executor, "jobs": self.jobs, "np": self.np_ranks},
+            "runs": [
+                {"run_id": r.run_id, "sweep": r.sweep, "bed_key": self.target(r).bed_key}
+                for r in self.runs
+            ],
+        }
 
     def target(self, r: RunEntry) -> S.Target:
         """What run `r` is rendered and run from (its scene, the campaign's backend and templates):
@@ -97,12 +117,17 @@ class Campaign:
 
 
 def _err(path: str, value: Any, valid: str, what: str = "") -> SpecError:
-    return SpecError(f"{path} = {value!r}: {what or 'invalid'}; valid: {valid}", path=path, value=value,
-                     valid=valid)
+    return SpecError(
+        f"{path} = {value!r}: {what or 'invalid'}; valid: {valid}",
+        path=path,
+        value=value,
+        valid=valid,
+    )
 
 
-def load_campaign(path: Path | str | dict, *, backend: str | None = None,
-                  templates: Path | str | None = None) -> Campaign:
+def load_campaign(
+    path: Path | str | dict, *, backend: str | None = None, templates: Path | str | None = None
+) -> Campaign:
     """Read and validate a campaign; every run's scene is resolved and validated here."""
     source = None
     if isinstance(path, dict):
@@ -115,8 +140,12 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
     unknown = set(data) - CAMPAIGN_KEYS
     if unknown:
         k = sorted(unknown)[0]
-        raise SpecError(f"{k}: unknown campaign key; valid keys: {', '.join(sorted(CAMPAIGN_KEYS))}",
-                        path=k, value=data[k], valid=", ".join(sorted(CAMPAIGN_KEYS)))
+        raise SpecError(
+            f"{k}: unknown campaign key; valid keys: {', '.join(sorted(CAMPAIGN_KEYS))}",
+            path=k,
+            value=data[k],
+            valid=", ".join(sorted(CAMPAIGN_KEYS)),
+        )
     name = data.get("name", source.stem if source else "campaign")
     S.check_name(name, "name")
     base = _base_scene(data, root)
@@ -130,23 +159,45 @@ def load_campaign(path: Path | str | dict, *, backend: str | None = None,
     sets = flatten(sets)
     mode, axes = _sweep(data)
     jobs, npr, kind = _executor(data)
-    camp = Campaign(name, str(data.get("description", "")), base, be, Path(tdir) if tdir else None, sets,
-                    axes, mode, jobs, npr, kind, dict(data.get("parsl", {})), source)
+    camp = Campaign(
+        name,
+        str(data.get("description", "")),
+        base,
+        be,
+        Path(tdir) if tdir else None,
+        sets,
+        axes,
+        mode,
+        jobs,
+        npr,
+        kind,
+        dict(data.get("parsl", {})),
+        source,
+    )
     camp.runs = expand(camp)
     return camp
 
 
 def _base_scene(data: dict, root: Path) -> str:
-    """The campaign's scene: a preset name, or a scene file's path (relative to the campaign file)."""
+    """The campaign's scene: a preset name, or a scene file's path (relative to the campaign
+    file)."""
     base = data.get("scene")
     if not isinstance(base, str):
-        raise _err("scene", base, f"a preset ({', '.join(S.preset_names())}) or a scene TOML path",
-                   "missing or not a string")
+        raise _err(
+            "scene",
+            base,
+            f"a preset ({', '.join(S.preset_names())}) or a scene TOML path",
+            "missing or not a string",
+        )
     if base not in S.preset_names():
-        cand = (root / base)
+        cand = root / base
         if not cand.is_file():
-            raise _err("scene", base, f"a preset ({', '.join(S.preset_names())}) or an existing TOML file",
-                       "not a preset and no such file")
+            raise _err(
+                "scene",
+                base,
+                f"a preset ({', '.join(S.preset_names())}) or an existing TOML file",
+                "not a preset and no such file",
+            )
         base = str(cand)
     return base
 
@@ -155,7 +206,11 @@ def _templates_dir(data: dict, templates, root: Path):
     """The user template folder: --templates, else the file's `templates` (relative to the file)."""
     tdir = templates or data.get("templates")
     if tdir is not None:
-        tdir = Path(tdir) if Path(tdir).is_absolute() else (root / tdir if not templates else Path(tdir))
+        tdir = (
+            Path(tdir)
+            if Path(tdir).is_absolute()
+            else (root / tdir if not templates else Path(tdir))
+        )
         if not tdir.is_dir():
             raise _err("templates", str(tdir), "an existing folder of templates", "not a directory")
     return tdir
@@ -171,16 +226,27 @@ def _sweep(data: dict) -> tuple[str, dict]:
         raise _err("sweep.mode", mode, "product, zip")
     axes = flatten(sweep)
     if not axes:
-        raise _err("sweep", {}, "at least one axis, e.g. g_eff = [\"moon\", \"earth\"]", "no sweep axes")
+        raise _err(
+            "sweep", {}, 'at least one axis, e.g. g_eff = ["moon", "earth"]', "no sweep axes"
+        )
     for k, v in axes.items():
         if not isinstance(v, list) or not v:
-            raise _err(f"sweep.{k}", v, "a non-empty list of values", "empty sweep" if v == [] else "not a list")
+            raise _err(
+                f"sweep.{k}",
+                v,
+                "a non-empty list of values",
+                "empty sweep" if v == [] else "not a list",
+            )
         if k == "g_eff":
             for i, g in enumerate(v):
                 parse_g_eff(g, path=f"sweep.g_eff[{i}]")
     if mode == "zip" and len({len(v) for v in axes.values()}) > 1:
-        raise _err("sweep", {k: len(v) for k, v in axes.items()}, "axes of equal length for mode = zip",
-                   "zipped axes differ in length")
+        raise _err(
+            "sweep",
+            {k: len(v) for k, v in axes.items()},
+            "axes of equal length for mode = zip",
+            "zipped axes differ in length",
+        )
     return mode, axes
 
 
@@ -199,33 +265,55 @@ def _executor(data: dict) -> tuple[int, int, str]:
         raise _err("executor.kind", kind, "local, parsl")
     bad_ex = set(ex) - {"jobs", "np", "kind"}
     if bad_ex:
-        raise _err(f"executor.{sorted(bad_ex)[0]}", ex[sorted(bad_ex)[0]], "keys kind, jobs, np", "unknown key")
+        raise _err(
+            f"executor.{sorted(bad_ex)[0]}",
+            ex[sorted(bad_ex)[0]],
+            "keys kind, jobs, np",
+            "unknown key",
+        )
     return jobs, npr, kind
 
 
 def expand(c: Campaign) -> list[RunEntry]:
     """The run matrix: product (or zip) of the axes applied on top of the base scene."""
     keys = list(c.axes)
-    combos = (itertools.product(*(c.axes[k] for k in keys)) if c.mode == "product"
-              else zip(*(c.axes[k] for k in keys)))
+    combos = (
+        itertools.product(*(c.axes[k] for k in keys))
+        if c.mode == "product"
+        else zip(*(c.axes[k] for k in keys))
+    )
     base_data = S.scene_data(c.base)
     runs, seen = [], {}
     for i, combo in enumerate(combos):
         sweep = dict(zip(keys, combo))
         sets = [(k, v) for k, v in c.sets.items()]
         for k, v in sweep.items():
-            sets.append(("g_eff_m_s2" if k == "g_eff" else k, parse_g_eff(v, path="sweep.g_eff") if k == "g_eff" else v))
+            sets.append(
+                (
+                    "g_eff_m_s2" if k == "g_eff" else k,
+                    parse_g_eff(v, path="sweep.g_eff") if k == "g_eff" else v,
+                )
+            )
         data = S.apply_sets(base_data, sets)
         try:
             scene = S.validate_scene(data)
         except SpecError as exc:
-            raise SpecError(f"run {i + 1} of the sweep ({_describe(sweep)}): {exc}", path=exc.path,
-                            value=exc.value, valid=exc.valid) from None
+            raise SpecError(
+                f"run {i + 1} of the sweep ({_describe(sweep)}): {exc}",
+                path=exc.path,
+                value=exc.value,
+                valid=exc.valid,
+            ) from None
         target = S.Target.of(scene, c.backend, c.templates)
         rid = target.spec_hash
         if rid in seen:
-            raise SpecError(f"sweep gives run {i + 1} ({_describe(sweep)}) identical to run {seen[rid] + 1}; "
-                            "valid: distinct runs", path="sweep", value=_describe(sweep), valid="distinct runs")
+            raise SpecError(
+                f"sweep gives run {i + 1} ({_describe(sweep)}) identical to run {seen[rid] + 1}; "
+                "valid: distinct runs",
+                path="sweep",
+                value=_describe(sweep),
+                valid="distinct runs",
+            )
         seen[rid] = i
         runs.append(RunEntry(rid, sweep, target))
     return runs
@@ -243,7 +331,8 @@ def run_dir(cdir: Path, run_id: str) -> Path:
 
 
 def bed_cache_dir(cdir: Path) -> Path:
-    """Beds of a campaign: $SINKDEM_CACHE/beds when set (shared across campaigns), else CAMPAIGN_DIR/beds."""
+    """Beds of a campaign: $SINKDEM_CACHE/beds when set (shared across campaigns), else
+    CAMPAIGN_DIR/beds."""
     env = os.environ.get("SINKDEM_CACHE")
     return Path(env) / "beds" if env else Path(cdir) / "beds"
 
@@ -273,8 +362,13 @@ def run_state(cdir: Path, run_id: str) -> str:
     if (run_dir(cdir, run_id) / "result.json").exists():
         res = read_result(run_dir(cdir, run_id))  # unreadable: failed
         status = res.status if res is not None else None
-        return ("done" if is_finished(status) else
-                "interrupted" if status is RunStatus.interrupted else "failed")
+        return (
+            "done"
+            if is_finished(status)
+            else "interrupted"
+            if status is RunStatus.interrupted
+            else "failed"
+        )
     if (Path(cdir) / "runs" / f"{run_id}.lock").exists():
         lock = run_lock(cdir, run_id)
         try:
@@ -293,6 +387,7 @@ def queued_marker(cdir: Path, run_id: str) -> Path:
 
 def mark_queued(cdir: Path, run_id: str, executor: str) -> None:
     from orchestrator.core.io import write_json_atomic
+
     (Path(cdir) / "runs").mkdir(parents=True, exist_ok=True)
     write_json_atomic(queued_marker(cdir, run_id), {"executor": executor, "submitted": time.time()})
 
@@ -335,8 +430,13 @@ def running_info() -> dict:
     env = os.environ
     info = {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
     if env.get("SLURM_JOB_ID"):
-        info.update({"slurm_job_id": env["SLURM_JOB_ID"], "slurm_job_name": env.get("SLURM_JOB_NAME"),
-                     "slurm_nodelist": env.get("SLURM_JOB_NODELIST") or env.get("SLURM_NODELIST")})
+        info.update(
+            {
+                "slurm_job_id": env["SLURM_JOB_ID"],
+                "slurm_job_name": env.get("SLURM_JOB_NAME"),
+                "slurm_nodelist": env.get("SLURM_JOB_NODELIST") or env.get("SLURM_NODELIST"),
+            }
+        )
     return info
 
 
@@ -347,8 +447,9 @@ def slurm_steps() -> dict:
     if squeue is None:
         return {}
     try:
-        out = subprocess.run([squeue, "-h", "-s", "-o", "%i %j"], capture_output=True, text=True,
-                             timeout=10).stdout
+        out = subprocess.run(
+            [squeue, "-h", "-s", "-o", "%i %j"], capture_output=True, text=True, timeout=10
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return {}
     return {ln.split()[1]: ln.split()[0] for ln in out.splitlines() if len(ln.split()) == 2}
@@ -358,8 +459,13 @@ def campaign_status(cdir: Path) -> dict:
     cdir = Path(cdir)
     meta = cdir / "campaign.json"
     if not meta.exists():
-        raise SpecError(f"{cdir}: not a campaign folder (no campaign.json); valid: a folder written by "
-                        "`sinkdem campaign`", path="CAMPAIGN_DIR", value=str(cdir), valid="campaign folder")
+        raise SpecError(
+            f"{cdir}: not a campaign folder (no campaign.json); valid: a folder written by "
+            "`sinkdem campaign`",
+            path="CAMPAIGN_DIR",
+            value=str(cdir),
+            valid="campaign folder",
+        )
     doc = json.loads(meta.read_text())
     counts = {k: 0 for k in STATES}
     per_run = []
@@ -367,7 +473,11 @@ def campaign_status(cdir: Path) -> dict:
     for r in doc["runs"]:
         st = run_state(cdir, r["run_id"])
         counts[st] += 1
-        row = {"run_id": r["run_id"], "state": st, **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
+        row = {
+            "run_id": r["run_id"],
+            "state": st,
+            **{f"sweep.{k}": v for k, v in r["sweep"].items()},
+        }
         if st == "running":
             try:
                 info = json.loads((run_dir(cdir, r["run_id"]) / "running.json").read_text())
@@ -376,16 +486,32 @@ def campaign_status(cdir: Path) -> dict:
             row.update({k: info.get(k) for k in ("host", "pid", "slurm_job_id")})
             if info.get("slurm_job_id"):
                 steps = slurm_steps() if steps is None else steps
-                row["slurm_step_id"] = next((sid for name, sid in steps.items()
-                                             if name.startswith(f"sinkdem-{r['run_id'][:24]}-")), None)
+                row["slurm_step_id"] = next(
+                    (
+                        sid
+                        for name, sid in steps.items()
+                        if name.startswith(f"sinkdem-{r['run_id'][:24]}-")
+                    ),
+                    None,
+                )
         elif st in ("failed", "interrupted"):
             res = read_result(run_dir(cdir, r["run_id"]))
-            row.update({"stage": res.stage, "error": res.error or res.message} if res is not None
-                       else {"stage": None, "error": unreadable_result(run_dir(cdir, r["run_id"]))})
+            row.update(
+                {"stage": res.stage, "error": res.error or res.message}
+                if res is not None
+                else {"stage": None, "error": unreadable_result(run_dir(cdir, r["run_id"]))}
+            )
         per_run.append(row)
-    earlier = [rid for rid in doc.get("runs_not_in_this_version", []) if run_state(cdir, rid) == "done"]
-    return {"campaign": doc["name"], "total": len(doc["runs"]), **counts, "runs": per_run,
-            "earlier_done": earlier}
+    earlier = [
+        rid for rid in doc.get("runs_not_in_this_version", []) if run_state(cdir, rid) == "done"
+    ]
+    return {
+        "campaign": doc["name"],
+        "total": len(doc["runs"]),
+        **counts,
+        "runs": per_run,
+        "earlier_done": earlier,
+    }
 
 
 def unreadable_result(rdir: Path) -> str:
@@ -399,6 +525,7 @@ def unreadable_result(rdir: Path) -> str:
 def write_campaign_json(c: Campaign, cdir: Path) -> None:
     """campaign.json: the resolved campaign; runs of an earlier version of it stay listed apart."""
     from orchestrator.core.io import write_json_atomic
+
     cdir.mkdir(parents=True, exist_ok=True)
     doc = c.to_dict()
     doc["bed_cache"] = str(bed_cache_dir(cdir))
@@ -411,5 +538,3 @@ def write_campaign_json(c: Campaign, cdir: Path) -> None:
         if stale:
             doc["runs_not_in_this_version"] = stale
     write_json_atomic(cdir / "campaign.json", doc)
-
-

@@ -4,17 +4,19 @@
 
 - OUT.md: one row per quantity, the paper's value against this tool's (z_sink per g_eff and its
   mean, the t_sink exponent, kappa per g_eff from a(z) with lambda = 0.15 m, alpha, Eq. 7 with the
-  fitted alpha, the deepest deceleration a/g_eff and v_max against g_eff), each marked `agrees` or `gap` (the difference
-  is larger than the combined error bar); the paper's Figs. 2-4 redrawn from the runs; engine,
-  versions, settings, packing fraction, machine, wall time and particle-steps; and, for each
-  `--gaps DIR` campaign (one-knob variants at 1 g) and each `--liggghts DIR` campaign, its runs side
-  by side with the baseline run at the same g_eff;
+  fitted alpha, the deepest deceleration a/g_eff and v_max against g_eff), each marked `agrees` or
+  `gap` (the difference is larger than the combined error bar); the paper's Figs. 2-4 redrawn from
+  the runs; engine, versions, settings, packing fraction, machine, wall time and particle-steps;
+  and, for each `--gaps DIR` campaign (one-knob variants at 1 g) and each `--liggghts DIR` campaign,
+  its runs side by side with the baseline run at the same g_eff;
 - DATA/results.csv and DATA/summary.json (copies of the campaign's), FIGURES/*.png.
 
 The paper's numbers (Altshuler et al., PNAS; fitted from its experiments, its DEM drawn in the same
-figures): z_sink = 14.0 +- 0.6 cm at every g_eff; t_sink ~ g_eff^-1/2; kappa = alpha g_eff with alpha = 0.415 +- 0.004 N s2/m2 (a(z) fits
-with lambda = 0.15 m); Eq. 7 with that alpha: z_sink ~ 0.15 m; packing 0.62 +- 0.02.
+figures): z_sink = 14.0 +- 0.6 cm at every g_eff; t_sink ~ g_eff^-1/2; kappa = alpha g_eff with
+alpha = 0.415 +- 0.004 N s2/m2 (a(z) fits with lambda = 0.15 m); Eq. 7 with that alpha: z_sink ~
+0.15 m; packing 0.62 +- 0.02.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,8 +31,9 @@ import pandas as pd
 
 from orchestrator.campaign.paper_compare import PAPER, _f, comparison_rows, verdict  # noqa: F401
 from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
-from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
+from orchestrator.scene.gravity import describe_g
 from orchestrator.run.result import FINISHED
+
 
 def _md_table(rows: list[dict], cols: list[str]) -> str:
     out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
@@ -45,14 +48,19 @@ def _status_text(r: pd.Series) -> str:
         return "ok"
     why = r.get("stop_reason") if isinstance(r.get("stop_reason"), str) else None
     gap = r.get("floor_gap_m")
-    gap_s = f", {gap * 100:.2f} cm above the floor" if gap is not None and math.isfinite(float(gap)) else ""
+    gap_s = (
+        f", {gap * 100:.2f} cm above the floor"
+        if gap is not None and math.isfinite(float(gap))
+        else ""
+    )
     return f"{r['status']}{f' ({why}{gap_s})' if why else ''}"
 
 
 def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
-    """Each run of `other` beside the baseline run at the same g_eff: z_sink and t_sink of an ok run;
-    v_max and kappa of any finished run (a reached_floor run keeps the kappa of its penetration
-    phase when the bed slowed it, run/sink.py::_kappa_above_floor). Percentages: against the baseline."""
+    """Each run of `other` beside the baseline run at the same g_eff: z_sink and t_sink of an ok
+    run; v_max and kappa of any finished run (a reached_floor run keeps the kappa of its penetration
+    phase when the bed slowed it, run/sink.py::_kappa_above_floor). Percentages: against the
+    baseline."""
     rows = []
     b_ok = base[base["status"] == "ok"]
     for _, r in other.iterrows():
@@ -60,23 +68,36 @@ def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict
         b0 = b.iloc[0] if len(b) else None
 
         def d(col, scale=1.0, fmt=".3g", ok_only=True):
-            v = r.get(col) if r["status"] == "ok" or (not ok_only and r["status"] in FINISHED) else None
+            v = (
+                r.get(col)
+                if r["status"] == "ok" or (not ok_only and r["status"] in FINISHED)
+                else None
+            )
             v = None if v is None or pd.isna(v) else v
             w = b0.get(col) if b0 is not None else None
             if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
                 return _f(v, fmt, scale)
             return f"{v * scale:{fmt}} ({(v - w) / w * 100:+.1f} %)"
-        rows.append({"run": label_of(r), "g_eff": f"{r['g_eff_m_s2']:.3g}", "status": _status_text(r),
-                     "packing": _f(r.get("packing_fraction"), ".3f"),
-                     "z_sink [cm]": d("z_sink_m", 100, ".2f"), "t_sink [s]": d("t_sink_s", 1, ".3f"),
-                     "v_max [m/s]": d("v_max_m_s", 1, ".3g", ok_only=False),
-                     "kappa [N/m]": d("kappa_N_m", 1, ".4g", ok_only=False),
-                     "baseline z_sink [cm]": _f(b0["z_sink_m"] if b0 is not None else None, ".2f", 100)})
+
+        rows.append(
+            {
+                "run": label_of(r),
+                "g_eff": f"{r['g_eff_m_s2']:.3g}",
+                "status": _status_text(r),
+                "packing": _f(r.get("packing_fraction"), ".3f"),
+                "z_sink [cm]": d("z_sink_m", 100, ".2f"),
+                "t_sink [s]": d("t_sink_s", 1, ".3f"),
+                "v_max [m/s]": d("v_max_m_s", 1, ".3g", ok_only=False),
+                "kappa [N/m]": d("kappa_N_m", 1, ".4g", ok_only=False),
+                "baseline z_sink [cm]": _f(b0["z_sink_m"] if b0 is not None else None, ".2f", 100),
+            }
+        )
     return rows
 
 
 def _load(cdir: Path) -> tuple[pd.DataFrame, dict]:
     from orchestrator.campaign.results import write_results
+
     return write_results(cdir)
 
 
@@ -90,33 +111,55 @@ def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
     ok = df[df["status"] == "ok"]
     lines = []
     versions = sorted(df["engine_version"].dropna().unique()) if "engine_version" in df else []
-    lines.append(f"- campaign `{doc['name']}` (scene `{Path(doc['scene']).name}`, backend `{doc['backend']}`), "
-                 f"{len(doc['runs'])} runs, {int((df['status'] == 'ok').sum())} ok")
+    lines.append(
+        f"- campaign `{doc['name']}` (scene `{Path(doc['scene']).name}`, backend "
+        f"`{doc['backend']}`), "
+        f"{len(doc['runs'])} runs, {int((df['status'] == 'ok').sum())} ok"
+    )
     spec_f = cdir / "runs" / df["run_id"].iloc[0] / "spec.json" if len(df) else None
     spec = json.loads(spec_f.read_text()) if spec_f is not None and spec_f.exists() else None
     sv = (spec or {}).get("provenance", {}).get("sinkdem_version", "?")
     lines.append(f"- engine: {', '.join(versions) or '?'}; sinkdem {sv}")
     if spec is not None:
         sc, dv = spec["scene"], spec.get("derived", {})
-        lines.append(f"- settings: E = {sc['material']['youngs_modulus_Pa']:.3g} Pa (sink), bed packed at "
-                     f"E = {(sc['settle'].get('youngs_modulus_Pa') or sc['material']['youngs_modulus_Pa']):.3g} Pa, "
-                     f"dt = {dv.get('timestep_s', float('nan')):.3g} s, policy {sc['numerics']['stiffness_policy']}, "
-                     f"e = {sc['material']['restitution']}, mu = {sc['material']['friction']}, "
-                     f"R = {sc['intruder']['radius_m']} m, rho_int = {sc['intruder']['density_kg_m3']} kg/m3, "
-                     f"lambda = {sc['container']['radius_m']} m, bed {sc['container']['bed_depth_m']} m, "
-                     f"target packing {sc['container']['packing_fraction']} ({sc['settle'].get('protocol', 'poured')})")
+        e_bed = sc["settle"].get("youngs_modulus_Pa") or sc["material"]["youngs_modulus_Pa"]
+        lines.append(
+            f"- settings: E = {sc['material']['youngs_modulus_Pa']:.3g} Pa (sink), bed packed at "
+            f"E = {e_bed:.3g} Pa, "
+            f"dt = {dv.get('timestep_s', float('nan')):.3g} s, policy "
+            f"{sc['numerics']['stiffness_policy']}, "
+            f"e = {sc['material']['restitution']}, mu = {sc['material']['friction']}, "
+            f"R = {sc['intruder']['radius_m']} m, rho_int = {sc['intruder']['density_kg_m3']} "
+            f"kg/m3, "
+            f"lambda = {sc['container']['radius_m']} m, bed {sc['container']['bed_depth_m']} m, "
+            f"target packing {sc['container']['packing_fraction']} "
+            f"({sc['settle'].get('protocol', 'poured')})"
+        )
         prov = spec.get("provenance", {})
-        lines.append(f"- machine: {prov.get('host', platform.node())}, np = {prov.get('np')}, python {prov.get('python')}")
+        lines.append(
+            f"- machine: {prov.get('host', platform.node())}, np = {prov.get('np')}, python "
+            f"{prov.get('python')}"
+        )
     if len(ok):
         vol = bed_volume_fraction(ok, cdir, spec["scene"] if spec is not None else None)
-        by = "by centre count" if (ok.get("packing_measure", pd.Series(dtype=object)).fillna("centres")
-                                   == "centres").all() else "by volume"
-        lines.append(f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
-                     f"{ok['packing_fraction'].mean():.4f} (bed core, {by})"
-                     + (f"; by solid volume {vol:.4f} (docs/scenes.md)" if vol is not None else ""))
-        lines.append(f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed {ok['bed_wall_s'].iloc[0] / 60:.1f} min "
-                     f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
-                     f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run")
+        by = (
+            "by centre count"
+            if (
+                ok.get("packing_measure", pd.Series(dtype=object)).fillna("centres") == "centres"
+            ).all()
+            else "by volume"
+        )
+        lines.append(
+            f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
+            f"{ok['packing_fraction'].mean():.4f} (bed core, {by})"
+            + (f"; by solid volume {vol:.4f} (docs/scenes.md)" if vol is not None else "")
+        )
+        lines.append(
+            f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed "
+            f"{ok['bed_wall_s'].iloc[0] / 60:.1f} min "
+            f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
+            f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run"
+        )
     return lines
 
 
@@ -128,14 +171,17 @@ def bed_volume_fraction(ok: pd.DataFrame, cdir: Path, scene: Optional[dict]) -> 
     if scene is None:
         return None
     from orchestrator.run.beds import bed_geometry
-    by_bed: dict = {}   # runs that share a bed (its key) are measured once: 1 s a bed at full scale
+
+    by_bed: dict = {}  # runs that share a bed (its key) are measured once: 1 s a bed at full scale
     vols = []
     for run_id, key in zip(ok["run_id"], ok.get("bed_key", ok["run_id"])):
         data = cdir / "runs" / run_id / "bed.data"
         if not data.exists():
             return None
         if key not in by_bed:
-            by_bed[key] = bed_geometry(data, scene["container"]["radius_m"], scene["bead"]["radius_m"])[1].volume
+            by_bed[key] = bed_geometry(
+                data, scene["container"]["radius_m"], scene["bead"]["radius_m"]
+            )[1].volume
         vols.append(by_bed[key])
     return float(np.mean(vols)) if vols else None
 
@@ -152,6 +198,7 @@ def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
     speed-up of its np): the last piece's throughput applied to every step."""
     from orchestrator import scene as S
     from orchestrator.campaign.estimate import estimate_scene, mpi_speedup
+
     rows = []
     for _, r in df[df["status"] == "ok"].iterrows():
         spec_f = Path(cdir) / "runs" / str(r["run_id"]) / "spec.json"
@@ -160,62 +207,87 @@ def cost_rows(df: pd.DataFrame, cdir: Path) -> list[dict]:
         doc = json.loads(spec_f.read_text())
         try:
             est = estimate_scene(S.load_scene(doc["scene"], seed=int(r["seed"])), str(r["backend"]))
-        except Exception as exc:  # an old spec the estimator cannot read: say so, do not fail the report
+        except (
+            Exception
+        ) as exc:  # an old spec the estimator cannot read: say so, do not fail the report
             rows.append({"run": describe_g(r["g_eff_m_s2"]), "predicted [min]": f"- ({exc})"})
             continue
         np_r = int(r.get("np") or 1)
         steps = int(r["steps"]) + int_or_zero(r.get("resumed_from_step"))
         pss_rank = float(r["particle_steps_per_s"]) / mpi_speedup(np_r, str(r["backend"]))
         measured_s = steps * float(r["particles"]) / pss_rank
-        rows.append({"run": describe_g(r["g_eff_m_s2"]), "np": np_r,
-                     "sink steps (estimate / run)": f"{est.sink_steps} / {steps}",
-                     "one core [min] (estimate / run)": f"{est.sink_wall_s / 60:.1f} / {measured_s / 60:.1f}",
-                     "run / estimate": f"{measured_s / est.sink_wall_s:.2f}",
-                     "particle-steps/s": f"{float(r['particle_steps_per_s']):.3g}"})
+        rows.append(
+            {
+                "run": describe_g(r["g_eff_m_s2"]),
+                "np": np_r,
+                "sink steps (estimate / run)": f"{est.sink_steps} / {steps}",
+                "one core [min] (estimate / run)": f"{est.sink_wall_s / 60:.1f} / "
+                f"{measured_s / 60:.1f}",
+                "run / estimate": f"{measured_s / est.sink_wall_s:.2f}",
+                "particle-steps/s": f"{float(r['particle_steps_per_s']):.3g}",
+            }
+        )
     return rows
 
 
 def _relative_to(out_md: Path):
     """A function giving a path relative to OUT.md's folder (as the report's links need it)."""
+
     def rel(p: Path) -> str:
         try:
             return str(p.resolve().relative_to(out_md.resolve().parent))
         except ValueError:
             return str(p)
+
     return rel
 
 
 def _header_lines(cdir: Path, out_md: Path, data_dir: Path, rel) -> list[str]:
     """The title, where the report comes from, and a note when the campaign is not finished."""
     from orchestrator.campaign.model import campaign_status
-    L = ["# The paper's study, reproduced", "",
-         f"Generated by `sinkdem report CAMPAIGN_DIR --paper {out_md}` from the campaign folder "
-         f"`{cdir.name}`; the campaign's results.csv and summary.json are in `{rel(data_dir)}/`. "
-         "Paper: Altshuler et al., *Extraterrestrial sink dynamics in granular matter* (PNAS), "
-         "DEM section.", ""]
+
+    L = [
+        "# The paper's study, reproduced",
+        "",
+        f"Generated by `sinkdem report CAMPAIGN_DIR --paper {out_md}` from the campaign folder "
+        f"`{cdir.name}`; the campaign's results.csv and summary.json are in `{rel(data_dir)}/`. "
+        "Paper: Altshuler et al., *Extraterrestrial sink dynamics in granular matter* (PNAS), "
+        "DEM section.",
+        "",
+    ]
     st = campaign_status(cdir)
     if st["done"] < st["total"]:
-        L += [f"**In progress:** {st['done']} of {st['total']} runs of the campaign are done "
-              f"({st['running']} running, {st['failed']} failed, {st['pending']} pending); the "
-              "numbers below are those of the finished runs. `sinkdem campaign` on the same folder "
-              "continues it.", ""]
+        L += [
+            f"**In progress:** {st['done']} of {st['total']} runs of the campaign are done "
+            f"({st['running']} running, {st['failed']} failed, {st['pending']} pending); the "
+            "numbers below are those of the finished runs. `sinkdem campaign` on the same folder "
+            "continues it.",
+            "",
+        ]
     return L
 
 
 def _comparison_table_lines(df: pd.DataFrame, summary: dict, gaps, notes) -> list[str]:
     """The section "Paper against this tool": the table of comparison_rows and what it reads."""
     rows = comparison_rows(df, summary)
-    problems = ((summary.get("fit") or {}).get("problems")
-                or ([summary["error"]] if summary.get("error") else []))
-    L = ["## Paper against this tool", "",
-         "The paper's z_sink (14.0 +- 0.6 cm, the mean of its Fig. 2C) and alpha (0.415 +- 0.004 "
-         "N s2/m2, from a(z) fits to its Fig. 2D) are the values fitted from its experiments; its "
-         "DEM is drawn in the same figures (Fig. 4: open diamonds) without numbers of its own. So "
-         "the column `paper` holds experimental values, which its DEM was shown to match.", "",
-         "`agrees`: the difference is within the combined error bar (the paper's and this tool's, "
-         "in quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is "
-         "not.", "",
-         _md_table(rows, ["quantity", "paper", "tool", "verdict"]), ""]
+    problems = (summary.get("fit") or {}).get("problems") or (
+        [summary["error"]] if summary.get("error") else []
+    )
+    L = [
+        "## Paper against this tool",
+        "",
+        "The paper's z_sink (14.0 +- 0.6 cm, the mean of its Fig. 2C) and alpha (0.415 +- 0.004 "
+        "N s2/m2, from a(z) fits to its Fig. 2D) are the values fitted from its experiments; its "
+        "DEM is drawn in the same figures (Fig. 4: open diamonds) without numbers of its own. So "
+        "the column `paper` holds experimental values, which its DEM was shown to match.",
+        "",
+        "`agrees`: the difference is within the combined error bar (the paper's and this tool's, "
+        "in quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is "
+        "not.",
+        "",
+        _md_table(rows, ["quantity", "paper", "tool", "verdict"]),
+        "",
+    ]
     L += _gap_pointer(rows, gaps, notes)
     return L + [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
 
@@ -224,22 +296,37 @@ def _figure_lines(f_dyn: Path | None, f_sca: Path | None, rel) -> list[str]:
     """The section "Figures": the paper's Figs. 2-4 redrawn, each with its caption."""
     L = ["## Figures", ""]
     if f_dyn:
-        L += [f"![Figs. 2-3: a/g, v and z against t; a/g_eff against z]({rel(f_dyn)})", "",
-              "The paper's Fig. 3 (DEM): acceleration, velocity and depth against time, and "
-              "a/g_eff against depth, one run per g_eff.", ""]
+        L += [
+            f"![Figs. 2-3: a/g, v and z against t; a/g_eff against z]({rel(f_dyn)})",
+            "",
+            "The paper's Fig. 3 (DEM): acceleration, velocity and depth against time, and "
+            "a/g_eff against depth, one run per g_eff.",
+            "",
+        ]
     if f_sca:
-        L += [f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})", "",
-              "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted "
-              "alpha, t_sink with its power law, kappa from a(z).", ""]
+        L += [
+            f"![Fig. 4: z_sink, t_sink and kappa against g_eff]({rel(f_sca)})",
+            "",
+            "The paper's Fig. 4 and kappa = alpha g_eff: z_sink with Eq. 7 from the fitted "
+            "alpha, t_sink with its power law, kappa from a(z).",
+            "",
+        ]
     return L
 
 
-def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
-                       gaps: list[Path] | None = None, liggghts: list[Path] | None = None,
-                       notes: Optional[Path] = None) -> Path:
+def write_paper_report(
+    cdir: Path,
+    out_md: Path,
+    data_dir: Path,
+    fig_dir: Path,
+    gaps: list[Path] | None = None,
+    liggghts: list[Path] | None = None,
+    notes: Optional[Path] = None,
+) -> Path:
     """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
     from orchestrator.campaign.figures import fig_dynamics, fig_scaling
     from orchestrator.campaign.report import rest_slice_lines
+
     cdir, out_md, data_dir, fig_dir = Path(cdir), Path(out_md), Path(data_dir), Path(fig_dir)
     df, summary = _load(cdir)
     data_dir.mkdir(parents=True, exist_ok=True)
@@ -252,8 +339,12 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
     L = _header_lines(cdir, out_md, data_dir, rel)
     L += _comparison_table_lines(df, summary, gaps, notes)
     L += _figure_lines(f_dyn, f_sca, rel)
-    L += (alpha_method_lines(df, cdir, data_dir) + surface_lines(df, cdir)
-          + rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:] + [""])
+    L += (
+        alpha_method_lines(df, cdir, data_dir)
+        + surface_lines(df, cdir)
+        + rest_slice_lines(cdir, fig_dir, rel(fig_dir))[1:]
+        + [""]
+    )
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
     L += _cost_section(df, cdir)
     L += _comparison_sections(df, liggghts, gaps, cdir, fig_dir, rel)
@@ -265,11 +356,16 @@ def write_paper_report(cdir: Path, out_md: Path, data_dir: Path, fig_dir: Path,
 
 
 def _gap_pointer(rows: list[dict], gaps, notes) -> list[str]:
-    """Where a `gap` of the table is taken up: the one-knob runs and the notes, when the report has them."""
+    """Where a `gap` of the table is taken up: the one-knob runs and the notes, when the report has
+    them."""
     if not any(str(r.get("verdict", "")).startswith("gap") for r in rows) or not (gaps or notes):
         return []
-    return ["Each `gap` is taken up by measurement below: the one-knob runs (\"Where the numbers differ from "
-            "the paper, measured\") and what they explain (\"Status of this study and of its gaps\").", ""]
+    return [
+        'Each `gap` is taken up by measurement below: the one-knob runs ("Where the numbers '
+        "differ from "
+        'the paper, measured") and what they explain ("Status of this study and of its gaps").',
+        "",
+    ]
 
 
 def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
@@ -277,61 +373,140 @@ def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
     L: list[str] = []
     cost = cost_rows(df, cdir)
     if cost:
-        L += ["## Cost: the estimate against the runs", "",
-              "`sinkdem estimate` of each run's scene (what it predicts before the run, sink phase on one core) "
-              "against the run: its steps, and its one-core time from the measured particle-steps/s divided "
-              "by the MPI speed-up of its np (estimate.mpi_speedup). The bed is priced and measured once "
-              "(Provenance).", "",
-              _md_table(cost, ["run", "np", "sink steps (estimate / run)", "one core [min] (estimate / run)",
-                               "run / estimate", "particle-steps/s"]), ""]
+        L += [
+            "## Cost: the estimate against the runs",
+            "",
+            "`sinkdem estimate` of each run's scene (what it predicts before the run, sink phase "
+            "on one core) "
+            "against the run: its steps, and its one-core time from the measured particle-steps/s "
+            "divided "
+            "by the MPI speed-up of its np (estimate.mpi_speedup). The bed is priced and measured "
+            "once "
+            "(Provenance).",
+            "",
+            _md_table(
+                cost,
+                [
+                    "run",
+                    "np",
+                    "sink steps (estimate / run)",
+                    "one core [min] (estimate / run)",
+                    "run / estimate",
+                    "particle-steps/s",
+                ],
+            ),
+            "",
+        ]
     return L
 
 
-def _comparison_sections(df: pd.DataFrame, liggghts: list[Path] | None, gaps: list[Path] | None,
-                         cdir: Path, fig_dir: Path, rel) -> list[str]:
+def _comparison_sections(
+    df: pd.DataFrame,
+    liggghts: list[Path] | None,
+    gaps: list[Path] | None,
+    cdir: Path,
+    fig_dir: Path,
+    rel,
+) -> list[str]:
     """The LIGGGHTS study and the one-knob variants, each beside the baseline runs (and a figure of
     the LIGGGHTS runs' depth and speed beside the baseline's)."""
     from orchestrator.campaign.figures import fig_engines
+
     L: list[str] = []
     lig = [Path(d) for d in liggghts or [] if Path(d, "campaign.json").exists()]
     if lig:
-        L += ["## LIGGGHTS 3.8 beside LAMMPS", "",
-              "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio from "
-              "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same g_eff.", ""]
+        L += [
+            "## LIGGGHTS 3.8 beside LAMMPS",
+            "",
+            "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio "
+            "from "
+            "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same "
+            "g_eff.",
+            "",
+        ]
         groups = [(f"lammps ({cdir.name})", df, cdir)]
         for ldir in lig:
             ldf, _ = _load(ldir)
             doc = json.loads((ldir / "campaign.json").read_text())
             groups.append((f"liggghts ({doc['name']})", ldf, ldir))
-            L += [f"### {doc['name']}", "", f"{doc.get('description') or ''}", "",
-                  _md_table(side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
-                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "v_max [m/s]",
-                             "kappa [N/m]", "baseline z_sink [cm]"]), *_unfinished(ldir), ""]
+            L += [
+                f"### {doc['name']}",
+                "",
+                f"{doc.get('description') or ''}",
+                "",
+                _md_table(
+                    side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
+                    [
+                        "run",
+                        "g_eff",
+                        "status",
+                        "packing",
+                        "z_sink [cm]",
+                        "t_sink [s]",
+                        "v_max [m/s]",
+                        "kappa [N/m]",
+                        "baseline z_sink [cm]",
+                    ],
+                ),
+                *_unfinished(ldir),
+                "",
+            ]
         f_eng = fig_engines(groups, fig_dir / "fig_engines.png")
         if f_eng:
-            L += [f"![Depth and speed against time on LAMMPS and LIGGGHTS]({rel(f_eng)})", "",
-                  "Each engine's run at each g_eff that a LIGGGHTS campaign has finished (ok or reached the floor).", ""]
+            L += [
+                f"![Depth and speed against time on LAMMPS and LIGGGHTS]({rel(f_eng)})",
+                "",
+                "Each engine's run at each g_eff that a LIGGGHTS campaign has finished (ok or "
+                "reached the floor).",
+                "",
+            ]
     if gaps:
-        L += ["## Where the numbers differ from the paper, measured", "",
-              "One-knob variants of the 1 g run (each its own campaign); percentages against the baseline run "
-              "at the same g_eff.", ""]
+        L += [
+            "## Where the numbers differ from the paper, measured",
+            "",
+            "One-knob variants of the 1 g run (each its own campaign); percentages against the "
+            "baseline run "
+            "at the same g_eff.",
+            "",
+        ]
         for gdir in gaps:
             if not Path(gdir, "campaign.json").exists():
                 continue
             gdf, _ = _load(Path(gdir))
-            L += [f"### {Path(gdir).name}", "",
-                  _md_table(side_by_side(df, gdf, _sweep_label),
-                            ["run", "g_eff", "status", "packing", "z_sink [cm]", "t_sink [s]", "v_max [m/s]",
-                             "kappa [N/m]", "baseline z_sink [cm]"]), *_unfinished(Path(gdir)), ""]
+            L += [
+                f"### {Path(gdir).name}",
+                "",
+                _md_table(
+                    side_by_side(df, gdf, _sweep_label),
+                    [
+                        "run",
+                        "g_eff",
+                        "status",
+                        "packing",
+                        "z_sink [cm]",
+                        "t_sink [s]",
+                        "v_max [m/s]",
+                        "kappa [N/m]",
+                        "baseline z_sink [cm]",
+                    ],
+                ),
+                *_unfinished(Path(gdir)),
+                "",
+            ]
     return L
 
 
 def _unfinished(cdir: Path) -> list[str]:
     """One line naming the runs of a comparison campaign that have no result yet (none: no line)."""
     from orchestrator.campaign.model import campaign_status
+
     open_runs = [r for r in campaign_status(cdir)["runs"] if r["state"] in ("pending", "running")]
     if not open_runs:
         return []
-    what = "; ".join(f"{', '.join(f'{k[6:]} = {v}' for k, v in r.items() if k.startswith('sweep.')) or r['run_id']}"
-                     f" ({r['state']})" for r in open_runs)
+
+    def named(r: dict) -> str:
+        axes = ", ".join(f"{k[6:]} = {v}" for k, v in r.items() if k.startswith("sweep."))
+        return f"{axes or r['run_id']} ({r['state']})"
+
+    what = "; ".join(named(r) for r in open_runs)
     return ["", f"Not finished yet: {what}. `sinkdem campaign` on `{cdir.name}` continues it."]

@@ -1,6 +1,7 @@
 """The report.md section on replicates: each bed's runs, the bed-to-bed spread and the paired
 equivalence test of z_sink (analysis/replicates.py), for a campaign that sinks one scene into
 several independent beds."""
+
 from __future__ import annotations
 
 import math
@@ -9,9 +10,13 @@ import pandas as pd
 
 from orchestrator.scene.gravity import describe_g
 
-_UNITS = {"z_sink_m": ("z_sink", "cm", 100.0), "t_sink_s": ("t_sink", "s", 1.0),
-          "v_max_m_s": ("v_max", "m/s", 1.0), "kappa_N_m": ("kappa a(z)", "N/m", 1.0),
-          "alpha_N_s2_m2": ("alpha = kappa/g", "N s2/m2", 1.0)}
+_UNITS = {
+    "z_sink_m": ("z_sink", "cm", 100.0),
+    "t_sink_s": ("t_sink", "s", 1.0),
+    "v_max_m_s": ("v_max", "m/s", 1.0),
+    "kappa_N_m": ("kappa a(z)", "N/m", 1.0),
+    "alpha_N_s2_m2": ("alpha = kappa/g", "N s2/m2", 1.0),
+}
 
 
 def _f(x, scale: float = 1.0) -> str:
@@ -31,32 +36,50 @@ def replicate_lines(summary: dict, ok: pd.DataFrame) -> list[str]:
 def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
     """One set of replicates: its runs, the spread table and the paired equivalence line."""
     title = f" ({rep['scene']})" if rep.get("scene") else ""
-    L = ["", f"## Bed to bed (replicates){title}", "",
-         f"{rep['n_beds']} independent beds; the unit of every statistic below is the bed.", "",
-         "| bed key | seed | g_eff [m/s2] | z_sink [cm] | t_sink [s] | v_max [m/s] | "
-         "kappa [N/m] | alpha [N s2/m2] |", "|---|---|---|---|---|---|---|---|"]
+    L = [
+        "",
+        f"## Bed to bed (replicates){title}",
+        "",
+        f"{rep['n_beds']} independent beds; the unit of every statistic below is the bed.",
+        "",
+        "| bed key | seed | g_eff [m/s2] | z_sink [cm] | t_sink [s] | v_max [m/s] | "
+        "kappa [N/m] | alpha [N s2/m2] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for _, r in ok.sort_values(["g_eff_m_s2", "seed"]).iterrows():
         g = float(r["g_eff_m_s2"])
-        L.append(f"| {r['bed_key']} | {r.get('seed', '-')} | {g:.4g} | {_f(r['z_sink_m'], 100)} | "
-                 f"{_f(r.get('t_sink_s'))} | {_f(r.get('v_max_m_s'))} | {_f(r.get('kappa_N_m'))} | "
-                 f"{_f(r.get('kappa_N_m') / g)} |")
-    L += ["", "| quantity | g_eff | beds | mean | bed-to-bed sd | 95 % interval of the mean |",
-          "|---|---|---|---|---|---|"]
+        L.append(
+            f"| {r['bed_key']} | {r.get('seed', '-')} | {g:.4g} | {_f(r['z_sink_m'], 100)} | "
+            f"{_f(r.get('t_sink_s'))} | {_f(r.get('v_max_m_s'))} | {_f(r.get('kappa_N_m'))} | "
+            f"{_f(r.get('kappa_N_m') / g)} |"
+        )
+    L += [
+        "",
+        "| quantity | g_eff | beds | mean | bed-to-bed sd | 95 % interval of the mean |",
+        "|---|---|---|---|---|---|",
+    ]
     for q, part in rep["spread"].items():
         name, unit, k = _UNITS[q]
         for s in part["by_g"] + ([part["over_beds"]] if "over_beds" in part else []):
             g = "all (per bed)" if s["g_eff_m_s2"] is None else describe_g(s["g_eff_m_s2"])
-            L.append(f"| {name} [{unit}] | {g} | {s['n_beds']} | {_f(s['mean'], k)} | "
-                     f"{_f(s['sd'], k)} | [{_f(s['ci95_low'], k)}, {_f(s['ci95_high'], k)}] |")
-        L.append(f"| {name} [{unit}] | pooled sd | {part['pooled_dof']} dof | | "
-                 f"{_f(part['pooled_sd'], k)} | |")
+            L.append(
+                f"| {name} [{unit}] | {g} | {s['n_beds']} | {_f(s['mean'], k)} | "
+                f"{_f(s['sd'], k)} | [{_f(s['ci95_low'], k)}, {_f(s['ci95_high'], k)}] |"
+            )
+        L.append(
+            f"| {name} [{unit}] | pooled sd | {part['pooled_dof']} dof | | "
+            f"{_f(part['pooled_sd'], k)} | |"
+        )
     eq = rep.get("z_sink_equivalence_paired") or {}
     if eq.get("verdict") in ("passed", "failed", "undecided"):
-        L += ["", f"- z_sink independent of g_eff, beds as the unit (paired TOST, bound "
-              f"+-{eq['bound_rel_per_decade'] * 100:.0f} % per decade): **{eq['verdict']}**; "
-              f"mean slope {eq['slope_rel_per_decade'] * 100:+.2f} % per decade, 90 % interval "
-              f"[{eq['ci90_low_rel_per_decade'] * 100:+.2f}, "
-              f"{eq['ci90_high_rel_per_decade'] * 100:+.2f}] % over {eq['n_beds']} beds."]
+        L += [
+            "",
+            f"- z_sink independent of g_eff, beds as the unit (paired TOST, bound "
+            f"+-{eq['bound_rel_per_decade'] * 100:.0f} % per decade): **{eq['verdict']}**; "
+            f"mean slope {eq['slope_rel_per_decade'] * 100:+.2f} % per decade, 90 % interval "
+            f"[{eq['ci90_low_rel_per_decade'] * 100:+.2f}, "
+            f"{eq['ci90_high_rel_per_decade'] * 100:+.2f}] % over {eq['n_beds']} beds.",
+        ]
     elif eq:
         L += ["", f"- paired equivalence of z_sink: {eq.get('message', 'not tested')}"]
     return L

@@ -1,4 +1,5 @@
-"""A campaign's results: results.csv / results.parquet (one row per run) and summary.json (the fits).
+"""A campaign's results: results.csv / results.parquet (one row per run) and summary.json (the
+fits).
 
 Rows hold every result.json field (nested dicts flattened as `parent.key`) plus the sweep values
 as `sweep.<axis>` and the run id, and `refit.*` columns computed here from each run's
@@ -10,6 +11,7 @@ kappa ~ g^s, the z_sink equivalence test, t_sink's exponent split by independent
 runs), the Eq. 1 analysis (`sinking`: campaign alpha and eta, Eq. 7 and Eq. 1 predictions beside
 the runs, per mass and per container radius), the cost of the campaign and what bed reuse saved.
 """
+
 from __future__ import annotations
 
 import json
@@ -22,8 +24,14 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.core.errors import FitError, SinkdemError, SpecError
-from orchestrator.analysis.fit import (eq1_eq7_predictions, fit_campaign, fit_kappa, fit_kappa_eta, fit_kappa_lambda,
-                  t_sink_exponent_split)
+from orchestrator.analysis.fit import (
+    eq1_eq7_predictions,
+    fit_campaign,
+    fit_kappa,
+    fit_kappa_eta,
+    fit_kappa_lambda,
+    t_sink_exponent_split,
+)
 from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.analysis.replicates import replicate_summary
 from orchestrator.analysis.solver import solve_z_sink
@@ -53,8 +61,11 @@ def collect(cdir: Path) -> pd.DataFrame:
         if res is None:
             f = cdir / "runs" / r["run_id"] / "result.json"
             if f.exists():  # said, not silently dropped: a table that misses a run misleads
-                print(f"sinkdem: {f}: not a valid result.json (docs/result.md); left out of the results",
-                      file=sys.stderr)
+                print(
+                    f"sinkdem: {f}: not a valid result.json (docs/result.md); left out of the "
+                    f"results",
+                    file=sys.stderr,
+                )
             continue
         row = {"run_id": r["run_id"], **{f"sweep.{k}": v for k, v in r["sweep"].items()}}
         row.update(relative_paths(_flat(res.to_dict()), cdir, Path(res.run_dir).parent.parent))
@@ -73,8 +84,11 @@ def relative_paths(row: dict, cdir: Path, written_in: Path) -> dict:
     docs/data): in every text, the campaign folder as the run wrote it (`written_in`, its
     result.json's run_dir two levels up) or as it is now, so a message naming runs/<id>/log.sink
     says it so; the folder a run's bed came from (`bed_origin.folder`), when absolute still."""
-    roots = {str(Path(p)) for p in (written_in, Path(cdir).resolve(), Path(cdir).absolute())
-             if Path(p).is_absolute() and str(p) != "/"}
+    roots = {
+        str(Path(p))
+        for p in (written_in, Path(cdir).resolve(), Path(cdir).absolute())
+        if Path(p).is_absolute() and str(p) != "/"
+    }
     out = {}
     for key, value in row.items():
         if isinstance(value, str):
@@ -91,6 +105,7 @@ def _linear_spring_contact(run_dir: Path, backend: str) -> dict:
     version names it (result.json of runs made before it said mindlin); {} for every other run
     (engines whose capabilities have no linear tangential spring)."""
     from orchestrator.engines import registry
+
     if backend not in registry.names():
         return {}
     if not registry.backend(backend).capabilities.linear_tangential_spring:
@@ -103,7 +118,8 @@ def _linear_spring_contact(run_dir: Path, backend: str) -> dict:
         return {}
     from orchestrator import scene as S
     from orchestrator.run.facts import effective_contact
-    scene.pop("templates", None)   # the LAMMPS contact does not depend on template overrides
+
+    scene.pop("templates", None)  # the LAMMPS contact does not depend on template overrides
     try:
         target = S.Target(S.Scene.model_validate(scene), backend)
         return _flat({"effective_contact": effective_contact(target)})
@@ -116,6 +132,7 @@ def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
     if df.empty or "bed_key" not in df:
         return {}
     from orchestrator.campaign.model import bed_cache_dir
+
     beds = {}
     for key in df["bed_key"].dropna().unique():
         meta = bed_cache_dir(cdir) / key / "bed.json"
@@ -126,29 +143,53 @@ def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
     used = df["bed_key"].value_counts()
     packed_s = float(sum(beds.values()))
     without_s = float(sum(beds[k] * int(used[k]) for k in beds))
-    return {"beds_packed": len(beds), "runs_using_them": int(used[list(beds)].sum()),
-            "bed_wall_s": packed_s, "bed_wall_without_reuse_s": without_s,
-            "saved_s": without_s - packed_s, "saved_fraction": (without_s - packed_s) / without_s if without_s else 0.0}
+    return {
+        "beds_packed": len(beds),
+        "runs_using_them": int(used[list(beds)].sum()),
+        "bed_wall_s": packed_s,
+        "bed_wall_without_reuse_s": without_s,
+        "saved_s": without_s - packed_s,
+        "saved_fraction": (without_s - packed_s) / without_s if without_s else 0.0,
+    }
 
 
 def _refit_one(traj: Path, g: float, m: float, lam: float) -> dict:
     """refit.* values of one run (docstring of refit_runs)."""
     out: dict = {}
     k2 = fit_kappa(traj, g, m, lam, accel="interval_mean")
-    out.update({"refit.kappa_eq2_N_m": k2.kappa_az_N_m, "refit.kappa_eq2_se_N_m": k2.kappa_az_se_N_m,
-                "refit.block_len": k2.block_len_az, "refit.rho_az": k2.rho_az})
+    out.update(
+        {
+            "refit.kappa_eq2_N_m": k2.kappa_az_N_m,
+            "refit.kappa_eq2_se_N_m": k2.kappa_az_se_N_m,
+            "refit.block_len": k2.block_len_az,
+            "refit.rho_az": k2.rho_az,
+        }
+    )
     ke = fit_kappa_eta(traj, g, m, lam, accel="interval_mean")
-    out.update({"refit.kappa_eq1_N_m": ke.kappa_N_m, "refit.kappa_eq1_se_N_m": ke.kappa_se_N_m,
-                "refit.eta_kg_m": ke.eta_kg_m, "refit.eta_se_kg_m": ke.eta_se_kg_m,
-                "refit.corr_kappa_eta": ke.corr_kappa_eta,
-                "refit.z_sink_eq1_m": ke.z_sink_eq1_m, "refit.t_sink_eq1_s": ke.t_sink_eq1_s,
-                "refit.z_sink_eq7_m": ke.z_sink_eq7_m, "refit.t_sink_eq6_s": ke.t_sink_eq6_s})
+    out.update(
+        {
+            "refit.kappa_eq1_N_m": ke.kappa_N_m,
+            "refit.kappa_eq1_se_N_m": ke.kappa_se_N_m,
+            "refit.eta_kg_m": ke.eta_kg_m,
+            "refit.eta_se_kg_m": ke.eta_se_kg_m,
+            "refit.corr_kappa_eta": ke.corr_kappa_eta,
+            "refit.z_sink_eq1_m": ke.z_sink_eq1_m,
+            "refit.t_sink_eq1_s": ke.t_sink_eq1_s,
+            "refit.z_sink_eq7_m": ke.z_sink_eq7_m,
+            "refit.t_sink_eq6_s": ke.t_sink_eq6_s,
+        }
+    )
     kl = fit_kappa_lambda(traj, g, m, lambda_ref_m=lam, accel="interval_mean", n_boot=200)
-    out.update({"refit.lambda_free_m": kl.lambda_m, "refit.lambda_free_ci95_low_m": kl.lambda_ci95_low_m,
-                "refit.lambda_free_ci95_high_m": kl.lambda_ci95_high_m,
-                "refit.kappa_lambda_free_N_m": kl.kappa_N_m,
-                "refit.rss_ratio_at_container_radius": kl.rss_ratio_at_reference,
-                "refit.lambda_free_at_ceiling": kl.at_ceiling})
+    out.update(
+        {
+            "refit.lambda_free_m": kl.lambda_m,
+            "refit.lambda_free_ci95_low_m": kl.lambda_ci95_low_m,
+            "refit.lambda_free_ci95_high_m": kl.lambda_ci95_high_m,
+            "refit.kappa_lambda_free_N_m": kl.kappa_N_m,
+            "refit.rss_ratio_at_container_radius": kl.rss_ratio_at_reference,
+            "refit.lambda_free_at_ceiling": kl.at_ceiling,
+        }
+    )
     return out
 
 
@@ -173,15 +214,18 @@ def refit_runs(df: pd.DataFrame, cdir: Path) -> pd.DataFrame:
         traj = Path(cdir) / "runs" / str(r["run_id"]) / "trajectory.csv"
         if r.get("status") == "ok" and traj.exists():
             try:
-                out = _refit_one(traj, float(r["g_eff_m_s2"]), float(r["intruder_mass_kg"]),
-                                 float(r["lambda_m"]))
+                out = _refit_one(
+                    traj, float(r["g_eff_m_s2"]), float(r["intruder_mass_kg"]), float(r["lambda_m"])
+                )
             except SinkdemError as exc:
                 out = {"refit.error": str(exc)}
         rows.append(out)
     extra = pd.DataFrame(rows, index=df.index)
     if extra.empty:
         return df
-    return pd.concat([df.drop(columns=[c for c in extra.columns if c in df.columns]), extra], axis=1)
+    return pd.concat(
+        [df.drop(columns=[c for c in extra.columns if c in df.columns]), extra], axis=1
+    )
 
 
 def _mean_se(x: np.ndarray) -> tuple[float, float]:
@@ -214,14 +258,28 @@ def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SE
     a2, a2_se = _mean_se(r2)
     a1, a1_se = _mean_se(r1)
     e, e_se = _mean_se(eta)
-    out: dict = {"n_runs": int(len(d)), "alpha_eq2_N_s2_m2": a2, "alpha_eq2_se_N_s2_m2": a2_se,
-                 "alpha_eq1_N_s2_m2": a1, "alpha_eq1_se_N_s2_m2": a1_se,
-                 "eta_kg_m": e, "eta_se_kg_m": e_se, "eta_sd_kg_m": float(np.std(eta, ddof=1)),
-                 "acceleration": "interval_mean", "problems": []}
+    out: dict = {
+        "n_runs": int(len(d)),
+        "alpha_eq2_N_s2_m2": a2,
+        "alpha_eq2_se_N_s2_m2": a2_se,
+        "alpha_eq1_N_s2_m2": a1,
+        "alpha_eq1_se_N_s2_m2": a1_se,
+        "eta_kg_m": e,
+        "eta_se_kg_m": e_se,
+        "eta_sd_kg_m": float(np.std(eta, ddof=1)),
+        "acceleration": "interval_mean",
+        "problems": [],
+    }
     # eta per g (it should not depend on g)
-    out["eta_by_g"] = [{"g_eff_m_s2": float(gg), "eta_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[0],
-                        "eta_se_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[1], "n": int(len(grp))}
-                       for gg, grp in d.groupby("g_eff_m_s2")]
+    out["eta_by_g"] = [
+        {
+            "g_eff_m_s2": float(gg),
+            "eta_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[0],
+            "eta_se_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[1],
+            "n": int(len(grp)),
+        }
+        for gg, grp in d.groupby("g_eff_m_s2")
+    ]
     rng = np.random.default_rng(seed)
     boots = rng.integers(0, len(d), size=(n_boot, len(d)))
     out["by_mass"] = _z_sink_by_mass(d, r1, r2, eta, a1, a2, e, boots)
@@ -231,8 +289,11 @@ def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SE
     return out
 
 
-def _z_sink_by_mass(d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float, boots) -> list[dict]:
-    """Per (mass, container radius): the DEM z_sink against Eq. 7 and Eq. 1, gaps with bootstrap intervals."""
+def _z_sink_by_mass(
+    d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float, boots
+) -> list[dict]:
+    """Per (mass, container radius): the DEM z_sink against Eq. 7 and Eq. 1, gaps with bootstrap
+    intervals."""
     groups = []
     zall = d["z_sink_m"].to_numpy(float)
     for (m, lam), grp in d.groupby(["intruder_mass_kg", "lambda_m"]):
@@ -241,9 +302,10 @@ def _z_sink_by_mass(d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float
         in_grp = np.isin(np.arange(len(d)), [d.index.get_loc(i) for i in grp.index])
         z1, _, z7, _ = eq1_eq7_predictions(a1, e, a2, lam, m, None)
         bz1, bz7, bzd = [], [], []
-        for b in boots:          # resample runs: the campaign constants and the group's DEM mean
-            zz1, _, zz7, _ = eq1_eq7_predictions(float(r1[b].mean()), float(eta[b].mean()),
-                                                 float(r2[b].mean()), lam, m, None)
+        for b in boots:  # resample runs: the campaign constants and the group's DEM mean
+            zz1, _, zz7, _ = eq1_eq7_predictions(
+                float(r1[b].mean()), float(eta[b].mean()), float(r2[b].mean()), lam, m, None
+            )
             bz1.append(math.nan if zz1 is None else zz1)
             bz7.append(math.nan if zz7 is None else zz7)
             mine = b[in_grp[b]]
@@ -254,17 +316,28 @@ def _z_sink_by_mass(d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float
                 return None, None, None
             gz = np.asarray(bz) / np.asarray(bzd) - 1.0
             gz = gz[np.isfinite(gz)]
-            lo, hi = (np.percentile(gz, [2.5, 97.5]) if gz.size else (math.nan, math.nan))
+            lo, hi = np.percentile(gz, [2.5, 97.5]) if gz.size else (math.nan, math.nan)
             return z / zd - 1.0, float(lo), float(hi)
+
         g7, g7lo, g7hi = gap(z7, bz7)
         g1, g1lo, g1hi = gap(z1, bz1)
-        groups.append({"mass_kg": m, "lambda_m": lam, "n": int(len(grp)),
-                       "z_sink_dem_mean_m": zd, "z_sink_dem_se_m": zd_se,
-                       "z_sink_eq7_m": z7, "z_sink_eq1_m": z1,
-                       "gap_eq7_rel": g7, "gap_eq7_ci95": [g7lo, g7hi],
-                       "gap_eq1_rel": g1, "gap_eq1_ci95": [g1lo, g1hi],
-                       "z_sink_eq1_per_run_mean_m": _mean_se(grp["refit.z_sink_eq1_m"].to_numpy(float))[0],
-                       "z_sink_eq7_per_run_mean_m": _mean_se(grp["refit.z_sink_eq7_m"].to_numpy(float))[0]})
+        groups.append(
+            {
+                "mass_kg": m,
+                "lambda_m": lam,
+                "n": int(len(grp)),
+                "z_sink_dem_mean_m": zd,
+                "z_sink_dem_se_m": zd_se,
+                "z_sink_eq7_m": z7,
+                "z_sink_eq1_m": z1,
+                "gap_eq7_rel": g7,
+                "gap_eq7_ci95": [g7lo, g7hi],
+                "gap_eq1_rel": g1,
+                "gap_eq1_ci95": [g1lo, g1hi],
+                "z_sink_eq1_per_run_mean_m": _mean_se(grp["refit.z_sink_eq1_m"].to_numpy(float))[0],
+                "z_sink_eq7_per_run_mean_m": _mean_se(grp["refit.z_sink_eq7_m"].to_numpy(float))[0],
+            }
+        )
     return groups
 
 
@@ -274,8 +347,18 @@ def _t_sink_by_g(d: pd.DataFrame, a1: float, a2: float, e: float) -> list[dict]:
     for (gg, m, lam), grp in d.groupby(["g_eff_m_s2", "intruder_mass_kg", "lambda_m"]):
         t_d, t_se = _mean_se(grp["t_sink_s"].to_numpy(float))
         _, t1, _, t6 = eq1_eq7_predictions(a1, max(e, 0.0), a2, float(lam), float(m), float(gg))
-        tg.append({"g_eff_m_s2": float(gg), "mass_kg": float(m), "lambda_m": float(lam), "n": int(len(grp)),
-                   "t_sink_dem_mean_s": t_d, "t_sink_dem_se_s": t_se, "t_sink_eq6_s": t6, "t_sink_eq1_s": t1})
+        tg.append(
+            {
+                "g_eff_m_s2": float(gg),
+                "mass_kg": float(m),
+                "lambda_m": float(lam),
+                "n": int(len(grp)),
+                "t_sink_dem_mean_s": t_d,
+                "t_sink_dem_se_s": t_se,
+                "t_sink_eq6_s": t6,
+                "t_sink_eq1_s": t1,
+            }
+        )
     return tg
 
 
@@ -285,16 +368,29 @@ def _lambda_by_container(d: pd.DataFrame) -> list[dict]:
     hold the radius."""
     lg = []
     for lam, grp in d.groupby("lambda_m"):
-        ceiling = (grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
-                   if "refit.lambda_free_at_ceiling" in grp else np.zeros(len(grp), bool))
+        ceiling = (
+            grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
+            if "refit.lambda_free_at_ceiling" in grp
+            else np.zeros(len(grp), bool)
+        )
         lf = grp["refit.lambda_free_m"].to_numpy(float)[~ceiling]
         lm, lse = _mean_se(lf) if lf.size else (None, None)
-        lg.append({"container_radius_m": float(lam), "n": int(len(grp)),
-                   "n_at_ceiling": int(ceiling.sum()),
-                   "lambda_free_mean_m": lm, "lambda_free_se_m": lse,
-                   "lambda_free_over_radius": lm / float(lam) if lm is not None else None,
-                   "runs_with_radius_in_ci95": int(((grp["refit.lambda_free_ci95_low_m"] <= lam)
-                                                    & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)).sum())})
+        lg.append(
+            {
+                "container_radius_m": float(lam),
+                "n": int(len(grp)),
+                "n_at_ceiling": int(ceiling.sum()),
+                "lambda_free_mean_m": lm,
+                "lambda_free_se_m": lse,
+                "lambda_free_over_radius": lm / float(lam) if lm is not None else None,
+                "runs_with_radius_in_ci95": int(
+                    (
+                        (grp["refit.lambda_free_ci95_low_m"] <= lam)
+                        & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)
+                    ).sum()
+                ),
+            }
+        )
     return lg
 
 
@@ -317,31 +413,59 @@ def eq7_model(alpha_N_s2_m2: float, ok: pd.DataFrame) -> dict:
     masses = np.unique(np.round(ok["intruder_mass_kg"].to_numpy(float), 12))
     lambdas = np.unique(np.round(ok["lambda_m"].to_numpy(float), 12))
     if len(masses) > 1 or len(lambdas) > 1:
-        return {"alpha_N_s2_m2": alpha_N_s2_m2, "lambda_m": None, "mass_kg": None, "c": None,
-                "z_sink_eq7_m": None, "status": "varies",
-                "message": f"the runs have {len(masses)} intruder masses and {len(lambdas)} values of lambda, "
-                           "so there is no single Eq. 7 line: see the per-mass table (sinking.by_mass)"}
+        return {
+            "alpha_N_s2_m2": alpha_N_s2_m2,
+            "lambda_m": None,
+            "mass_kg": None,
+            "c": None,
+            "z_sink_eq7_m": None,
+            "status": "varies",
+            "message": f"the runs have {len(masses)} intruder masses and {len(lambdas)} values of "
+            f"lambda, "
+            "so there is no single Eq. 7 line: see the per-mass table (sinking.by_mass)",
+        }
     m, lam = float(masses[0]), float(lambdas[0])
     z = solve_z_sink(alpha_N_s2_m2, lam, m)
-    return {"alpha_N_s2_m2": alpha_N_s2_m2, "lambda_m": lam, "mass_kg": m, "c": z.c,
-            "z_sink_eq7_m": z.z_sink_m if z.finite else None, "status": z.status, "message": z.message}
+    return {
+        "alpha_N_s2_m2": alpha_N_s2_m2,
+        "lambda_m": lam,
+        "mass_kg": m,
+        "c": z.c,
+        "z_sink_eq7_m": z.z_sink_m if z.finite else None,
+        "status": z.status,
+        "message": z.message,
+    }
 
 
 def summarize(df: pd.DataFrame, cdir: Path) -> dict:
     ok = df[df["status"] == "ok"] if not df.empty else df
-    out: dict = {"runs_with_result": int(len(df)),
-                 "status_counts": {k: int(v) for k, v in df["status"].value_counts().items()} if not df.empty else {}}
+    out: dict = {
+        "runs_with_result": int(len(df)),
+        "status_counts": {k: int(v) for k, v in df["status"].value_counts().items()}
+        if not df.empty
+        else {},
+    }
     if len(ok):
         groups = _groups(ok)
-        fit = fit_campaign(ok[["g_eff_m_s2", "kappa_N_m", "t_sink_s", "z_sink_m"]].astype(float), strict=False,
-                           groups=groups)
+        fit = fit_campaign(
+            ok[["g_eff_m_s2", "kappa_N_m", "t_sink_s", "z_sink_m"]].astype(float),
+            strict=False,
+            groups=groups,
+        )
         out["fit"] = fit.to_dict()
-        out["fit"]["groups"] = ("one level per (intruder mass, container radius) in kappa_power_law and "
-                                "z_sink_equivalence" if groups is not None else None)
+        out["fit"]["groups"] = (
+            "one level per (intruder mass, container radius) in kappa_power_law and "
+            "z_sink_equivalence"
+            if groups is not None
+            else None
+        )
         if "Pi" in ok:
-            out["t_sink_split"] = t_sink_exponent_split(ok["g_eff_m_s2"].to_numpy(float),
-                                                        ok["t_sink_s"].to_numpy(float),
-                                                        ok["Pi"].to_numpy(float), groups)
+            out["t_sink_split"] = t_sink_exponent_split(
+                ok["g_eff_m_s2"].to_numpy(float),
+                ok["t_sink_s"].to_numpy(float),
+                ok["Pi"].to_numpy(float),
+                groups,
+            )
         out["sinking"] = sinking_summary(ok)
         rep = replicate_summary(ok)
         if rep is not None:
@@ -350,8 +474,10 @@ def summarize(df: pd.DataFrame, cdir: Path) -> dict:
             out["model"] = eq7_model(fit.alpha.alpha_N_s2_m2, ok)
     else:
         out["fit"] = None
-    cost = {"sink_wall_s": float(df["wall_s"].sum()) if "wall_s" in df else 0.0,
-            "particle_steps": float(df["particle_steps"].sum()) if "particle_steps" in df else 0.0}
+    cost = {
+        "sink_wall_s": float(df["wall_s"].sum()) if "wall_s" in df else 0.0,
+        "particle_steps": float(df["particle_steps"].sum()) if "particle_steps" in df else 0.0,
+    }
     cost["bed"] = bed_savings(df, cdir)
     cost["total_engine_wall_s"] = cost["sink_wall_s"] + cost["bed"].get("bed_wall_s", 0.0)
     out["cost"] = cost
@@ -385,8 +511,12 @@ def resummarize_table(data_dir: Path) -> dict:
     data_dir = Path(data_dir)
     table = data_dir / "results.csv"
     if not table.is_file():
-        raise SpecError(f"{table} does not exist: --table needs a folder holding results.csv",
-                        path="campaign_dir", value=str(data_dir), valid="a folder with results.csv")
+        raise SpecError(
+            f"{table} does not exist: --table needs a folder holding results.csv",
+            path="campaign_dir",
+            value=str(data_dir),
+            valid="a folder with results.csv",
+        )
     df = pd.read_csv(table)
     old_path = data_dir / "summary.json"
     old = json.loads(old_path.read_text()) if old_path.is_file() else {}
@@ -396,8 +526,9 @@ def resummarize_table(data_dir: Path) -> dict:
         summary = {"fit": None, "error": str(exc)}
     if not summary["cost"].get("bed") and (old.get("cost") or {}).get("bed"):
         summary["cost"]["bed"] = old["cost"]["bed"]
-        summary["cost"]["total_engine_wall_s"] = (summary["cost"]["sink_wall_s"]
-                                                  + old["cost"]["bed"].get("bed_wall_s", 0.0))
+        summary["cost"]["total_engine_wall_s"] = summary["cost"]["sink_wall_s"] + old["cost"][
+            "bed"
+        ].get("bed_wall_s", 0.0)
     summary = _clean(summary)
     write_json_atomic(old_path, summary)
     return summary

@@ -4,6 +4,7 @@ Usage: python -m orchestrator.checks.golden [DECKS_DIR] (make decks)
 Each preset is rendered as loaded (its own g_eff and seed) for every backend whose templates
 are shipped.
 """
+
 from __future__ import annotations
 
 import sys
@@ -24,7 +25,9 @@ def golden_decks() -> dict[Path, str]:
             if not (shipped_dir() / backend / "sink.in.j2").is_file():
                 continue
             for kind in DECK_KINDS:
-                out[Path(name) / backend / f"{kind}.in"] = render_target(Target.of(scene, backend), kind).text
+                out[Path(name) / backend / f"{kind}.in"] = render_target(
+                    Target.of(scene, backend), kind
+                ).text
     return out
 
 

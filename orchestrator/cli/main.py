@@ -6,6 +6,7 @@ by SIGTERM or SIGINT (result.json: status "interrupted", the stage and the resum
 command again continues), 4 a campaign whose other runs another process holds (named on stderr).
 Every non-zero exit prints its reason on stderr (`run_command`); a failed write names its file.
 """
+
 from __future__ import annotations
 
 import sys
@@ -17,7 +18,8 @@ DESCRIPTION = __doc__.splitlines()[0]
 
 
 class _CountingStream:
-    """stderr as the command sees it, counting what is written (to know whether a reason was given)."""
+    """stderr as the command sees it, counting what is written (to know whether a reason was
+    given)."""
 
     def __init__(self, stream):
         self._stream, self.written = stream, 0
@@ -36,10 +38,15 @@ def _exit_code_of(exc: BaseException) -> tuple[int, str]:
         return exc.exit_code, f"sinkdem: error: {exc}"
     if isinstance(exc, KeyboardInterrupt):
         return 130, "sinkdem: interrupted"
-    if isinstance(exc, OSError):  # a full disk, an unwritable folder: say which file, never a traceback
+    if isinstance(
+        exc, OSError
+    ):  # a full disk, an unwritable folder: say which file, never a traceback
         where = f" {exc.filename!s}" if getattr(exc, "filename", None) else ""
-        return 1, (f"sinkdem: error: cannot write{where}: {exc.strerror or exc}; completed results are kept "
-                   "(every result file is written atomically)")
+        return 1, (
+            f"sinkdem: error: cannot write{where}: {exc.strerror or exc}; completed results are "
+            f"kept "
+            "(every result file is written atomically)"
+        )
     raise exc
 
 
@@ -71,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     # SIGTERM/SIGINT: stop the engines, record "interrupted" (a bed keeps its restart points)
     if args.command in ("run", "campaign", "bed"):
         from orchestrator.engines.process import stop_handlers
+
         with stop_handlers():
             return run_command(args.func, args, args.command)
     return run_command(args.func, args, args.command)

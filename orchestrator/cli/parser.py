@@ -1,5 +1,6 @@
 """The `sinkdem` argument parser: one sub-parser per command, each naming the function that runs it
 (commands are imported on first use, so `sinkdem --help` stays fast)."""
+
 from __future__ import annotations
 
 import argparse
@@ -12,8 +13,10 @@ from orchestrator.engines.registry import DEFAULT_ENGINE, names
 
 def _command(module: str, func: str):
     """The command function `func` of orchestrator.cli.`module`, imported when the command runs."""
+
     def run(args):
         return getattr(importlib.import_module(f"orchestrator.cli.{module}"), func)(args)
+
     run.__name__ = func
     return run
 
@@ -21,13 +24,17 @@ def _command(module: str, func: str):
 def _common(sp, scene=True, backend=True):
     if scene:
         sp.add_argument("scene", metavar="SCENE", help="preset name or scene TOML file")
-        sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scene field, e.g. intruder.density_kg_m3=300")
+        sp.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a scene field, e.g. intruder.density_kg_m3=300",
+        )
         sp.add_argument("--templates", metavar="DIR", help="user template folder searched first")
     if backend:
         sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
     sp.add_argument("--json", action="store_true", help="print JSON")
-
 
 
 def _one_scene(sub) -> None:
@@ -49,26 +56,39 @@ def _one_scene(sub) -> None:
     sp.add_argument("--np", type=int, default=1, help="MPI ranks")
     sp.add_argument("--threads", type=int, default=1, help="OpenMP threads per rank (LAMMPS)")
     sp.add_argument("-o", "--output", metavar="DIR")
-    sp.add_argument("--bed-cache", metavar="DIR", help="bed cache folder (default $SINKDEM_CACHE/beds)")
-    sp.add_argument("--bed-from", dest="bed_from", metavar="BED",
-                    help="sink into another bed: lammps or liggghts (the bed this scene packs on that "
-                    "engine), a bed key, or a bed folder or run folder (scene field bed_from)")
+    sp.add_argument(
+        "--bed-cache", metavar="DIR", help="bed cache folder (default $SINKDEM_CACHE/beds)"
+    )
+    sp.add_argument(
+        "--bed-from",
+        dest="bed_from",
+        metavar="BED",
+        help="sink into another bed: lammps or liggghts (the bed this scene packs on that "
+        "engine), a bed key, or a bed folder or run folder (scene field bed_from)",
+    )
     sp.add_argument("--timeout", type=float, help="wall-time limit of the sink run [s]")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_run"))
 
     sp = sub.add_parser("bed", help="pack (or find in the bed cache) the bed of a scene, no sink")
     _common(sp)
-    sp.add_argument("--g-eff", dest="g_eff",
-                    help="g_eff (shapes the bed only when it settles at g_eff)")
+    sp.add_argument(
+        "--g-eff", dest="g_eff", help="g_eff (shapes the bed only when it settles at g_eff)"
+    )
     sp.add_argument("--seed", type=int)
     sp.add_argument("--np", type=int, default=1, help="MPI ranks")
     sp.add_argument("--threads", type=int, default=1, help="OpenMP threads per rank (LAMMPS)")
-    sp.add_argument("--bed-cache", metavar="DIR",
-                    help="bed cache folder (default $SINKDEM_CACHE/beds)")
-    sp.add_argument("--restart-steps", type=int, default=None, metavar="N",
-                    help="steps between restart points of the packing (default: about 2 min of "
-                         "one core; 0 = none); not part of the bed key")
+    sp.add_argument(
+        "--bed-cache", metavar="DIR", help="bed cache folder (default $SINKDEM_CACHE/beds)"
+    )
+    sp.add_argument(
+        "--restart-steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help="steps between restart points of the packing (default: about 2 min of "
+        "one core; 0 = none); not part of the bed key",
+    )
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_bed"))
 
@@ -84,11 +104,18 @@ def _campaigns(sub) -> None:
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--no-progress", action="store_true")
     sp.add_argument("--no-report", action="store_true")
-    sp.add_argument("--retry-failed", action="store_true",
-                    help="also rerun failed runs whose failure the same inputs repeat (blow-up guard, time limit, "
-                         "contact at release, unreachable packing); other failed runs are always rerun")
-    sp.add_argument("--beds-only", action="store_true",
-                    help="pack (or find in the bed cache) every bed of the campaign, run no sink")
+    sp.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="also rerun failed runs whose failure the same inputs repeat (blow-up guard, time "
+        "limit, "
+        "contact at release, unreachable packing); other failed runs are always rerun",
+    )
+    sp.add_argument(
+        "--beds-only",
+        action="store_true",
+        help="pack (or find in the bed cache) every bed of the campaign, run no sink",
+    )
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_campaign"))
 
@@ -100,20 +127,49 @@ def _campaigns(sub) -> None:
     sp = sub.add_parser("report", help="figures and report.md of a campaign folder")
     sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
     sp.add_argument("--json", action="store_true")
-    sp.add_argument("--paper", metavar="OUT.md", type=Path,
-                    help="also write the paper-against-this-tool document (docs/paper-reproduction.md)")
-    sp.add_argument("--data", metavar="DIR", type=Path,
-                    help="with --paper: where results.csv and summary.json are copied (default: OUT's folder/data/CAMPAIGN)")
-    sp.add_argument("--figures", metavar="DIR", type=Path,
-                    help="with --paper: where its figures go (default: OUT's folder/figures/CAMPAIGN)")
-    sp.add_argument("--gaps", metavar="DIR", type=Path, action="append",
-                    help="with --paper: a campaign of one-knob variants to put beside the baseline (repeatable)")
-    sp.add_argument("--liggghts", metavar="DIR", type=Path, action="append",
-                    help="with --paper: the same study on LIGGGHTS (repeatable: one table per campaign)")
-    sp.add_argument("--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written")
-    sp.add_argument("--table", action="store_true",
-                    help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
-                         "its summary.json from the table alone (no run folders needed)")
+    sp.add_argument(
+        "--paper",
+        metavar="OUT.md",
+        type=Path,
+        help="also write the paper-against-this-tool document (docs/paper-reproduction.md)",
+    )
+    sp.add_argument(
+        "--data",
+        metavar="DIR",
+        type=Path,
+        help="with --paper: where results.csv and summary.json are copied (default: OUT's "
+        "folder/data/CAMPAIGN)",
+    )
+    sp.add_argument(
+        "--figures",
+        metavar="DIR",
+        type=Path,
+        help="with --paper: where its figures go (default: OUT's folder/figures/CAMPAIGN)",
+    )
+    sp.add_argument(
+        "--gaps",
+        metavar="DIR",
+        type=Path,
+        action="append",
+        help="with --paper: a campaign of one-knob variants to put beside the baseline "
+        "(repeatable)",
+    )
+    sp.add_argument(
+        "--liggghts",
+        metavar="DIR",
+        type=Path,
+        action="append",
+        help="with --paper: the same study on LIGGGHTS (repeatable: one table per campaign)",
+    )
+    sp.add_argument(
+        "--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written"
+    )
+    sp.add_argument(
+        "--table",
+        action="store_true",
+        help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
+        "its summary.json from the table alone (no run folders needed)",
+    )
     sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
 
 
@@ -146,24 +202,46 @@ def _fit_parsers(sub) -> None:
 
 def _picture_parsers(sub) -> None:
     """`sinkdem snapshot` (slices of a run) and `sinkdem stress` (the bed's stress profiles)."""
-    sp = sub.add_parser("snapshot", help="PNG slices through the axis of a run: beads, intruder, walls, force chains")
+    sp = sub.add_parser(
+        "snapshot",
+        help="PNG slices through the axis of a run: beads, intruder, walls, force chains",
+    )
     sp.add_argument("run_dir", metavar="RUN_DIR")
-    sp.add_argument("--time", type=float, action="append", metavar="T", help="time since release [s] (repeatable; "
-                    "the nearest frame of dump.bed.gz); without --time: at rest")
+    sp.add_argument(
+        "--time",
+        type=float,
+        action="append",
+        metavar="T",
+        help="time since release [s] (repeatable; "
+        "the nearest frame of dump.bed.gz); without --time: at rest",
+    )
     sp.add_argument("--rest", action="store_true", help="also at rest when --time is given")
-    sp.add_argument("--color", choices=["auto", "speed", "force", "none"], default="auto",
-                    help="bead colour (auto: contact force when the run has contacts, else speed)")
-    sp.add_argument("--slab", type=float, metavar="W", help="force chains: slab width about the plane [m] (default 4 r: two bead diameters)")
+    sp.add_argument(
+        "--color",
+        choices=["auto", "speed", "force", "none"],
+        default="auto",
+        help="bead colour (auto: contact force when the run has contacts, else speed)",
+    )
+    sp.add_argument(
+        "--slab",
+        type=float,
+        metavar="W",
+        help="force chains: slab width about the plane [m] (default 4 r: two bead diameters)",
+    )
     sp.add_argument("-o", "--output", metavar="DIR", help="where the PNGs go (default RUN_DIR)")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_snapshot"))
 
-    sp = sub.add_parser("stress", help="the bed's stress state before release of runs made with "
-                        "output.stress_profile: one figure of the profiles, Janssen's K and "
-                        "length")
+    sp = sub.add_parser(
+        "stress",
+        help="the bed's stress state before release of runs made with "
+        "output.stress_profile: one figure of the profiles, Janssen's K and "
+        "length",
+    )
     sp.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
-    sp.add_argument("-o", "--output", metavar="PNG",
-                    help="the figure (default stress_profiles.png here)")
+    sp.add_argument(
+        "-o", "--output", metavar="PNG", help="the figure (default stress_profiles.png here)"
+    )
     sp.add_argument("--label", action="append", metavar="TEXT", help="a label per run, in order")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_stress"))
@@ -177,9 +255,13 @@ def _check_parsers(sub) -> None:
     sp.add_argument("--scene", default="ci", help="scene whose beads and contact model are checked")
     sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     sp.add_argument("--templates", metavar="DIR")
-    sp.add_argument("--oblique", type=float, metavar="VT/VN",
-                    help="also an oblique collision, tangential speed VT/VN times the normal one: the "
-                    "tangential restitution (checks/oblique.py)")
+    sp.add_argument(
+        "--oblique",
+        type=float,
+        metavar="VT/VN",
+        help="also an oblique collision, tangential speed VT/VN times the normal one: the "
+        "tangential restitution (checks/oblique.py)",
+    )
     sp.add_argument("-o", "--output", metavar="DIR")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("check_cmds", "cmd_collide"))
@@ -194,9 +276,15 @@ def _check_parsers(sub) -> None:
 def _tools(sub) -> None:
     sp = sub.add_parser("regress", help="compare this engine install with tests/reference")
     sp.add_argument("--backend", choices=names(), default=DEFAULT_ENGINE)
-    sp.add_argument("--reference", metavar="DIR", help="reference folder (default tests/reference/regression)")
-    sp.add_argument("--candidate", metavar="RUN_DIR", help="compare this ci run folder instead of running now")
-    sp.add_argument("--update", action="store_true", help="regenerate the references from a fresh run")
+    sp.add_argument(
+        "--reference", metavar="DIR", help="reference folder (default tests/reference/regression)"
+    )
+    sp.add_argument(
+        "--candidate", metavar="RUN_DIR", help="compare this ci run folder instead of running now"
+    )
+    sp.add_argument(
+        "--update", action="store_true", help="regenerate the references from a fresh run"
+    )
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("check_cmds", "cmd_regress"))
 
@@ -204,8 +292,12 @@ def _tools(sub) -> None:
     _common(sp)
     sp.set_defaults(backend=None)  # a campaign file's own backend unless --backend is given
     sp.add_argument("--g-eff", dest="g_eff")
-    sp.add_argument("--np", type=int, default=None,
-                    help="MPI ranks per run (a campaign file's own executor.np unless given)")
+    sp.add_argument(
+        "--np",
+        type=int,
+        default=None,
+        help="MPI ranks per run (a campaign file's own executor.np unless given)",
+    )
     sp.set_defaults(func=_command("scene_cmds", "cmd_estimate"))
 
     sp = sub.add_parser("bench", help="speed against error: the fidelity ladder")

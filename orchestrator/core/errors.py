@@ -5,6 +5,7 @@ Exit codes (docs/design.md): 0 ok, 1 the simulation or fit failed, 2 invalid inp
 command started again continues), 4 a campaign whose other runs are held by another process (the
 message names its pid and host; nothing of this process failed).
 """
+
 from __future__ import annotations
 
 
@@ -86,8 +87,14 @@ class PackingError(SinkdemError):
 
     exit_code = 1
 
-    def __init__(self, message: str, *, target: float, achieved: float | None,
-                 reachable: tuple[float | None, float | None] = (None, None)):
+    def __init__(
+        self,
+        message: str,
+        *,
+        target: float,
+        achieved: float | None,
+        reachable: tuple[float | None, float | None] = (None, None),
+    ):
         self.target = target
         self.achieved = achieved
         self.reachable = reachable
@@ -102,8 +109,9 @@ class RunFailed(SinkdemError):
 
     exit_code = 1
 
-    def __init__(self, stage: str, error: str, *, message: str | None = None,
-                 facts: dict | None = None):
+    def __init__(
+        self, stage: str, error: str, *, message: str | None = None, facts: dict | None = None
+    ):
         self.stage = stage
         self.error = error
         self.message = message

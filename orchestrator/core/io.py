@@ -1,10 +1,12 @@
-"""The file and data utilities of every layer: atomic writes, JSON cleaning, flattening, TOML reading.
+"""The file and data utilities of every layer: atomic writes, JSON cleaning, flattening, TOML
+reading.
 
 One copy of each: result.json, bed.json, summary.json, results.csv and the campaign files are all
 written through `write_atomic`, so a reader never sees a partial file. Every write here names its
 file when it fails (`naming`: the OSError carries the path, and the CLI prints
 `cannot write <path>: <reason>`).
 """
+
 from __future__ import annotations
 
 import errno
@@ -65,8 +67,11 @@ def cut_short(path: Path | str, why: str) -> OSError | None:
     if free is None:
         return None
     total_mb = shutil.disk_usage(folder).total / 1e6
-    return OSError(errno.ENOSPC, f"No space left on device: {free} bytes free of {total_mb:.3g} "
-                                 f"MB, and {why}", str(path))
+    return OSError(
+        errno.ENOSPC,
+        f"No space left on device: {free} bytes free of {total_mb:.3g} MB, and {why}",
+        str(path),
+    )
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -99,8 +104,12 @@ def _json_default(x):
 
 
 def write_json_atomic(path: Path, obj: Any) -> None:
-    """`obj` as indented JSON, atomically; NaN is refused (clean the document first: `clean_json`)."""
-    write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=False, default=_json_default) + "\n")
+    """`obj` as indented JSON, atomically; NaN is refused (clean the document first:
+    `clean_json`)."""
+    write_atomic(
+        path,
+        json.dumps(obj, indent=2, sort_keys=False, allow_nan=False, default=_json_default) + "\n",
+    )
 
 
 def clean_json(x: Any) -> Any:
@@ -130,15 +139,23 @@ def flatten(d: dict, prefix: str = "", sep: str = ".") -> dict:
 
 
 def read_toml(path: Path | str, what: str, missing: str = "an existing TOML file") -> dict:
-    """The TOML file `path` as a dict; SpecError naming `what` when it is missing (`missing` says what
-    is valid instead), not UTF-8 or not TOML."""
+    """The TOML file `path` as a dict; SpecError naming `what` when it is missing (`missing` says
+    what is valid instead), not UTF-8 or not TOML."""
     p = Path(path)
     if not p.is_file():
-        raise SpecError(f"{what} {str(p)!r}: file does not exist; valid: {missing}",
-                        path=what, value=str(p), valid="existing file")
+        raise SpecError(
+            f"{what} {str(p)!r}: file does not exist; valid: {missing}",
+            path=what,
+            value=str(p),
+            valid="existing file",
+        )
     try:
         return tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{p}: TOML syntax error: {exc}", path=str(p), value=None, valid="TOML") from None
+        raise SpecError(
+            f"{p}: TOML syntax error: {exc}", path=str(p), value=None, valid="TOML"
+        ) from None
     except UnicodeDecodeError:
-        raise SpecError(f"{p}: not a UTF-8 text file", path=str(p), value=None, valid="TOML") from None
+        raise SpecError(
+            f"{p}: not a UTF-8 text file", path=str(p), value=None, valid="TOML"
+        ) from None

@@ -17,6 +17,7 @@ default (the sink deck is then sink.in.j2, and no run id changes):
   the axis (analysis/surface.py is the same rule on the same points), the beads closer than R + r
   to its centre removed.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,6 +37,7 @@ LOAD_RAMP_FACTOR, LOAD_HOLD_FACTOR = 2, 2
 @dataclass(frozen=True)
 class Var:
     """Same fields as variables.Var (that module imports this one)."""
+
     name: str
     unit: str
     meaning: str
@@ -44,30 +46,75 @@ class Var:
 
 
 RELEASE_VARIABLES = [
-    Var("stress_dump", "-", "true when every bead's stress and wall force are written before "
-        "release", "output.stress_profile"),
+    Var(
+        "stress_dump",
+        "-",
+        "true when every bead's stress and wall force are written before release",
+        "output.stress_profile",
+    ),
     Var("stress_dump_file", "-", "file of that dump (release_stress.j2)", "fixed"),
-    Var("wall_loading", "-", "true when the walls are loaded before release (release_walls.j2)",
-        "settle.wall_loading"),
-    Var("load_relax_steps", "steps", "wall loading: relaxation at g = 0, frictionless walls: "
-        "t_L = 0.25 sqrt(H / g_eff)", "settle.wall_loading"),
-    Var("load_ramp_steps", "steps", "wall loading: the ramp of g from 0 to g_eff, 2 t_L",
-        "settle.wall_loading"),
-    Var("load_hold_steps", "steps", "wall loading: the hold at g_eff after the ramp, 2 t_L",
-        "settle.wall_loading"),
-    Var("load_gamma_kg_s", "kg/s", "wall loading: fix viscous gamma, m_b / (t_L / 10)",
-        "settle.wall_loading"),
-    Var("release_at_surface", "-", "true when the intruder's lowest point is put at the local mean "
-        "surface", "intruder.release_at"),
-    Var("surface_points", "m", "the (x, y) points of the local surface: a square grid of spacing r "
-        "inside the disk of radius R (analysis/surface.py)", "intruder.radius_m, bead.radius_m"),
-    Var("surface_reach2_m2", "m2", "(R + r)^2: beads with a centre this close to the axis form the "
-        "envelope", "intruder, bead"),
-    Var("surface_depth_m", "m", "6 r: beads lower than the highest one by more cannot form the "
-        "envelope", "bead.radius_m"),
+    Var(
+        "wall_loading",
+        "-",
+        "true when the walls are loaded before release (release_walls.j2)",
+        "settle.wall_loading",
+    ),
+    Var(
+        "load_relax_steps",
+        "steps",
+        "wall loading: relaxation at g = 0, frictionless walls: t_L = 0.25 sqrt(H / g_eff)",
+        "settle.wall_loading",
+    ),
+    Var(
+        "load_ramp_steps",
+        "steps",
+        "wall loading: the ramp of g from 0 to g_eff, 2 t_L",
+        "settle.wall_loading",
+    ),
+    Var(
+        "load_hold_steps",
+        "steps",
+        "wall loading: the hold at g_eff after the ramp, 2 t_L",
+        "settle.wall_loading",
+    ),
+    Var(
+        "load_gamma_kg_s",
+        "kg/s",
+        "wall loading: fix viscous gamma, m_b / (t_L / 10)",
+        "settle.wall_loading",
+    ),
+    Var(
+        "release_at_surface",
+        "-",
+        "true when the intruder's lowest point is put at the local mean surface",
+        "intruder.release_at",
+    ),
+    Var(
+        "surface_points",
+        "m",
+        "the (x, y) points of the local surface: a square grid of spacing r "
+        "inside the disk of radius R (analysis/surface.py)",
+        "intruder.radius_m, bead.radius_m",
+    ),
+    Var(
+        "surface_reach2_m2",
+        "m2",
+        "(R + r)^2: beads with a centre this close to the axis form the envelope",
+        "intruder, bead",
+    ),
+    Var(
+        "surface_depth_m",
+        "m",
+        "6 r: beads lower than the highest one by more cannot form the envelope",
+        "bead.radius_m",
+    ),
     Var("bead_radius2_m2", "m2", "r^2", "bead.radius_m"),
-    Var("surface_clear_m", "m", "beads whose centre is closer than R + r to the intruder's are "
-        "removed", "intruder, bead"),
+    Var(
+        "surface_clear_m",
+        "m",
+        "beads whose centre is closer than R + r to the intruder's are removed",
+        "intruder, bead",
+    ),
 ]
 
 
@@ -90,14 +137,19 @@ def release_context(s: S.Scene, d: S.Derived) -> dict:
     t_load = wall_load_time_s(s)
     relax = steps_of(t_load, dt)
     return {
-        "stress_dump": s.output.stress_profile, "stress_dump_file": STRESS_DUMP_FILE,
+        "stress_dump": s.output.stress_profile,
+        "stress_dump_file": STRESS_DUMP_FILE,
         "wall_loading": s.settle.wall_loading == "gravity_ramp",
-        "load_relax_steps": relax, "load_ramp_steps": LOAD_RAMP_FACTOR * relax,
+        "load_relax_steps": relax,
+        "load_ramp_steps": LOAD_RAMP_FACTOR * relax,
         "load_hold_steps": LOAD_HOLD_FACTOR * relax,
         "load_gamma_kg_s": d.bead_mass_kg / (t_load / 10.0),
         "release_at_surface": surface,
         "surface_points": [tuple(float(v) for v in p) for p in envelope_points(R, r)]
-        if surface else [],
-        "surface_reach2_m2": (R + r) ** 2, "surface_depth_m": ENVELOPE_DEPTH_RADII * r,
-        "bead_radius2_m2": r * r, "surface_clear_m": R + r,
+        if surface
+        else [],
+        "surface_reach2_m2": (R + r) ** 2,
+        "surface_depth_m": ENVELOPE_DEPTH_RADII * r,
+        "bead_radius2_m2": r * r,
+        "surface_clear_m": R + r,
     }

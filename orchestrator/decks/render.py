@@ -8,6 +8,7 @@ rest. Rendering is strict: StrictUndefined, a sandboxed environment, and a
 written in its exact shortest round-trip form and a string that is not a plain
 token (letters, digits, ``_ . / + -``) can never reach a deck.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -31,14 +32,21 @@ from orchestrator.engines import registry
 
 BACKENDS = registry.names()
 SAFE_TOKEN = re.compile(r"^[A-Za-z0-9_./+-]*$")
-DECKS = {"bed": "bed.in.j2", "sink": "sink.in.j2", "collide": "collide.in.j2",
-         "oblique": "collide_oblique.in.j2",
-         # opt-in decks of a bed's restart points (run/bed_restart.py), outside every identity
-         "bed_restart": "bed_restart.in.j2", "bed_resume": "bed_resume.in.j2"}
+DECKS = {
+    "bed": "bed.in.j2",
+    "sink": "sink.in.j2",
+    "collide": "collide.in.j2",
+    "oblique": "collide_oblique.in.j2",
+    # opt-in decks of a bed's restart points (run/bed_restart.py), outside every identity
+    "bed_restart": "bed_restart.in.j2",
+    "bed_resume": "bed_resume.in.j2",
+}
 BED_DECKS = ("bed", "bed_restart", "bed_resume")
 """The decks rendered with the bed's variables (its stiffness, timestep and settling numbers)."""
-SINK_REST_DECK = "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
-FAST_BED_DECK = "bed_fast.in.j2"    # the bed deck of settle.protocol = "fast"
+SINK_REST_DECK = (
+    "sink_rest.in.j2"  # the sink deck with a snapshot at its end (output.snapshot_at_rest)
+)
+FAST_BED_DECK = "bed_fast.in.j2"  # the bed deck of settle.protocol = "fast"
 SINK_RELEASE_DECK = "sink_release.in.j2"  # the sink deck with steps at release (release_context)
 
 
@@ -64,8 +72,10 @@ def format_value(value: Any) -> str:
         return repr(value)
     if isinstance(value, str):
         if not SAFE_TOKEN.fullmatch(value):
-            raise RenderError(f"string {value!r} is not a plain token and cannot be written to a deck "
-                              "(allowed: letters, digits, '_', '.', '/', '+', '-')")
+            raise RenderError(
+                f"string {value!r} is not a plain token and cannot be written to a deck "
+                "(allowed: letters, digits, '_', '.', '/', '+', '-')"
+            )
         return value
     if isinstance(value, jinja2.Undefined):
         value._fail_with_undefined_error()  # StrictUndefined: names the variable
@@ -109,8 +119,9 @@ class _TrackingLoader(jinja2.BaseLoader):
             raise jinja2.TemplateNotFound(template)
         origin, path = hit
         text = path.read_text()
-        self.used[template] = TemplateUse(template, origin, str(path),
-                                          hashlib.sha256(text.encode()).hexdigest())
+        self.used[template] = TemplateUse(
+            template, origin, str(path), hashlib.sha256(text.encode()).hexdigest()
+        )
         mtime = path.stat().st_mtime
         return text, str(path), lambda: path.stat().st_mtime == mtime
 
@@ -147,9 +158,16 @@ def environment(user_dir: Path | str | None = None) -> tuple[SandboxedEnvironmen
     if user_dir is not None and not Path(user_dir).is_dir():
         raise RenderError(f"templates directory {str(user_dir)!r} does not exist")
     loader = _TrackingLoader(Path(user_dir) if user_dir else None)
-    env = SandboxedEnvironment(loader=loader, undefined=jinja2.StrictUndefined, trim_blocks=True,
-                               lstrip_blocks=True, keep_trailing_newline=True, autoescape=False,
-                               finalize=format_value, bytecode_cache=_BYTECODE)
+    env = SandboxedEnvironment(
+        loader=loader,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+        finalize=format_value,
+        bytecode_cache=_BYTECODE,
+    )
     env.globals["refuse"] = _refuse
     return env, loader
 
@@ -177,9 +195,14 @@ class RenderedDeck:
     templates: list[TemplateUse] = field(default_factory=list)
 
 
-def render_deck(kind: str, context: dict, backend: str = registry.DEFAULT_ENGINE,
-                templates_dir: Path | str | None = None) -> RenderedDeck:
-    """Render one deck (`bed`, `sink`, `collide` or `oblique`) for a backend from a prepared context."""
+def render_deck(
+    kind: str,
+    context: dict,
+    backend: str = registry.DEFAULT_ENGINE,
+    templates_dir: Path | str | None = None,
+) -> RenderedDeck:
+    """Render one deck (`bed`, `sink`, `collide` or `oblique`) for a backend from a prepared
+    context."""
     if backend not in BACKENDS:
         raise RenderError(f"backend {backend!r}: valid: {', '.join(BACKENDS)}")
     env, loader = environment(templates_dir)
@@ -192,15 +215,17 @@ def render_deck(kind: str, context: dict, backend: str = registry.DEFAULT_ENGINE
             raise RenderError(f"{where}: {exc}") from None
         raise
     except jinja2.TemplateNotFound as exc:
-        raise RenderError(f"template {exc.name!r} not found (searched "
-                          f"{templates_dir or '-'} then {shipped_dir()})") from None
+        raise RenderError(
+            f"template {exc.name!r} not found (searched "
+            f"{templates_dir or '-'} then {shipped_dir()})"
+        ) from None
     except (jinja2.TemplateError, TypeError, ValueError) as exc:
         raise _template_error(exc) from None
     return RenderedDeck(kind, text, sorted(loader.used.values(), key=lambda u: u.name))
 
 
 def _offered(capability: str, otherwise: str) -> str:
-    """"offered on the <engines> backend only; valid: --backend <engine>, or <otherwise>": the
+    """ "offered on the <engines> backend only; valid: --backend <engine>, or <otherwise>": the
     engines whose capabilities declare `capability`."""
     have = [n for n in BACKENDS if getattr(registry.backend(n).capabilities, capability)]
     flags = " or ".join(f"--backend {n}" for n in have)
@@ -212,18 +237,24 @@ def _deck_file(kind: str, context: dict, backend: str) -> str:
     caps = registry.backend(backend).capabilities
     if kind == "sink" and context.get("rest_dump"):  # opt-in: the sink deck, a snapshot at its end
         if not caps.rest_snapshot:
-            raise RenderError("output.snapshot_at_rest and output.contact_forces are "
-                              + _offered("rest_snapshot", "both false"))
+            raise RenderError(
+                "output.snapshot_at_rest and output.contact_forces are "
+                + _offered("rest_snapshot", "both false")
+            )
         return SINK_REST_DECK
     if kind == "bed" and context.get("fast_bed"):  # opt-in: the fast bed protocol's deck
         if not caps.fast_bed:
-            raise RenderError("settle.protocol = 'fast' is " + _offered(
-                "fast_bed", "settle.protocol = 'poured' or 'target'"))
+            raise RenderError(
+                "settle.protocol = 'fast' is "
+                + _offered("fast_bed", "settle.protocol = 'poured' or 'target'")
+            )
         return FAST_BED_DECK
     if kind == "sink" and _release_steps(context):  # opt-in: steps at release (release_context)
         if not caps.release_steps:
-            raise RenderError("output.stress_profile, settle.wall_loading and intruder.release_at "
-                              "are " + _offered("release_steps", "their defaults"))
+            raise RenderError(
+                "output.stress_profile, settle.wall_loading and intruder.release_at "
+                "are " + _offered("release_steps", "their defaults")
+            )
         return SINK_RELEASE_DECK
     return DECKS[kind]
 
@@ -234,8 +265,9 @@ def render_target(target: S.Target, kind: str, **extra) -> RenderedDeck:
     return render_deck(kind, ctx, target.backend, target.templates)
 
 
-def render_scene(scene, kind: str, backend: str = registry.DEFAULT_ENGINE, templates_dir=None,
-                 **extra) -> RenderedDeck:
+def render_scene(
+    scene, kind: str, backend: str = registry.DEFAULT_ENGINE, templates_dir=None, **extra
+) -> RenderedDeck:
     """Thin form of `render_target` for tests and one-off renders: the target of these three."""
     return render_target(S.Target.of(scene, backend, templates_dir), kind, **extra)
 
@@ -269,5 +301,14 @@ def copy_template(name: str, dest_dir: Path | str) -> Path:
     return dest
 
 
-__all__ = ["render_deck", "render_target", "render_scene", "list_templates", "copy_template", "format_value",
-           "shipped_dir", "BACKENDS", "__version__"]
+__all__ = [
+    "render_deck",
+    "render_target",
+    "render_scene",
+    "list_templates",
+    "copy_template",
+    "format_value",
+    "shipped_dir",
+    "BACKENDS",
+    "__version__",
+]

@@ -5,6 +5,7 @@ engine").
 A backend takes sinkdem's objects (a Target, its Derived numbers, a Scene) as arguments and reads
 their fields: this layer sits below `scene` and imports none of it.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,17 +17,19 @@ from orchestrator.core.errors import SpecError
 @dataclass(frozen=True)
 class Capabilities:
     """What an engine's decks can do, declared by the engine (not read from template text)."""
-    rest_snapshot: bool = False      # sink_rest.in.j2: output.snapshot_at_rest, contact_forces
-    fast_bed: bool = False           # bed_fast.in.j2: settle.protocol = "fast"
-    release_steps: bool = False      # sink_release.in.j2: stress profile, wall loads, surface
+
+    rest_snapshot: bool = False  # sink_rest.in.j2: output.snapshot_at_rest, contact_forces
+    fast_bed: bool = False  # bed_fast.in.j2: settle.protocol = "fast"
+    release_steps: bool = False  # sink_release.in.j2: stress profile, wall loads, surface
     linear_tangential_spring: bool = False  # material.tangential_model = "linear_history"
-    data_atoms_comment: str = ""     # the `Atoms` section's style comment of a data file it reads
+    data_atoms_comment: str = ""  # the `Atoms` section's style comment of a data file it reads
     tangential_law: str | None = None  # the material.tangential_law named after this engine, if any
 
 
 @dataclass(frozen=True)
 class DeckVariable:
     """One template variable an engine adds to decks.variables.VARIABLES."""
+
     name: str
     unit: str
     meaning: str
@@ -36,8 +39,9 @@ class DeckVariable:
 
 class Backend(Protocol):
     """One engine. Every method takes sinkdem's own objects and reads their fields."""
-    name: str                       # the --backend value, the templates/<name>/ folder
-    log_banner: str                 # the first word of its log (readers/log.py reads any banner)
+
+    name: str  # the --backend value, the templates/<name>/ folder
+    log_banner: str  # the first word of its log (readers/log.py reads any banner)
     capabilities: Capabilities
     deck_variables: tuple[DeckVariable, ...]
 
@@ -67,9 +71,11 @@ class Backend(Protocol):
         """The child process that runs a deck (engines/process.py `EngineProcess`)."""
 
 
-
 def no_tangential_law(name: str) -> SpecError:
     """The error of an engine asked for a tangential law it does not name."""
-    return SpecError(f"backend {name!r} names no material.tangential_law",
-                     path="material.tangential_law", value=name,
-                     valid="the law of an engine that names one")
+    return SpecError(
+        f"backend {name!r} names no material.tangential_law",
+        path="material.tangential_law",
+        value=name,
+        valid="the law of an engine that names one",
+    )

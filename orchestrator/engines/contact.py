@@ -5,6 +5,7 @@ Y* = E / (2 (1 - nu^2)) and the Hertz normal stiffness kn = 4/3 Y* (F = kn sqrt(
 `scene.numbers.Contact` (the decks' kn, kt), the collision check's contact time and each engine's
 effective contact read them here; an engine's own tangential law lives in its folder.
 """
+
 from __future__ import annotations
 
 

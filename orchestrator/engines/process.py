@@ -22,6 +22,7 @@ process group, SIGKILL after ``STOP_GRACE_S``) and ``run`` raises ``Interrupted`
 runner records as status "interrupted". An engine whose Slurm step was cancelled, or that was
 itself sent SIGTERM, is ``Interrupted`` too; one killed otherwise is a failed run.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -40,7 +41,9 @@ from typing import Callable, Optional
 
 from orchestrator.core.errors import EngineError, Interrupted
 from orchestrator.core.io import naming
-from orchestrator.readers.markers import cancelled_line, first_error_line  # noqa: F401 (re-exported)
+
+# noqa: F401 (re-exported)
+from orchestrator.readers.markers import cancelled_line, first_error_line
 
 STOP = threading.Event()
 """Set by SIGTERM/SIGINT (``install_stop_handlers``): every engine of this process stops."""
@@ -63,7 +66,8 @@ def stop_signal() -> Optional[str]:
 
 
 def install_stop_handlers() -> bool:
-    """SIGTERM and SIGINT -> ``request_stop`` (only possible in the main thread; False otherwise)."""
+    """SIGTERM and SIGINT -> ``request_stop`` (only possible in the main thread; False
+    otherwise)."""
     if threading.current_thread() is not threading.main_thread():
         return False
     for s in (signal.SIGTERM, signal.SIGINT):
@@ -104,8 +108,15 @@ def slurm_launcher() -> Optional[str]:
 def srun_prefix(srun: str, np: int, threads: int, name: str) -> list[str]:
     """A job step of NP tasks (MPI ranks through Slurm's PMI-2: the mpich wheel speaks it)."""
     extra = os.environ.get("SINKDEM_SRUN_ARGS", "").split()
-    return [srun, f"--ntasks={np}", f"--cpus-per-task={threads}", "--mpi=pmi2", "--kill-on-bad-exit=1",
-            f"--job-name={name}", *extra]
+    return [
+        srun,
+        f"--ntasks={np}",
+        f"--cpus-per-task={threads}",
+        "--mpi=pmi2",
+        "--kill-on-bad-exit=1",
+        f"--job-name={name}",
+        *extra,
+    ]
 
 
 @lru_cache(maxsize=1)
@@ -138,7 +149,9 @@ def child_env(threads: int = 1) -> dict:
     env = dict(os.environ)
     lib = mpich_lib_dir()
     if lib is not None:
-        env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+        env["LD_LIBRARY_PATH"] = (
+            f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+        )
     env["OMP_NUM_THREADS"] = str(threads)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
@@ -169,6 +182,7 @@ def _version_from_log(log: Path, banner: str) -> str:
 class EngineProcess:
     """How one engine runs a deck: its command line (`command`, each engine's own) and the
     supervision every engine shares (`run`: the child process, its log, stop and timeout)."""
+
     backend = ""
     log_banner = ""
 
@@ -177,16 +191,28 @@ class EngineProcess:
     def command(self, deck: str, log: str, np: int, threads: int) -> list[str]:
         raise NotImplementedError
 
-    def run(self, deck: Path | str, cwd: Path | str, log_name: str, *, np: int = 1, threads: int = 1,
-            on_log: Callable[[str], None] | None = None, timeout_s: float | None = None,
-            poll_s: float = 0.5) -> EngineResult:
-        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure, raises
-        `Interrupted` when STOP is set (the engine stopped first) or its Slurm step was cancelled."""
+    def run(
+        self,
+        deck: Path | str,
+        cwd: Path | str,
+        log_name: str,
+        *,
+        np: int = 1,
+        threads: int = 1,
+        on_log: Callable[[str], None] | None = None,
+        timeout_s: float | None = None,
+        poll_s: float = 0.5,
+    ) -> EngineResult:
+        """Run a deck in `cwd`; stream the log text to `on_log`; never raises on engine failure,
+        raises `Interrupted` when STOP is set (the engine stopped first) or its Slurm step was
+        cancelled."""
         if np < 1 or threads < 1:
             raise EngineError(f"np = {np}, threads = {threads}: valid: integers >= 1")
         cwd = Path(cwd)
         if STOP.is_set():
-            raise Interrupted(f"stopped by {stop_signal()} before {log_name} started", signal_name=stop_signal())
+            raise Interrupted(
+                f"stopped by {stop_signal()} before {log_name} started", signal_name=stop_signal()
+            )
         log = cwd / log_name
         if log.exists():
             log.unlink()
@@ -196,8 +222,14 @@ class EngineProcess:
         with naming(cwd / f"{log_name}.stderr"):
             err = open(cwd / f"{log_name}.stderr", "w")
         with err:
-            proc = subprocess.Popen(cmd, cwd=cwd, env=child_env(threads), stdout=subprocess.DEVNULL,
-                                    stderr=err, start_new_session=True)
+            proc = subprocess.Popen(
+                cmd,
+                cwd=cwd,
+                env=child_env(threads),
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+                start_new_session=True,
+            )
             try:
                 self._supervise(proc, log, log_name, on_log, timeout_s, poll_s, t0)
             except BaseException:
@@ -206,8 +238,11 @@ class EngineProcess:
         return self._result(proc, cmd, cwd, log, log_name, timeout_s, time.perf_counter() - t0)
 
     @staticmethod
-    def _supervise(proc, log: Path, log_name: str, on_log, timeout_s, poll_s: float, t0: float) -> None:
-        """Wait for the engine, streaming its log; stop it on STOP (raising Interrupted) or on timeout."""
+    def _supervise(
+        proc, log: Path, log_name: str, on_log, timeout_s, poll_s: float, t0: float
+    ) -> None:
+        """Wait for the engine, streaming its log; stop it on STOP (raising Interrupted) or on
+        timeout."""
         pos = 0
         while True:
             try:
@@ -226,15 +261,20 @@ class EngineProcess:
                 return
             if STOP.is_set():
                 _stop(proc)
-                raise Interrupted(f"stopped by {stop_signal()} during {log_name} "
-                                  f"({time.perf_counter() - t0:.0f} s into it)", signal_name=stop_signal())
+                raise Interrupted(
+                    f"stopped by {stop_signal()} during {log_name} "
+                    f"({time.perf_counter() - t0:.0f} s into it)",
+                    signal_name=stop_signal(),
+                )
             if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
                 _kill(proc)
                 return
 
-    def _result(self, proc, cmd: list, cwd: Path, log: Path, log_name: str, timeout_s,
-                wall: float) -> EngineResult:
-        """The engine's result from its exit code, log and stderr; Interrupted when it was stopped."""
+    def _result(
+        self, proc, cmd: list, cwd: Path, log: Path, log_name: str, timeout_s, wall: float
+    ) -> EngineResult:
+        """The engine's result from its exit code, log and stderr; Interrupted when it was
+        stopped."""
         stderr_text = (cwd / f"{log_name}.stderr").read_text(errors="replace")
         log_text = log.read_text(errors="replace") if log.exists() else ""
         err_line = first_error_line(log_text) or first_error_line(stderr_text)
@@ -243,18 +283,35 @@ class EngineProcess:
         # stopped, not failed: its Slurm step cancelled, SIGTERM to the engine (srun reports a task
         # "Terminated" with 143), or the engine ended while this process was being stopped (a job
         # cancelled at walltime signals sinkdem and its engine step at once)
-        if rc != 0 and (cancelled or rc in (-signal.SIGTERM, 128 + signal.SIGTERM) or STOP.is_set()):
-            why = (cancelled if cancelled else f"stopped by {stop_signal()}" if STOP.is_set()
-                   else "the engine was sent SIGTERM")
-            raise Interrupted(f"{log_name} stopped: {why}", signal_name=stop_signal() or "SIGTERM", detail=why)
+        if rc != 0 and (
+            cancelled or rc in (-signal.SIGTERM, 128 + signal.SIGTERM) or STOP.is_set()
+        ):
+            why = (
+                cancelled
+                if cancelled
+                else f"stopped by {stop_signal()}"
+                if STOP.is_set()
+                else "the engine was sent SIGTERM"
+            )
+            raise Interrupted(
+                f"{log_name} stopped: {why}", signal_name=stop_signal() or "SIGTERM", detail=why
+            )
         if timeout_s is not None and wall > timeout_s and rc != 0 and not err_line:
             err_line = f"timeout: killed after {timeout_s:g} s wall time"
         ok = rc == 0 and err_line is None
         if not ok and err_line is None:
             tail = stderr_text.strip().splitlines()[-3:]
-            err_line = (f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else ""))
-        return EngineResult(ok, rc, wall, log, err_line, _version_from_log(log, self.log_banner),
-                            stderr_text[-2000:], cmd)
+            err_line = f"engine exited with code {rc}" + (f": {' | '.join(tail)}" if tail else "")
+        return EngineResult(
+            ok,
+            rc,
+            wall,
+            log,
+            err_line,
+            _version_from_log(log, self.log_banner),
+            stderr_text[-2000:],
+            cmd,
+        )
 
 
 @lru_cache(maxsize=1)

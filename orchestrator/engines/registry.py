@@ -6,6 +6,7 @@ contact, deck variables, derived-number hook, version and the process that runs 
 unknown name raises UnknownEngineError naming the valid ones (tests/test_structure.py checks that
 no code outside engines/ and templates/ compares a backend's name).
 """
+
 from __future__ import annotations
 
 from orchestrator.core.errors import UnknownEngineError
@@ -29,8 +30,9 @@ def backend(name: str) -> Backend:
         return ENGINES[name]
     except (KeyError, TypeError):
         valid = ", ".join(ENGINES)
-        raise UnknownEngineError(f"backend {name!r}: valid: {valid}", path="backend", value=name,
-                                 valid=valid) from None
+        raise UnknownEngineError(
+            f"backend {name!r}: valid: {valid}", path="backend", value=name, valid=valid
+        ) from None
 
 
 def check_name(name, path: str = "backend") -> str:
@@ -38,8 +40,9 @@ def check_name(name, path: str = "backend") -> str:
     if isinstance(name, str) and name in ENGINES:
         return name
     valid = ", ".join(ENGINES)
-    raise UnknownEngineError(f"{path} = {name!r}: valid: {valid}", path=path, value=name,
-                             valid=valid)
+    raise UnknownEngineError(
+        f"{path} = {name!r}: valid: {valid}", path=path, value=name, valid=valid
+    )
 
 
 def get_engine(name: str, mode: str = "module"):

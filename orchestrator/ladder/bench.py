@@ -20,6 +20,7 @@ except where concurrency is what is measured. Outputs (OUT = -o): runs/<rung>/s<
 runner's run folders), beds/ and beds-paired/ (bed caches), records.csv (one row per run),
 beds.csv, ladder.csv (one row per rung), ladder.md and pareto.png. Re-running skips finished runs.
 """
+
 from __future__ import annotations
 
 import sys
@@ -29,27 +30,51 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.ladder.definition import Ladder, full_ladder, quick_ladder
-from orchestrator.ladder.execution import (BenchConfig, _bed_cost_record, _done, _log, record_of, run_dir_of, run_ladder,
-                                          snapshot_templates)
+from orchestrator.ladder.execution import (
+    BenchConfig,
+    _bed_cost_record,
+    _done,
+    _log,
+    record_of,
+    run_dir_of,
+    run_ladder,
+    snapshot_templates,
+)
 from orchestrator.ladder.report import ladder_table, write_outputs
 
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
+
     p = argparse.ArgumentParser(prog="sinkdem bench", description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="reduced ladder on the ci scene (< 20 min)")
     p.add_argument("-o", "--output", default="runs/bench", metavar="DIR")
     p.add_argument("--jobs", type=int, default=1, help="concurrent runs (timings need 1)")
-    p.add_argument("--only", nargs="*", metavar="RUNG", help="run only these rungs (and what they need)")
+    p.add_argument(
+        "--only", nargs="*", metavar="RUNG", help="run only these rungs (and what they need)"
+    )
     p.add_argument("--dry-run", action="store_true", help="list the plan, run nothing")
-    p.add_argument("--report-only", action="store_true", help="tables and plot from finished runs only")
-    p.add_argument("--doc", metavar="FILE", help="also write the ladder section into this markdown file")
-    p.add_argument("--figure", metavar="PNG", help="where the Pareto plot goes (default OUT/pareto.png)")
+    p.add_argument(
+        "--report-only", action="store_true", help="tables and plot from finished runs only"
+    )
+    p.add_argument(
+        "--doc", metavar="FILE", help="also write the ladder section into this markdown file"
+    )
+    p.add_argument(
+        "--figure", metavar="PNG", help="where the Pareto plot goes (default OUT/pareto.png)"
+    )
     a = p.parse_args(argv)
-    return bench(a.quick, Path(a.output), a.jobs, only=tuple(a.only) if a.only else None, dry_run=a.dry_run,
-                 report_only=a.report_only, doc=Path(a.doc) if a.doc else None,
-                 figure=Path(a.figure) if a.figure else None, command="python bench/ladder.py " + " ".join(
-                     argv if argv is not None else sys.argv[1:]))
+    return bench(
+        a.quick,
+        Path(a.output),
+        a.jobs,
+        only=tuple(a.only) if a.only else None,
+        dry_run=a.dry_run,
+        report_only=a.report_only,
+        doc=Path(a.doc) if a.doc else None,
+        figure=Path(a.figure) if a.figure else None,
+        command="python bench/ladder.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+    )
 
 
 def collect(ladder: Ladder, out: Path, tdir: Optional[Path]) -> tuple[list[dict], list[dict]]:
@@ -69,15 +94,30 @@ def collect(ladder: Ladder, out: Path, tdir: Optional[Path]) -> tuple[list[dict]
     return records, beds
 
 
-def bench(quick: bool, out: Path, jobs: int = 1, *, only=None, dry_run=False, report_only=False,
-          doc: Optional[Path] = None, figure: Optional[Path] = None, command: str = "") -> int:
+def bench(
+    quick: bool,
+    out: Path,
+    jobs: int = 1,
+    *,
+    only=None,
+    dry_run=False,
+    report_only=False,
+    doc: Optional[Path] = None,
+    figure: Optional[Path] = None,
+    command: str = "",
+) -> int:
     ladder = quick_ladder() if quick else full_ladder()
     out = Path(out) / ladder.name
     out.mkdir(parents=True, exist_ok=True)
-    cfg = BenchConfig(out=out, templates=snapshot_templates(out), jobs=max(1, jobs), only=only,
-                      dry_run=dry_run)
+    cfg = BenchConfig(
+        out=out, templates=snapshot_templates(out), jobs=max(1, jobs), only=only, dry_run=dry_run
+    )
     if jobs > 1:
-        _log(cfg, f"jobs = {jobs}: runs share the cores, so the costs of this ladder are not one-core costs")
+        _log(
+            cfg,
+            f"jobs = {jobs}: runs share the cores, so the costs of this ladder are not one-core "
+            f"costs",
+        )
     t0 = time.time()
     if not report_only:
         run_ladder(ladder, cfg)
@@ -87,15 +127,26 @@ def bench(quick: bool, out: Path, jobs: int = 1, *, only=None, dry_run=False, re
     if not records:
         print("sinkdem bench: no finished runs", file=sys.stderr)
         return 1
-    rows = write_outputs(ladder, records, beds, out, command or f"sinkdem bench {'--quick ' if quick else ''}"
-                         f"-o {out.parent} --jobs {jobs}", doc=doc, figure=figure,
-                         tdir=cfg.templates)
+    rows = write_outputs(
+        ladder,
+        records,
+        beds,
+        out,
+        command or f"sinkdem bench {'--quick ' if quick else ''}-o {out.parent} --jobs {jobs}",
+        doc=doc,
+        figure=figure,
+        tdir=cfg.templates,
+    )
     print(ladder_table(rows))
-    print(f"bench: {len(records)} runs, {time.time() - t0:.0f} s; tables in {out / 'ladder.md'}, "
-          f"plot in {figure or out / 'pareto.png'}")
+    print(
+        f"bench: {len(records)} runs, {time.time() - t0:.0f} s; tables in {out / 'ladder.md'}, "
+        f"plot in {figure or out / 'pareto.png'}"
+    )
     failed = [r for r in records if r.get("status") != "ok"]
     for r in failed:
-        print(f"bench: {r['rung']} seed {r['seed']}: {r['status']}: {r.get('error')}", file=sys.stderr)
+        print(
+            f"bench: {r['rung']} seed {r['seed']}: {r['status']}: {r.get('error')}", file=sys.stderr
+        )
     return 0
 
 

@@ -1,6 +1,7 @@
 """The ladder's definition: rungs (one knob each against a reference rung), the full and the quick
 ladder, and their consistency check.
 """
+
 from __future__ import annotations
 
 import json
@@ -13,21 +14,23 @@ from orchestrator import scene as S
 @dataclass(frozen=True)
 class Rung:
     """One setting of the ladder."""
-    id: str                          # file-name safe
-    group: str                       # which knob
-    label: str                       # what it changes, for the table
-    sets: tuple = ()                 # ((dotted field, value), ...) on top of the ladder's scene
-    g_eff: Optional[str] = None      # None: the scene's g_eff
-    bed: str = "own"                 # "own": beds packed at this setting; else the rung whose beds it sinks on
-    ref: str = "ref"                 # the rung its errors are measured against
+
+    id: str  # file-name safe
+    group: str  # which knob
+    label: str  # what it changes, for the table
+    sets: tuple = ()  # ((dotted field, value), ...) on top of the ladder's scene
+    g_eff: Optional[str] = None  # None: the scene's g_eff
+    bed: str = "own"  # "own": beds packed at this setting; else the rung whose beds it sinks on
+    ref: str = "ref"  # the rung its errors are measured against
     seeds: tuple = (1, 2, 3)
     np: int = 1
     threads: int = 1
-    concurrent: int = 1              # runs started at once (the concurrency rung)
+    concurrent: int = 1  # runs started at once (the concurrency rung)
     note: str = ""
 
     def scene(self, base: str | dict, seed: int) -> S.Scene:
-        """The rung's scene: `base` (preset name or raw scene dict) with the rung's sets, g_eff, seed."""
+        """The rung's scene: `base` (preset name or raw scene dict) with the rung's sets, g_eff,
+        seed."""
         sets = [f"{k}={_toml(v)}" for k, v in self.sets]
         return S.load_scene(base, sets=sets, g_eff=self.g_eff, seed=seed)
 
@@ -38,7 +41,7 @@ class Ladder:
     scene: str
     rungs: tuple
     description: str = ""
-    base: Optional[dict] = None      # frozen raw scene the rungs start from (None: the preset `scene`)
+    base: Optional[dict] = None  # frozen raw scene the rungs start from (None: the preset `scene`)
 
     @property
     def source(self) -> str | dict:
@@ -59,12 +62,15 @@ def _toml(v: Any) -> str:
     return repr(v)
 
 
-PAPER = (("numerics.timestep_s", 1.0e-6),)           # the paper's dt at the paper's E = 1e7 Pa
+PAPER = (("numerics.timestep_s", 1.0e-6),)  # the paper's dt at the paper's E = 1e7 Pa
 
-# The standard scene as the full ladder measured it, frozen here so that the ladder's runs stay valid
-# when the preset moves (the preset now carries the ladder's recommendation, E = 1e6 Pa and a Pi floor).
+# The standard scene as the full ladder measured it, frozen here so that the ladder's runs stay
+# valid
+# when the preset moves (the preset now carries the ladder's recommendation, E = 1e6 Pa and a Pi
+# floor).
 STANDARD_AS_MEASURED = {
-    "name": "standard", "description": "standard scene as the ladder measured it (E = 1e7 Pa, fixed E)",
+    "name": "standard",
+    "description": "standard scene as the ladder measured it (E = 1e7 Pa, fixed E)",
     "bead": {"radius_m": 0.0025, "density_kg_m3": 14.0},
     "intruder": {"radius_m": 0.015, "density_kg_m3": 140.0},
     "container": {"radius_m": 0.05, "bed_depth_m": 0.08, "packing_fraction": 0.6},
@@ -78,52 +84,253 @@ def _knob_rungs(base: tuple, base_id: str, bed: str, ref: str, seeds=(1, 2, 3)) 
     """Rungs that change one cheap knob on top of `base` (a candidate setting)."""
     b = tuple(base)
     return [
-        Rung("skin-0.1", "neighbour", "skin 0.1 r", b + (("numerics.neighbor_skin_over_radius", 0.1),), bed=bed, ref=ref, seeds=seeds),
-        Rung("skin-0.5", "neighbour", "skin 0.5 r", b + (("numerics.neighbor_skin_over_radius", 0.5),), bed=bed, ref=ref, seeds=seeds),
-        Rung("skin-1.0", "neighbour", "skin 1.0 r", b + (("numerics.neighbor_skin_over_radius", 1.0),), bed=bed, ref=ref, seeds=seeds),
-        Rung("neigh-every5", "neighbour", "rebuild check every 5 steps", b + (("numerics.neighbor_every_steps", 5),), bed=bed, ref=ref, seeds=seeds),
-        Rung("neigh-delay10", "neighbour", "rebuild delay 10 steps", b + (("numerics.neighbor_delay_steps", 10),), bed=bed, ref=ref, seeds=seeds),
-        Rung("traj-1e-3", "output", "intruder output every 1e-3 s (10x sparser)", b + (("output.trajectory_interval_s", 1e-3),), bed=bed, ref=ref, seeds=seeds),
-        Rung("traj-1e-5", "output", "intruder output every 1e-5 s (10x denser)", b + (("output.trajectory_interval_s", 1e-5),), bed=bed, ref=ref, seeds=seeds),
-        Rung("dump-1e-3", "output", "full-bed dump every 1e-3 s (opt-in)", b + (("output.bed_dump_interval_s", 1e-3),), bed=bed, ref=ref, seeds=seeds),
-        Rung("fixed-run", "stop", "fixed run to stop.max_time_s (no early stop)", b + (("stop.fixed_run", True),), bed=bed, ref=ref, seeds=seeds),
-        Rung("rolling-0.1", "physics", "rolling resistance 0.1 (opt-in physics)", b + (("material.rolling_friction", 0.1),), bed=bed, ref=ref, seeds=seeds),
-        Rung("pair-legacy", "pair", "pair gran/hertz/history (damping ~ delta^1/2)", b + (("numerics.pair_variant", "gran_hertz_history"),), bed=bed, ref=ref, seeds=seeds),
+        Rung(
+            "skin-0.1",
+            "neighbour",
+            "skin 0.1 r",
+            b + (("numerics.neighbor_skin_over_radius", 0.1),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "skin-0.5",
+            "neighbour",
+            "skin 0.5 r",
+            b + (("numerics.neighbor_skin_over_radius", 0.5),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "skin-1.0",
+            "neighbour",
+            "skin 1.0 r",
+            b + (("numerics.neighbor_skin_over_radius", 1.0),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "neigh-every5",
+            "neighbour",
+            "rebuild check every 5 steps",
+            b + (("numerics.neighbor_every_steps", 5),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "neigh-delay10",
+            "neighbour",
+            "rebuild delay 10 steps",
+            b + (("numerics.neighbor_delay_steps", 10),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "traj-1e-3",
+            "output",
+            "intruder output every 1e-3 s (10x sparser)",
+            b + (("output.trajectory_interval_s", 1e-3),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "traj-1e-5",
+            "output",
+            "intruder output every 1e-5 s (10x denser)",
+            b + (("output.trajectory_interval_s", 1e-5),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "dump-1e-3",
+            "output",
+            "full-bed dump every 1e-3 s (opt-in)",
+            b + (("output.bed_dump_interval_s", 1e-3),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "fixed-run",
+            "stop",
+            "fixed run to stop.max_time_s (no early stop)",
+            b + (("stop.fixed_run", True),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "rolling-0.1",
+            "physics",
+            "rolling resistance 0.1 (opt-in physics)",
+            b + (("material.rolling_friction", 0.1),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
+        Rung(
+            "pair-legacy",
+            "pair",
+            "pair gran/hertz/history (damping ~ delta^1/2)",
+            b + (("numerics.pair_variant", "gran_hertz_history"),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+        ),
         Rung("np2", "parallel", "2 MPI ranks", b, bed=bed, ref=ref, seeds=seeds, np=2),
-        Rung("omp2", "parallel", "2 OpenMP threads (-sf omp; pair granular has no omp style)", b, bed=bed, ref=ref, seeds=seeds, threads=2),
-        Rung("pair-legacy-omp2", "parallel", "gran/hertz/history/omp, 2 threads", b + (("numerics.pair_variant", "gran_hertz_history"),), bed=bed, ref=ref, seeds=seeds, threads=2),
-        Rung("concurrent2", "parallel", "2 runs at once, 1 rank each", b, bed=bed, ref=ref, seeds=(1, 2), concurrent=2),
+        Rung(
+            "omp2",
+            "parallel",
+            "2 OpenMP threads (-sf omp; pair granular has no omp style)",
+            b,
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+            threads=2,
+        ),
+        Rung(
+            "pair-legacy-omp2",
+            "parallel",
+            "gran/hertz/history/omp, 2 threads",
+            b + (("numerics.pair_variant", "gran_hertz_history"),),
+            bed=bed,
+            ref=ref,
+            seeds=seeds,
+            threads=2,
+        ),
+        Rung(
+            "concurrent2",
+            "parallel",
+            "2 runs at once, 1 rank each",
+            b,
+            bed=bed,
+            ref=ref,
+            seeds=(1, 2),
+            concurrent=2,
+        ),
     ]
 
 
 def full_ladder() -> Ladder:
-    """The ladder on the `standard` scene (~5800 beads); reference: the paper's dt = 1e-6 s, E = 1e7 Pa."""
+    """The ladder on the `standard` scene (~5800 beads); reference: the paper's dt = 1e-6 s, E = 1e7
+    Pa."""
     F = "numerics.timestep_rayleigh_fraction"
     E = "material.youngs_modulus_Pa"
-    base = ((E, 1.0e6), (F, 0.3))                       # the candidate the knob rungs vary (see docs)
+    base = ((E, 1.0e6), (F, 0.3))  # the candidate the knob rungs vary (see docs)
     rungs = [
-        Rung("ref", "reference", "paper: dt = 1e-6 s (0.062 T_R), E = 1e7 Pa", PAPER, bed="own", ref="ref"),
+        Rung(
+            "ref",
+            "reference",
+            "paper: dt = 1e-6 s (0.062 T_R), E = 1e7 Pa",
+            PAPER,
+            bed="own",
+            ref="ref",
+        ),
         Rung("dt-0.2", "timestep", "dt = 0.2 T_R, E = 1e7", ((F, 0.2),), bed="ref"),
-        Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (the standard preset before this ladder)", ((F, 0.3),), bed="ref"),
-        Rung("dt-0.35", "timestep", "dt = 0.35 T_R (stability limit), E = 1e7", ((F, 0.35),), bed="ref"),
-        Rung("E3e6-0.3", "stiffness", "E = 3e6 (Pi = 8.7e6), dt = 0.3 T_R", ((E, 3.0e6), (F, 0.3)), bed="ref"),
-        Rung("E1e6-0.2", "stiffness", "E = 1e6 (Pi = 2.9e6), dt = 0.2 T_R", ((E, 1.0e6), (F, 0.2)), bed="ref"),
+        Rung(
+            "dt-0.3",
+            "timestep",
+            "dt = 0.3 T_R, E = 1e7 (the standard preset before this ladder)",
+            ((F, 0.3),),
+            bed="ref",
+        ),
+        Rung(
+            "dt-0.35",
+            "timestep",
+            "dt = 0.35 T_R (stability limit), E = 1e7",
+            ((F, 0.35),),
+            bed="ref",
+        ),
+        Rung(
+            "E3e6-0.3",
+            "stiffness",
+            "E = 3e6 (Pi = 8.7e6), dt = 0.3 T_R",
+            ((E, 3.0e6), (F, 0.3)),
+            bed="ref",
+        ),
+        Rung(
+            "E1e6-0.2",
+            "stiffness",
+            "E = 1e6 (Pi = 2.9e6), dt = 0.2 T_R",
+            ((E, 1.0e6), (F, 0.2)),
+            bed="ref",
+        ),
         Rung("E1e6-0.3", "stiffness", "E = 1e6 (Pi = 2.9e6), dt = 0.3 T_R", base, bed="ref"),
-        Rung("E1e5-0.3", "stiffness", "E = 1e5 (Pi = 2.9e5), dt = 0.3 T_R", ((E, 1.0e5), (F, 0.3)), bed="ref"),
-        Rung("dt-0.3-own", "pipeline", "dt = 0.3 T_R, E = 1e7, beds packed at it", ((F, 0.3),), bed="own"),
-        Rung("E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"),
-        Rung("r-3mm", "geometry", "beads r = 3 mm (R/r = 5 instead of 6)", base + (("bead.radius_m", 0.003),), bed="own", ref="E1e6-0.3-own"),
-        Rung("lambda-40mm", "geometry", "container radius 40 mm (16 r instead of 20 r)", base + (("container.radius_m", 0.04),), bed="own", ref="E1e6-0.3-own"),
-        Rung("depth-60mm", "geometry", "bed depth 60 mm instead of 80", base + (("container.bed_depth_m", 0.06),), bed="own", ref="E1e6-0.3-own"),
-        Rung("moon-fixedE", "gravity", "Moon, fixed E = 1e7 (Pi = 1.8e8), dt = 0.3 T_R", ((F, 0.3),), g_eff="moon", bed="ref", ref="moon-fixedE"),
-        Rung("moon-Pifloor", "gravity", "Moon, Pi_floor 3e6 (E = 1.7e5), dt = 0.3 T_R",
-             ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
-             g_eff="moon", bed="ref", ref="moon-fixedE"),
+        Rung(
+            "E1e5-0.3",
+            "stiffness",
+            "E = 1e5 (Pi = 2.9e5), dt = 0.3 T_R",
+            ((E, 1.0e5), (F, 0.3)),
+            bed="ref",
+        ),
+        Rung(
+            "dt-0.3-own",
+            "pipeline",
+            "dt = 0.3 T_R, E = 1e7, beds packed at it",
+            ((F, 0.3),),
+            bed="own",
+        ),
+        Rung(
+            "E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"
+        ),
+        Rung(
+            "r-3mm",
+            "geometry",
+            "beads r = 3 mm (R/r = 5 instead of 6)",
+            base + (("bead.radius_m", 0.003),),
+            bed="own",
+            ref="E1e6-0.3-own",
+        ),
+        Rung(
+            "lambda-40mm",
+            "geometry",
+            "container radius 40 mm (16 r instead of 20 r)",
+            base + (("container.radius_m", 0.04),),
+            bed="own",
+            ref="E1e6-0.3-own",
+        ),
+        Rung(
+            "depth-60mm",
+            "geometry",
+            "bed depth 60 mm instead of 80",
+            base + (("container.bed_depth_m", 0.06),),
+            bed="own",
+            ref="E1e6-0.3-own",
+        ),
+        Rung(
+            "moon-fixedE",
+            "gravity",
+            "Moon, fixed E = 1e7 (Pi = 1.8e8), dt = 0.3 T_R",
+            ((F, 0.3),),
+            g_eff="moon",
+            bed="ref",
+            ref="moon-fixedE",
+        ),
+        Rung(
+            "moon-Pifloor",
+            "gravity",
+            "Moon, Pi_floor 3e6 (E = 1.7e5), dt = 0.3 T_R",
+            ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
+            g_eff="moon",
+            bed="ref",
+            ref="moon-fixedE",
+        ),
     ]
     rungs += _knob_rungs(base, "E1e6-0.3", bed="ref", ref="E1e6-0.3")
-    return Ladder("standard", "standard", tuple(rungs),
-                  "standard scene with E = 1e7 Pa; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)",
-                  base=STANDARD_AS_MEASURED)
+    return Ladder(
+        "standard",
+        "standard",
+        tuple(rungs),
+        "standard scene with E = 1e7 Pa; reference = the paper's settings (dt = 1e-6 s, E = 1e7 "
+        "Pa)",
+        base=STANDARD_AS_MEASURED,
+    )
 
 
 def quick_ladder() -> Ladder:
@@ -136,23 +343,80 @@ def quick_ladder() -> Ladder:
         Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (ci preset)", ((F, 0.3),), bed="ref"),
         Rung("E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R", base, bed="ref"),
         Rung("E1e5-0.3", "stiffness", "E = 1e5, dt = 0.3 T_R", ((E, 1.0e5), (F, 0.3)), bed="ref"),
-        Rung("E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"),
-        Rung("skin-0.5", "neighbour", "skin 0.5 r", base + (("numerics.neighbor_skin_over_radius", 0.5),), bed="ref", ref="E1e6-0.3"),
-        Rung("traj-1e-3", "output", "intruder output every 1e-3 s", base + (("output.trajectory_interval_s", 1e-3),), bed="ref", ref="E1e6-0.3"),
-        Rung("dump-1e-3", "output", "full-bed dump every 1e-3 s", base + (("output.bed_dump_interval_s", 1e-3),), bed="ref", ref="E1e6-0.3"),
-        Rung("fixed-run", "stop", "fixed run (no early stop)", base + (("stop.fixed_run", True),), bed="ref", ref="E1e6-0.3"),
-        Rung("pair-legacy", "pair", "pair gran/hertz/history", base + (("numerics.pair_variant", "gran_hertz_history"),), bed="ref", ref="E1e6-0.3"),
+        Rung(
+            "E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"
+        ),
+        Rung(
+            "skin-0.5",
+            "neighbour",
+            "skin 0.5 r",
+            base + (("numerics.neighbor_skin_over_radius", 0.5),),
+            bed="ref",
+            ref="E1e6-0.3",
+        ),
+        Rung(
+            "traj-1e-3",
+            "output",
+            "intruder output every 1e-3 s",
+            base + (("output.trajectory_interval_s", 1e-3),),
+            bed="ref",
+            ref="E1e6-0.3",
+        ),
+        Rung(
+            "dump-1e-3",
+            "output",
+            "full-bed dump every 1e-3 s",
+            base + (("output.bed_dump_interval_s", 1e-3),),
+            bed="ref",
+            ref="E1e6-0.3",
+        ),
+        Rung(
+            "fixed-run",
+            "stop",
+            "fixed run (no early stop)",
+            base + (("stop.fixed_run", True),),
+            bed="ref",
+            ref="E1e6-0.3",
+        ),
+        Rung(
+            "pair-legacy",
+            "pair",
+            "pair gran/hertz/history",
+            base + (("numerics.pair_variant", "gran_hertz_history"),),
+            bed="ref",
+            ref="E1e6-0.3",
+        ),
         Rung("np2", "parallel", "2 MPI ranks", base, bed="ref", ref="E1e6-0.3", np=2),
-        Rung("moon-Pifloor", "gravity", "Moon, Pi_floor 3e6, dt = 0.3 T_R",
-             ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
-             g_eff="moon", bed="ref", ref="moon-fixedE"),
-        Rung("moon-fixedE", "gravity", "Moon, fixed E = 1e7, dt = 0.3 T_R", ((F, 0.3),), g_eff="moon", bed="ref", ref="moon-fixedE"),
+        Rung(
+            "moon-Pifloor",
+            "gravity",
+            "Moon, Pi_floor 3e6, dt = 0.3 T_R",
+            ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
+            g_eff="moon",
+            bed="ref",
+            ref="moon-fixedE",
+        ),
+        Rung(
+            "moon-fixedE",
+            "gravity",
+            "Moon, fixed E = 1e7, dt = 0.3 T_R",
+            ((F, 0.3),),
+            g_eff="moon",
+            bed="ref",
+            ref="moon-fixedE",
+        ),
     ]
-    return Ladder("quick", "ci", tuple(rungs), "ci scene; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)")
+    return Ladder(
+        "quick",
+        "ci",
+        tuple(rungs),
+        "ci scene; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)",
+    )
 
 
 def check_ladder(ladder: Ladder) -> None:
-    """Every bed and ref names a rung; a rung sinks on a bed that is packed (no chains of aliases)."""
+    """Every bed and ref names a rung; a rung sinks on a bed that is packed (no chains of
+    aliases)."""
     ids = [r.id for r in ladder.rungs]
     if len(set(ids)) != len(ids):
         raise ValueError(f"duplicate rung ids in ladder {ladder.name}")

@@ -1,6 +1,7 @@
 """The ladder's execution: each rung's seeds run (once: finished runs are skipped), beds packed or
 aliased for paired rungs, and the cost read from the engine logs.
 """
+
 from __future__ import annotations
 
 import concurrent.futures as cf
@@ -18,25 +19,36 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.ladder.definition import Ladder, Rung, check_ladder
-from orchestrator.readers.markers import NLOCAL_RE, loop_sections, neighbor_builds  # noqa: F401 (re-exported)
+
+# noqa: F401 (re-exported)
+from orchestrator.readers.markers import loop_sections, neighbor_builds
 from orchestrator.run.result import read_result
 
 
-
 def log_costs(path: Path) -> dict:
-    """Loop seconds, CPU seconds (loop x CPU use), steps, particle-steps, neighbour builds of a log."""
+    """Loop seconds, CPU seconds (loop x CPU use), steps, particle-steps, neighbour builds of a
+    log."""
     try:
         text = Path(path).read_text(errors="replace")
     except OSError:
         return {}
     secs = loop_sections(text)
     loop = sum(s["loop_s"] for s in secs)
-    cpu = sum(s["loop_s"] * (s["cpu_pct"] if s["cpu_pct"] is not None else 100.0) / 100.0 for s in secs)
+    cpu = sum(
+        s["loop_s"] * (s["cpu_pct"] if s["cpu_pct"] is not None else 100.0) / 100.0 for s in secs
+    )
     steps = sum(s["steps"] for s in secs)
     psteps = float(sum(s["steps"] * s["atoms"] for s in secs))
     builds, dangerous = neighbor_builds(text)
-    return {"loop_s": loop, "cpu_s": cpu, "steps": steps, "particle_steps": psteps,
-            "cpu_use": cpu / loop if loop > 0 else None, "neighbor_builds": builds, "dangerous_builds": dangerous}
+    return {
+        "loop_s": loop,
+        "cpu_s": cpu,
+        "steps": steps,
+        "particle_steps": psteps,
+        "cpu_use": cpu / loop if loop > 0 else None,
+        "neighbor_builds": builds,
+        "dangerous_builds": dangerous,
+    }
 
 
 def templates_digest(spec_json: Path) -> str:
@@ -49,16 +61,14 @@ def templates_digest(spec_json: Path) -> str:
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:10]
 
 
-
-
-
-
 @dataclass
 class BenchConfig:
     out: Path
-    templates: Optional[Path] = None  # frozen copy of the templates every run of the ladder renders from
+    templates: Optional[Path] = (
+        None  # frozen copy of the templates every run of the ladder renders from
+    )
     jobs: int = 1
-    only: Optional[tuple] = None     # rung ids to run (None: all)
+    only: Optional[tuple] = None  # rung ids to run (None: all)
     dry_run: bool = False
     progress: bool = True
 
@@ -81,8 +91,10 @@ def _scene_key(d: dict) -> dict:
 
 
 def template_shas(tdir: Optional[Path], backend: str = "lammps") -> dict:
-    """name -> sha256 of every template a run rendering from `tdir` (over the shipped ones) loads."""
+    """name -> sha256 of every template a run rendering from `tdir` (over the shipped ones)
+    loads."""
     from orchestrator.scene.fingerprint import template_file_shas
+
     return {f"{backend}/{name}": sha for name, sha in template_file_shas(backend, tdir).items()}
 
 
@@ -90,8 +102,8 @@ def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optiona
     """result.json of a complete run (any status: a failed rung is not rerun) of this scene rendered
     from these templates, else None.
 
-    Compared by content (the scene's fields and the sha256 of every template spec.json lists), not by
-    spec_hash, so that a run stays valid when only the way hashes are formed changes."""
+    Compared by content (the scene's fields and the sha256 of every template spec.json lists), not
+    by spec_hash, so that a run stays valid when only the way hashes are formed changes."""
     sf = run_dir / "spec.json"
     res = read_result(run_dir)
     if res is None or not sf.exists():
@@ -111,13 +123,16 @@ def _done(run_dir: Path, scene: S.Scene, tdir: Optional[Path] = None) -> Optiona
 
 def snapshot_templates(out: Path) -> Path:
     """OUT/templates: a copy of the shipped templates made when the ladder first runs; every run of
-    the ladder renders from it, so that edits to the shipped templates during a long benchmark do not
-    mix template versions (ladder.md names its fingerprint and the shipped one)."""
+    the ladder renders from it, so that edits to the shipped templates during a long benchmark do
+    not mix template versions (ladder.md names its fingerprint and the shipped one)."""
     from orchestrator.decks.render import shipped_dir
+
     dst = Path(out) / "templates"
     if not dst.is_dir():
         tmp = Path(out) / f".templates-{uuid.uuid4().hex[:8]}"
-        shutil.copytree(shipped_dir(), tmp, ignore=shutil.ignore_patterns("__pycache__", "*.py", "*.pyc"))
+        shutil.copytree(
+            shipped_dir(), tmp, ignore=shutil.ignore_patterns("__pycache__", "*.py", "*.pyc")
+        )
         os.replace(tmp, dst)
     return dst
 
@@ -125,6 +140,7 @@ def snapshot_templates(out: Path) -> Path:
 def _alias_bed(src_dir: Path, dst_cache: Path, key: str) -> None:
     """Make `dst_cache/key` the bed in `src_dir` (hard links): a paired rung sinks on that bed."""
     from orchestrator.run.beds import _load
+
     dst = Path(dst_cache) / key
     if (dst / "bed.json").exists():
         return
@@ -164,10 +180,14 @@ def source_bed_dir(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig) -> P
     src = ladder.rung(rung.bed)
     res = _done(run_dir_of(cfg.out, src, seed), src.scene(ladder.source, seed), cfg.templates)
     if res is None:
-        raise RuntimeError(f"rung {rung.id} seed {seed} sinks on the bed of rung {src.id}, which has not run")
+        raise RuntimeError(
+            f"rung {rung.id} seed {seed} sinks on the bed of rung {src.id}, which has not run"
+        )
     d = Path(cfg.out) / "beds" / res["bed_key"]
     if not (d / "bed.json").exists():
-        raise RuntimeError(f"bed {res['bed_key']} of rung {src.id} seed {seed} is not in {d.parent}")
+        raise RuntimeError(
+            f"bed {res['bed_key']} of rung {src.id} seed {seed} is not in {d.parent}"
+        )
     return d
 
 
@@ -176,6 +196,7 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
 
     alone: no other ladder run shares the machine with this one (recorded as jobs = 1)."""
     from orchestrator.run.runner import RunOptions, run_scene
+
     scene = rung.scene(ladder.source, seed)
     rdir = run_dir_of(cfg.out, rung, seed)
     res = _done(rdir, scene, cfg.templates)
@@ -189,8 +210,12 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
             cache = Path(cfg.out) / "beds-paired"
             key = S.Target.of(scene, "lammps", cfg.templates).bed_key
             if (cache / key / "bed.json").exists():
-                old = json.loads(_aliases_file(cfg.out).read_text()).get(key) if _aliases_file(cfg.out).exists() else None
-                if old != src.name:   # an alias to another bed (a source run was redone): replace it
+                old = (
+                    json.loads(_aliases_file(cfg.out).read_text()).get(key)
+                    if _aliases_file(cfg.out).exists()
+                    else None
+                )
+                if old != src.name:  # an alias to another bed (a source run was redone): replace it
                     shutil.rmtree(cache / key)
             _alias_bed(src, cache, key)
             _record_alias(cfg.out, key, src.name)
@@ -198,30 +223,57 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
         if rdir.exists():
             shutil.rmtree(rdir)
         rdir.mkdir(parents=True)
-        opts = RunOptions(run_dir=rdir, np_ranks=rung.np, threads=rung.threads, bed_cache=cache,
-                          progress=False, label=f"{rung.id} s{seed}")
+        opts = RunOptions(
+            run_dir=rdir,
+            np_ranks=rung.np,
+            threads=rung.threads,
+            bed_cache=cache,
+            progress=False,
+            label=f"{rung.id} s{seed}",
+        )
         res = run_scene(S.Target.of(scene, "lammps", cfg.templates), opts).to_dict()
-        (rdir / "bench.json").write_text(json.dumps({"load1_start": load0, "load1_end": os.getloadavg()[0],
-                                                      "started": t0, "elapsed_s": time.time() - t0,
-                                                      "jobs": 1 if alone else cfg.jobs}))
-        _log(cfg, f"  -> {res.get('status')} z_sink {res.get('z_sink_m')} t_sink {res.get('t_sink_s')} "
-                  f"loop {res.get('loop_s')}")
+        (rdir / "bench.json").write_text(
+            json.dumps(
+                {
+                    "load1_start": load0,
+                    "load1_end": os.getloadavg()[0],
+                    "started": t0,
+                    "elapsed_s": time.time() - t0,
+                    "jobs": 1 if alone else cfg.jobs,
+                }
+            )
+        )
+        _log(
+            cfg,
+            f"  -> {res.get('status')} z_sink {res.get('z_sink_m')} t_sink {res.get('t_sink_s')} "
+            f"loop {res.get('loop_s')}",
+        )
     return record_of(ladder, rung, seed, cfg.out, res)
 
 
 def _bed_cost_record(rung: Rung, seed: int, bdir: Path) -> dict:
     info = json.loads((bdir / "bed.json").read_text())
     c = log_costs(bdir / "log.bed")
-    return {"rung": rung.id, "seed": seed, "bed_key": info["key"], "bed_wall_s": info["wall_s"],
-            "bed_loop_s": c.get("loop_s"), "bed_cpu_s": c.get("cpu_s"), "bed_steps": c.get("steps"),
-            "bed_particle_steps": c.get("particle_steps"), "bed_cpu_use": c.get("cpu_use"),
-            "packing_fraction": info["packing_fraction"], "bed_surface_m": info["surface_height_m"],
-            "settle_steps": info["settle_steps"]}
+    return {
+        "rung": rung.id,
+        "seed": seed,
+        "bed_key": info["key"],
+        "bed_wall_s": info["wall_s"],
+        "bed_loop_s": c.get("loop_s"),
+        "bed_cpu_s": c.get("cpu_s"),
+        "bed_steps": c.get("steps"),
+        "bed_particle_steps": c.get("particle_steps"),
+        "bed_cpu_use": c.get("cpu_use"),
+        "packing_fraction": info["packing_fraction"],
+        "bed_surface_m": info["surface_height_m"],
+        "settle_steps": info["settle_steps"],
+    }
 
 
 def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) -> dict:
     """Pack (or reuse) seed `seed`'s bed at this rung's own setting: its cost and packing."""
     from orchestrator.run.beds import ensure_bed
+
     scene = rung.scene(ladder.source, seed)
     cache = Path(cfg.out) / "beds"
     target = S.Target.of(scene, "lammps", cfg.templates)
@@ -239,29 +291,55 @@ def record_of(ladder: Ladder, rung: Rung, seed: int, out: Path, res: dict) -> di
     bench = {}
     if (rdir / "bench.json").exists():
         bench = json.loads((rdir / "bench.json").read_text())
-    rec = {"ladder": ladder.name, "rung": rung.id, "group": rung.group, "seed": seed,
-           "status": res.get("status"), "stop_reason": res.get("stop_reason"),
-           "z_sink_m": res.get("z_sink_m"), "t_sink_s": res.get("t_sink_s"),
-           "kappa_N_m": res.get("kappa_N_m"), "kappa_energy_N_m": res.get("kappa_energy_N_m"),
-           "Pi": res.get("Pi"), "timestep_s": res.get("timestep_s"), "g_eff_m_s2": res.get("g_eff_m_s2"),
-           "particles": res.get("particles"), "np": rung.np, "threads": rung.threads,
-           "concurrent": rung.concurrent,
-           "sink_loop_s": sink.get("loop_s"), "sink_cpu_s": sink.get("cpu_s"),
-           "sink_cpu_use": sink.get("cpu_use"), "sink_steps": sink.get("steps"),
-           "sink_particle_steps": sink.get("particle_steps"), "sink_wall_s": res.get("wall_s"),
-           "total_wall_s": res.get("total_wall_s"),
-           "neighbor_builds": sink.get("neighbor_builds"), "dangerous_builds": sink.get("dangerous_builds"),
-           "bed_key": bed_key, "bed_origin": aliases.get(bed_key, bed_key),
-           "packing_fraction": res.get("packing_fraction"), "bed_depth_m": res.get("bed_depth_m"),
-           "templates": templates_digest(rdir / "spec.json"),
-           "load1_start": bench.get("load1_start"), "load1_end": bench.get("load1_end"),
-           "elapsed_s": bench.get("elapsed_s"), "batch_elapsed_s": bench.get("batch_elapsed_s"),
-           "jobs": bench.get("jobs", 1),
-           "error": res.get("error")}
-    if rung.bed == "own":   # the bed this run packed (or reused from an earlier run of the same key)
+    rec = {
+        "ladder": ladder.name,
+        "rung": rung.id,
+        "group": rung.group,
+        "seed": seed,
+        "status": res.get("status"),
+        "stop_reason": res.get("stop_reason"),
+        "z_sink_m": res.get("z_sink_m"),
+        "t_sink_s": res.get("t_sink_s"),
+        "kappa_N_m": res.get("kappa_N_m"),
+        "kappa_energy_N_m": res.get("kappa_energy_N_m"),
+        "Pi": res.get("Pi"),
+        "timestep_s": res.get("timestep_s"),
+        "g_eff_m_s2": res.get("g_eff_m_s2"),
+        "particles": res.get("particles"),
+        "np": rung.np,
+        "threads": rung.threads,
+        "concurrent": rung.concurrent,
+        "sink_loop_s": sink.get("loop_s"),
+        "sink_cpu_s": sink.get("cpu_s"),
+        "sink_cpu_use": sink.get("cpu_use"),
+        "sink_steps": sink.get("steps"),
+        "sink_particle_steps": sink.get("particle_steps"),
+        "sink_wall_s": res.get("wall_s"),
+        "total_wall_s": res.get("total_wall_s"),
+        "neighbor_builds": sink.get("neighbor_builds"),
+        "dangerous_builds": sink.get("dangerous_builds"),
+        "bed_key": bed_key,
+        "bed_origin": aliases.get(bed_key, bed_key),
+        "packing_fraction": res.get("packing_fraction"),
+        "bed_depth_m": res.get("bed_depth_m"),
+        "templates": templates_digest(rdir / "spec.json"),
+        "load1_start": bench.get("load1_start"),
+        "load1_end": bench.get("load1_end"),
+        "elapsed_s": bench.get("elapsed_s"),
+        "batch_elapsed_s": bench.get("batch_elapsed_s"),
+        "jobs": bench.get("jobs", 1),
+        "error": res.get("error"),
+    }
+    if rung.bed == "own":  # the bed this run packed (or reused from an earlier run of the same key)
         bc = log_costs(rdir / "log.bed")
-        rec.update({"bed_loop_s": bc.get("loop_s"), "bed_cpu_s": bc.get("cpu_s"), "bed_steps": bc.get("steps"),
-                    "bed_particle_steps": bc.get("particle_steps")})
+        rec.update(
+            {
+                "bed_loop_s": bc.get("loop_s"),
+                "bed_cpu_s": bc.get("cpu_s"),
+                "bed_steps": bc.get("steps"),
+                "bed_particle_steps": bc.get("particle_steps"),
+            }
+        )
     return rec
 
 
@@ -270,9 +348,13 @@ def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
     recs = []
     seeds = list(rung.seeds)
     for i in range(0, len(seeds), rung.concurrent):
-        batch = seeds[i:i + rung.concurrent]
-        todo = [s for s in batch
-                if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.source, s), cfg.templates) is None]
+        batch = seeds[i : i + rung.concurrent]
+        todo = [
+            s
+            for s in batch
+            if _done(run_dir_of(cfg.out, rung, s), rung.scene(ladder.source, s), cfg.templates)
+            is None
+        ]
         t0 = time.time()
         with cf.ThreadPoolExecutor(len(batch)) as ex:
             got = list(ex.map(lambda s: run_one(ladder, rung, s, cfg), batch))
@@ -283,8 +365,12 @@ def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
                 d = json.loads(f.read_text())
                 d["batch_elapsed_s"] = elapsed
                 f.write_text(json.dumps(d))
-            got = [record_of(ladder, rung, s, cfg.out, read_result(run_dir_of(cfg.out, rung, s)).to_dict())
-                   for s in batch]
+            got = [
+                record_of(
+                    ladder, rung, s, cfg.out, read_result(run_dir_of(cfg.out, rung, s)).to_dict()
+                )
+                for s in batch
+            ]
         recs += got
     return recs
 
@@ -301,26 +387,31 @@ def plan_of(ladder: Ladder, only: Optional[tuple] = None) -> list[Rung]:
 
 
 def run_ladder(ladder: Ladder, cfg: BenchConfig) -> tuple[list[dict], list[dict]]:
-    """Run every rung: first the rungs whose beds others sink on, then the rest in ladder order, then
-    the own-bed cost of each paired rung (seed 1), concurrency rungs last and alone."""
+    """Run every rung: first the rungs whose beds others sink on, then the rest in ladder order,
+    then the own-bed cost of each paired rung (seed 1), concurrency rungs last and alone."""
     check_ladder(ladder)
     plan = plan_of(ladder, cfg.only)
     if cfg.dry_run:
         for r in plan:
-            print(f"{r.id:18s} group={r.group:10s} bed={r.bed:10s} ref={r.ref:12s} seeds={r.seeds} np={r.np} "
-                  f"threads={r.threads} concurrent={r.concurrent} g_eff={r.g_eff} sets={dict(r.sets)}")
+            print(
+                f"{r.id:18s} group={r.group:10s} bed={r.bed:10s} ref={r.ref:12s} seeds={r.seeds} "
+                f"np={r.np} "
+                f"threads={r.threads} concurrent={r.concurrent} g_eff={r.g_eff} sets={dict(r.sets)}"
+            )
         return [], []
     records, beds = [], []
     serial = [r for r in plan if r.concurrent == 1 and r.np == 1 and r.threads == 1]
     sources = {r.bed for r in plan if r.bed != "own"}
-    for batch in ([(r, s) for r in serial if r.id in sources for s in r.seeds],     # beds others sink on
-                  [(r, s) for r in serial if r.id not in sources for s in r.seeds]):  # ladder order
+    for batch in (
+        [(r, s) for r in serial if r.id in sources for s in r.seeds],  # beds others sink on
+        [(r, s) for r in serial if r.id not in sources for s in r.seeds],
+    ):  # ladder order
         if cfg.jobs <= 1:
             records += [run_one(ladder, r, s, cfg, alone=True) for r, s in batch]
         else:
             with cf.ThreadPoolExecutor(cfg.jobs) as ex:
                 records += list(ex.map(lambda rs: run_one(ladder, rs[0], rs[1], cfg), batch))
-    for r in plan:      # MPI ranks and OpenMP threads use the cores themselves: one run at a time
+    for r in plan:  # MPI ranks and OpenMP threads use the cores themselves: one run at a time
         if r.concurrent == 1 and (r.np > 1 or r.threads > 1):
             records += [run_one(ladder, r, s, cfg, alone=True) for s in r.seeds]
     for r in plan:

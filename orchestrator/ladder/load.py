@@ -19,6 +19,7 @@ Two ladders:
 Run ``python bench/paper_load.py -o ~/sinkdem-bench --doc docs/benchmarks.md``: finished runs are
 reused (result.json of the same spec hash), so it can be stopped and started again.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,13 +55,18 @@ DT = "numerics.timestep_s"
 
 LOAD_BASE = {
     "name": "paper-load",
-    "description": "the paper's intruder and beads in a 5 cm container, 10 cm deep (paper-load ladder)",
+    "description": "the paper's intruder and beads in a 5 cm container, 10 cm deep (paper-load "
+    "ladder)",
     "bead": {"radius_m": 0.0025, "density_kg_m3": 14.0},
     "intruder": {"radius_m": 0.02, "density_kg_m3": 700.0},
     "container": {"radius_m": 0.05, "bed_depth_m": 0.10, "packing_fraction": 0.60},
     "material": {"youngs_modulus_Pa": 1.0e7},
-    "settle": {"protocol": "target", "youngs_modulus_Pa": 1.0e5, "timestep_rayleigh_fraction": 0.3,
-               "ke_per_bead_threshold": 1e-4},
+    "settle": {
+        "protocol": "target",
+        "youngs_modulus_Pa": 1.0e5,
+        "timestep_rayleigh_fraction": 0.3,
+        "ke_per_bead_threshold": 1e-4,
+    },
     "numerics": {"timestep_rayleigh_fraction": 0.3, "stiffness_policy": "fixed_E"},
     "stop": {"fixed_run": True, "max_time_s": 0.09},
     "output": {"trajectory_interval_s": 1e-4},
@@ -70,7 +76,8 @@ LOAD_BASE = {
 FARFIELD_BASE = {
     **LOAD_BASE,
     "name": "paper-load-wide",
-    "description": "the paper's intruder and beads in a 10 cm container, 12 cm deep (far-field ladder)",
+    "description": "the paper's intruder and beads in a 10 cm container, 12 cm deep (far-field "
+    "ladder)",
     "container": {"radius_m": 0.10, "bed_depth_m": 0.12, "packing_fraction": 0.61},
     "material": {"youngs_modulus_Pa": 1.0e6},
 }
@@ -83,7 +90,7 @@ class LoadRung:
     label: str
     sets: tuple = ()
     ref: str = "ref"
-    paired: bool = True      # sinks on the ladder's shared bed of the same seed
+    paired: bool = True  # sinks on the ladder's shared bed of the same seed
 
 
 def load_ladder() -> tuple[dict, list[LoadRung]]:
@@ -93,18 +100,39 @@ def load_ladder() -> tuple[dict, list[LoadRung]]:
         LoadRung("E3e6-0.2", "stiffness", "E = 3e6, dt = 0.2 T_R", ((E, 3.0e6), (F, 0.2))),
         LoadRung("E3e6-0.3", "stiffness", "E = 3e6, dt = 0.3 T_R", ((E, 3.0e6), (F, 0.3))),
         LoadRung("E1e6-0.2", "stiffness", "E = 1e6, dt = 0.2 T_R", ((E, 1.0e6), (F, 0.2))),
-        LoadRung("E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R (paper-fast)", ((E, 1.0e6), (F, 0.3))),
+        LoadRung(
+            "E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R (paper-fast)", ((E, 1.0e6), (F, 0.3))
+        ),
         LoadRung("E1e6-0.35", "timestep", "E = 1e6, dt = 0.35 T_R", ((E, 1.0e6), (F, 0.35))),
-        LoadRung("E1e6-0.4", "timestep", "E = 1e6, dt = 0.4 T_R (above the stable limit 0.35)",
-                 ((E, 1.0e6), (F, 0.4), ("numerics.allow_unstable_timestep", True))),
-        LoadRung("bed-dt0.35", "bed", "paper-fast numerics on a bed packed at dt = 0.35 T_R (not 0.3)",
-                 ((E, 1.0e6), (F, 0.3), ("settle.timestep_rayleigh_fraction", 0.35)), ref="E1e6-0.3",
-                 paired=False),
-        LoadRung("bed+sink-0.35", "bed", "bed and sink at dt = 0.35 T_R (the bed's own and the sink's)",
-                 ((E, 1.0e6), (F, 0.35), ("settle.timestep_rayleigh_fraction", 0.35)), ref="E1e6-0.3",
-                 paired=False),
-        LoadRung("bed-E1e7", "bed", "paper numerics on a bed packed at E = 1e7 (not the soft bed)",
-                 ((DT, 1.0e-6), ("settle.youngs_modulus_Pa", 1.0e7)), paired=False),
+        LoadRung(
+            "E1e6-0.4",
+            "timestep",
+            "E = 1e6, dt = 0.4 T_R (above the stable limit 0.35)",
+            ((E, 1.0e6), (F, 0.4), ("numerics.allow_unstable_timestep", True)),
+        ),
+        LoadRung(
+            "bed-dt0.35",
+            "bed",
+            "paper-fast numerics on a bed packed at dt = 0.35 T_R (not 0.3)",
+            ((E, 1.0e6), (F, 0.3), ("settle.timestep_rayleigh_fraction", 0.35)),
+            ref="E1e6-0.3",
+            paired=False,
+        ),
+        LoadRung(
+            "bed+sink-0.35",
+            "bed",
+            "bed and sink at dt = 0.35 T_R (the bed's own and the sink's)",
+            ((E, 1.0e6), (F, 0.35), ("settle.timestep_rayleigh_fraction", 0.35)),
+            ref="E1e6-0.3",
+            paired=False,
+        ),
+        LoadRung(
+            "bed-E1e7",
+            "bed",
+            "paper numerics on a bed packed at E = 1e7 (not the soft bed)",
+            ((DT, 1.0e-6), ("settle.youngs_modulus_Pa", 1.0e7)),
+            paired=False,
+        ),
     ]
 
 
@@ -114,7 +142,12 @@ def farfield_ladder() -> tuple[dict, list[LoadRung]]:
         LoadRung("ref", "reference", "E = 1e6, dt = 0.3 T_R, every bead integrated", ()),
         LoadRung("ff-r60", "farfield", "frozen beyond 60 mm of the axis (3 R)", ((FR, 0.06),)),
         LoadRung("ff-r45", "farfield", "frozen beyond 45 mm of the axis (2.25 R)", ((FR, 0.045),)),
-        LoadRung("ff-r60-b20", "farfield", "frozen beyond 60 mm and below 20 mm", ((FR, 0.06), (FB, 0.02))),
+        LoadRung(
+            "ff-r60-b20",
+            "farfield",
+            "frozen beyond 60 mm and below 20 mm",
+            ((FR, 0.06), (FB, 0.02)),
+        ),
     ]
 
 
@@ -132,6 +165,7 @@ def rung_scene(base: dict, rung: LoadRung, seed: int) -> S.Scene:
 def trajectory_metrics(traj_csv: Path, g_m_s2: float, mass_kg: float, lambda_m: float) -> dict:
     """Depth and speed at FIXED_TIMES_S, peak speed, and kappa of Eq. 2 over FIT_WINDOW_S."""
     import pandas as pd
+
     d = pd.read_csv(traj_csv)
     t, z, v, a = (d[c].to_numpy() for c in ("t_s", "z_m", "v_m_s", "a_m_s2"))
     out: dict = {"t_end_s": float(t[-1]), "z_end_m": float(z[-1]), "v_max_m_s": float(v.max())}
@@ -158,29 +192,56 @@ def run_dir_of(out: Path, ladder: str, rung: LoadRung, seed: int) -> Path:
 def _done(run_dir: Path, scene: S.Scene) -> Optional[dict]:
     """result.json of a complete run (any status) of this scene's target, else None."""
     res = read_result(run_dir)
-    return res.to_dict() if res is not None and res.spec_hash == S.Target.of(scene).spec_hash else None
+    return (
+        res.to_dict() if res is not None and res.spec_hash == S.Target.of(scene).spec_hash else None
+    )
 
 
-def run_one(out: Path, ladder: str, base: dict, rung: LoadRung, seed: int, np_ranks: int = 1) -> dict:
+def run_one(
+    out: Path, ladder: str, base: dict, rung: LoadRung, seed: int, np_ranks: int = 1
+) -> dict:
     scene = rung_scene(base, rung, seed)
     rdir = run_dir_of(out, ladder, rung, seed)
     res = _done(rdir, scene)
     if res is None:
         t0 = time.time()
-        opts = RunOptions(run_dir=rdir, bed_cache=out / "beds", progress=False,
-                          np_ranks=np_ranks, label=f"{ladder}/{rung.id}/{seed}")
+        opts = RunOptions(
+            run_dir=rdir,
+            bed_cache=out / "beds",
+            progress=False,
+            np_ranks=np_ranks,
+            label=f"{ladder}/{rung.id}/{seed}",
+        )
         res = run_scene(S.Target.of(scene), opts).to_dict()
-        print(f"[{time.strftime('%H:%M:%S')}] {ladder}/{rung.id} seed {seed}: {res.get('status')} "
-              f"in {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
-    rec = {"ladder": ladder, "rung": rung.id, "group": rung.group, "label": rung.label, "seed": seed,
-           "status": res.get("status"), "error": res.get("error"), "loop_s": res.get("loop_s"),
-           "steps": res.get("steps"), "particles": res.get("particles"),
-           "packing_fraction": res.get("packing_fraction"), "bed_key": res.get("bed_key"),
-           "bed_wall_s": res.get("bed_wall_s"), "particle_steps_per_s": res.get("particle_steps_per_s"),
-           "timestep_s": res.get("timestep_s"), "E_Pa": scene.material.youngs_modulus_Pa}
+        print(
+            f"[{time.strftime('%H:%M:%S')}] {ladder}/{rung.id} seed {seed}: {res.get('status')} "
+            f"in {time.time() - t0:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+    rec = {
+        "ladder": ladder,
+        "rung": rung.id,
+        "group": rung.group,
+        "label": rung.label,
+        "seed": seed,
+        "status": res.get("status"),
+        "error": res.get("error"),
+        "loop_s": res.get("loop_s"),
+        "steps": res.get("steps"),
+        "particles": res.get("particles"),
+        "packing_fraction": res.get("packing_fraction"),
+        "bed_key": res.get("bed_key"),
+        "bed_wall_s": res.get("bed_wall_s"),
+        "particle_steps_per_s": res.get("particle_steps_per_s"),
+        "timestep_s": res.get("timestep_s"),
+        "E_Pa": scene.material.youngs_modulus_Pa,
+    }
     traj = rdir / "trajectory.csv"
     if as_result(res).status is not RunStatus.interrupted and traj.exists():  # ran to an end
-        rec.update(trajectory_metrics(traj, scene.g_eff_m_s2, S.intruder_mass_kg(scene), S.lambda_m(scene)))
+        rec.update(
+            trajectory_metrics(traj, scene.g_eff_m_s2, S.intruder_mass_kg(scene), S.lambda_m(scene))
+        )
     return rec
 
 
@@ -207,9 +268,15 @@ def summarize(recs: list[dict], name: str) -> list[dict]:
     for rung in rungs:
         rs = [r for r in recs if r["rung"] == rung.id and r.get("loop_s")]
         cost, _, n = mean_se(r["loop_s"] for r in rs)
-        row = {"rung": rung.id, "group": rung.group, "label": rung.label, "n": n, "cost_s": cost,
-               "timestep_s": rs[0]["timestep_s"] if rs else None,
-               "packing_fraction": mean_se(r.get("packing_fraction") for r in rs)[0]}
+        row = {
+            "rung": rung.id,
+            "group": rung.group,
+            "label": rung.label,
+            "n": n,
+            "cost_s": cost,
+            "timestep_s": rs[0]["timestep_s"] if rs else None,
+            "packing_fraction": mean_se(r.get("packing_fraction") for r in rs)[0],
+        }
         if rung.id == rung.ref:
             ref_cost = cost
         ref = by[rung.ref]
@@ -227,13 +294,16 @@ def summarize(recs: list[dict], name: str) -> list[dict]:
                 d, sed, _ = mean_se(x[k] - y[k] for k in common)
             else:
                 mx, sex, nx = mean_se(x.values())
-                d, sed = mx - mr, math.sqrt(sex ** 2 + ser ** 2) if nx > 1 and nr > 1 else math.nan
+                d, sed = mx - mr, math.sqrt(sex**2 + ser**2) if nx > 1 and nr > 1 else math.nan
             row[f"{m}_err"], row[f"{m}_err_se"] = d / mr, sed / abs(mr)
         rows.append(row)
     for row in rows:
         row["speedup"] = ref_cost / row["cost_s"] if ref_cost and row["cost_s"] else math.nan
-        row["within"] = all(abs(row.get(f"{m}_err", math.inf)) <= lim for m, lim in LIMITS.items()) \
-            if row["rung"] != "ref" else True
+        row["within"] = (
+            all(abs(row.get(f"{m}_err", math.inf)) <= lim for m, lim in LIMITS.items())
+            if row["rung"] != "ref"
+            else True
+        )
     return rows
 
 
@@ -241,59 +311,103 @@ def _pct(e, se) -> str:
     if e is None or not math.isfinite(e):
         return "-"
     s = f"{100 * e:+.1f}"
-    return s + (f" ± {100 * se:.1f}" if se is not None and math.isfinite(se) else "") + (
-        " *" if se is not None and math.isfinite(se) and abs(e) > 2 * se else "")
+    return (
+        s
+        + (f" ± {100 * se:.1f}" if se is not None and math.isfinite(se) else "")
+        + (" *" if se is not None and math.isfinite(se) and abs(e) > 2 * se else "")
+    )
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| rung | what | n | dt [s] | cost/run [s] | speed-up | z(0.08 s) | z(0.04 s) | v(0.04 s) | v_max | "
-            "kappa | within 3/3/5 % |")
+    head = (
+        "| rung | what | n | dt [s] | cost/run [s] | speed-up | z(0.08 s) | z(0.04 s) | v(0.04 s) "
+        "| v_max | "
+        "kappa | within 3/3/5 % |"
+    )
     lines = [head, "|" + "|".join(["---"] * 12) + "|"]
     for r in rows:
         dt = f"{r['timestep_s']:.3g}" if r.get("timestep_s") else "-"
         lines.append(
-            f"| {r['rung']} | {r['label']} | {r['n']} | {dt} | {r['cost_s']:.1f} | {r['speedup']:.2f} | "
-            f"{_pct(r['z_t8_m_err'], r['z_t8_m_err_se'])} | {_pct(r['z_t4_m_err'], r['z_t4_m_err_se'])} | "
-            f"{_pct(r['v_t4_m_s_err'], r['v_t4_m_s_err_se'])} | {_pct(r['v_max_m_s_err'], r['v_max_m_s_err_se'])} | "
-            f"{_pct(r['kappa_N_m_err'], r['kappa_N_m_err_se'])} | {'ref' if r['rung'] == 'ref' else ('yes' if r['within'] else 'no')} |")
+            f"| {r['rung']} | {r['label']} | {r['n']} | {dt} | {r['cost_s']:.1f} | "
+            f"{r['speedup']:.2f} | "
+            f"{_pct(r['z_t8_m_err'], r['z_t8_m_err_se'])} | "
+            f"{_pct(r['z_t4_m_err'], r['z_t4_m_err_se'])} | "
+            f"{_pct(r['v_t4_m_s_err'], r['v_t4_m_s_err_se'])} | "
+            f"{_pct(r['v_max_m_s_err'], r['v_max_m_s_err_se'])} | "
+            f"{_pct(r['kappa_N_m_err'], r['kappa_N_m_err_se'])} | "
+            f"{'ref' if r['rung'] == 'ref' else ('yes' if r['within'] else 'no')} |"
+        )
     return "\n".join(lines)
 
 
 def values_table(rows: list[dict]) -> str:
-    lines = ["| rung | z(0.08 s) [mm] | v(0.04 s) [m/s] | v_max [m/s] | kappa [N/m] | core phi |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| rung | z(0.08 s) [mm] | v(0.04 s) [m/s] | v_max [m/s] | kappa [N/m] | core phi |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
+
         def f(m, scale, fmt):
             v, se = r.get(m), r.get(f"{m}_se")
             if v is None or not math.isfinite(v):
                 return "-"
-            return f"{v * scale:{fmt}}" + (f" ± {se * scale:{fmt}}" if se is not None and math.isfinite(se) else "")
-        lines.append(f"| {r['rung']} | {f('z_t8_m', 1e3, '.2f')} | {f('v_t4_m_s', 1, '.4f')} | "
-                     f"{f('v_max_m_s', 1, '.4f')} | {f('kappa_N_m', 1, '.4f')} | "
-                     f"{r['packing_fraction']:.3f} |" if r.get('packing_fraction') is not None else "")
+            return f"{v * scale:{fmt}}" + (
+                f" ± {se * scale:{fmt}}" if se is not None and math.isfinite(se) else ""
+            )
+
+        lines.append(
+            f"| {r['rung']} | {f('z_t8_m', 1e3, '.2f')} | {f('v_t4_m_s', 1, '.4f')} | "
+            f"{f('v_max_m_s', 1, '.4f')} | {f('kappa_N_m', 1, '.4f')} | "
+            f"{r['packing_fraction']:.3f} |"
+            if r.get("packing_fraction") is not None
+            else ""
+        )
     return "\n".join(x for x in lines if x)
 
 
 def pareto_plot(rows: list[dict], path: Path, title: str) -> Path:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), sharex=True)
-    for ax, m, name, lim in ((axes[0], "z_t8_m", "depth at 0.08 s", 3), (axes[1], "v_max_m_s", "peak speed", 3),
-                             (axes[2], "kappa_N_m", "kappa from a(z)", 5)):
+    for ax, m, name, lim in (
+        (axes[0], "z_t8_m", "depth at 0.08 s", 3),
+        (axes[1], "v_max_m_s", "peak speed", 3),
+        (axes[2], "kappa_N_m", "kappa from a(z)", 5),
+    ):
         pts = []
         for r in rows:
             e = r.get(f"{m}_err")
             if r["rung"] == "ref" or e is None or not math.isfinite(e):
                 continue
             se = r.get(f"{m}_err_se")
-            ax.errorbar(r["cost_s"], abs(100 * e), yerr=100 * se if se and math.isfinite(se) else None,
-                        fmt="o", ms=5, capsize=2)
-            ax.annotate(r["rung"], (r["cost_s"], abs(100 * e)), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.errorbar(
+                r["cost_s"],
+                abs(100 * e),
+                yerr=100 * se if se and math.isfinite(se) else None,
+                fmt="o",
+                ms=5,
+                capsize=2,
+            )
+            ax.annotate(
+                r["rung"],
+                (r["cost_s"], abs(100 * e)),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
             pts.append((r["cost_s"], abs(100 * e)))
         front = pareto_front(pts)
         if front:
-            ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=0.8, label="Pareto front")
+            ax.plot(
+                [pts[i][0] for i in front],
+                [pts[i][1] for i in front],
+                "k--",
+                lw=0.8,
+                label="Pareto front",
+            )
         ref = next((r for r in rows if r["rung"] == "ref"), None)
         if ref:
             ax.axvline(ref["cost_s"], color="grey", ls=":", lw=0.8, label="reference cost")
@@ -311,21 +425,39 @@ def pareto_plot(rows: list[dict], path: Path, title: str) -> Path:
     return path
 
 
-def section(name: str, rows: list[dict], recs: list[dict], figure: Optional[str], command: str) -> str:
+def section(
+    name: str, rows: list[dict], recs: list[dict], figure: Optional[str], command: str
+) -> str:
     base, _ = LADDERS[name]()
     mi = machine_info()
     c = base["container"]
-    parts = [f"## Ladder at the paper's load: {name}", "",
-             f"Scene: the paper's intruder (R = 20 mm, 700 kg/m3, 23.5 g) and beads (r = 2.5 mm, 14 kg/m3) in a "
-             f"{c['radius_m'] * 1e3:.0f} mm container, {c['bed_depth_m'] * 1e3:.0f} mm deep, target packing "
-             f"{c['packing_fraction']} (target protocol; soft bed E = 1e5 Pa re-equilibrated at each rung's E), "
-             f"1 g, fixed run of {base['stop']['max_time_s']} s (the intruder does not stop in so narrow a container), "
-             f"seeds {sorted({r['seed'] for r in recs})}. Errors are relative to the rung's reference, "
-             "mean ± standard error of the paired per-seed differences (same bed); `*` marks an error above 2 s.e. "
-             "Cost: the sink's engine loop time per run (the bed is shared by every rung).", "",
-             f"Command: `{command}`. Machine: {mi['cpu']}, {mi['cores']} cores (shared), "
-             f"LAMMPS {mi['lammps_version']}, "
-             f"{mi['date']}.", "", table(rows), "", "Values (mean ± s.e. over seeds):", "", values_table(rows), ""]
+    parts = [
+        f"## Ladder at the paper's load: {name}",
+        "",
+        f"Scene: the paper's intruder (R = 20 mm, 700 kg/m3, 23.5 g) and beads (r = 2.5 mm, 14 "
+        f"kg/m3) in a "
+        f"{c['radius_m'] * 1e3:.0f} mm container, {c['bed_depth_m'] * 1e3:.0f} mm deep, target "
+        f"packing "
+        f"{c['packing_fraction']} (target protocol; soft bed E = 1e5 Pa re-equilibrated at each "
+        f"rung's E), "
+        f"1 g, fixed run of {base['stop']['max_time_s']} s (the intruder does not stop in so "
+        f"narrow a container), "
+        f"seeds {sorted({r['seed'] for r in recs})}. Errors are relative to the rung's reference, "
+        "mean ± standard error of the paired per-seed differences (same bed); `*` marks an error "
+        "above 2 s.e. "
+        "Cost: the sink's engine loop time per run (the bed is shared by every rung).",
+        "",
+        f"Command: `{command}`. Machine: {mi['cpu']}, {mi['cores']} cores (shared), "
+        f"LAMMPS {mi['lammps_version']}, "
+        f"{mi['date']}.",
+        "",
+        table(rows),
+        "",
+        "Values (mean ± s.e. over seeds):",
+        "",
+        values_table(rows),
+        "",
+    ]
     if figure:
         parts += [f"![Pareto: cost against error at the paper's load]({figure})", ""]
     return "\n".join(parts)
@@ -333,11 +465,21 @@ def section(name: str, rows: list[dict], recs: list[dict], figure: Optional[str]
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("-o", "--out", type=Path, required=True, help="folder for runs and beds (outside the work tree)")
-    ap.add_argument("--ladder", choices=sorted(LADDERS), action="append", help="which ladder (default: both)")
+    ap.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        required=True,
+        help="folder for runs and beds (outside the work tree)",
+    )
+    ap.add_argument(
+        "--ladder", choices=sorted(LADDERS), action="append", help="which ladder (default: both)"
+    )
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--doc", type=Path, help="markdown file to write the tables into (docs/benchmarks.md)")
+    ap.add_argument(
+        "--doc", type=Path, help="markdown file to write the tables into (docs/benchmarks.md)"
+    )
     ap.add_argument("--figures", type=Path, default=Path("docs/figures"))
     ap.add_argument("--data", type=Path, default=Path("docs/data/bench-paper-load"))
     args = ap.parse_args(argv)
@@ -347,13 +489,19 @@ def main(argv: list[str] | None = None) -> int:
         rows = summarize(recs, name)
         args.data.mkdir(parents=True, exist_ok=True)
         import pandas as pd
+
         pd.DataFrame(recs).to_csv(args.data / f"{name}-runs.csv", index=False)
         pd.DataFrame(rows).to_csv(args.data / f"{name}-summary.csv", index=False)
         fig = None
         if args.doc:
-            p = pareto_plot(rows, args.figures / f"bench_pareto_paper_{name}.png",
-                            f"Ladder at the paper's load ({name}): cost against error")
-            fig = str(p.relative_to(args.doc.parent)) if p.is_relative_to(args.doc.parent) else str(p)
+            p = pareto_plot(
+                rows,
+                args.figures / f"bench_pareto_paper_{name}.png",
+                f"Ladder at the paper's load ({name}): cost against error",
+            )
+            fig = (
+                str(p.relative_to(args.doc.parent)) if p.is_relative_to(args.doc.parent) else str(p)
+            )
             write_doc_section(args.doc, f"paper-{name}", section(name, rows, recs, fig, command))
         print(table(rows))
     return 0

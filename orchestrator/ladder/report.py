@@ -1,6 +1,7 @@
 """The ladder's report: tables, the Pareto plot, ladder.md and the CSV files, the machine it ran on,
 and the blocks it writes into docs/benchmarks.md.
 """
+
 from __future__ import annotations
 
 import datetime as dt
@@ -32,45 +33,89 @@ def _num(x: Any, fmt: str) -> str:
 
 def ladder_table(rows: list[dict]) -> str:
     """The ladder as a markdown table."""
-    head = ("| rung | setting | vs | seeds | dt [s] | Pi | sink loop [s] | bed loop [s] | particle-steps "
-            "| p-steps/s | speed-up | z_sink err [%] | t_sink err [%] | kappa err [%] |")
+    head = (
+        "| rung | setting | vs | seeds | dt [s] | Pi | sink loop [s] | bed loop [s] | "
+        "particle-steps "
+        "| p-steps/s | speed-up | z_sink err [%] | t_sink err [%] | kappa err [%] |"
+    )
     lines = [head, "|" + "---|" * 14]
     for r in rows:
         sink = r.get("sink_loop_s_per_run", r["sink_loop_s"])
         vs = r["ref"] + (" (paired)" if r.get("paired") else "") if r["rung"] != r["ref"] else "-"
-        lines.append("| " + " | ".join([
-            f"`{r['rung']}`", r["label"], vs, f"{r['ok']}/{r['seeds']}" + (" †" if r.get("jobs", 1) > 1 else ""), _num(r["timestep_s"], ".3g"),
-            _num(r["Pi"], ".2g"), _num(sink, ".1f"), _num(r.get("bed_loop_s"), ".1f"),
-            _num(r["particle_steps"], ".3g"), _num(r["sink_psps"], ".3g"), _num(r["speedup"], ".2f"),
-            _pct(r["z_sink_m_err"], r["z_sink_m_err_se"], r["z_sink_m_sig"]) if r["rung"] != r["ref"] else "ref",
-            _pct(r["t_sink_s_err"], r["t_sink_s_err_se"], r["t_sink_s_sig"]) if r["rung"] != r["ref"] else "ref",
-            _pct(r["kappa_N_m_err"], r["kappa_N_m_err_se"], r["kappa_N_m_sig"]) if r["rung"] != r["ref"] else "ref",
-        ]) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    f"`{r['rung']}`",
+                    r["label"],
+                    vs,
+                    f"{r['ok']}/{r['seeds']}" + (" †" if r.get("jobs", 1) > 1 else ""),
+                    _num(r["timestep_s"], ".3g"),
+                    _num(r["Pi"], ".2g"),
+                    _num(sink, ".1f"),
+                    _num(r.get("bed_loop_s"), ".1f"),
+                    _num(r["particle_steps"], ".3g"),
+                    _num(r["sink_psps"], ".3g"),
+                    _num(r["speedup"], ".2f"),
+                    _pct(r["z_sink_m_err"], r["z_sink_m_err_se"], r["z_sink_m_sig"])
+                    if r["rung"] != r["ref"]
+                    else "ref",
+                    _pct(r["t_sink_s_err"], r["t_sink_s_err_se"], r["t_sink_s_sig"])
+                    if r["rung"] != r["ref"]
+                    else "ref",
+                    _pct(r["kappa_N_m_err"], r["kappa_N_m_err_se"], r["kappa_N_m_sig"])
+                    if r["rung"] != r["ref"]
+                    else "ref",
+                ]
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def values_table(rows: list[dict]) -> str:
     """Seed means +- standard errors of the measured quantities of every rung."""
-    lines = ["| rung | z_sink [mm] | t_sink [ms] | kappa [N/m] | kappa (energy) [N/m] | packing | "
-             "dangerous builds | CPU use |", "|" + "---|" * 8]
+    lines = [
+        "| rung | z_sink [mm] | t_sink [ms] | kappa [N/m] | kappa (energy) [N/m] | packing | "
+        "dangerous builds | CPU use |",
+        "|" + "---|" * 8,
+    ]
     for r in rows:
+
         def pm(m, scale, fmt):
             mm, se = r[f"{m}_mean"], r[f"{m}_se"]
-            return f"{mm * scale:{fmt}} ± {se * scale:{fmt}}" if math.isfinite(mm) and math.isfinite(se) else _num(
-                mm * scale if math.isfinite(mm) else mm, fmt)
-        lines.append("| " + " | ".join([f"`{r['rung']}`", pm("z_sink_m", 1e3, ".2f"), pm("t_sink_s", 1e3, ".1f"),
-                                        pm("kappa_N_m", 1.0, ".3f"), pm("kappa_energy_N_m", 1.0, ".3f"),
-                                        _num(r.get("packing_fraction"), ".4f"),
-                                        _num(r.get("dangerous_builds"), ".0f"),
-                                        _num(r.get("sink_cpu_use"), ".0%")]) + " |")
+            return (
+                f"{mm * scale:{fmt}} ± {se * scale:{fmt}}"
+                if math.isfinite(mm) and math.isfinite(se)
+                else _num(mm * scale if math.isfinite(mm) else mm, fmt)
+            )
+
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    f"`{r['rung']}`",
+                    pm("z_sink_m", 1e3, ".2f"),
+                    pm("t_sink_s", 1e3, ".1f"),
+                    pm("kappa_N_m", 1.0, ".3f"),
+                    pm("kappa_energy_N_m", 1.0, ".3f"),
+                    _num(r.get("packing_fraction"), ".4f"),
+                    _num(r.get("dangerous_builds"), ".0f"),
+                    _num(r.get("sink_cpu_use"), ".0%"),
+                ]
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
     """Cost (loop seconds per run, bed packing included) against |error| of z_sink and t_sink."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     groups = sorted({r["group"] for r in rows})
     cmap = matplotlib.colormaps["tab10"]
     colors = {g: cmap(i % 10) for i, g in enumerate(groups)}
@@ -81,14 +126,28 @@ def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
             if r["rung"] == r["ref"] or not math.isfinite(r.get(f"{m}_err", math.nan)):
                 continue
             c, e, se = r["cost_s"], abs(100 * r[f"{m}_err"]), 100 * r[f"{m}_err_se"]
-            ax.errorbar(c, e, yerr=se if math.isfinite(se) else None, fmt="o", ms=5, capsize=2,
-                        color=colors[r["group"]], label=r["group"])
+            ax.errorbar(
+                c,
+                e,
+                yerr=se if math.isfinite(se) else None,
+                fmt="o",
+                ms=5,
+                capsize=2,
+                color=colors[r["group"]],
+                label=r["group"],
+            )
             ax.annotate(r["rung"], (c, e), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
             pts.append((c, e))
             sel.append(r)
         front = pareto_front(pts)
         if front:
-            ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=0.8, label="Pareto front")
+            ax.plot(
+                [pts[i][0] for i in front],
+                [pts[i][1] for i in front],
+                "k--",
+                lw=0.8,
+                label="Pareto front",
+            )
         ref = next((r for r in rows if r["rung"] == "ref"), None)
         if ref:
             ax.axvline(ref["cost_s"], color="grey", lw=0.8, ls=":")
@@ -111,12 +170,9 @@ def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
     return path
 
 
-
-
-
-
 def machine_info() -> dict:
     from orchestrator.engines.registry import engine_version
+
     cpu = ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -129,9 +185,15 @@ def machine_info() -> dict:
         lammps = engine_version("lammps")
     except Exception as exc:  # noqa: BLE001 - a report must not fail on a version probe
         lammps = f"unknown ({exc})"
-    return {"host": platform.node(), "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "lammps_version": lammps, "date": dt.date.today().isoformat(),
-            "load1": os.getloadavg()[0]}
+    return {
+        "host": platform.node(),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "lammps_version": lammps,
+        "date": dt.date.today().isoformat(),
+        "load1": os.getloadavg()[0],
+    }
 
 
 def templates_note(tdir: Optional[Path]) -> str:
@@ -139,21 +201,25 @@ def templates_note(tdir: Optional[Path]) -> str:
     if tdir is None:
         return "Runs rendered from the shipped templates."
     from orchestrator.scene.fingerprint import templates_fingerprint
+
     snap = template_shas(tdir)
     shipped = template_shas(None)
     differ = sorted(k for k in set(snap) | set(shipped) if snap.get(k) != shipped.get(k))
-    return (f"Runs rendered from the ladder's template snapshot `{tdir.name}/` (fingerprint "
-            f"{templates_fingerprint('lammps', tdir)}); the shipped templates now: "
-            f"{templates_fingerprint('lammps')}" + (f", differing in {', '.join(differ)}." if differ else
-                                                   ", identical."))
+    return (
+        f"Runs rendered from the ladder's template snapshot `{tdir.name}/` (fingerprint "
+        f"{templates_fingerprint('lammps', tdir)}); the shipped templates now: "
+        f"{templates_fingerprint('lammps')}"
+        + (f", differing in {', '.join(differ)}." if differ else ", identical.")
+    )
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
     import pandas as pd
+
     pd.DataFrame(rows).to_csv(path, index=False)
 
 
-SAVINGS = (   # (what, rung with the saving undone, how)
+SAVINGS = (  # (what, rung with the saving undone, how)
     ("early stop when the intruder is at rest", "fixed-run", "sink"),
     ("no full-bed dump (opt-in)", "dump-1e-3", "sink"),
     ("no rolling resistance (opt-in)", "rolling-0.1", "sink"),
@@ -172,56 +238,98 @@ def savings_table(rows: list[dict], base: str, shared_base: Optional[str] = None
     if b is None:
         return ""
     sb = by.get(shared_base) if shared_base else None
-    lines = [f"Savings of the lean decks, against `{base}` (the same beds, paired seeds)"
-             + (f"; `†` rows against `{shared_base}`, the same setting measured two at a time" if sb else "")
-             + ":", "",
-             "| default | undone in rung | cost with it undone [s] | cost with it [s] | saving (ratio) |",
-             "|---|---|---:|---:|---:|"]
+    lines = [
+        f"Savings of the lean decks, against `{base}` (the same beds, paired seeds)"
+        + (
+            f"; `†` rows against `{shared_base}`, the same setting measured two at a time"
+            if sb
+            else ""
+        )
+        + ":",
+        "",
+        "| default | undone in rung | cost with it undone [s] | cost with it [s] | saving (ratio) "
+        "|",
+        "|---|---|---:|---:|---:|",
+    ]
     for what, undone, how in SAVINGS:
         if how == "bed":
             sink, bed = b["sink_loop_s"], b.get("bed_loop_s", math.nan)
             if math.isfinite(bed):
-                lines.append(f"| {what} | (bed packed for every run) | {sink + bed:.1f} | {sink:.1f} | "
-                             f"{(sink + bed) / sink:.2f}x |")
+                lines.append(
+                    f"| {what} | (bed packed for every run) | {sink + bed:.1f} | {sink:.1f} | "
+                    f"{(sink + bed) / sink:.2f}x |"
+                )
             continue
         u = by.get(undone)
         if u is None:
             continue
         against = sb if (sb is not None and u.get("jobs", 1) > 1) else b
         mark = " †" if against is sb else ""
-        lines.append(f"| {what} | `{undone}`{mark} | {u['sink_loop_s']:.1f} | {against['sink_loop_s']:.1f} | "
-                     f"{u['sink_loop_s'] / against['sink_loop_s']:.2f}x |")
+        lines.append(
+            f"| {what} | `{undone}`{mark} | {u['sink_loop_s']:.1f} | {against['sink_loop_s']:.1f} "
+            f"| "
+            f"{u['sink_loop_s'] / against['sink_loop_s']:.2f}x |"
+        )
     return "\n".join(lines) + "\n"
 
 
-def ladder_markdown(ladder: Ladder, rows: list[dict], records: list[dict], plot: Optional[str],
-                    command: str, info: dict) -> str:
+def ladder_markdown(
+    ladder: Ladder,
+    rows: list[dict],
+    records: list[dict],
+    plot: Optional[str],
+    command: str,
+    info: dict,
+) -> str:
     engines = sorted({r.get("templates") for r in records if r.get("templates")})
     rec = recommend(rows)
-    lines = [f"Ladder `{ladder.name}` on scene `{ladder.scene}` ({ladder.description}).", "",
-             f"Command: `{command}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
-             f"Python {info['python']}, {info['lammps_version']}. Date: {info['date']}.", "",
-             "Cost: engine loop time from the LAMMPS log (`Loop time`), one engine process at a time "
-             "unless a rung measures concurrency; `bed loop` is packing the rung's bed at its own setting "
-             "(once per bed; campaigns reuse it); speed-up = cost of `ref` / cost of the rung (bed + sink). "
-             "Errors: relative error of the seed mean against the rung named in `vs`, ± one standard "
-             "error; `paired` = the same beds (seed by seed), the error is the mean per-seed difference; "
-             "`†` = measured two runs at a time on the two cores (`--jobs 2`): its cost carries the "
-             "concurrency penalty that rung `concurrent2` (the same setting as `E1e6-0.3`, two runs at a time) "
-             "measures, so compare it with `concurrent2` and the other `†` rows; "
-             "`*` = larger than two standard errors (the rest is consistent with noise). "
-             f"Distinct template sets among the runs (by name and sha256): {len(engines)} ({', '.join(engines)}); "
-             "a rung with another pair style loads another contact template, and every template a run used "
-             f"matches the snapshot. {info.get('templates', '')}", "",
-             ladder_table(rows), "", "Seed means ± standard errors:", "", values_table(rows), "",
-             savings_table(rows, "E1e6-0.3", "concurrent2")]
+    lines = [
+        f"Ladder `{ladder.name}` on scene `{ladder.scene}` ({ladder.description}).",
+        "",
+        f"Command: `{command}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
+        f"Python {info['python']}, {info['lammps_version']}. Date: {info['date']}.",
+        "",
+        "Cost: engine loop time from the LAMMPS log (`Loop time`), one engine process at a time "
+        "unless a rung measures concurrency; `bed loop` is packing the rung's bed at its own "
+        "setting "
+        "(once per bed; campaigns reuse it); speed-up = cost of `ref` / cost of the rung (bed + "
+        "sink). "
+        "Errors: relative error of the seed mean against the rung named in `vs`, ± one standard "
+        "error; `paired` = the same beds (seed by seed), the error is the mean per-seed "
+        "difference; "
+        "`†` = measured two runs at a time on the two cores (`--jobs 2`): its cost carries the "
+        "concurrency penalty that rung `concurrent2` (the same setting as `E1e6-0.3`, two runs at "
+        "a time) "
+        "measures, so compare it with `concurrent2` and the other `†` rows; "
+        "`*` = larger than two standard errors (the rest is consistent with noise). "
+        f"Distinct template sets among the runs (by name and sha256): {len(engines)} "
+        f"({', '.join(engines)}); "
+        "a rung with another pair style loads another contact template, and every template a run "
+        "used "
+        f"matches the snapshot. {info.get('templates', '')}",
+        "",
+        ladder_table(rows),
+        "",
+        "Seed means ± standard errors:",
+        "",
+        values_table(rows),
+        "",
+        savings_table(rows, "E1e6-0.3", "concurrent2"),
+    ]
     if plot:
         lines += ["", f"![cost against error]({plot})", ""]
     if rec:
-        lines += [f"Cheapest numerics rung at least 5x cheaper than `ref` with |z_sink| and |t_sink| errors "
-                  f"<= 3 %: `{rec['rung']}` ({rec['label']}; speed-up {rec['speedup']:.1f}).", ""]
+        lines += [
+            f"Cheapest numerics rung at least 5x cheaper than `ref` with |z_sink| and |t_sink| "
+            f"errors "
+            f"<= 3 %: `{rec['rung']}` ({rec['label']}; speed-up {rec['speedup']:.1f}).",
+            "",
+        ]
     else:
-        lines += ["No numerics rung is both 5x cheaper than `ref` and within 3 % in z_sink and t_sink.", ""]
+        lines += [
+            "No numerics rung is both 5x cheaper than `ref` and within 3 % in z_sink and t_sink.",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -250,9 +358,16 @@ def write_doc_section(doc: Path, name: str, section: str) -> None:
     write_doc_block(doc, name, body.strip("\n"), heading)
 
 
-def write_outputs(ladder: Ladder, records: list[dict], beds: list[dict], out: Path, command: str,
-                  doc: Optional[Path] = None, figure: Optional[Path] = None,
-                  tdir: Optional[Path] = None) -> list[dict]:
+def write_outputs(
+    ladder: Ladder,
+    records: list[dict],
+    beds: list[dict],
+    out: Path,
+    command: str,
+    doc: Optional[Path] = None,
+    figure: Optional[Path] = None,
+    tdir: Optional[Path] = None,
+) -> list[dict]:
     rows = summarize(ladder, records, beds, tdir)
     out = Path(out)
     write_csv(out / "records.csv", records)
@@ -267,5 +382,10 @@ def write_outputs(ladder: Ladder, records: list[dict], beds: list[dict], out: Pa
     md = ladder_markdown(ladder, rows, records, rel, command, info)
     (out / "ladder.md").write_text(md)
     if doc:
-        write_doc_block(doc, f"ladder-{ladder.name}", md, f"## Fidelity ladder ({ladder.name}: scene `{ladder.scene}`)")
+        write_doc_block(
+            doc,
+            f"ladder-{ladder.name}",
+            md,
+            f"## Fidelity ladder ({ladder.name}: scene `{ladder.scene}`)",
+        )
     return rows

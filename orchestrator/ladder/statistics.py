@@ -1,6 +1,7 @@
 """The ladder's statistics: seed means with standard errors, paired and unpaired errors against the
 reference rung, the summary row of each rung, the Pareto front and the recommendation.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,9 +13,7 @@ from orchestrator.ladder.definition import Ladder, Rung
 
 
 METRICS = ("z_sink_m", "t_sink_s", "kappa_N_m")
-SIGNIFICANCE = 2.0   # an error is significant when |error| > SIGNIFICANCE standard errors
-
-
+SIGNIFICANCE = 2.0  # an error is significant when |error| > SIGNIFICANCE standard errors
 
 
 def mean_se(xs: Iterable[float]) -> tuple[float, float, int]:
@@ -45,22 +44,31 @@ def compare(x: dict, r: dict, paired: bool) -> dict:
     else:
         mx, sex, n = mean_se(x.values())
         d = mx - mr
-        sed = math.sqrt(sex ** 2 + ser ** 2) if n > 1 and nr > 1 else math.nan
+        sed = math.sqrt(sex**2 + ser**2) if n > 1 and nr > 1 else math.nan
     err, se = d / mr, sed / abs(mr)
-    return {"err": err, "se": se, "n": n, "paired": paired,
-            "significant": bool(math.isfinite(se) and abs(err) > SIGNIFICANCE * se)}
+    return {
+        "err": err,
+        "se": se,
+        "n": n,
+        "paired": paired,
+        "significant": bool(math.isfinite(se) and abs(err) > SIGNIFICANCE * se),
+    }
 
 
 def is_paired(rung: Rung, ref: Rung) -> bool:
-    """Seed k of both sinks on the same bed: the rung on the ref's beds, or both on one rung's beds."""
+    """Seed k of both sinks on the same bed: the rung on the ref's beds, or both on one rung's
+    beds."""
     if rung.bed == "own":
         return False
     return rung.bed == ref.id or (ref.bed != "own" and ref.bed == rung.bed)
 
 
 def _vals(recs: list[dict], rung: str, key: str) -> dict:
-    return {r["seed"]: r[key] for r in recs if r["rung"] == rung and r.get("status") == "ok"
-            and r.get(key) is not None}
+    return {
+        r["seed"]: r[key]
+        for r in recs
+        if r["rung"] == rung and r.get("status") == "ok" and r.get(key) is not None
+    }
 
 
 def _bed_costs(records: list[dict], beds: list[dict]) -> dict[str, dict]:
@@ -78,24 +86,47 @@ def _sink_columns(rung: Rung, recs: list[dict]) -> dict:
     """A rung's description and its sink cost: means over its seeds, particle-steps/s, and the
     wall per run of a concurrent batch."""
     ok = [r for r in recs if r.get("status") == "ok"]
-    row = {"rung": rung.id, "group": rung.group, "label": rung.label, "ref": rung.ref,
-           "bed": rung.bed, "seeds": len(recs), "ok": len(ok), "np": rung.np,
-           "threads": rung.threads, "concurrent": rung.concurrent, "note": rung.note,
-           "jobs": max(int(r.get("jobs") or 1) for r in recs)}
-    for key in ("timestep_s", "Pi", "particles", "sink_loop_s", "sink_cpu_s", "sink_steps",
-                "sink_particle_steps", "sink_cpu_use", "dangerous_builds", "neighbor_builds",
-                "packing_fraction", "load1_start"):
+    row = {
+        "rung": rung.id,
+        "group": rung.group,
+        "label": rung.label,
+        "ref": rung.ref,
+        "bed": rung.bed,
+        "seeds": len(recs),
+        "ok": len(ok),
+        "np": rung.np,
+        "threads": rung.threads,
+        "concurrent": rung.concurrent,
+        "note": rung.note,
+        "jobs": max(int(r.get("jobs") or 1) for r in recs),
+    }
+    for key in (
+        "timestep_s",
+        "Pi",
+        "particles",
+        "sink_loop_s",
+        "sink_cpu_s",
+        "sink_steps",
+        "sink_particle_steps",
+        "sink_cpu_use",
+        "dangerous_builds",
+        "neighbor_builds",
+        "packing_fraction",
+        "load1_start",
+    ):
         row[key] = mean_se(r.get(key) for r in recs)[0]
-    row["sink_psps"] = (row["sink_particle_steps"] / row["sink_loop_s"]
-                        if row["sink_loop_s"] else math.nan)
-    if rung.concurrent > 1:   # throughput: wall of a batch shared by its runs
+    row["sink_psps"] = (
+        row["sink_particle_steps"] / row["sink_loop_s"] if row["sink_loop_s"] else math.nan
+    )
+    if rung.concurrent > 1:  # throughput: wall of a batch shared by its runs
         per = [r["batch_elapsed_s"] / rung.concurrent for r in recs if r.get("batch_elapsed_s")]
         row["sink_loop_s_per_run"] = mean_se(per)[0] if per else math.nan
     return row
 
 
-def _bed_columns(ladder: Ladder, rung: Rung, recs: list[dict], bed_cost: dict[str, dict],
-                 tdir: Optional[Path]) -> dict:
+def _bed_columns(
+    ladder: Ladder, rung: Rung, recs: list[dict], bed_cost: dict[str, dict], tdir: Optional[Path]
+) -> dict:
     """The cost of packing a rung's bed (its own beds, or the one bed it sinks on)."""
     out: dict = {}
     if rung.bed == "own":
@@ -133,13 +164,16 @@ def _add_speedups(rows: list[dict]) -> None:
         own_ref = by_id.get(row["ref"])
         for name, b in (("speedup", base), ("speedup_vs_ref", own_ref)):
             row[name] = b["cost_s"] / row["cost_s"] if b and row["cost_s"] else math.nan
-        row["sink_speedup"] = (base["sink_loop_s"]
-                               / row.get("sink_loop_s_per_run", row["sink_loop_s"])
-                               if base and row["sink_loop_s"] else math.nan)
+        row["sink_speedup"] = (
+            base["sink_loop_s"] / row.get("sink_loop_s_per_run", row["sink_loop_s"])
+            if base and row["sink_loop_s"]
+            else math.nan
+        )
 
 
-def summarize(ladder: Ladder, records: list[dict], beds: list[dict],
-              tdir: Optional[Path] = None) -> list[dict]:
+def summarize(
+    ladder: Ladder, records: list[dict], beds: list[dict], tdir: Optional[Path] = None
+) -> list[dict]:
     """One row per rung: cost (means over seeds) and errors against its reference rung."""
     rows = []
     bed_cost = _bed_costs(records, beds)
@@ -153,7 +187,8 @@ def summarize(ladder: Ladder, records: list[dict], beds: list[dict],
         bed_s = row["bed_loop_s"] if math.isfinite(row["bed_loop_s"]) else 0.0
         row["cost_s"] = sink_cost + bed_s
         row["particle_steps"] = row["sink_particle_steps"] + (
-            row["bed_particle_steps"] if math.isfinite(row["bed_particle_steps"]) else 0.0)
+            row["bed_particle_steps"] if math.isfinite(row["bed_particle_steps"]) else 0.0
+        )
         row.update(_error_columns(records, rung, ladder.rung(rung.ref)))
         rows.append(row)
     _add_speedups(rows)
@@ -174,10 +209,19 @@ def pareto_front(points: list[tuple[float, float]]) -> list[int]:
     return front
 
 
-def recommend(rows: list[dict], min_speedup: float = 5.0, max_err: float = 0.03,
-              groups: tuple = ("timestep", "stiffness", "pipeline")) -> Optional[dict]:
-    """The cheapest rung of the numerics groups with speedup >= min_speedup and |error| of z_sink and
-    t_sink <= max_err (point estimate); None if none qualifies."""
-    ok = [r for r in rows if r["group"] in groups and r.get("speedup", 0) >= min_speedup
-          and all(abs(r.get(f"{m}_err", math.inf)) <= max_err for m in ("z_sink_m", "t_sink_s"))]
+def recommend(
+    rows: list[dict],
+    min_speedup: float = 5.0,
+    max_err: float = 0.03,
+    groups: tuple = ("timestep", "stiffness", "pipeline"),
+) -> Optional[dict]:
+    """The cheapest rung of the numerics groups with speedup >= min_speedup and |error| of z_sink
+    and t_sink <= max_err (point estimate); None if none qualifies."""
+    ok = [
+        r
+        for r in rows
+        if r["group"] in groups
+        and r.get("speedup", 0) >= min_speedup
+        and all(abs(r.get(f"{m}_err", math.inf)) <= max_err for m in ("z_sink_m", "t_sink_s"))
+    ]
     return max(ok, key=lambda r: r["speedup"]) if ok else None

@@ -3,6 +3,7 @@
 Pure I/O, no physics. atom_style sphere / granular rows are
 ``id type diameter density x y z [ix iy iz]``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -59,9 +60,13 @@ def read_atoms(path: Path | str) -> Atoms:
         raise ParseError(f"{path}: header says {natoms} atoms, Atoms section has {len(rows)} rows")
     ncol = len(rows[0])
     if ncol < 7:
-        raise ParseError(f"{path}: Atoms rows have {ncol} columns; expected id type diameter density x y z")
+        raise ParseError(
+            f"{path}: Atoms rows have {ncol} columns; expected id type diameter density x y z"
+        )
     arr = np.array([r[:7] for r in rows], dtype=float)
-    return Atoms(arr[:, 0].astype(np.int64), arr[:, 1].astype(np.int64), arr[:, 2], arr[:, 3], arr[:, 4:7])
+    return Atoms(
+        arr[:, 0].astype(np.int64), arr[:, 1].astype(np.int64), arr[:, 2], arr[:, 3], arr[:, 4:7]
+    )
 
 
 ATOM_SECTIONS = ("Atoms", "Velocities")
@@ -92,8 +97,11 @@ def complete_atoms(path: Path | str) -> int:
             natoms = int(words[0])
     if natoms is None:
         raise ParseError(f"{path}: no 'N atoms' header ({len(text)} bytes)")
-    short = [f"{name} has {counts.get(name, 0)} of {natoms} rows" for name in ATOM_SECTIONS
-             if counts.get(name, 0) != natoms]
+    short = [
+        f"{name} has {counts.get(name, 0)} of {natoms} rows"
+        for name in ATOM_SECTIONS
+        if counts.get(name, 0) != natoms
+    ]
     if not text.endswith("\n"):
         short.append("its last line is cut")
     if short:

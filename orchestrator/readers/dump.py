@@ -10,6 +10,7 @@ A last snapshot with fewer atom lines than its "NUMBER OF ATOMS" (a killed run, 
 written) is dropped; `strict=True` raises ParseError instead. An inconsistent snapshot anywhere else
 raises ParseError naming the file and the line.
 """
+
 from __future__ import annotations
 
 import io
@@ -43,14 +44,15 @@ class Box:
     @classmethod
     def from_bounds(cls, bounds: np.ndarray, flags: Sequence[str]) -> "Box":
         tilt = None
-        if bounds.shape[1] >= 3:                     # ITEM: BOX BOUNDS xy xz yz ...
+        if bounds.shape[1] >= 3:  # ITEM: BOX BOUNDS xy xz yz ...
             xy, xz, yz = bounds[:, 2]
             tilt = (float(xy), float(xz), float(yz))
             bounds = bounds[:, :2].copy()
             bounds[0] -= (min(0.0, xy, xz, xy + xz), max(0.0, xy, xz, xy + xz))
             bounds[1] -= (min(0.0, yz), max(0.0, yz))
-        return cls(tuple(map(float, bounds[:, 0])), tuple(map(float, bounds[:, 1])), tilt,
-                   tuple(flags))
+        return cls(
+            tuple(map(float, bounds[:, 0])), tuple(map(float, bounds[:, 1])), tilt, tuple(flags)
+        )
 
     def unscale(self, s: np.ndarray) -> np.ndarray:
         """(n, 3) fractional coordinates -> (n, 3) Cartesian ones."""
@@ -76,7 +78,7 @@ class Snapshot:
     columns: tuple[str, ...]
     time: float | None = None
     units: str | None = None
-    line: int = 0                    # 1-based line of the snapshot's first ITEM
+    line: int = 0  # 1-based line of the snapshot's first ITEM
 
     def __iter__(self):
         return iter((self.timestep, self.natoms, self.box, self.atoms))
@@ -103,16 +105,16 @@ class _Gunzip:
         self.fh, self.path, self.z = fh, path, zlib.decompressobj(wbits=31)
 
     def read(self, n: int) -> bytes:
-        size = max(n // 4, 1 << 16)                    # compressed bytes per call
+        size = max(n // 4, 1 << 16)  # compressed bytes per call
         while True:
-            if self.z.eof:                              # end of one member; another may follow
+            if self.z.eof:  # end of one member; another may follow
                 rest, self.z = self.z.unused_data, zlib.decompressobj(wbits=31)
                 comp = rest or self.fh.read(size)
                 if not comp:
                     return b""
             else:
                 comp = self.fh.read(size)
-                if not comp:                            # end of file (of a cut file, too)
+                if not comp:  # end of file (of a cut file, too)
                     return self.z.flush()
             try:
                 out = self.z.decompress(comp)
@@ -153,12 +155,18 @@ class _Raw:
     __slots__ = ("head", "cols", "buf", "start", "end", "line")
 
     def __init__(self, head, cols, buf, start, end, line):
-        self.head, self.cols, self.buf, self.start, self.end, self.line = \
-            head, cols, buf, start, end, line
+        self.head, self.cols, self.buf, self.start, self.end, self.line = (
+            head,
+            cols,
+            buf,
+            start,
+            end,
+            line,
+        )
 
     @property
     def block(self) -> bytes:
-        return self.buf[self.start:self.end]
+        return self.buf[self.start : self.end]
 
 
 def _next_item(buf: bytes, i: int) -> int:
@@ -187,16 +195,18 @@ def _raw(path, chunk: int = CHUNK_BYTES, strict: bool = False) -> Iterator[_Raw]
                 if nxt >= 0 or eof:
                     end = nxt if nxt >= 0 else len(buf)
                     head = _header(buf[pos:a], name, line)
-                    units = head["units"] = head["units"] or units   # ITEM: UNITS comes once
+                    units = head["units"] = head["units"] or units  # ITEM: UNITS comes once
                     if nxt < 0:
                         nlines = buf.count(b"\n", eol + 1, end)
                         if nlines != head["natoms"] or (nlines and not buf.endswith(b"\n")):
                             if not strict:
-                                return                      # partial last snapshot: drop it
-                            raise ParseError(f"{name}: line {line}: last snapshot (timestep "
-                                             f"{head['timestep']}) is incomplete: {nlines} of "
-                                             f"{head['natoms']} atom lines")
-                    cols = buf[a + 11:eol].decode().split()
+                                return  # partial last snapshot: drop it
+                            raise ParseError(
+                                f"{name}: line {line}: last snapshot (timestep "
+                                f"{head['timestep']}) is incomplete: {nlines} of "
+                                f"{head['natoms']} atom lines"
+                            )
+                    cols = buf[a + 11 : eol].decode().split()
                     yield _Raw(head, cols, buf, eol + 1, end, line)
                     line += buf.count(b"\n", pos, eol + 1) + head["natoms"]
                     pos, scanned = end, end
@@ -228,15 +238,20 @@ def _header(text: bytes, name: str, line: int) -> dict:
                 if words[:1] == ["abc"]:
                     raise ParseError(f"{name}: line {line}: general triclinic box not supported")
                 rows = [r.split() for r in body.strip().split(b"\n")[:3]]
-                head["box"] = Box.from_bounds(np.array(rows, dtype=float),
-                                              words[3:] if tri else words)
+                head["box"] = Box.from_bounds(
+                    np.array(rows, dtype=float), words[3:] if tri else words
+                )
             elif key == "TIME":
                 head["time"] = float(body.split()[0])
             elif key == "UNITS":
                 head["units"] = body.decode().strip()
         except (ValueError, IndexError) as exc:
             raise ParseError(f"{name}: line {line}: bad ITEM: {key} ({exc})") from exc
-    for key, item in (("timestep", "TIMESTEP"), ("natoms", "NUMBER OF ATOMS"), ("box", "BOX BOUNDS")):
+    for key, item in (
+        ("timestep", "TIMESTEP"),
+        ("natoms", "NUMBER OF ATOMS"),
+        ("box", "BOX BOUNDS"),
+    ):
         if key not in head:
             raise ParseError(f"{name}: line {line}: snapshot without ITEM: {item}")
     return head
@@ -247,14 +262,22 @@ def _parse_block(block: bytes, cols: list[str], natoms: int) -> pd.DataFrame:
     if natoms == 0:
         return pd.DataFrame({c: pd.Series(dtype="float64") for c in cols})
     n = len(cols)
-    first = block[:block.find(b"\n")]
-    pad = 1 if first.endswith(b" ") else 0          # LIGGGHTS, older LAMMPS: lines end in " "
+    first = block[: block.find(b"\n")]
+    pad = 1 if first.endswith(b" ") else 0  # LIGGGHTS, older LAMMPS: lines end in " "
     if not first[:1].isspace():
         try:
-            return pd.read_csv(io.BytesIO(block), sep=" ", header=None, names=cols + ["_"] * pad,
-                               usecols=range(n), dtype=np.float64, na_filter=False, engine="c")
+            return pd.read_csv(
+                io.BytesIO(block),
+                sep=" ",
+                header=None,
+                names=cols + ["_"] * pad,
+                usecols=range(n),
+                dtype=np.float64,
+                na_filter=False,
+                engine="c",
+            )
         except (ValueError, pd.errors.ParserError):
-            pass                                    # nan/inf, strings, odd spacing: general path
+            pass  # nan/inf, strings, odd spacing: general path
     df = pd.read_csv(io.BytesIO(block), sep=r"\s+", header=None, names=cols, engine="c")
     if df.shape != (natoms, n):
         raise ValueError(f"atom block is {df.shape[0]} x {df.shape[1]}, expected {natoms} x {n}")
@@ -290,15 +313,30 @@ def _snapshot(raw: _Raw, name, as_array, unscale, keep) -> Snapshot:
             if c in INT_COLUMNS and df[c].dtype != np.int64:
                 df[c] = df[c].astype(np.int64)
             elif c not in INT_COLUMNS and pd.api.types.is_integer_dtype(df[c]):
-                df[c] = df[c].astype(np.float64)        # the general path infers ints
+                df[c] = df[c].astype(np.float64)  # the general path infers ints
         atoms = df
-    return Snapshot(head["timestep"], head["natoms"], head["box"], atoms, columns, head["time"],
-                    head["units"], line)
+    return Snapshot(
+        head["timestep"],
+        head["natoms"],
+        head["box"],
+        atoms,
+        columns,
+        head["time"],
+        head["units"],
+        line,
+    )
 
 
-def iter_dump(path, columns: Sequence[str] | None = None, *, as_array: bool = False,
-              unscale: bool = True, strict: bool = False, workers: int = 1,
-              chunk_bytes: int = CHUNK_BYTES) -> Iterator[Snapshot]:
+def iter_dump(
+    path,
+    columns: Sequence[str] | None = None,
+    *,
+    as_array: bool = False,
+    unscale: bool = True,
+    strict: bool = False,
+    workers: int = 1,
+    chunk_bytes: int = CHUNK_BYTES,
+) -> Iterator[Snapshot]:
     """Stream the snapshots of a text dump (plain or gzip), one at a time.
 
     columns: keep only these (after unscaling, so ask for "x" from a `dump atom` file).
@@ -331,9 +369,15 @@ def read_dump(path, columns: Sequence[str] | None = None, **kw) -> pd.DataFrame:
     return df[["timestep"] + [c for c in df.columns if c != "timestep"]]
 
 
-def atom_history(path, atom_id: int, columns: Sequence[str] | None = None, *,
-                 unscale: bool = True, strict: bool = False,
-                 chunk_bytes: int = CHUNK_BYTES) -> pd.DataFrame:
+def atom_history(
+    path,
+    atom_id: int,
+    columns: Sequence[str] | None = None,
+    *,
+    unscale: bool = True,
+    strict: bool = False,
+    chunk_bytes: int = CHUNK_BYTES,
+) -> pd.DataFrame:
     """One atom through the dump: one row per snapshot that contains it, columns `timestep`
     (and `time` when the dump has ITEM: TIME) followed by `columns` (default: all).
 
@@ -370,15 +414,15 @@ def _atom_values(raw, name: str, atom_id: int, unscale: bool) -> list | None:
     """The values of atom atom_id's line in one raw snapshot (None: not in it): the atom's line
     alone when the id is the first column, else the parsed snapshot."""
     cols, buf = raw.cols, raw.buf
-    if cols[0] == "id" and len(cols) > 1 and not buf[raw.start:raw.start + 1].isspace():
+    if cols[0] == "id" and len(cols) > 1 and not buf[raw.start : raw.start + 1].isspace():
         i = _find_line(buf, raw.start, raw.end, atom_id)
         if i < 0:
             return None
         j = buf.find(b"\n", i, raw.end)
-        values = _line_values(buf[i:j if j >= 0 else raw.end], cols, raw.head["box"], unscale)
+        values = _line_values(buf[i : j if j >= 0 else raw.end], cols, raw.head["box"], unscale)
         if values is not None:
             return values
-    snap = _snapshot(raw, name, False, unscale, None)     # no id first, odd spacing, text columns
+    snap = _snapshot(raw, name, False, unscale, None)  # no id first, odd spacing, text columns
     if "id" not in snap.atoms:
         raise ParseError(f"{name}: line {raw.line}: dump has no id column")
     hit = snap.atoms[snap.atoms["id"] == atom_id]
@@ -407,7 +451,7 @@ def _unscaled_names(cols: list[str]) -> list[str]:
 def _find_line(buf: bytes, start: int, end: int, atom_id: int) -> int:
     """Offset of the atom line of buf[start:end] whose first token is atom_id, or -1."""
     lo, hi = start, end
-    for _ in range(64):                                  # bisection, valid if sorted by id
+    for _ in range(64):  # bisection, valid if sorted by id
         if lo >= hi:
             break
         k = buf.rfind(b"\n", lo, (lo + hi) // 2)
@@ -426,7 +470,7 @@ def _find_line(buf: bytes, start: int, end: int, atom_id: int) -> int:
             lo = nl + 1
         else:
             hi = ls
-    tag = b"%d " % atom_id                               # not sorted (or absent): scan
+    tag = b"%d " % atom_id  # not sorted (or absent): scan
     if buf.startswith(tag, start):
         return start
     i = buf.find(b"\n" + tag, start, end)

@@ -18,6 +18,7 @@ A log cut mid-line (a killed job, a log still being written) loses its last, par
 is dropped, and the open run section is "truncated" (no loop time). A run section open when an
 ERROR line is printed is "failed".
 """
+
 from __future__ import annotations
 
 import io
@@ -32,8 +33,10 @@ if TYPE_CHECKING:
 
 
 _MEMORY = re.compile(r"^\s*(Memory usage per processor|Per MPI rank memory allocation)")
-_LOOP = re.compile(r"^Loop time of\s+(\S+)\s+on\s+(\d+)\s+procs(?:\s+\((\d+)\s+MPI\s+x\s+(\d+)\s+OpenMP\))?"
-                   r"\s+for\s+(\d+)\s+steps\s+with\s+(\S+)\s+atoms")
+_LOOP = re.compile(
+    r"^Loop time of\s+(\S+)\s+on\s+(\d+)\s+procs(?:\s+\((\d+)\s+MPI\s+x\s+(\d+)\s+OpenMP\))?"
+    r"\s+for\s+(\d+)\s+steps\s+with\s+(\S+)\s+atoms"
+)
 _MULTI_HEAD = re.compile(r"^-+\s*Step\s+(\d+)\s+-+\s*CPU\s*=\s*(\S+)\s*\(sec\)\s*-*\s*$")
 _KV = re.compile(r"(\S+)\s+=\s+(\S+)")
 _WARN = re.compile(r"^WARNING( on proc \d+)?:")
@@ -46,11 +49,21 @@ _KEYWORD = re.compile(r"^[A-Za-z_][\w\[\]/.+-]*$")
 _NUM = r"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|(?i:nan|inf|infinity))"
 _NUMBERS = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM})*\s*$")
 _ROW_RES: dict[int, re.Pattern] = {}
-_SMALL_TABLE = 200         # rows; larger tables go to pandas' C reader
+_SMALL_TABLE = 200  # rows; larger tables go to pandas' C reader
 # thermo keywords that count things; every other column is float64 even if all its values print as
 # integers (an all-zero E_mol, a KinEng of "-0" once every atom is lost)
-_INT_KEYWORDS = {"Step", "Elapsed", "Elaplong", "Atoms", "Nbuild", "Ndanger", "Bonds", "Angles",
-                 "Dihedrals", "Impropers"}
+_INT_KEYWORDS = {
+    "Step",
+    "Elapsed",
+    "Elaplong",
+    "Atoms",
+    "Nbuild",
+    "Ndanger",
+    "Bonds",
+    "Angles",
+    "Dihedrals",
+    "Impropers",
+}
 
 
 def _row_re(ncols: int) -> re.Pattern:
@@ -67,10 +80,16 @@ class _Run:
         self.style, self.columns, self.rows, self.records = "columns", [], [], []
         self.record: dict | None = None
         self.record_cut = False
-        self.misfit: tuple[int, int] | None = None   # first line of numbers that is not a row, count
+        self.misfit: tuple[int, int] | None = None  # first line of numbers that is not a row, count
         self.status = "open"
-        self.info: dict = {"performance": {}, "timing": {}, "timing_threads": {}, "warnings": [],
-                           "errors": [], "notes": []}
+        self.info: dict = {
+            "performance": {},
+            "timing": {},
+            "timing_threads": {},
+            "warnings": [],
+            "errors": [],
+            "notes": [],
+        }
 
 
 class _Scanner(ContextLines):
@@ -81,9 +100,9 @@ class _Scanner(ContextLines):
         self.on_row = on_row
         self.engine = self.version = None
         self.runs: list[_Run] = []
-        self.cur: _Run | None = None       # run whose thermo rows are being read
-        self.last: _Run | None = None      # most recent run, receiving its post-run summary
-        self.state = "out"                 # out | header | skip | columns | multi | yaml
+        self.cur: _Run | None = None  # run whose thermo rows are being read
+        self.last: _Run | None = None  # most recent run, receiving its post-run summary
+        self.state = "out"  # out | header | skip | columns | multi | yaml
         self.table_target: str | None = None
         self.warnings, self.errors = [], []
         self.msg: tuple[list, int] | None = None
@@ -93,7 +112,7 @@ class _Scanner(ContextLines):
         self.lines = 0
         self.cut_line = None
         self.unparsed: list[tuple[int, str]] = []
-        self.setup_line: int | None = None     # memory line of a run whose header is still to come
+        self.setup_line: int | None = None  # memory line of a run whose header is still to come
         self.saw_command = False
 
     # ---- line dispatch -------------------------------------------------------------------------
@@ -180,8 +199,15 @@ class _Scanner(ContextLines):
             self._new_record(run, m)
             return True
         if st.startswith("keywords:"):
-            self._start(lineno, "yaml", [t.strip().strip("'\"") for t in
-                                         st[len("keywords:"):].strip(" []").split(",") if t.strip()])
+            self._start(
+                lineno,
+                "yaml",
+                [
+                    t.strip().strip("'\"")
+                    for t in st[len("keywords:") :].strip(" []").split(",")
+                    if t.strip()
+                ],
+            )
             return True
         if st == "---" and not strict:
             return True
@@ -189,11 +215,16 @@ class _Scanner(ContextLines):
         if strict:
             if toks[0] != "Step" or not all(_KEYWORD.match(t) for t in toks):
                 return False
-        elif toks[0].endswith(":") or toks[0] == "-":   # "INFO: ...", " - a total of ...": messages
+        elif toks[0].endswith(":") or toks[0] == "-":  # "INFO: ...", " - a total of ...": messages
             return False
         elif _NUMBERS.match(st):
-            self.unparsed.append((lineno, f"a line of {len(toks)} numbers where the thermo header "
-                                          "was expected (after the memory line)"))
+            self.unparsed.append(
+                (
+                    lineno,
+                    f"a line of {len(toks)} numbers where the thermo header "
+                    "was expected (after the memory line)",
+                )
+            )
             self.state = "skip"
             return True
         self._start(lineno, "columns", toks)
@@ -219,9 +250,10 @@ class _Scanner(ContextLines):
         rec, run.record = run.record, None
         if rec is None:
             return
-        if closing and (run.record_cut or (run.records and len(rec) < len(run.records[0]))
-                        or len(rec) <= 2):
-            return                          # the last record of a cut log is incomplete
+        if closing and (
+            run.record_cut or (run.records and len(rec) < len(run.records[0])) or len(rec) <= 2
+        ):
+            return  # the last record of a cut log is incomplete
         run.records.append(rec)
         if not run.columns:
             run.columns = list(rec)
@@ -258,19 +290,28 @@ class _Scanner(ContextLines):
         return st in ("data:", "...", "---")
 
     def _loop(self, lineno, m):
-        if self.state == "skip":                # already reported where its table should be
+        if self.state == "skip":  # already reported where its table should be
             self.state, self.setup_line = "out", None
             return
         run = self.cur if self.cur is not None else self.last
         if run is None or run.status not in ("open", "failed"):
-            self.unparsed.append((lineno, "a Loop time line with no thermo table before it" + (
-                f" (the run set up at line {self.setup_line})" if self.setup_line else "")))
+            self.unparsed.append(
+                (
+                    lineno,
+                    "a Loop time line with no thermo table before it"
+                    + (f" (the run set up at line {self.setup_line})" if self.setup_line else ""),
+                )
+            )
             self.setup_line = None
             self.state = "out"
             return
         loop, nprocs, mpi, omp, steps, atoms = m.groups()
-        run.info.update(loop_time_s=float(loop), steps=int(steps), atoms=int(float(atoms)),
-                        loop_procs=int(nprocs))
+        run.info.update(
+            loop_time_s=float(loop),
+            steps=int(steps),
+            atoms=int(float(atoms)),
+            loop_procs=int(nprocs),
+        )
         if mpi:
             run.info.update(procs=int(mpi), threads=int(omp))
         run.last_line = lineno
@@ -287,9 +328,14 @@ class _Scanner(ContextLines):
             run.status = status
         if run.misfit is not None and not run.rows:
             ln, n = run.misfit
-            self.unparsed.append((ln, f"lines of {n} numbers under the thermo header of line "
-                                      f"{run.first_line}, which has {len(run.columns)} columns: "
-                                      "no row of that table could be read"))
+            self.unparsed.append(
+                (
+                    ln,
+                    f"lines of {n} numbers under the thermo header of line "
+                    f"{run.first_line}, which has {len(run.columns)} columns: "
+                    "no row of that table could be read",
+                )
+            )
 
     # ---- result --------------------------------------------------------------------------------
     def finish(self, path: str | None = None) -> LogFile:
@@ -298,8 +344,20 @@ class _Scanner(ContextLines):
         setup_line = self.setup_line if self.state == "header" else None
         runs = [self._section(r) for r in self.runs]
         release = _release(self.version) if self.version else None
-        return LogFile(path, self.engine, self.version, release, runs, self.warnings, self.errors,
-                       self.wall, self.lines, self.cut_line, sorted(self.unparsed), setup_line)
+        return LogFile(
+            path,
+            self.engine,
+            self.version,
+            release,
+            runs,
+            self.warnings,
+            self.errors,
+            self.wall,
+            self.lines,
+            self.cut_line,
+            sorted(self.unparsed),
+            setup_line,
+        )
 
     def _section(self, r: _Run) -> RunSection:
         info = dict(r.info)
@@ -310,15 +368,24 @@ class _Scanner(ContextLines):
         if procs is None and loop_procs is not None:
             procs = loop_procs // threads if threads and loop_procs % threads == 0 else loop_procs
         info.update(procs=procs, threads=threads)
-        return RunSection(index=r.index, style=r.style, columns=list(r.columns),
-                          table=_table(r), first_line=r.first_line, last_line=r.last_line,
-                          status=r.status, command=r.command, **info)
+        return RunSection(
+            index=r.index,
+            style=r.style,
+            columns=list(r.columns),
+            table=_table(r),
+            first_line=r.first_line,
+            last_line=r.last_line,
+            status=r.status,
+            command=r.command,
+            **info,
+        )
 
 
 def _table(r: _Run) -> pd.DataFrame:
-    import pandas as pd     # on first use: `sinkdem run` follows the log without loading pandas
+    import pandas as pd  # on first use: `sinkdem run` follows the log without loading pandas
+
     cols = list(r.columns)
-    for i, c in enumerate(cols):                  # `thermo_style custom step step` is legal
+    for i, c in enumerate(cols):  # `thermo_style custom step step` is legal
         if cols.index(c) != i:
             cols[i] = f"{c}.{i}"
     if r.style == "multi":
@@ -330,13 +397,15 @@ def _table(r: _Run) -> pd.DataFrame:
         df = pd.DataFrame({c: pd.Series(dtype="float64") for c in cols})
     else:
         import numpy as np
+
         if len(r.rows) <= _SMALL_TABLE:
             # a few rows (most run sections): float() per cell is quicker than a read_csv call,
             # whose fixed cost dominates logs of many short runs
             arr = np.array([row.split() for row in r.rows], dtype="float64")
         else:
-            arr = pd.read_csv(io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None,
-                              engine="c", dtype="float64").to_numpy()
+            arr = pd.read_csv(
+                io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None, engine="c", dtype="float64"
+            ).to_numpy()
         data = {}
         for i, c in enumerate(cols):
             v = arr[:, i]

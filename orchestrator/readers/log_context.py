@@ -3,6 +3,7 @@ release), run commands, the processor grid and threads, the wall time, and a run
 its loop (CPU use, Performance, the timing tables of old and new engines). A mixin of
 readers/log.py's _Scanner, whose state it fills.
 """
+
 from __future__ import annotations
 
 import re
@@ -86,8 +87,11 @@ class ContextLines:
         True if the line was one of them."""
         m = _CPU.match(st)
         if m:
-            run.info.update(cpu_use_pct=float(m.group(1)), procs=int(m.group(2)),
-                            threads=1 if m.group(3) == "no" else int(m.group(3)))
+            run.info.update(
+                cpu_use_pct=float(m.group(1)),
+                procs=int(m.group(2)),
+                threads=1 if m.group(3) == "no" else int(m.group(3)),
+            )
             return True
         m = _PERF.match(st)
         if m:
@@ -98,8 +102,10 @@ class ContextLines:
             return True
         m = _OLD_TIMING.match(st)
         if m:
-            run.info["timing"][m.group(1)] = {"time": _float(m.group(2)),
-                                              "percent": _float(m.group(3))}
+            run.info["timing"][m.group(1)] = {
+                "time": _float(m.group(2)),
+                "percent": _float(m.group(3)),
+            }
             return True
         return False
 
@@ -116,7 +122,8 @@ class ContextLines:
             cells = [c.strip() for c in st.split("|")]
             if len(cells) == 6:
                 keys = ("min", "avg", "max", "%varavg", "%total")
-                run.info[self.table_target][cells[0]] = {k: _float(c)
-                                                         for k, c in zip(keys, cells[1:])}
+                run.info[self.table_target][cells[0]] = {
+                    k: _float(c) for k, c in zip(keys, cells[1:])
+                }
         elif not st:
             self.table_target = None

@@ -1,5 +1,7 @@
 """What the log reader gives: one RunSection per run/minimize command (its thermo table, loop time,
-performance and timing breakdown) and the LogFile of a whole log (engine, version, warnings, errors)."""
+performance and timing breakdown) and the LogFile of a whole log (engine, version, warnings,
+errors)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -22,13 +24,13 @@ class RunSection:
     """
 
     index: int
-    style: str                      # "columns" | "multi" | "yaml"
+    style: str  # "columns" | "multi" | "yaml"
     columns: list[str]
     table: pd.DataFrame
     first_line: int
     last_line: int
-    status: str                     # "complete" | "truncated" | "failed"
-    command: str | None = None      # the echoed run/minimize command, when the log echoes input
+    status: str  # "complete" | "truncated" | "failed"
+    command: str | None = None  # the echoed run/minimize command, when the log echoes input
     loop_time_s: float | None = None
     steps: int | None = None
     atoms: int | None = None
@@ -40,7 +42,7 @@ class RunSection:
     timing_threads: dict[str, dict[str, float | None]] = field(default_factory=dict)
     warnings: list[tuple[int, str]] = field(default_factory=list)
     errors: list[tuple[int, str]] = field(default_factory=list)
-    notes: list[tuple[int, str]] = field(default_factory=list)   # other lines among the rows
+    notes: list[tuple[int, str]] = field(default_factory=list)  # other lines among the rows
 
     @property
     def complete(self) -> bool:
@@ -56,15 +58,36 @@ class RunSection:
 
     def to_dict(self, table: bool = True) -> dict:
         d = {"run": self.index + 1}
-        d.update((k, getattr(self, k)) for k in (
-            "style", "columns", "first_line", "last_line", "status", "command",
-            "loop_time_s", "steps", "atoms", "procs", "threads", "cpu_use_pct", "performance",
-            "timing", "timing_threads", "warnings", "errors", "notes"))
+        d.update(
+            (k, getattr(self, k))
+            for k in (
+                "style",
+                "columns",
+                "first_line",
+                "last_line",
+                "status",
+                "command",
+                "loop_time_s",
+                "steps",
+                "atoms",
+                "procs",
+                "threads",
+                "cpu_use_pct",
+                "performance",
+                "timing",
+                "timing_threads",
+                "warnings",
+                "errors",
+                "notes",
+            )
+        )
         d["rows"] = len(self.table)
         d["particle_steps_per_s"] = self.particle_steps_per_s
         if table:
-            d["table"] = {"columns": list(self.table.columns), "data": [
-                [_jsonable(v) for v in row] for row in self.table.itertuples(index=False)]}
+            d["table"] = {
+                "columns": list(self.table.columns),
+                "data": [[_jsonable(v) for v in row] for row in self.table.itertuples(index=False)],
+            }
         return _jsonable(d)
 
 
@@ -74,23 +97,25 @@ class LogFile:
     section has no loop time (killed, or still running), else "complete"."""
 
     path: str | None
-    engine: str | None              # "LAMMPS" | "LIGGGHTS" | None (no banner line)
-    version: str | None             # the banner's text in parentheses
-    release: str | None             # "2025-07-22" for LAMMPS, "3.8.0" for LIGGGHTS
+    engine: str | None  # "LAMMPS" | "LIGGGHTS" | None (no banner line)
+    version: str | None  # the banner's text in parentheses
+    release: str | None  # "2025-07-22" for LAMMPS, "3.8.0" for LIGGGHTS
     runs: list[RunSection]
     warnings: list[tuple[int, str]]
     errors: list[tuple[int, str]]
-    wall_time_s: float | None       # "Total wall time" (not printed by LIGGGHTS or old LAMMPS)
+    wall_time_s: float | None  # "Total wall time" (not printed by LIGGGHTS or old LAMMPS)
     lines: int
-    cut_line: int | None            # line number of a final line without newline (dropped)
+    cut_line: int | None  # line number of a final line without newline (dropped)
     # sections the reader could not make sense of: (1-based line number, why), e.g. a "Loop time"
     # line with no thermo table before it, or lines of numbers none of which fits the header
     unparsed: list[tuple[int, str]] = field(default_factory=list)
-    setup_line: int | None = None   # a run's memory line with no thermo header after it (log cut there)
+    setup_line: int | None = (
+        None  # a run's memory line with no thermo header after it (log cut there)
+    )
 
     @property
     def status(self) -> str:
-        """"failed" (an ERROR), else "unparsed" (see `unparsed`), else "truncated" (a run without
+        """ "failed" (an ERROR), else "unparsed" (see `unparsed`), else "truncated" (a run without
         its Loop time, or a log cut between a run's setup and its header), else "complete"."""
         if self.errors:
             return "failed"
@@ -101,9 +126,22 @@ class LogFile:
         return "complete"
 
     def to_dict(self, tables: bool = True) -> dict:
-        d = {k: getattr(self, k) for k in ("path", "engine", "version", "release", "warnings",
-                                           "errors", "wall_time_s", "lines", "cut_line", "unparsed",
-                                           "setup_line")}
+        d = {
+            k: getattr(self, k)
+            for k in (
+                "path",
+                "engine",
+                "version",
+                "release",
+                "warnings",
+                "errors",
+                "wall_time_s",
+                "lines",
+                "cut_line",
+                "unparsed",
+                "setup_line",
+            )
+        }
         d["status"] = self.status
         d["runs"] = [r.to_dict(table=tables) for r in self.runs]
         return _jsonable(d)

@@ -4,11 +4,12 @@ Public API (this module is the facade; the work is in parse_log.py and parse_dum
 
     parse_log(path_or_text) -> LogFile          runs, thermo tables, timing, warnings, errors
     ThermoFollower().feed(text) -> [row, ...]   follow a log being written (progress bars)
-    iter_dump(path, columns=None) -> Snapshot*  stream a text dump (plain or .gz) snapshot by snapshot
-    atom_history(path, atom_id, columns=None)   one atom's rows across the dump, fast
+    iter_dump(path, columns=None) -> Snapshot*  stream a text dump (plain or .gz) snapshot by
+    snapshot atom_history(path, atom_id, columns=None)   one atom's rows across the dump, fast
     read_dump(path, columns=None)               a small dump as one long DataFrame
     parse_log_command(path, run, fmt) -> str    the text `sinkdem parse-log` prints
 """
+
 from __future__ import annotations
 
 import gzip
@@ -21,8 +22,18 @@ from orchestrator.core.errors import ParseError, SpecError
 from orchestrator.readers.dump import Box, Snapshot, atom_history, iter_dump, read_dump
 from orchestrator.readers.log import LogFile, RunSection, ThermoFollower, parse_log_lines
 
-__all__ = ["parse_log", "LogFile", "RunSection", "ThermoFollower", "iter_dump", "atom_history",
-           "read_dump", "Snapshot", "Box", "parse_log_command"]
+__all__ = [
+    "parse_log",
+    "LogFile",
+    "RunSection",
+    "ThermoFollower",
+    "iter_dump",
+    "atom_history",
+    "read_dump",
+    "Snapshot",
+    "Box",
+    "parse_log_command",
+]
 
 
 def parse_log(source: str | os.PathLike | bytes) -> LogFile:
@@ -51,17 +62,30 @@ def parse_log_command(path, run: int | None, fmt: str) -> str:
     """
     fmt = (fmt or "csv").lower()
     if fmt not in ("csv", "json"):
-        raise SpecError(f"--format {fmt!r} is not supported; valid: csv, json",
-                        path="format", value=fmt, valid="csv|json")
+        raise SpecError(
+            f"--format {fmt!r} is not supported; valid: csv, json",
+            path="format",
+            value=fmt,
+            valid="csv|json",
+        )
     if not os.path.isfile(os.fspath(path)):
-        raise SpecError(f"LOG {os.fspath(path)!r}: no such file", path="LOG", value=str(path),
-                        valid="an existing log file")
+        raise SpecError(
+            f"LOG {os.fspath(path)!r}: no such file",
+            path="LOG",
+            value=str(path),
+            valid="an existing log file",
+        )
     log = parse_log(path)
     n = len(log.runs)
     if run is not None and not 1 <= run <= n:
         valid = f"1..{n}" if n else "none: the log has no run sections"
-        raise SpecError(f"--run {run} is out of range: {os.fspath(path)} has {n} run section(s); "
-                        f"valid: {valid}", path="run", value=run, valid=valid)
+        raise SpecError(
+            f"--run {run} is out of range: {os.fspath(path)} has {n} run section(s); "
+            f"valid: {valid}",
+            path="run",
+            value=run,
+            valid=valid,
+        )
     runs = log.runs if run is None else [log.runs[run - 1]]
     if fmt == "json":
         d = log.to_dict(tables=True)
@@ -69,10 +93,16 @@ def parse_log_command(path, run: int | None, fmt: str) -> str:
             d["runs"] = [d["runs"][run - 1]]
         return json.dumps(d, allow_nan=False) + "\n"
     if not runs:
-        why = (f": {log.errors[0][1]}" if log.errors else
-               f": line {log.unparsed[0][0]}: {log.unparsed[0][1]}" if log.unparsed else "")
-        raise ParseError(f"{os.fspath(path)}: no thermo output to write as CSV (status "
-                         f"{log.status}{why})")
+        why = (
+            f": {log.errors[0][1]}"
+            if log.errors
+            else f": line {log.unparsed[0][0]}: {log.unparsed[0][1]}"
+            if log.unparsed
+            else ""
+        )
+        raise ParseError(
+            f"{os.fspath(path)}: no thermo output to write as CSV (status {log.status}{why})"
+        )
     if run is not None:
         return runs[0].table.to_csv(index=False, lineterminator="\n")
     columns = ["run"] + list(dict.fromkeys(c for r in runs for c in r.table.columns))

@@ -1,4 +1,6 @@
-"""The intruder's output of a sink run (traj.raw) read into the trajectory table (trajectory.csv)."""
+"""The intruder's output of a sink run (traj.raw) read into the trajectory table
+(trajectory.csv)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -22,12 +24,19 @@ def raw_to_trajectory(raw_path: Path, mass_kg: float) -> tuple["pd.DataFrame", f
     gravity), not from differencing positions.
     """
     import pandas as pd
+
     raw = np.loadtxt(raw_path, comments="#", ndmin=2)
     if raw.size == 0:
         raise EngineError(f"{raw_path}: no intruder output")
     _, idx = np.unique(raw[:, 0], return_index=True)  # a resumed run may repeat a step
     raw = raw[np.sort(idx)]
     zc0 = raw[0, 2]
-    df = pd.DataFrame({"t_s": raw[:, 1], "z_m": zc0 - raw[:, 2], "v_m_s": -raw[:, 3],
-                       "a_m_s2": -raw[:, 4] / mass_kg})
+    df = pd.DataFrame(
+        {
+            "t_s": raw[:, 1],
+            "z_m": zc0 - raw[:, 2],
+            "v_m_s": -raw[:, 3],
+            "a_m_s2": -raw[:, 4] / mass_kg,
+        }
+    )
     return df, float(zc0)

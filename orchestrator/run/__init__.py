@@ -1,3 +1,4 @@
 """Run: one scene end to end: the bed cache (packing included), the pipeline bed -> sink ->
-analysis with resume, progress lines, the run folder's typed result.json, and its picture (snapshot).
+analysis with resume, progress lines, the run folder's typed result.json, and its picture
+(snapshot).
 """

@@ -2,6 +2,7 @@
 version's fields, and its geometry measured from the data file (surface height, core packing by
 centres and by volume; an earlier version's entry gets its volume figure once, in a side file).
 """
+
 from __future__ import annotations
 
 import json
@@ -60,16 +61,20 @@ class BedInfo:
         """The core packing fraction by `measure` ("centres" or "volume"; analysis/bed_core.py)."""
         if measure == "volume":
             return self.packing_fraction_volume
-        return self.packing_fraction_centres if self.packing_fraction_centres is not None else (
-            self.packing_fraction if self.packing_measure == "centres" else None)
+        return (
+            self.packing_fraction_centres
+            if self.packing_fraction_centres is not None
+            else (self.packing_fraction if self.packing_measure == "centres" else None)
+        )
 
     @property
     def data_file(self) -> Path:
         return Path(self.path) / BED_DATA_FILE
 
 
-def bed_geometry(data_file: Path, container_radius_m: float,
-                 bead_radius_m: float) -> tuple[float, CorePacking]:
+def bed_geometry(
+    data_file: Path, container_radius_m: float, bead_radius_m: float
+) -> tuple[float, CorePacking]:
     """(surface height, core packing) of a settled bed.
 
     Surface: the median over lateral cells (side 4r, inside lambda - 2r) of the highest bead top.
@@ -130,8 +135,15 @@ def _with_volume(info: BedInfo, scene: S.Scene) -> BedInfo:
     info.packing_fraction_volume = float(core.volume)
     part = side.with_name(f".{VOLUME_FILE}.{os.getpid()}")
     try:
-        part.write_text(json.dumps({"packing_fraction_volume": info.packing_fraction_volume,
-                                    "measured_from": BED_DATA_FILE}, indent=2))
+        part.write_text(
+            json.dumps(
+                {
+                    "packing_fraction_volume": info.packing_fraction_volume,
+                    "measured_from": BED_DATA_FILE,
+                },
+                indent=2,
+            )
+        )
         os.replace(part, side)
     except OSError:
         part.unlink(missing_ok=True)

@@ -18,6 +18,7 @@ bed.in.j2's settle block), falling back to the older file when the newer one can
 the kill), and to packing from step 0 when neither can (`run_bed`). The lock file a killed process
 leaves is not a lock: flock locks end with their process, so the next start takes it at once.
 """
+
 from __future__ import annotations
 
 import math
@@ -139,15 +140,25 @@ def drop(tmp: Path, cache: Path, key: str) -> None:
 @dataclass
 class BedRun:
     """The engine run that packed (or finished packing) a bed deck, and where it started from."""
+
     result: EngineResult
     resumed_from_step: Optional[int] = None
     restart_file: Optional[str] = None
-    earlier_logs: tuple = ()          # the logs of the pieces before (log.bed.part1, ...)
+    earlier_logs: tuple = ()  # the logs of the pieces before (log.bed.part1, ...)
     restart_every_steps: int = 0
 
 
-def run_bed(target: S.Target, tmp: Path, cache: Path, deck_text: str, every: int, extra: dict,
-            np_ranks: int, threads: int, on_log) -> BedRun:
+def run_bed(
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    deck_text: str,
+    every: int,
+    extra: dict,
+    np_ranks: int,
+    threads: int,
+    on_log,
+) -> BedRun:
     """Run the bed deck already written to tmp/bed.in: continued from the restart points waiting
     in `.KEY.restart/` when they are this deck's, else from step 0 (through the wrapper deck when
     `every` > 0). The waiting restart points are dropped once used or found foreign."""
@@ -156,11 +167,13 @@ def run_bed(target: S.Target, tmp: Path, cache: Path, deck_text: str, every: int
     if (waiting / "bed.in").is_file() and (waiting / "bed.in").read_text() == deck_text:
         logs = _adopt(waiting, tmp)
         for f in _restart_files(tmp):
-            deck = render_target(target, "bed_resume", resume_file=f.name,
-                                 bed_restart_every_steps=every, **extra)
+            deck = render_target(
+                target, "bed_resume", resume_file=f.name, bed_restart_every_steps=every, **extra
+            )
             (tmp / RESUME_DECK).write_text(deck.text)
-            res = engine.run(tmp / RESUME_DECK, tmp, "log.bed", np=np_ranks, threads=threads,
-                             on_log=on_log)
+            res = engine.run(
+                tmp / RESUME_DECK, tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log
+            )
             log = res.log_path
             line = bed_resume_line(log.read_text(errors="replace")) if log.exists() else None
             if line is not None:  # read: the continuation's own result, whatever it is
@@ -170,8 +183,15 @@ def run_bed(target: S.Target, tmp: Path, cache: Path, deck_text: str, every: int
     shutil.rmtree(waiting, ignore_errors=True)
     name = "bed.in"
     if every > 0:
-        (tmp / RUN_DECK).write_text(render_target(target, "bed_restart", bed_deck_file="bed.in",
-                                                  bed_restart_every_steps=every, **extra).text)
+        (tmp / RUN_DECK).write_text(
+            render_target(
+                target,
+                "bed_restart",
+                bed_deck_file="bed.in",
+                bed_restart_every_steps=every,
+                **extra,
+            ).text
+        )
         name = RUN_DECK
     res = engine.run(tmp / name, tmp, "log.bed", np=np_ranks, threads=threads, on_log=on_log)
     return BedRun(res, None, None, tuple(sorted(p.name for p in tmp.glob("log.bed.part*"))), every)
@@ -200,6 +220,9 @@ def piece_facts(run: BedRun) -> dict:
     step and file it continued from and the logs of the pieces before it."""
     out = {"restart_every_steps": run.restart_every_steps}
     if run.resumed_from_step is not None:
-        out.update(resumed_from_step=run.resumed_from_step, resumed_from_file=run.restart_file,
-                   earlier_logs=list(run.earlier_logs))
+        out.update(
+            resumed_from_step=run.resumed_from_step,
+            resumed_from_file=run.restart_file,
+            earlier_logs=list(run.earlier_logs),
+        )
     return out

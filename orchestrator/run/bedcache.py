@@ -18,6 +18,7 @@ run folder:
   truncation of the cache, by root or after a chmod, cut every run folder that shares it). The
   copy is checked against bed.json before the engine reads it.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -86,12 +87,18 @@ def stamp(info, data_file: Path) -> None:
 def _recorded(info) -> Optional[dict]:
     """What bed.json (or, for an earlier version's entry, bed.check.json) records of bed.data."""
     if getattr(info, "data_sha256", None):
-        return {"data_sha256": info.data_sha256, "data_size_bytes": info.data_size_bytes,
-                "by": "bed.json"}
+        return {
+            "data_sha256": info.data_sha256,
+            "data_size_bytes": info.data_size_bytes,
+            "by": "bed.json",
+        }
     try:
         side = json.loads((Path(info.path) / CHECK_FILE).read_text())
-        return {"data_sha256": side["data_sha256"], "data_size_bytes": int(side["data_size_bytes"]),
-                "by": CHECK_FILE}
+        return {
+            "data_sha256": side["data_sha256"],
+            "data_size_bytes": int(side["data_size_bytes"]),
+            "by": CHECK_FILE,
+        }
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -103,8 +110,12 @@ def _measure_legacy(info, data: Path) -> Optional[str]:
         atoms = complete_atoms(data)
     except ParseError as exc:
         return str(exc)
-    facts = {**file_facts(data), "data_atoms": atoms, "measured_from": BED_DATA_FILE,
-             "measured_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    facts = {
+        **file_facts(data),
+        "data_atoms": atoms,
+        "measured_from": BED_DATA_FILE,
+        "measured_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
     try:
         write_atomic(Path(info.path) / CHECK_FILE, json.dumps(facts, indent=2) + "\n")
     except OSError:
@@ -133,8 +144,10 @@ def damage(info) -> Optional[str]:
         return f"{data} is {size} bytes, {want['by']} records {want['data_size_bytes']}"
     got = file_facts(data)["data_sha256"]
     if got != want["data_sha256"]:
-        return (f"the sha256 of {data} is {got[:16]}..., {want['by']} records "
-                f"{want['data_sha256'][:16]}...")
+        return (
+            f"the sha256 of {data} is {got[:16]}..., {want['by']} records "
+            f"{want['data_sha256'][:16]}..."
+        )
     _own_inode(data)
     return None
 
@@ -172,8 +185,12 @@ def set_aside(entry: Path, reason: str, *, locked: bool = False) -> Optional[Pat
         (dest / "damaged.txt").write_text(f"{reason}\n")
     except OSError:
         pass
-    print(f"sinkdem: warning: bed cache entry {entry} is damaged ({reason}): set aside as {dest}; "
-          "the bed is packed again", file=sys.stderr, flush=True)
+    print(
+        f"sinkdem: warning: bed cache entry {entry} is damaged ({reason}): set aside as {dest}; "
+        "the bed is packed again",
+        file=sys.stderr,
+        flush=True,
+    )
     return dest
 
 
@@ -210,8 +227,9 @@ def place(info, run_dir: Path) -> None:
             _clone(src, part)
             if name == BED_DATA_FILE and want is not None and not _matches(part, want):
                 part.unlink()
-                raise DamagedBed(entry, f"{src} does not match the sha256 and size "
-                                        f"{want['by']} records")
+                raise DamagedBed(
+                    entry, f"{src} does not match the sha256 and size {want['by']} records"
+                )
             os.replace(part, dst)
 
 
@@ -219,16 +237,19 @@ def names_full_disk(pack):
     """Decorate the bed packing (`beds._pack_once(target, tmp, ...)`): an engine failure or an
     output that cannot be read, in a scratch folder on a full disk, is a write that failed for
     want of space, named: `cannot write <tmp>/bed.data: No space left on device ...`."""
+
     @functools.wraps(pack)
     def wrapper(target, tmp, *args, **kwargs):
         try:
             return pack(target, tmp, *args, **kwargs)
         except (EngineError, ParseError) as exc:
-            full = cut_short(Path(tmp) / BED_DATA_FILE,
-                             f"the bed deck's output is cut short ({exc})")
+            full = cut_short(
+                Path(tmp) / BED_DATA_FILE, f"the bed deck's output is cut short ({exc})"
+            )
             if full is not None:
                 raise full from None
             raise
+
     return wrapper
 
 
@@ -236,6 +257,7 @@ def names_cache_writes(default_dir):
     """Decorate `beds.ensure_bed(target, cache_dir=...)`: an OSError that names no file (a full disk
     in a copy of an attempt, a rename) names the cache entry being written, `<cache>/<bed key>`
     (`default_dir()` when no cache_dir is given)."""
+
     def decorate(ensure):
         @functools.wraps(ensure)
         def wrapper(target, *args, **kwargs):
@@ -246,5 +268,7 @@ def names_cache_writes(default_dir):
                     raise
                 entry = Path(kwargs.get("cache_dir") or default_dir()) / target.bed_key
                 raise OSError(exc.errno, exc.strerror or str(exc), str(entry)) from exc
+
         return wrapper
+
     return decorate

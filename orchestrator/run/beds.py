@@ -9,6 +9,7 @@ concurrent runs never pack the same bed twice and never see half a bed. bed.json
 checksum of bed.data, which is checked before each reuse; a damaged entry is set aside and packed
 again, and run folders hold their own copy of the bed (run/bedcache.py).
 """
+
 from __future__ import annotations
 
 import functools
@@ -32,9 +33,12 @@ from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.markers import loop_stats, settle_line
 from orchestrator.scene.derived import lattice_fill
 from orchestrator.run import bedcache
-from orchestrator.run.bed_record import (VOLUME_FILE, BedInfo, _load,  # noqa: F401
-                                         _with_volume, bed_geometry)
-
+from orchestrator.run.bed_record import (
+    BedInfo,
+    _load,  # noqa: F401
+    _with_volume,
+    bed_geometry,
+)
 
 
 TARGET_PROTOCOLS = ("target", "fast")
@@ -61,6 +65,7 @@ def _scratch(path: Path) -> Path:
 def _removes_scratch(fn):
     """However `fn` ends (a result, an error, Interrupted by SIGTERM), its `_scratch` folders are
     gone after it: renamed into place or kept as .failed already, else removed here."""
+
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         mark = len(getattr(_SCRATCH, "dirs", []))
@@ -71,15 +76,22 @@ def _removes_scratch(fn):
             for d in dirs[mark:]:
                 shutil.rmtree(d, ignore_errors=True)
             _SCRATCH.dirs = dirs[:mark]
+
     return wrapper
 
 
 @bedcache.names_cache_writes(default_cache_dir)
 @_removes_scratch
-def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_ranks: int = 1, threads: int = 1,
-               on_log: Optional[Callable[[str], None]] = None,
-               on_attempt: Optional[Callable[[int, float], None]] = None,
-               restart_every_steps: Optional[int] = None) -> BedInfo:
+def ensure_bed(
+    target: S.Target,
+    *,
+    cache_dir: Path | str | None = None,
+    np_ranks: int = 1,
+    threads: int = 1,
+    on_log: Optional[Callable[[str], None]] = None,
+    on_attempt: Optional[Callable[[int, float], None]] = None,
+    restart_every_steps: Optional[int] = None,
+) -> BedInfo:
     """The settled bed of `target` (its scene on its backend with its templates): from the cache, or
     packed now (once, under a lock).
 
@@ -122,8 +134,16 @@ def ensure_bed(target: S.Target, *, cache_dir: Path | str | None = None, np_rank
         return info
 
 
-def _pack_new(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-              on_attempt, every: int) -> BedInfo:
+def _pack_new(
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    np_ranks: int,
+    threads: int,
+    on_log,
+    on_attempt,
+    every: int,
+) -> BedInfo:
     """Pack the bed of `target` in folder tmp by its scene's protocol (target: the friction
     search; fast; poured: one settling) and return its record."""
     scene = target.scene
@@ -132,8 +152,9 @@ def _pack_new(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: 
     if scene.settle.protocol == "fast":
         return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
     packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
-    return _bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, [packed],
-                     packed)
+    return _bed_info(
+        scene, target.bed_key, target.backend, cache / target.bed_key, [packed], packed
+    )
 
 
 def _damaged_entry(meta: Path) -> Optional[str]:
@@ -151,6 +172,7 @@ def _damaged_entry(meta: Path) -> Optional[str]:
 @dataclass
 class _Packed:
     """One settling of the bed deck: its friction, cost and the bed geometry it gave."""
+
     friction: float
     settle_steps: int
     ke_per_bead_J: float
@@ -159,15 +181,23 @@ class _Packed:
     loop_s: float
     particle_steps: float
     surface_height_m: float
-    packing_fraction: float           # by the scene's settle.packing_measure (what the search reaches)
+    packing_fraction: float  # by the scene's settle.packing_measure (what the search reaches)
     packing_fraction_centres: float
     packing_fraction_volume: float
     restart: dict = field(default_factory=dict)  # bed_restart.piece_facts: interval, continued from
 
 
 @bedcache.names_full_disk
-def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-               friction: Optional[float] = None, every: int = 0) -> _Packed:
+def _pack_once(
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    np_ranks: int,
+    threads: int,
+    on_log,
+    friction: Optional[float] = None,
+    every: int = 0,
+) -> _Packed:
     """Render and run the bed deck in `tmp` (settling friction `friction` if given; restart points
     every `every` steps, continued from a killed packing's: bed_restart.run_bed); a failed or
     unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
@@ -176,8 +206,9 @@ def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
     deck = render_target(target, "bed", **extra)
     write_text(tmp / "bed.in", deck.text)
     every = every if bed_restart.resumable(deck, target.backend) else 0
-    run = bed_restart.run_bed(target, tmp, cache, deck.text, every, extra, np_ranks, threads,
-                              on_log)
+    run = bed_restart.run_bed(
+        target, tmp, cache, deck.text, every, extra, np_ranks, threads, on_log
+    )
     bed_restart.drop(tmp, cache, key)
     res = run.result
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
@@ -185,12 +216,18 @@ def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
     if not res.ok:
         shutil.rmtree(keep, ignore_errors=True)
         tmp.rename(keep)
-        raise EngineError(f"bed packing failed: {res.error_line} (deck and log in {keep})",
-                          error_line=res.error_line, log_path=str(keep / "log.bed"))
+        raise EngineError(
+            f"bed packing failed: {res.error_line} (deck and log in {keep})",
+            error_line=res.error_line,
+            log_path=str(keep / "log.bed"),
+        )
     settle = settle_line(log_text)
     if settle is None or not (tmp / BED_DATA_FILE).exists():
-        raise EngineError(f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
-                          f"(log in {tmp / 'log.bed'})", log_path=str(tmp / "log.bed"))
+        raise EngineError(
+            f"bed deck ended without its SINKDEM_SETTLE line or {BED_DATA_FILE} "
+            f"(log in {tmp / 'log.bed'})",
+            log_path=str(tmp / "log.bed"),
+        )
     settle_steps, ke = settle.steps, settle.ke_per_bead_J
     if not settle.settled:
         shutil.rmtree(keep, ignore_errors=True)
@@ -199,15 +236,34 @@ def _pack_once(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
         raise EngineError(
             f"bed did not settle: mean KE per bead {ke:.3g} J after {settle_steps} steps is above "
             f"{threshold:g} m_b g r; raise settle.max_time_s or settle.ke_per_bead_threshold "
-            f"(log in {keep / 'log.bed'})", error_line="bed did not settle",
-            log_path=str(keep / "log.bed"))
+            f"(log in {keep / 'log.bed'})",
+            error_line="bed did not settle",
+            log_path=str(keep / "log.bed"),
+        )
     _, loop, psteps = loop_stats(log_text)
     surface, core = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
-    used = friction if friction is not None else (
-        scene.settle.friction if scene.settle.friction is not None else scene.material.friction)
+    used = (
+        friction
+        if friction is not None
+        else (
+            scene.settle.friction if scene.settle.friction is not None else scene.material.friction
+        )
+    )
     phi = core.volume if scene.settle.packing_measure == "volume" else core.centres
-    return _Packed(used, settle_steps, ke, res.wall_s, res.version, loop, psteps, surface, float(phi),
-                   float(core.centres), float(core.volume), bed_restart.piece_facts(run))
+    return _Packed(
+        used,
+        settle_steps,
+        ke,
+        res.wall_s,
+        res.version,
+        loop,
+        psteps,
+        surface,
+        float(phi),
+        float(core.centres),
+        float(core.volume),
+        bed_restart.piece_facts(run),
+    )
 
 
 def _attempts_dir(cache: Path, key: str) -> Path:
@@ -227,8 +283,16 @@ def _saved_attempts(adir: Path) -> list[_Packed]:
     return out
 
 
-def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-                    on_attempt, every: int = 0) -> BedInfo:
+def _pack_to_target(
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    np_ranks: int,
+    threads: int,
+    on_log,
+    on_attempt,
+    every: int = 0,
+) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
     Each attempt's deck, log and result are kept in the cache (`_attempts_dir`) as soon as it is
     packed, so a stopped search continues with the next attempt; they end in the bed folder
@@ -240,7 +304,11 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
     packed = _saved_attempts(adir)
     attempts = [Attempt(p.friction, p.packing_fraction) for p in packed]
     verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts) if attempts else None
-    mu = first_friction(phi_target, scene.settle.friction) if verdict is None else verdict.next_friction
+    mu = (
+        first_friction(phi_target, scene.settle.friction)
+        if verdict is None
+        else verdict.next_friction
+    )
     chosen = None
     while verdict is None or not verdict.done:
         if on_attempt is not None:
@@ -256,9 +324,12 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
         shutil.rmtree(adir, ignore_errors=True)
         raise _unreachable(scene, phi_target, tol, attempts, verdict)
     accepted = packed[attempts.index(verdict.accepted)]
-    if accepted is not chosen:  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
-        accepted = _pack_once(target, tmp, cache, np_ranks, threads, on_log,
-                              friction=accepted.friction, every=every)
+    if (
+        accepted is not chosen
+    ):  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
+        accepted = _pack_once(
+            target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction, every=every
+        )
         packed.append(accepted)
     for d in sorted(adir.glob("attempt-*")):
         shutil.move(str(d), str(tmp / d.name))
@@ -266,8 +337,9 @@ def _pack_to_target(target: S.Target, tmp: Path, cache: Path, np_ranks: int, thr
     return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
-def _pack_fast(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log,
-               on_attempt) -> BedInfo:
+def _pack_fast(
+    target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log, on_attempt
+) -> BedInfo:
     """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only
     on a miss."""
     scene = target.scene
@@ -277,8 +349,13 @@ def _pack_fast(target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads:
 
     packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
     if verdict.accepted is None:
-        raise _unreachable(scene, scene.container.packing_fraction, scene.settle.target_tolerance,
-                           attempts, verdict)
+        raise _unreachable(
+            scene,
+            scene.container.packing_fraction,
+            scene.settle.target_tolerance,
+            attempts,
+            verdict,
+        )
     accepted = packed[attempts.index(verdict.accepted)]
     if accepted is not packed[-1]:  # an earlier attempt: pack it again (deterministic)
         accepted = pack(accepted.friction)
@@ -299,7 +376,9 @@ def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
     part.rename(dest)
 
 
-def _unreachable(scene: S.Scene, target: float, tol: float, attempts: list[Attempt], verdict) -> PackingError:
+def _unreachable(
+    scene: S.Scene, target: float, tol: float, attempts: list[Attempt], verdict
+) -> PackingError:
     """The error of a target the search did not reach: the achieved value, the reachable range the
     attempts show (the packing at the lowest and at the highest friction tried, and whether those
     are the ends of the search's range, 0 and MU_MAX), the closest reachable value, the attempts."""
@@ -310,54 +389,89 @@ def _unreachable(scene: S.Scene, target: float, tol: float, attempts: list[Attem
     lo = min(attempts, key=lambda a: a.friction)
     hi = max(attempts, key=lambda a: a.friction)
     lo_end, hi_end = verdict.tried_lowest, verdict.tried_highest
-    rng = (f"{reach[0]:.4f} to {reach[1]:.4f}" if lo_end and hi_end else
-           f"at most {reach[1]:.4f}" if lo_end else
-           f"at least {reach[0]:.4f}" if hi_end else
-           f"{reach[0]:.4f} to {reach[1]:.4f} measured so far")
-    ends = (f"settling friction {lo.friction:g} -> {lo.packing_fraction:.4f}, {hi.friction:g} -> "
-            f"{hi.packing_fraction:.4f}; the search's range is 0 to {MU_MAX:g}")
-    why = (f"no settling friction from 0 to {MU_MAX:g} reaches it" if verdict.unreachable else
-           "the search stopped short")
+    rng = (
+        f"{reach[0]:.4f} to {reach[1]:.4f}"
+        if lo_end and hi_end
+        else f"at most {reach[1]:.4f}"
+        if lo_end
+        else f"at least {reach[0]:.4f}"
+        if hi_end
+        else f"{reach[0]:.4f} to {reach[1]:.4f} measured so far"
+    )
+    ends = (
+        f"settling friction {lo.friction:g} -> {lo.packing_fraction:.4f}, {hi.friction:g} -> "
+        f"{hi.packing_fraction:.4f}; the search's range is 0 to {MU_MAX:g}"
+    )
+    why = (
+        f"no settling friction from 0 to {MU_MAX:g} reaches it"
+        if verdict.unreachable
+        else "the search stopped short"
+    )
     return PackingError(
         f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
         f"settle.packing_measure) not reached within {tol:g} ({why}, {len(attempts)} attempt(s)): "
         f"achieved "
-        f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest reachable is "
+        f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest "
+        f"reachable is "
         f"{closest:.4f} ({verdict.reason}); reachable: {rng} ({ends}); attempts: {tried}; valid: a "
         f"target within {tol:g} of what this scene packs to ({rng})",
-        target=target, achieved=best.packing_fraction, reachable=reach)
+        target=target,
+        achieved=best.packing_fraction,
+        reachable=reach,
+    )
 
 
-def _bed_info(scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed) -> BedInfo:
+def _bed_info(
+    scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed
+) -> BedInfo:
     wall = sum(p.wall_s for p in packed)
     loop = sum(p.loop_s for p in packed)
     psteps = sum(p.particle_steps for p in packed)
-    return BedInfo(key=key, backend=backend, path=str(final), bead_count=lattice_fill(scene).count,
-                   settle_steps=chosen.settle_steps, ke_per_bead_J=chosen.ke_per_bead_J, wall_s=wall,
-                   engine_version=chosen.version, particle_steps_per_s=psteps / loop if loop else 0.0,
-                   surface_height_m=chosen.surface_height_m, packing_fraction=chosen.packing_fraction,
-                   settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
-                   protocol=scene.settle.protocol,
-                   target_packing_fraction=(scene.container.packing_fraction if
-                                            scene.settle.protocol in TARGET_PROTOCOLS else None),
-                   settle_friction=chosen.friction, youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
-                   attempts=[{"friction": p.friction, "packing_fraction": p.packing_fraction,
-                              "packing_fraction_centres": p.packing_fraction_centres,
-                              "packing_fraction_volume": p.packing_fraction_volume,
-                              "settle_steps": p.settle_steps, "wall_s": p.wall_s,
-                              **({"resumed_from_step": p.restart["resumed_from_step"]}
-                                 if p.restart.get("resumed_from_step") is not None else {})}
-                             for p in packed],
-                   particle_steps=psteps, packing_measure=scene.settle.packing_measure,
-                   packing_fraction_centres=chosen.packing_fraction_centres,
-                   packing_fraction_volume=chosen.packing_fraction_volume,
-                   restart_every_steps=chosen.restart.get("restart_every_steps"),
-                   resumed_from_step=chosen.restart.get("resumed_from_step"))
+    return BedInfo(
+        key=key,
+        backend=backend,
+        path=str(final),
+        bead_count=lattice_fill(scene).count,
+        settle_steps=chosen.settle_steps,
+        ke_per_bead_J=chosen.ke_per_bead_J,
+        wall_s=wall,
+        engine_version=chosen.version,
+        particle_steps_per_s=psteps / loop if loop else 0.0,
+        surface_height_m=chosen.surface_height_m,
+        packing_fraction=chosen.packing_fraction,
+        settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
+        protocol=scene.settle.protocol,
+        target_packing_fraction=(
+            scene.container.packing_fraction if scene.settle.protocol in TARGET_PROTOCOLS else None
+        ),
+        settle_friction=chosen.friction,
+        youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
+        attempts=[
+            {
+                "friction": p.friction,
+                "packing_fraction": p.packing_fraction,
+                "packing_fraction_centres": p.packing_fraction_centres,
+                "packing_fraction_volume": p.packing_fraction_volume,
+                "settle_steps": p.settle_steps,
+                "wall_s": p.wall_s,
+                **(
+                    {"resumed_from_step": p.restart["resumed_from_step"]}
+                    if p.restart.get("resumed_from_step") is not None
+                    else {}
+                ),
+            }
+            for p in packed
+        ],
+        particle_steps=psteps,
+        packing_measure=scene.settle.packing_measure,
+        packing_fraction_centres=chosen.packing_fraction_centres,
+        packing_fraction_volume=chosen.packing_fraction_volume,
+        restart_every_steps=chosen.restart.get("restart_every_steps"),
+        resumed_from_step=chosen.restart.get("resumed_from_step"),
+    )
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:
     """Put the bed's data file, deck and log into a run folder: a copy of its own, checked against
     bed.json (bedcache.place; DamagedBed when the cache entry does not match)."""
     bedcache.place(info, run_dir)
-
-

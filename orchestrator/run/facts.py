@@ -2,6 +2,7 @@
 numbers and the effective contact model of spec.json, the first keys of result.json, and the disk
 space it needs.
 """
+
 from __future__ import annotations
 
 import errno
@@ -26,6 +27,7 @@ from orchestrator.engines.registry import engine_version
 class RunOptions:
     """How a target is run (`run_scene(target, options)`): where (run_dir: None for
     runs/<name>-<id>), on how many ranks and threads, the bed cache, progress and limits."""
+
     run_dir: Optional[Path] = None
     np_ranks: int = 1
     threads: int = 1
@@ -42,13 +44,19 @@ def check_options(opts: RunOptions) -> None:
     option, its value and the valid range, before anything is written."""
     for flag, value in (("--np", opts.np_ranks), ("--threads", opts.threads)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise SpecError(f"{flag} = {value!r}: valid: an integer >= 1", path=flag, value=value,
-                            valid=">= 1")
+            raise SpecError(
+                f"{flag} = {value!r}: valid: an integer >= 1", path=flag, value=value, valid=">= 1"
+            )
     t = opts.timeout_s
-    if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float))
-                          or not math.isfinite(t) or t <= 0):
-        raise SpecError(f"--timeout = {t!r}: valid: a wall time in seconds > 0 (or no --timeout)",
-                        path="--timeout", value=t, valid="> 0")
+    if t is not None and (
+        isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0
+    ):
+        raise SpecError(
+            f"--timeout = {t!r}: valid: a wall time in seconds > 0 (or no --timeout)",
+            path="--timeout",
+            value=t,
+            valid="> 0",
+        )
 
 
 def default_run_dir(target: S.Target) -> Path:
@@ -62,14 +70,20 @@ def default_run_dir(target: S.Target) -> Path:
 
 def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dict:
     return {
-        "sinkdem_version": __version__, "backend": backend, "engine_version": engine_version(backend),
-        "np": np_ranks, "omp_threads": threads, "python": sys.version.split()[0],
-        "host": socket.gethostname(), "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "sinkdem_version": __version__,
+        "backend": backend,
+        "engine_version": engine_version(backend),
+        "np": np_ranks,
+        "omp_threads": threads,
+        "python": sys.version.split()[0],
+        "host": socket.gethostname(),
+        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
 
 
 def needed_bytes(target: S.Target) -> int:
-    """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs, restarts."""
+    """Disk a run needs: the bed data twice (cache + run folder), the intruder rows, logs,
+    restarts."""
     d = target.derived
     rows = d.sink.max_steps // max(d.sink.traj_every_steps, 1)
     restarts = 2 * d.bead_count * 400 if d.sink.checkpoint_every_steps else 0
@@ -95,21 +109,34 @@ def check_free_space(target: S.Target, run_dir: Path) -> None:
     need = needed_bytes(target)
     free = shutil.disk_usage(where).free
     if free < need:
-        raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
-                                    f"{target.scene.name} needs about {need / 1e6:.1f} MB", str(run_dir))
+        raise OSError(
+            errno.ENOSPC,
+            f"No space left on device: {free / 1e6:.1f} MB free, a run of scene "
+            f"{target.scene.name} needs about {need / 1e6:.1f} MB",
+            str(run_dir),
+        )
 
 
 def derived(target: S.Target) -> dict:
     """spec.json's `derived`: the headline numbers of `Derived` (scene/numbers.py)."""
     d = target.derived
-    return {"bead_mass_kg": d.bead_mass_kg, "intruder_mass_kg": d.intruder_mass_kg,
-            "bead_count_target": d.bead_count_target, "bead_count": d.bead_count,
-            "youngs_modulus_used_Pa": d.youngs_modulus_used_Pa,
-            "Pi": d.Pi, "rayleigh_time_s": d.rayleigh_time_s,
-            "timestep_s": d.timestep_s, "lambda_m": d.lambda_m,
-            "rest_speed_m_s": d.sink.rest_speed_m_s, "rest_window_steps": d.sink.rest_window_steps,
-            "rest_check_steps": d.sink.rest_check_steps, "rest_hold_samples": d.sink.rest_hold_samples,
-            "sink_max_steps": d.sink.max_steps, "equilibrate_steps": d.sink.equilibrate_steps}
+    return {
+        "bead_mass_kg": d.bead_mass_kg,
+        "intruder_mass_kg": d.intruder_mass_kg,
+        "bead_count_target": d.bead_count_target,
+        "bead_count": d.bead_count,
+        "youngs_modulus_used_Pa": d.youngs_modulus_used_Pa,
+        "Pi": d.Pi,
+        "rayleigh_time_s": d.rayleigh_time_s,
+        "timestep_s": d.timestep_s,
+        "lambda_m": d.lambda_m,
+        "rest_speed_m_s": d.sink.rest_speed_m_s,
+        "rest_window_steps": d.sink.rest_window_steps,
+        "rest_check_steps": d.sink.rest_check_steps,
+        "rest_hold_samples": d.sink.rest_hold_samples,
+        "sink_max_steps": d.sink.max_steps,
+        "equilibrate_steps": d.sink.equilibrate_steps,
+    }
 
 
 def effective_contact(target: S.Target) -> dict:
@@ -120,11 +147,21 @@ def effective_contact(target: S.Target) -> dict:
 def base_result(target: S.Target, engine_version: str, opts: RunOptions) -> dict:
     """The first keys of result.json: what the run is, before anything ran."""
     scene, backend, d = target.scene, target.backend, target.derived
-    return {"spec_hash": target.spec_hash, "backend": backend, "engine_version": engine_version,
-            "g_eff_m_s2": scene.g_eff_m_s2, "intruder_mass_kg": d.intruder_mass_kg,
-            "lambda_m": d.lambda_m, "seed": scene.seed, "scene": scene.name,
-            "label": scene.label, "Pi": d.Pi, "timestep_s": d.timestep_s,
-            "timestep_rayleigh_fraction": d.timestep_s / d.rayleigh_time_s,
-            "effective_contact": effective_contact(target), "np": opts.np_ranks,
-            "omp_threads": opts.threads,
-            **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {})}
+    return {
+        "spec_hash": target.spec_hash,
+        "backend": backend,
+        "engine_version": engine_version,
+        "g_eff_m_s2": scene.g_eff_m_s2,
+        "intruder_mass_kg": d.intruder_mass_kg,
+        "lambda_m": d.lambda_m,
+        "seed": scene.seed,
+        "scene": scene.name,
+        "label": scene.label,
+        "Pi": d.Pi,
+        "timestep_s": d.timestep_s,
+        "timestep_rayleigh_fraction": d.timestep_s / d.rayleigh_time_s,
+        "effective_contact": effective_contact(target),
+        "np": opts.np_ranks,
+        "omp_threads": opts.threads,
+        **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {}),
+    }

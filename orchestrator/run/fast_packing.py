@@ -13,6 +13,7 @@ settle.target_tolerance is followed by one at the friction where the scene's cur
 through the measured point, meets the target; from two attempts on, the bracketed secant of the
 target search (packing.next_step).
 """
+
 from __future__ import annotations
 
 import json
@@ -30,6 +31,7 @@ T = TypeVar("T")
 @dataclass(frozen=True)
 class Curve:
     """phi(mu) = loose + span exp(-mu / mu_scale) of one container size and measure."""
+
     r_over_lambda: float
     loose: float
     span: float
@@ -57,9 +59,14 @@ def calibration() -> dict:
 
 def curve_for(r_over_lambda: float, measure: str) -> Curve:
     """The scene's curve: the calibrated curves of `measure` interpolated linearly in r / lambda."""
-    rows = sorted((Curve(c["r_over_lambda"], c["loose"], c["span"], c["mu_scale"])
-                   for c in calibration()["curves"] if c["measure"] == measure),
-                  key=lambda c: c.r_over_lambda)
+    rows = sorted(
+        (
+            Curve(c["r_over_lambda"], c["loose"], c["span"], c["mu_scale"])
+            for c in calibration()["curves"]
+            if c["measure"] == measure
+        ),
+        key=lambda c: c.r_over_lambda,
+    )
     if r_over_lambda <= rows[0].r_over_lambda:
         return rows[0]
     if r_over_lambda >= rows[-1].r_over_lambda:
@@ -67,8 +74,13 @@ def curve_for(r_over_lambda: float, measure: str) -> Curve:
     for a, b in zip(rows, rows[1:]):
         if a.r_over_lambda <= r_over_lambda <= b.r_over_lambda:
             f = (r_over_lambda - a.r_over_lambda) / (b.r_over_lambda - a.r_over_lambda)
-            return Curve(r_over_lambda, *(getattr(a, k) + f * (getattr(b, k) - getattr(a, k))
-                                          for k in ("loose", "span", "mu_scale")))
+            return Curve(
+                r_over_lambda,
+                *(
+                    getattr(a, k) + f * (getattr(b, k) - getattr(a, k))
+                    for k in ("loose", "span", "mu_scale")
+                ),
+            )
     raise AssertionError("unreachable")
 
 
@@ -102,8 +114,9 @@ def next_friction(scene, attempts: list[Attempt]) -> Verdict:
 OnAttempt = Optional[Callable[[int, float], None]]
 
 
-def search(scene, pack: Callable[[float], T], on_attempt: OnAttempt = None
-           ) -> tuple[list[T], list[Attempt], Verdict]:
+def search(
+    scene, pack: Callable[[float], T], on_attempt: OnAttempt = None
+) -> tuple[list[T], list[Attempt], Verdict]:
     """Pack beds (`pack(mu)` -> an object with `packing_fraction`) from the predicted friction until
     the verdict of `next_friction` is done: (packed beds, their attempts, the verdict)."""
     packed: list[T] = []

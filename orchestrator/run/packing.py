@@ -16,6 +16,7 @@ same), and it stops as soon as the attempts show that no friction in [0, mu_max]
 the densest end (mu ~ 0) too loose, the loosest end (mu ~ mu_max) too dense, or a bracket narrower
 than the minimum step (the packing scatters by more than the tolerance at one friction).
 """
+
 from __future__ import annotations
 
 import math
@@ -62,6 +63,7 @@ def min_friction_step(tolerance: float) -> float:
 @dataclass(frozen=True)
 class Attempt:
     """One packed bed of the search: the settling friction and the core packing it gave."""
+
     friction: float
     packing_fraction: float
 
@@ -69,15 +71,16 @@ class Attempt:
 @dataclass(frozen=True)
 class Verdict:
     """What the search says after the attempts so far."""
-    done: bool                      # accepted, or no further attempt can help
-    accepted: Optional[Attempt]     # the attempt within tolerance (None if none)
+
+    done: bool  # accepted, or no further attempt can help
+    accepted: Optional[Attempt]  # the attempt within tolerance (None if none)
     next_friction: Optional[float]  # the friction to try next (None when done)
     reachable_min: Optional[float]  # loosest packing measured (the loosest bed shown reachable)
     reachable_max: Optional[float]  # densest packing measured (the densest bed shown reachable)
     reason: str = ""
-    unreachable: bool = False       # the attempts show that no friction in [0, mu_max] reaches it
-    tried_lowest: bool = False      # a friction within the minimum step of 0 was tried
-    tried_highest: bool = False     # a friction within the minimum step of mu_max was tried
+    unreachable: bool = False  # the attempts show that no friction in [0, mu_max] reaches it
+    tried_lowest: bool = False  # a friction within the minimum step of 0 was tried
+    tried_highest: bool = False  # a friction within the minimum step of mu_max was tried
 
 
 def first_friction(phi_target: float, given: Optional[float] = None) -> float:
@@ -85,8 +88,14 @@ def first_friction(phi_target: float, given: Optional[float] = None) -> float:
     return given if given is not None else round(mu_prior(phi_target), 4)
 
 
-def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_attempts: int,
-              mu_max: float = MU_MAX, min_step: Optional[float] = None) -> Verdict:
+def next_step(
+    phi_target: float,
+    tolerance: float,
+    attempts: list[Attempt],
+    max_attempts: int,
+    mu_max: float = MU_MAX,
+    min_step: Optional[float] = None,
+) -> Verdict:
     """Accept, stop, or name the next friction, from the attempts made so far.
 
     phi(mu) falls with mu: the highest friction that packed too dense and the lowest that packed too
@@ -103,17 +112,25 @@ def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_
     best = min(attempts, key=lambda a: abs(a.packing_fraction - phi_target))
     if abs(best.packing_fraction - phi_target) <= tolerance:
         return Verdict(True, best, None, reason="within tolerance", **shown)
-    above = [a for a in attempts if a.packing_fraction > phi_target]   # too dense: need more friction
-    below = [a for a in attempts if a.packing_fraction < phi_target]   # too loose: need less friction
+    above = [
+        a for a in attempts if a.packing_fraction > phi_target
+    ]  # too dense: need more friction
+    below = [
+        a for a in attempts if a.packing_fraction < phi_target
+    ]  # too loose: need less friction
     at_lo = min(attempts, key=lambda a: a.friction).packing_fraction
     at_hi = max(attempts, key=lambda a: a.friction).packing_fraction
     if not above and ends["tried_lowest"]:
-        why = (f"the densest end, settling friction {lo_mu:g}, packs to {at_lo:.4f}, and no bed "
-               f"packed denser than {max(phis):.4f}")
+        why = (
+            f"the densest end, settling friction {lo_mu:g}, packs to {at_lo:.4f}, and no bed "
+            f"packed denser than {max(phis):.4f}"
+        )
         return Verdict(True, None, None, reason=why, unreachable=True, **shown)
     if not below and ends["tried_highest"]:
-        why = (f"the loosest end, settling friction {hi_mu:g}, packs to {at_hi:.4f}, and no bed "
-               f"packed looser than {min(phis):.4f}")
+        why = (
+            f"the loosest end, settling friction {hi_mu:g}, packs to {at_hi:.4f}, and no bed "
+            f"packed looser than {min(phis):.4f}"
+        )
         return Verdict(True, None, None, reason=why, unreachable=True, **shown)
     if len(attempts) >= max_attempts:
         why = f"{len(attempts)} attempts (settle.max_attempts) used"
@@ -127,8 +144,13 @@ def next_step(phi_target: float, tolerance: float, attempts: list[Attempt], max_
     return Verdict(False, None, mu, **shown)
 
 
-def _in_bracket(phi_target: float, above: list[Attempt], below: list[Attempt],
-                attempts: list[Attempt], step: float) -> tuple[Optional[float], str]:
+def _in_bracket(
+    phi_target: float,
+    above: list[Attempt],
+    below: list[Attempt],
+    attempts: list[Attempt],
+    step: float,
+) -> tuple[Optional[float], str]:
     """The next friction between a = the highest friction that packed too dense and b = the lowest
     that packed too loose: the secant through them, mu = mu_a + (phi_a - phi_t) / (phi_a - phi_b)
     (mu_b - mu_a), kept a tenth of the bracket (and a step) from its ends; points out of order (b
@@ -142,21 +164,31 @@ def _in_bracket(phi_target: float, above: list[Attempt], below: list[Attempt],
         mu = min(max(a.friction + f * width, a.friction + margin), b.friction - margin)
         mu = round(mu, 4)
         if width < 2.0 * step or not _distinct(mu, attempts, step):
-            return None, (f"the packing falls from {a.packing_fraction:.4f} (settling "
-                          f"friction {a.friction:g}) to {b.packing_fraction:.4f} ({b.friction:g}), "
-                          f"frictions closer than twice the minimum step {step:.2g}: no friction "
-                          "between them is a distinct bed")
+            return None, (
+                f"the packing falls from {a.packing_fraction:.4f} (settling "
+                f"friction {a.friction:g}) to {b.packing_fraction:.4f} ({b.friction:g}), "
+                f"frictions closer than twice the minimum step {step:.2g}: no friction "
+                "between them is a distinct bed"
+            )
         return mu, ""
     mu = _widest_gap(attempts, b.friction, a.friction, step)
     if mu is None:
-        return None, (f"the beds scatter by more than the tolerance: {a.packing_fraction:.4f} "
-                      f"at settling friction {a.friction:g} but {b.packing_fraction:.4f} at "
-                      f"{b.friction:g} (no untried friction between them, minimum step {step:.2g})")
+        return None, (
+            f"the beds scatter by more than the tolerance: {a.packing_fraction:.4f} "
+            f"at settling friction {a.friction:g} but {b.packing_fraction:.4f} at "
+            f"{b.friction:g} (no untried friction between them, minimum step {step:.2g})"
+        )
     return mu, ""
 
 
-def _beyond(phi_target: float, near: Attempt, side: list[Attempt], too_dense: bool, mu_max: float,
-            step: float) -> tuple[Optional[float], str]:
+def _beyond(
+    phi_target: float,
+    near: Attempt,
+    side: list[Attempt],
+    too_dense: bool,
+    mu_max: float,
+    step: float,
+) -> tuple[Optional[float], str]:
     """The next friction when every attempt lies on one side of the target: `_extrapolate`, then at
     least a minimum step beyond every attempt (above the highest friction when all packed too dense,
     below the lowest when all packed too loose), within [0, mu_max]. When two attempts' secant does
@@ -192,8 +224,9 @@ def _widest_gap(attempts: list[Attempt], lo: float, hi: float, step: float) -> O
     return round(0.5 * (a + b), 4) if width >= 2.0 * step else None
 
 
-def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt],
-                 mu_max: float) -> Optional[float]:
+def _extrapolate(
+    phi_target: float, near: Attempt, side: list[Attempt], mu_max: float
+) -> Optional[float]:
     """The next friction when every attempt so far lies on one side of the target (None: go to
     the end of the range).
 
@@ -219,7 +252,9 @@ def _extrapolate(phi_target: float, near: Attempt, side: list[Attempt],
     d = 1e-3
     lo = max(near.friction - d, 0.0)
     local_slope = (phi_prior(near.friction + d) - phi_prior(lo)) / (near.friction + d - lo)
-    local = min(max(near.friction + (phi_target - near.packing_fraction) / local_slope, 0.0), mu_max)
+    local = min(
+        max(near.friction + (phi_target - near.packing_fraction) / local_slope, 0.0), mu_max
+    )
     return min(shifted, local, key=lambda mu: abs(mu - near.friction))
 
 
@@ -242,8 +277,14 @@ def phi_full_scale(mu: float, measure: str = "centres") -> float:
     return FULL_SCALE_LOOSE + span * math.exp(-mu / FULL_SCALE_MU_SCALE) + shift
 
 
-def replay(phi_of_mu, phi_target: float, tolerance: float, first: Optional[float],
-           max_attempts: int, mu_max: float = MU_MAX) -> list[Attempt]:
+def replay(
+    phi_of_mu,
+    phi_target: float,
+    tolerance: float,
+    first: Optional[float],
+    max_attempts: int,
+    mu_max: float = MU_MAX,
+) -> list[Attempt]:
     """The attempts the search makes on a bed whose packing is exactly phi_of_mu(mu): what the
     estimator prices a target bed at (campaign/estimate.py), and a model bed for tests."""
     mu = first_friction(phi_target, first)

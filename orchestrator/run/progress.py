@@ -4,6 +4,7 @@ On a terminal bars redraw in place; otherwise (CI, files) a line is printed when
 10 % or REFRESH_S seconds have passed, so logs stay short. The decks print thermo lines at least
 every few seconds of wall time at any bead count (variables.progress_cap_steps).
 """
+
 from __future__ import annotations
 
 import sys
@@ -35,8 +36,13 @@ def fmt_duration(s: float) -> str:
 class Progress:
     """One run's bar. With `sink`, updates go to the sink (a campaign board) instead of a stream."""
 
-    def __init__(self, enabled: bool = True, label: str = "", stream=None,
-                 sink: Optional[Callable[[str, str, float, str], None]] = None):
+    def __init__(
+        self,
+        enabled: bool = True,
+        label: str = "",
+        stream=None,
+        sink: Optional[Callable[[str, str, float, str], None]] = None,
+    ):
         self.enabled = enabled
         self.stream = stream or sys.stderr
         self.sink = sink
@@ -58,13 +64,23 @@ class Progress:
             return
         frac = min(max(frac, 0.0), 1.0)
         now = time.monotonic()
-        if phase != self._phase:   # a new phase (or bed attempt) starts its own clock for the ETA
+        if phase != self._phase:  # a new phase (or bed attempt) starts its own clock for the ETA
             self._phase, self._phase_t0 = phase, now
-        if not self.tty and frac - self._last_frac < 0.1 and now - self._last_print < REFRESH_S and frac < 1.0:
+        if (
+            not self.tty
+            and frac - self._last_frac < 0.1
+            and now - self._last_print < REFRESH_S
+            and frac < 1.0
+        ):
             return
         elapsed = now - self._phase_t0
-        eta_s = f", ETA {fmt_duration(elapsed * (1.0 - frac) / frac)}" if eta and 0.005 < frac < 1.0 and elapsed > 1 else ""
-        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} ({now - self._t0:.0f} s{eta_s})"
+        eta_s = (
+            f", ETA {fmt_duration(elapsed * (1.0 - frac) / frac)}"
+            if eta and 0.005 < frac < 1.0 and elapsed > 1
+            else ""
+        )
+        took = f"({now - self._t0:.0f} s{eta_s})"
+        line = f"{self.label} {phase:5s} [{_bar(frac)}] {frac * 100:5.1f}% {text} {took}"
         self.stream.write(("\r" + line[:160].ljust(100)) if self.tty else line + "\n")
         self.stream.flush()
         self._drawn = True
@@ -99,14 +115,19 @@ class ThermoWatcher:
             if x is None:
                 continue
             frac = x / self.x_total
-            label = f"{self.x_column}={x:.4g}/{self.x_total:.4g}" + (" (past the expected value)" if frac > 1 else "")
+            label = f"{self.x_column}={x:.4g}/{self.x_total:.4g}" + (
+                " (past the expected value)" if frac > 1 else ""
+            )
             self.bar.update(self.phase, min(frac, 0.99), label, eta=frac <= 1.0)
 
 
 class Board:
-    """Campaign progress: runs done of total with an ETA from the cost estimate, and each run in flight."""
+    """Campaign progress: runs done of total with an ETA from the cost estimate, and each run in
+    flight."""
 
-    def __init__(self, total: int, estimated_total_s: float, jobs: int, enabled: bool = True, stream=None):
+    def __init__(
+        self, total: int, estimated_total_s: float, jobs: int, enabled: bool = True, stream=None
+    ):
         self.total = total
         self.est_total = max(estimated_total_s, 1e-9)
         self.jobs = max(jobs, 1)
@@ -115,10 +136,10 @@ class Board:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.done = 0
         self.failed = 0
-        self.not_run = 0   # stopped or skipped before they ran (a campaign being stopped)
+        self.not_run = 0  # stopped or skipped before they ran (a campaign being stopped)
         self.est_done = 0.0
         self.flight: dict[str, str] = {}
-        self.sink_frac: dict[str, float] = {}   # runs in their sink phase: the fraction done
+        self.sink_frac: dict[str, float] = {}  # runs in their sink phase: the fraction done
         self._lock = threading.Lock()
         self._t0 = time.monotonic()
         self._lines = 0
@@ -174,9 +195,12 @@ class Board:
             return
         now = time.monotonic()
         eta = self.eta_s()
-        head = (f"campaign [{_bar(self.done / max(self.total, 1))}] {self.done}/{self.total} runs"
-                f"{f' ({self.failed} failed)' if self.failed else ''}"
-                f"{f', {self.not_run} stopped before the end' if self.not_run else ''}, ETA {fmt_duration(eta) if eta is not None else '?'}")
+        head = (
+            f"campaign [{_bar(self.done / max(self.total, 1))}] {self.done}/{self.total} runs"
+            f"{f' ({self.failed} failed)' if self.failed else ''}"
+            f"{f', {self.not_run} stopped before the end' if self.not_run else ''}, ETA "
+            f"{fmt_duration(eta) if eta is not None else '?'}"
+        )
         if self.tty:
             if self._lines:
                 self.stream.write(f"\x1b[{self._lines}F")

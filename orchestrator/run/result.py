@@ -6,6 +6,7 @@ one flat record (the keys of `RunResult.to_dict`); `write_result` groups and val
 unknown key) and writes it, once; `read_result` reads it back, and reads the flat result.json of
 earlier versions too. docs/result.md is generated from this module (`make docs`; a test compares).
 """
+
 from __future__ import annotations
 
 import json
@@ -18,12 +19,22 @@ from typing import Any, Optional
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from orchestrator.core.io import write_json_atomic
-from orchestrator.run.result_groups import (FLAT_ORDER, GROUPS, RENAMED, BedFacts, CostFacts,
-                                           FitFacts, SceneFacts, SinkFacts, flat_names)
+from orchestrator.run.result_groups import (
+    FLAT_ORDER,
+    GROUPS,
+    RENAMED,
+    BedFacts,
+    CostFacts,
+    FitFacts,
+    SceneFacts,
+    SinkFacts,
+    flat_names,
+)
 
 
 class RunStatus(str, Enum):
     """How a run ended."""
+
     ok = "ok"
     reached_floor = "reached_floor"
     failed = "failed"
@@ -31,7 +42,8 @@ class RunStatus(str, Enum):
 
 
 FINISHED = (RunStatus.ok.value, RunStatus.reached_floor.value)
-"""Statuses of a finished run (nothing to run again): the intruder came to rest, or hit the floor."""
+"""Statuses of a finished run (nothing to run again): the intruder came to rest, or hit the
+floor."""
 
 
 def is_finished(status: Any) -> bool:
@@ -51,9 +63,23 @@ def fails_again(result: dict) -> bool:
     return result.get("stage") == "bed" and "not reached within" in (result.get("message") or "")
 
 
-TOP_FIELDS = ("spec_hash", "backend", "engine_version", "status", "run_dir", "stage", "error",
-              "message", "warning", "stop_reason", "stop_code", "blowup_guard", "signal",
-              "resume", "resumed_from_step")
+TOP_FIELDS = (
+    "spec_hash",
+    "backend",
+    "engine_version",
+    "status",
+    "run_dir",
+    "stage",
+    "error",
+    "message",
+    "warning",
+    "stop_reason",
+    "stop_code",
+    "blowup_guard",
+    "signal",
+    "resume",
+    "resumed_from_step",
+)
 """The record's own keys (what the run is and how it ended), before its groups
 (result_groups.py)."""
 
@@ -66,6 +92,7 @@ class RunResult(BaseModel):
     """result.json of one run: the run and how it ended, then its groups (scene, bed, sink, fits,
     cost: run/result_groups.py). No unknown keys; a flat result.json of an earlier version is read
     into the groups, the keys it has that no group names kept in `legacy`."""
+
     model_config = ConfigDict(extra="forbid")
 
     schema_version: int = Field(SCHEMA_VERSION, description="2: the grouped record")
@@ -75,29 +102,37 @@ class RunResult(BaseModel):
     status: RunStatus = Field(description="ok, reached_floor, failed or interrupted")
     run_dir: str = Field(description="the run folder, as it was written")
     stage: Optional[str] = Field(
-        None, description="failed/interrupted: bed, sink, release, trajectory, worker")
+        None, description="failed/interrupted: bed, sink, release, trajectory, worker"
+    )
     error: Optional[str] = Field(None, description="failed: the engine's ERROR line or the reason")
     message: Optional[str] = Field(
-        None, description="a sentence for the user (failed, interrupted, reached_floor)")
+        None, description="a sentence for the user (failed, interrupted, reached_floor)"
+    )
     warning: Optional[str] = Field(
-        None, description="a run that worked but deserves a note (packing)")
+        None, description="a run that worked but deserves a note (packing)"
+    )
     stop_reason: Optional[str] = Field(
-        None, description="at rest, reached floor, time limit, blow-up, fixed run")
+        None, description="at rest, reached floor, time limit, blow-up, fixed run"
+    )
     stop_code: Optional[int] = Field(
-        None, description="the deck's stop code: 1 at rest, 2 floor, 4 blow-up, 0 time")
+        None, description="the deck's stop code: 1 at rest, 2 floor, 4 blow-up, 0 time"
+    )
     blowup_guard: Optional[str] = Field(None, description="blow-up: the guard that stopped the run")
     signal: Optional[str] = Field(None, description="interrupted: SIGTERM or SIGINT")
     resume: Optional[dict] = Field(
-        None, description="interrupted: stage, from_step, restart_file, from")
+        None, description="interrupted: stage, from_step, restart_file, from"
+    )
     resumed_from_step: Optional[int] = Field(
-        None, description="the restart step a resumed run continued from")
+        None, description="the restart step a resumed run continued from"
+    )
     scene: SceneFacts = Field(default_factory=SceneFacts, description="what the run is")
     bed: BedFacts = Field(default_factory=BedFacts, description="the bed it sank into")
     sink: SinkFacts = Field(default_factory=SinkFacts, description="the intruder's sink")
     fits: FitFacts = Field(default_factory=FitFacts, description="kappa fitted on the trajectory")
     cost: CostFacts = Field(default_factory=CostFacts, description="ranks, steps and wall times")
     legacy: Optional[dict] = Field(
-        None, description="a flat result.json of an earlier version: its keys no group names")
+        None, description="a flat result.json of an earlier version: its keys no group names"
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -144,8 +179,10 @@ def grouped(flat: dict, strict: bool) -> dict:
             group, name = _FLAT[key]
             groups[group][name] = value
         elif strict:
-            raise ValueError(f"result key {key!r}: no field of RunResult (run/result.py, "
-                             "run/result_groups.py) names it")
+            raise ValueError(
+                f"result key {key!r}: no field of RunResult (run/result.py, "
+                "run/result_groups.py) names it"
+            )
         else:
             legacy[key] = value
     doc.update(groups)
@@ -159,8 +196,9 @@ def flat_view(doc: dict) -> dict:
     is); not validated (a picture of a run draws partial results too)."""
     if "schema_version" not in doc:
         return dict(doc)
-    out = {k: v for k, v in doc.items() if k not in GROUPS and k not in ("schema_version",
-                                                                          "legacy")}
+    out = {
+        k: v for k, v in doc.items() if k not in GROUPS and k not in ("schema_version", "legacy")
+    }
     for group in GROUPS:
         for name, value in (doc.get(group) or {}).items():
             out[RENAMED.get((group, name), name)] = value
@@ -212,7 +250,8 @@ def result_problem(run_dir: Path) -> Optional[str]:
     except ValueError as exc:  # json.JSONDecodeError and pydantic's ValidationError
         first = str(exc).strip().splitlines()
         return f"{type(exc).__name__}: {first[0] if first else exc}" + (
-            f" ({' '.join(first[1:3]).strip()})" if len(first) > 1 else "")
+            f" ({' '.join(first[1:3]).strip()})" if len(first) > 1 else ""
+        )
     return None
 
 
@@ -242,8 +281,14 @@ def _rows(model: type[BaseModel], group: Optional[str]) -> list[str]:
             continue
         args = [a for a in typing.get_args(info.annotation) if a is not type(None)]
         typ = getattr(args[0] if args else info.annotation, "__name__", str(info.annotation))
-        typ = {"RunStatus": "status", "str": "string", "float": "number", "int": "integer",
-               "bool": "boolean", "dict": "object"}.get(typ, typ)
+        typ = {
+            "RunStatus": "status",
+            "str": "string",
+            "float": "number",
+            "int": "integer",
+            "bool": "boolean",
+            "dict": "object",
+        }.get(typ, typ)
         flat = RENAMED.get((group, name), name) if group else name
         key = f"`{name}`" + (f" (flat: `{flat}`)" if flat != name else "")
         req = "yes" if info.is_required() else ""
@@ -254,19 +299,26 @@ def _rows(model: type[BaseModel], group: Optional[str]) -> list[str]:
 def schema_doc() -> str:
     """docs/result.md: every key of result.json, by group, with its type and meaning."""
     head = ["| key | type | required | meaning |", "| --- | --- | --- | --- |"]
-    lines = ["# result.json", "",
-             "Generated by `make docs` (`python -m orchestrator.run.result docs/result.md`) from",
-             "`orchestrator/run/result.py` and `orchestrator/run/result_groups.py`; a test checks",
-             "that this file is up to date. result.json is the last file of a run folder, written",
-             "atomically (docs/design.md, the run-folder contract). It holds the run's own keys,",
-             "then five groups (`scene`, `bed`, `sink`, `fits`, `cost`); no other key is accepted.",
-             "Every field keeps one name in the flat view (`RunResult.to_dict`, the columns of",
-             "results.csv). A result.json without `schema_version` is the flat record of an",
-             "earlier version: it is read into the groups by its key names (keys no group names",
-             "are kept under `legacy`).", "",
-             f"`status` is one of {', '.join(f'`{s.value}`' for s in RunStatus)}; a run is "
-             f"finished (nothing to run again) when it is "
-             f"{' or '.join(f'`{s}`' for s in FINISHED)}.", "", "## The run", ""]
+    lines = [
+        "# result.json",
+        "",
+        "Generated by `make docs` (`python -m orchestrator.run.result docs/result.md`) from",
+        "`orchestrator/run/result.py` and `orchestrator/run/result_groups.py`; a test checks",
+        "that this file is up to date. result.json is the last file of a run folder, written",
+        "atomically (docs/design.md, the run-folder contract). It holds the run's own keys,",
+        "then five groups (`scene`, `bed`, `sink`, `fits`, `cost`); no other key is accepted.",
+        "Every field keeps one name in the flat view (`RunResult.to_dict`, the columns of",
+        "results.csv). A result.json without `schema_version` is the flat record of an",
+        "earlier version: it is read into the groups by its key names (keys no group names",
+        "are kept under `legacy`).",
+        "",
+        f"`status` is one of {', '.join(f'`{s.value}`' for s in RunStatus)}; a run is "
+        f"finished (nothing to run again) when it is "
+        f"{' or '.join(f'`{s}`' for s in FINISHED)}.",
+        "",
+        "## The run",
+        "",
+    ]
     lines += head + _rows(RunResult, None)
     for group, model in GROUPS.items():
         lines += ["", f"## `{group}`", "", model.__doc__.strip(), ""] + head
@@ -276,6 +328,7 @@ def schema_doc() -> str:
 
 if __name__ == "__main__":  # python -m orchestrator.run.result docs/result.md (make docs)
     import sys
+
     if len(sys.argv) > 1:
         Path(sys.argv[1]).write_text(schema_doc())
     else:

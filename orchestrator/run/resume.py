@@ -1,6 +1,7 @@
 """Resume: whether a run folder can be continued (same spec, no result, restart points on disk), the
 continuation of a killed sink run, and the record keys of an interrupted run (where it continues).
 """
+
 from __future__ import annotations
 
 import json
@@ -56,24 +57,28 @@ def _restart_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
     except (OSError, json.JSONDecodeError):
         return None
     rel = release_line(log.read_text(errors="replace"))
-    files = sorted(((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
-                   reverse=True)
+    files = sorted(
+        ((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
+        reverse=True,
+    )
     if rel is None or not files:
         return None
     attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
     return ResumePoint(files, rel.t_release_s, rel.energy_bound_J, attempt, rel.zc0_m)
 
 
-def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions,
-               record: dict) -> dict:
+def resume_run(
+    target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions, record: dict
+) -> dict:
     """Continue a killed sink run from its newest readable restart point; returns the sink's record
     keys (sink.finish_sink), having added to `record` the bed's origin and the step it continued
     from. Interrupted and RunFailed as the sink stage raises them (the runner records them)."""
     spec_doc = json.loads((run_dir / "spec.json").read_text())
     t_start = time.perf_counter()
     try:
-        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                         threads=opts.threads)
+        bed = bed_of_run(
+            target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads
+        )
     except Interrupted as exc:
         exc.stage = "bed"
         raise
@@ -88,36 +93,60 @@ def resume_run(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOption
             break
         path.unlink()  # a restart file cut by the kill: fall back to the previous one
     _drop_repeated_rows(run_dir / TRAJ_FILE)
-    spec_doc.setdefault("resumed", []).append({
-        "from_step": step, "restart_file": path.name, "deck": name, "log": log_name,
-        "utc": datetime.now(timezone.utc).isoformat(timespec="seconds")})
+    spec_doc.setdefault("resumed", []).append(
+        {
+            "from_step": step,
+            "restart_file": path.name,
+            "deck": name,
+            "log": log_name,
+            "utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        }
+    )
     write_json_atomic(run_dir / "spec.json", spec_doc)
-    return finish_sink(target, run_dir, res, bed, time.perf_counter() - t_start,
-                       release_log=run_dir / "log.sink")
+    return finish_sink(
+        target, run_dir, res, bed, time.perf_counter() - t_start, release_log=run_dir / "log.sink"
+    )
 
 
-def _resume_from(target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions, step: int,
-                 path: Path):
+def _resume_from(
+    target: S.Target, run_dir: Path, rp: ResumePoint, opts: RunOptions, step: int, path: Path
+):
     """(engine result, deck name, log name) of the sink continued from restart file `path`."""
     raw = run_dir / TRAJ_FILE
     if raw.exists():  # drop rows written after the restart point: they are written again
         lines = raw.read_text().splitlines(keepends=True)
-        keep = [ln for ln in lines if ln.startswith("#")
-                or (ln.split() and int(float(ln.split()[0])) <= step)]
+        keep = [
+            ln
+            for ln in lines
+            if ln.startswith("#") or (ln.split() and int(float(ln.split()[0])) <= step)
+        ]
         write_atomic(raw, "".join(keep))
-    deck = render_target(target, "sink", resume=True, resume_file=path.name,
-                         resume_t_release_s=rp.t_release_s,
-                         resume_energy_bound_J=rp.energy_bound_J, resume_zc0_m=rp.zc0_m)
+    deck = render_target(
+        target,
+        "sink",
+        resume=True,
+        resume_file=path.name,
+        resume_t_release_s=rp.t_release_s,
+        resume_energy_bound_J=rp.energy_bound_J,
+        resume_zc0_m=rp.zc0_m,
+    )
     name, log_name = f"sink.resume{rp.attempt}.in", f"log.sink.resume{rp.attempt}"
     write_text(run_dir / name, deck.text)
     label = opts.label or f"{target.scene.name} {target.backend} (resumed)"
     bar = Progress(enabled=opts.progress, label=label, sink=opts.progress_sink)
-    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel",
-                          x_total=target.derived.expected_sink_time_s)
+    watch = ThermoWatcher(
+        bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s
+    )
     try:
         res = get_engine(target.backend, opts.engine_mode).run(
-            run_dir / name, run_dir, log_name, np=opts.np_ranks, threads=opts.threads,
-            on_log=watch.feed, timeout_s=opts.timeout_s)
+            run_dir / name,
+            run_dir,
+            log_name,
+            np=opts.np_ranks,
+            threads=opts.threads,
+            on_log=watch.feed,
+            timeout_s=opts.timeout_s,
+        )
     finally:
         bar.close()
     return res, name, log_name
@@ -146,17 +175,33 @@ def interrupted(run_dir: Path, spec_hash_: str, stage: str, exc: Interrupted) ->
     start)."""
     rp = _restart_point(run_dir, spec_hash_) if stage == "sink" else None
     if stage == "bed":
-        resume = {"stage": "bed", "from_step": 0, "restart_file": None,
-                  "from": "bed packing starts again, from its last restart point if it wrote one "
-                          "(docs/scenes.md, restart points of bed packing)"}
+        resume = {
+            "stage": "bed",
+            "from_step": 0,
+            "restart_file": None,
+            "from": "bed packing starts again, from its last restart point if it wrote one "
+            "(docs/scenes.md, restart points of bed packing)",
+        }
     elif rp is not None:
         step, path = rp.restart_files[0]
-        resume = {"stage": "sink", "from_step": step, "restart_file": path.name,
-                  "from": f"the sink continues from its restart point at step {step}"}
+        resume = {
+            "stage": "sink",
+            "from_step": step,
+            "restart_file": path.name,
+            "from": f"the sink continues from its restart point at step {step}",
+        }
     else:
-        resume = {"stage": "sink", "from_step": 0, "restart_file": None,
-                  "from": "the sink starts again on the cached bed (no restart point yet: "
-                          "output.checkpoint_interval_s sets their interval)"}
-    return {"status": "interrupted", "stage": stage, "signal": exc.signal_name,
-            "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
-            "resume": resume}
+        resume = {
+            "stage": "sink",
+            "from_step": 0,
+            "restart_file": None,
+            "from": "the sink starts again on the cached bed (no restart point yet: "
+            "output.checkpoint_interval_s sets their interval)",
+        }
+    return {
+        "status": "interrupted",
+        "stage": stage,
+        "signal": exc.signal_name,
+        "message": f"interrupted: {exc}; run it again to continue ({resume['from']})",
+        "resume": resume,
+    }

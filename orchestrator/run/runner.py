@@ -10,6 +10,7 @@ copy from the cache), log.sink, traj.raw, trajectory.csv, and result.json last a
 run is complete when result.json exists, and the result of an earlier run in the folder stays
 until the new one replaces it.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,15 +27,29 @@ from orchestrator.engines.registry import get_engine
 from orchestrator.run.bed_from import bed_of_run, link_run_bed
 from orchestrator.run.bedcache import DamagedBed, set_aside
 from orchestrator.run.beds import BedInfo
-from orchestrator.run.facts import (RunOptions, base_result, check_free_space, check_options,
-                                    default_run_dir, derived, effective_contact, provenance)
+from orchestrator.run.facts import (
+    RunOptions,
+    base_result,
+    check_free_space,
+    check_options,
+    default_run_dir,
+    derived,
+    effective_contact,
+    provenance,
+)
 from orchestrator.run.progress import Progress, ThermoWatcher
 from orchestrator.run.result import RunResult, write_result
 from orchestrator.run.resume import interrupted, resume_point, resume_run
 from orchestrator.run.sink import finish_sink
 
-__all__ = ["RunOptions", "run_scene", "prepare_run", "check_target", "expected_bed_steps",
-           "effective_contact"]
+__all__ = [
+    "RunOptions",
+    "run_scene",
+    "prepare_run",
+    "check_target",
+    "expected_bed_steps",
+    "effective_contact",
+]
 
 
 def _warm_imports() -> None:
@@ -44,13 +59,14 @@ def _warm_imports() -> None:
         import scipy.stats  # noqa: F401
 
         from orchestrator.analysis import fit, kinematics  # noqa: F401
-    except Exception:       # the analysis imports them again and reports the error there
+    except Exception:  # the analysis imports them again and reports the error there
         pass
 
 
 @dataclass
 class PreparedRun:
     """A run that passed every check (`prepare_run`): what it writes first, nothing written yet."""
+
     target: S.Target
     run_dir: Path
     spec_doc: dict
@@ -74,12 +90,16 @@ def prepare_run(target: S.Target, opts: RunOptions) -> PreparedRun:
     prov = provenance(scene, target.backend, opts.np_ranks, opts.threads)
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
-        "spec_hash": target.spec_hash, "bed_key": target.bed_key, "seed": scene.seed,
+        "spec_hash": target.spec_hash,
+        "bed_key": target.bed_key,
+        "seed": scene.seed,
         **({"bed_origin": target.bed_origin.to_dict()} if target.bed_origin else {}),
-        "scene": S.scene_dict(scene), "derived": derived(target), "provenance": prov,
+        "scene": S.scene_dict(scene),
+        "derived": derived(target),
+        "provenance": prov,
         "templates": [vars(t) for t in sorted(templates.values(), key=lambda t: t.name)],
-        "templates_mixed": len({t.origin for t in templates.values()}) > 1 or
-                           any(t.origin == "user" for t in templates.values()),
+        "templates_mixed": len({t.origin for t in templates.values()}) > 1
+        or any(t.origin == "user" for t in templates.values()),
     }
     check_free_space(target, run_dir)
     return PreparedRun(target, run_dir, spec_doc, sink_deck.text)
@@ -106,8 +126,10 @@ def run_scene(target: S.Target, opts: RunOptions | None = None) -> RunResult:
         else:
             record.update(_run_stages(prep, opts, record, t_start))
     except Interrupted as exc:
-        record.update(interrupted(run_dir, target.spec_hash, exc.stage or "sink", exc),
-                      wall_s=time.perf_counter() - t_start)
+        record.update(
+            interrupted(run_dir, target.spec_hash, exc.stage or "sink", exc),
+            wall_s=time.perf_counter() - t_start,
+        )
     except RunFailed as exc:
         record.update(exc.record())
     return write_result(run_dir, record)
@@ -119,9 +141,11 @@ def _run_stages(prep: PreparedRun, opts: RunOptions, record: dict, t_start: floa
     target, run_dir = prep.target, prep.run_dir
     write_json_atomic(run_dir / "spec.json", prep.spec_doc)  # the run folder's first file
     write_text(run_dir / "sink.in", prep.sink_text)
-    bar = Progress(enabled=opts.progress,
-                   label=opts.label or f"{target.scene.name} {target.backend}",
-                   sink=opts.progress_sink)
+    bar = Progress(
+        enabled=opts.progress,
+        label=opts.label or f"{target.scene.name} {target.backend}",
+        sink=opts.progress_sink,
+    )
     try:
         bed = _bed_stage(target, run_dir, opts, bar)
     except RunFailed as exc:
@@ -136,8 +160,9 @@ def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> Bed
     """The bed from the cache (or packed) and its own copy in the run folder; a cache entry found
     damaged while it is copied is set aside and the bed packed again, once."""
     for attempt in (1, 2):
-        bed = bed_of_run(target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks,
-                         threads=opts.threads, **watch)
+        bed = bed_of_run(
+            target, cache_dir=opts.bed_cache, np_ranks=opts.np_ranks, threads=opts.threads, **watch
+        )
         try:
             link_run_bed(target, bed, run_dir)  # rewritten for this engine when another packed it
             return bed
@@ -151,8 +176,7 @@ def _bed_into(target: S.Target, run_dir: Path, opts: RunOptions, **watch) -> Bed
 def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar) -> BedInfo:
     """The bed from the cache or packed now; RunFailed (stage bed) when it cannot be had,
     Interrupted as the engine raises it."""
-    bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step",
-                              x_total=expected_bed_steps(target))
+    bed_watch = ThermoWatcher(bar, phase="bed", x_column="Step", x_total=expected_bed_steps(target))
 
     def on_attempt(n: int, friction: float) -> None:  # target protocol: one bar per packed bed
         bed_watch.restart(phase=f"bed#{n}" if n > 1 else "bed")
@@ -165,19 +189,29 @@ def _bed_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar) -> BedInf
         raise
     except SinkdemError as exc:
         bar.close()
-        raise RunFailed("bed", getattr(exc, "error_line", None) or str(exc),
-                        message=str(exc)) from exc
+        raise RunFailed(
+            "bed", getattr(exc, "error_line", None) or str(exc), message=str(exc)
+        ) from exc
 
 
-def _sink_stage(target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: BedInfo,
-                t_start: float) -> dict:
+def _sink_stage(
+    target: S.Target, run_dir: Path, opts: RunOptions, bar, bed: BedInfo, t_start: float
+) -> dict:
     """The sink deck on the engine, then its output turned into the record keys (finish_sink)."""
-    watch = ThermoWatcher(bar, phase="sink", x_column="v_t_rel",
-                          x_total=target.derived.expected_sink_time_s)
+    watch = ThermoWatcher(
+        bar, phase="sink", x_column="v_t_rel", x_total=target.derived.expected_sink_time_s
+    )
     engine = get_engine(target.backend, opts.engine_mode)
     try:
-        res = engine.run(run_dir / "sink.in", run_dir, "log.sink", np=opts.np_ranks,
-                         threads=opts.threads, on_log=watch.feed, timeout_s=opts.timeout_s)
+        res = engine.run(
+            run_dir / "sink.in",
+            run_dir,
+            "log.sink",
+            np=opts.np_ranks,
+            threads=opts.threads,
+            on_log=watch.feed,
+            timeout_s=opts.timeout_s,
+        )
     finally:
         bar.close()
     return finish_sink(target, run_dir, res, bed, time.perf_counter() - t_start)
@@ -187,7 +221,3 @@ def expected_bed_steps(target: S.Target) -> int:
     """Steps the target's bed is expected to settle in (scene.numbers.expected_bed_steps, the
     estimator's rule)."""
     return S.expected_bed_steps(target.derived)
-
-
-
-

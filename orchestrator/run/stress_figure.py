@@ -3,6 +3,7 @@ left, the vertical stress against depth (core, band next to the wall, the sectio
 wall's load, the hydrostatic weight of the core, the Janssen fit of the core); right, the wall's
 shear and normal load per unit area. Depth increases downward. matplotlib, Agg.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -17,6 +18,7 @@ def _janssen_curve(summary: dict, depth_m: np.ndarray, g_m_s2: float) -> np.ndar
     if not fit:
         return None
     from orchestrator.analysis.bed_stress import _janssen_shape
+
     return fit["rho_bulk_kg_m3"] * g_m_s2 * _janssen_shape(fit["c_per_m"], depth_m)
 
 
@@ -28,12 +30,18 @@ def _label(name: str, summary: dict) -> str:
     return f"{name}: walls carry {share:.0f} % of the weight, lambda_J {lam_txt}"
 
 
-def plot_stress_profiles(profiles: Sequence[tuple[str, pd.DataFrame, dict]], path: Path,
-                         g_m_s2: float | None = None, dpi: int = 130) -> Path:
+def plot_stress_profiles(
+    profiles: Sequence[tuple[str, pd.DataFrame, dict]],
+    path: Path,
+    g_m_s2: float | None = None,
+    dpi: int = 130,
+) -> Path:
     """One figure of every (label, profile table, summary); returns the PNG path."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, (ax, aw) = plt.subplots(1, 2, figsize=(11, 5.2), sharey=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, t, summ) in enumerate(profiles):
@@ -48,12 +56,15 @@ def plot_stress_profiles(profiles: Sequence[tuple[str, pd.DataFrame, dict]], pat
         if curve is not None:
             ax.plot(curve, d, "-", color=c, lw=0.6, alpha=0.6)
         aw.plot(t["tau_wall_Pa"], d, "o-", color=c, ms=3, label=f"{name}: shear tau_w")
-        aw.plot(t["sigma_wall_Pa"], d, "s--", color=c, ms=2, lw=0.8,
-                label=f"{name}: normal sigma_w")
+        aw.plot(
+            t["sigma_wall_Pa"], d, "s--", color=c, ms=2, lw=0.8, label=f"{name}: normal sigma_w"
+        )
     ax.set_xlabel("vertical stress sigma_zz [Pa]")
     ax.set_ylabel("depth below the mean surface [cm]")
-    ax.set_title("o core (r < R_c/2)   s-- band at the wall   -. section (wall balance)   "
-                 ": hydrostatic", fontsize=8)
+    ax.set_title(
+        "o core (r < R_c/2)   s-- band at the wall   -. section (wall balance)   : hydrostatic",
+        fontsize=8,
+    )
     aw.axvline(0.0, color="0.6", lw=0.6)
     aw.set_xlabel("wall load per unit area [Pa] (shear > 0: the wall holds the bed up)")
     ax.invert_yaxis()

@@ -1,14 +1,20 @@
 """Numbers derived from a scene, each computed in one place: masses, bead count, the stiffness
-(E, Pi), Rayleigh time and timestep at a gravity, the bed's own numerics, lambda, time scales and the
-insertion lattice. Functions of the scene's fields only (the model validates with them).
+(E, Pi), Rayleigh time and timestep at a gravity, the bed's own numerics, lambda, time scales and
+the insertion lattice. Functions of the scene's fields only (the model validates with them).
 """
+
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 from orchestrator.engines.registry import tangential_law_ratios
 from orchestrator.scene.gravity import G_EARTH_M_S2
+
+if TYPE_CHECKING:  # annotations only: scene/model.py validates with these functions
+    from orchestrator.scene.model import Scene
 
 # `Scene` (scene/model.py) is named in annotations only: the model validates with these functions,
 # so this module cannot import it.
@@ -16,18 +22,21 @@ from orchestrator.scene.gravity import G_EARTH_M_S2
 
 def bead_mass_kg(s: Scene) -> float:
     """m_b = 4/3 pi r^3 rho."""
-    return 4.0 / 3.0 * math.pi * s.bead.radius_m ** 3 * s.bead.density_kg_m3
+    return 4.0 / 3.0 * math.pi * s.bead.radius_m**3 * s.bead.density_kg_m3
 
 
 def intruder_mass_kg(s: Scene) -> float:
     """m = 4/3 pi R^3 rho_int."""
-    return 4.0 / 3.0 * math.pi * s.intruder.radius_m ** 3 * s.intruder.density_kg_m3
+    return 4.0 / 3.0 * math.pi * s.intruder.radius_m**3 * s.intruder.density_kg_m3
 
 
 def bead_count(s: Scene) -> int:
-    """N = phi pi lambda^2 H / (4/3 pi r^3): beads that fill the target depth at the target packing."""
-    v_bed = math.pi * s.container.radius_m ** 2 * s.container.bed_depth_m
-    return int(round(s.container.packing_fraction * v_bed / (4.0 / 3.0 * math.pi * s.bead.radius_m ** 3)))
+    """N = phi pi lambda^2 H / (4/3 pi r^3): beads that fill the target depth at the target
+    packing."""
+    v_bed = math.pi * s.container.radius_m**2 * s.container.bed_depth_m
+    return int(
+        round(s.container.packing_fraction * v_bed / (4.0 / 3.0 * math.pi * s.bead.radius_m**3))
+    )
 
 
 def youngs_modulus_used_Pa(s: Scene, g_m_s2: float | None = None) -> float:
@@ -37,14 +46,19 @@ def youngs_modulus_used_Pa(s: Scene, g_m_s2: float | None = None) -> float:
     if s.numerics.stiffness_policy == "fixed_E":
         return s.material.youngs_modulus_Pa
     if s.numerics.stiffness_policy == "Pi_floor":
-        return min(s.material.youngs_modulus_Pa, s.numerics.Pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m)
+        return min(
+            s.material.youngs_modulus_Pa,
+            s.numerics.Pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m,
+        )
     pi_target = s.numerics.Pi_target or s.material.youngs_modulus_Pa / (
-        s.bead.density_kg_m3 * G_EARTH_M_S2 * s.bead.radius_m)
+        s.bead.density_kg_m3 * G_EARTH_M_S2 * s.bead.radius_m
+    )
     return pi_target * s.bead.density_kg_m3 * g * s.bead.radius_m
 
 
 def bed_youngs_modulus_Pa(s: Scene) -> float:
-    """E the bed packs with: settle.youngs_modulus_Pa, else the sink's rule at the settling gravity."""
+    """E the bed packs with: settle.youngs_modulus_Pa, else the sink's rule at the settling
+    gravity."""
     if s.settle.youngs_modulus_Pa is not None:
         return s.settle.youngs_modulus_Pa
     return youngs_modulus_used_Pa(s, settle_gravity_m_s2(s))
@@ -54,7 +68,12 @@ def rayleigh_time_for_E_s(s: Scene, youngs_modulus_Pa: float) -> float:
     """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu))."""
     nu = s.material.poisson_ratio
     shear_Pa = youngs_modulus_Pa / (2.0 * (1.0 + nu))
-    return math.pi * s.bead.radius_m * math.sqrt(s.bead.density_kg_m3 / shear_Pa) / (0.1631 * nu + 0.8766)
+    return (
+        math.pi
+        * s.bead.radius_m
+        * math.sqrt(s.bead.density_kg_m3 / shear_Pa)
+        / (0.1631 * nu + 0.8766)
+    )
 
 
 def bed_has_own_numerics(s: Scene) -> bool:
@@ -70,7 +89,9 @@ def bed_timestep_s(s: Scene) -> float:
         return f * rayleigh_time_for_E_s(s, bed_youngs_modulus_Pa(s))
     if s.numerics.timestep_s is not None:
         return s.numerics.timestep_s
-    return s.numerics.timestep_rayleigh_fraction * rayleigh_time_for_E_s(s, bed_youngs_modulus_Pa(s))
+    return s.numerics.timestep_rayleigh_fraction * rayleigh_time_for_E_s(
+        s, bed_youngs_modulus_Pa(s)
+    )
 
 
 def sink_tangential_ratios(s: Scene) -> tuple[float, float]:
@@ -89,7 +110,8 @@ def stiffness_number_Pi(s: Scene, g_m_s2: float | None = None) -> float:
 
 
 def rayleigh_time_s(s: Scene, g_m_s2: float | None = None) -> float:
-    """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu)), E used at gravity g."""
+    """T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu)), E used at gravity
+    g."""
     return rayleigh_time_for_E_s(s, youngs_modulus_used_Pa(s, g_m_s2))
 
 
@@ -109,8 +131,10 @@ def lambda_m(s: Scene) -> float:
     return s.fit.lambda_m if s.fit.lambda_m is not None else s.container.radius_m
 
 
-REST_V_FRAC = 0.02     # the trajectory's rest: |v| <= REST_V_FRAC sqrt(g L) ...
-REST_HOLD_FRAC = 0.25  # ... for REST_HOLD_FRAC sqrt(L / g), L the depth reached (analysis.kinematics)
+REST_V_FRAC = 0.02  # the trajectory's rest: |v| <= REST_V_FRAC sqrt(g L) ...
+REST_HOLD_FRAC = (
+    0.25  # ... for REST_HOLD_FRAC sqrt(L / g), L the depth reached (analysis.kinematics)
+)
 
 
 def sink_time_scale_s(s: Scene) -> float:
@@ -119,8 +143,8 @@ def sink_time_scale_s(s: Scene) -> float:
 
 
 def expected_sink_time_s(s: Scene) -> float:
-    """A-priori t_sink for progress bars and cost estimates: 5 sqrt(R / g_eff) (the presets' seed-1 runs
-    at 1 g measured 5.0-6.1 sqrt(R/g); docs/scenes.md)."""
+    """A-priori t_sink for progress bars and cost estimates: 5 sqrt(R / g_eff) (the presets' seed-1
+    runs at 1 g measured 5.0-6.1 sqrt(R/g); docs/scenes.md)."""
     return 5.0 * sink_time_scale_s(s)
 
 
@@ -144,7 +168,7 @@ def lattice_fill(s: Scene) -> LatticeFill:
     """Simple-cubic insertion lattice: spacing a = (V_bead / phi_ins)^(1/3), points at (i+1/2) a,
     inside a cylinder of radius lambda - r - a/4, enough layers for the target bead count."""
     r = s.bead.radius_m
-    a = (4.0 / 3.0 * math.pi * r ** 3 / s.settle.insert_packing_fraction) ** (1.0 / 3.0)
+    a = (4.0 / 3.0 * math.pi * r**3 / s.settle.insert_packing_fraction) ** (1.0 / 3.0)
     rho_ins = s.container.radius_m - r - 0.25 * a
     n = int(rho_ins / a) + 2
     per_layer = 0
@@ -153,10 +177,16 @@ def lattice_fill(s: Scene) -> LatticeFill:
             d = math.hypot((i + 0.5) * a, (j + 0.5) * a)
             if d <= rho_ins:
                 per_layer += 1
-            if abs(d - rho_ins) < 1e-9 * a:  # a point on the boundary: region test would be ambiguous
+            if (
+                abs(d - rho_ins) < 1e-9 * a
+            ):  # a point on the boundary: region test would be ambiguous
                 rho_ins -= 1e-6 * a
-    per_layer = sum(1 for i in range(-n, n) for j in range(-n, n)
-                    if math.hypot((i + 0.5) * a, (j + 0.5) * a) <= rho_ins)
+    per_layer = sum(
+        1
+        for i in range(-n, n)
+        for j in range(-n, n)
+        if math.hypot((i + 0.5) * a, (j + 0.5) * a) <= rho_ins
+    )
     target = bead_count(s)
     layers = max(1, math.ceil(target / per_layer))
     return LatticeFill(a, rho_ins, per_layer, layers)

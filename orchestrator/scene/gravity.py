@@ -4,6 +4,7 @@ Accepted forms: a number in m/s2 (``3.71``), a multiple of standard gravity
 (``0.38g``), or a body name (``mars``). The body table and its sources are in
 ``orchestrator/data/bodies.csv`` and in docs/scenes.md.
 """
+
 from __future__ import annotations
 
 import csv
@@ -47,8 +48,12 @@ def bodies() -> dict[str, Body]:
 def parse_g_eff(value: object, *, path: str = "g_eff") -> float:
     """Return g_eff in m/s2 from a number, ``'<x>g'`` or a body name; SpecError otherwise."""
     if isinstance(value, bool):
-        raise SpecError(f"{path} = {value!r}: not a gravity; valid: {VALID_RANGE}",
-                        path=path, value=value, valid=VALID_RANGE)
+        raise SpecError(
+            f"{path} = {value!r}: not a gravity; valid: {VALID_RANGE}",
+            path=path,
+            value=value,
+            valid=VALID_RANGE,
+        )
     if isinstance(value, (int, float)):
         g = float(value)
     elif isinstance(value, str):
@@ -63,13 +68,24 @@ def parse_g_eff(value: object, *, path: str = "g_eff") -> float:
             names = ", ".join(sorted(bodies()))
             raise SpecError(
                 f"{path} = {value!r}: unknown body or gravity; valid: {VALID_RANGE} ({names})",
-                path=path, value=value, valid=VALID_RANGE)
+                path=path,
+                value=value,
+                valid=VALID_RANGE,
+            )
     else:
-        raise SpecError(f"{path} = {value!r}: not a gravity; valid: {VALID_RANGE}",
-                        path=path, value=value, valid=VALID_RANGE)
+        raise SpecError(
+            f"{path} = {value!r}: not a gravity; valid: {VALID_RANGE}",
+            path=path,
+            value=value,
+            valid=VALID_RANGE,
+        )
     if not math.isfinite(g) or not (G_MIN_M_S2 <= g <= G_MAX_M_S2):
-        raise SpecError(f"{path} = {value!r} ({g:g} m/s2): out of range; valid: {VALID_RANGE}",
-                        path=path, value=value, valid=VALID_RANGE)
+        raise SpecError(
+            f"{path} = {value!r} ({g:g} m/s2): out of range; valid: {VALID_RANGE}",
+            path=path,
+            value=value,
+            valid=VALID_RANGE,
+        )
     return g
 
 

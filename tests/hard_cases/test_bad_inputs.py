@@ -1,5 +1,6 @@
 """A corpus of broken scene and campaign files: each gives exit code 2 and one message naming
 the key path, the value and the valid range, and writes nothing."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -28,19 +29,50 @@ EXPECT = {
     "scene_gravity_too_big.toml": ["g_eff", "10000.0", "valid: 0.0001 to 250 m/s2"],
     "scene_gravity_negative.toml": ["g_eff", "-9.81", "valid: 0.0001 to 250 m/s2"],
     "scene_gravity_bool.toml": ["g_eff", "True", "valid: 0.0001 to 250 m/s2"],
-    "scene_timestep_unstable.toml": ["timestep", "0.5 of the Rayleigh time", "valid: <= 0.35", "5.66654e-06 s"],
+    "scene_timestep_unstable.toml": [
+        "timestep",
+        "0.5 of the Rayleigh time",
+        "valid: <= 0.35",
+        "5.66654e-06 s",
+    ],
     "scene_timestep_negative.toml": ["numerics.timestep_s", "-1e-06", "valid: > 0"],
-    "scene_container_narrower_than_intruder.toml": ["container.radius_m", "0.005", "too narrow", "valid: container.radius_m >= "],
-    "scene_bed_too_shallow.toml": ["container.bed_depth_m", "0.001", "valid: container.bed_depth_m >= 0.01"],
-    "scene_packing_impossible.toml": ["container.packing_fraction", "0.8", "valid: >= 0.3 and <= 0.74"],
+    "scene_container_narrower_than_intruder.toml": [
+        "container.radius_m",
+        "0.005",
+        "too narrow",
+        "valid: container.radius_m >= ",
+    ],
+    "scene_bed_too_shallow.toml": [
+        "container.bed_depth_m",
+        "0.001",
+        "valid: container.bed_depth_m >= 0.01",
+    ],
+    "scene_packing_impossible.toml": [
+        "container.packing_fraction",
+        "0.8",
+        "valid: >= 0.3 and <= 0.74",
+    ],
     "scene_release_overlapping.toml": ["intruder.release_gap_m", "-0.002", "valid: >= 0"],
     "scene_seed_zero.toml": ["seed", "= 0", "valid: >= 1"],
     "scene_seed_float.toml": ["seed", "2.5", "valid: >= 1"],
     "scene_bad_enum.toml": ["settle.gravity", "'mars'", "valid: one of 'earth', 'g_eff'"],
-    "scene_unknown_base.toml": ["base", "'galaxy'", "valid: ci, paper, paper-fast, quick, standard"],
-    "scene_name_injection.toml": ["name", "shell rm -rf", "not a valid name", "valid: 1-64 characters"],
+    "scene_unknown_base.toml": [
+        "base",
+        "'galaxy'",
+        "valid: ci, paper, paper-fast, quick, standard",
+    ],
+    "scene_name_injection.toml": [
+        "name",
+        "shell rm -rf",
+        "not a valid name",
+        "valid: 1-64 characters",
+    ],
     "scene_label_variable.toml": ["label", "${HOME}", "valid: 1-64 characters"],
-    "scene_description_subst.toml": ["description", "$(touch /tmp/pwned)", "one line of plain text"],
+    "scene_description_subst.toml": [
+        "description",
+        "$(touch /tmp/pwned)",
+        "one line of plain text",
+    ],
     "scene_toml_syntax.toml": ["scene_toml_syntax.toml", "TOML syntax error", "line 2"],
     "scene_not_utf8.toml": ["scene_not_utf8.toml", "not a UTF-8 text file"],
     "scene_pi_floor_without_target.toml": ["numerics.Pi_target", "required", "valid: a number > 1"],
@@ -77,7 +109,9 @@ def _cli(args, tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.parametrize("name", sorted(EXPECT))
-def test_bad_file_exits_2_with_one_clear_message_and_writes_nothing(name, tmp_path, monkeypatch, capsys):
+def test_bad_file_exits_2_with_one_clear_message_and_writes_nothing(
+    name, tmp_path, monkeypatch, capsys
+):
     cmd = "campaign" if name.startswith("campaign_") else "run"
     code, err = _cli([cmd, CORPUS / name, "-o", tmp_path / "out"], tmp_path, monkeypatch, capsys)
     assert code == 2, (code, err)

@@ -1,5 +1,6 @@
 """Checkpoints: a run killed with SIGKILL continues from its last restart point and matches an
 uninterrupted run (same engine build, same ranks)."""
+
 from __future__ import annotations
 
 import glob
@@ -16,22 +17,37 @@ from helpers import SINKDEM, sinkdem
 
 pytestmark = pytest.mark.engine
 
-ARGS = ["run", "ci", "--g-eff", "jupiter", "--set", "output.checkpoint_interval_s=0.02", "--no-progress"]
+ARGS = [
+    "run",
+    "ci",
+    "--g-eff",
+    "jupiter",
+    "--set",
+    "output.checkpoint_interval_s=0.02",
+    "--no-progress",
+]
 
 
 def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
     a, b = tmp_path / "A", tmp_path / "B"
     ref = sinkdem(*ARGS, "--json", "-o", a, timeout=600)
     assert ref.returncode == 0, ref.stderr
-    proc = subprocess.Popen(SINKDEM + ARGS + ["-o", str(b)], start_new_session=True, env=os.environ.copy(),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        SINKDEM + ARGS + ["-o", str(b)],
+        start_new_session=True,
+        env=os.environ.copy(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 300
     while time.time() < deadline and len(glob.glob(str(b / "sink.restart.*"))) < 2:
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     size = (b / "traj.raw").stat().st_size
-    time.sleep(1.5)  # the engine died with the orchestrator: nothing writes into the folder any more
+    time.sleep(
+        1.5
+    )  # the engine died with the orchestrator: nothing writes into the folder any more
     assert (b / "traj.raw").stat().st_size == size, "an orphaned engine is still running"
     restarts = sorted(int(p.rsplit(".", 1)[1]) for p in glob.glob(str(b / "sink.restart.*")))
     assert restarts, "no restart point was written before the kill"
@@ -40,7 +56,10 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
     assert again.returncode == 0, again.stderr
     ra, rb = json.loads(ref.stdout), json.loads(again.stdout)
     assert rb["status"] == "ok" and rb["resumed_from_step"] in restarts
-    assert json.loads((b / "spec.json").read_text())["resumed"][0]["from_step"] == rb["resumed_from_step"]
+    assert (
+        json.loads((b / "spec.json").read_text())["resumed"][0]["from_step"]
+        == rb["resumed_from_step"]
+    )
     # before the restart point the two runs are the same run, bit for bit
     ta, tb = np.loadtxt(a / "traj.raw"), np.loadtxt(b / "traj.raw")
     step = rb["resumed_from_step"]

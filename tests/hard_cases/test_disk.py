@@ -1,4 +1,5 @@
 """A full disk or an unwritable output folder: a clear error, and completed results intact."""
+
 from __future__ import annotations
 
 import json
@@ -16,7 +17,9 @@ pytestmark = pytest.mark.engine
 def _mount_tmpfs(path: Path, size: str, ro: bool = False) -> bool:
     path.mkdir(parents=True, exist_ok=True)
     opts = f"size={size}" + (",ro" if ro else "")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True)
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True
+    )
     return r.returncode == 0
 
 
@@ -37,7 +40,9 @@ def test_full_disk_gives_a_clear_error_and_keeps_completed_results(small_disk, t
     out = small_disk / "camp"
     first = sinkdem("campaign", camp, "-o", out, "--no-progress", "--no-report", timeout=600)
     assert first.returncode == 0, first.stderr
-    done = {p: p.read_bytes() for p in out.rglob("*.json")} | {out / "results.csv": (out / "results.csv").read_bytes()}
+    done = {p: p.read_bytes() for p in out.rglob("*.json")} | {
+        out / "results.csv": (out / "results.csv").read_bytes()
+    }
     fd = os.open(small_disk / "filler", os.O_WRONLY | os.O_CREAT)  # fill the disk to the last byte
     try:
         while True:

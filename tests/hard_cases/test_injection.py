@@ -1,5 +1,6 @@
 """No user string reaches a deck unchecked: names, labels, --set values and template variables
 that carry a newline, a `shell` command, ${...} or $(...) are refused; numbers are exact."""
+
 from __future__ import annotations
 
 import pytest
@@ -9,7 +10,16 @@ from orchestrator.core.errors import RenderError, SpecError
 from orchestrator.decks.render import format_value, render_deck, render_scene
 from orchestrator.decks.variables import deck_context
 
-EVIL = ["x\nshell touch /tmp/sinkdem-pwned", "shell rm -rf /", "${HOME}", "$(v_x)", "a;b", "x y", "x\ry", "abc\n"]
+EVIL = [
+    "x\nshell touch /tmp/sinkdem-pwned",
+    "shell rm -rf /",
+    "${HOME}",
+    "$(v_x)",
+    "a;b",
+    "x y",
+    "x\ry",
+    "abc\n",
+]
 
 
 @pytest.mark.parametrize("evil", EVIL)
@@ -23,11 +33,18 @@ def test_names_and_labels_are_refused(key, evil):
             S.load_scene("ci", sets=[f"{key}={evil}"])
 
 
-@pytest.mark.parametrize("key, evil", [
-    ("settle.gravity", "earth\nshell date"), ("numerics.stiffness_policy", "${x}"),
-    ("numerics.pair_variant", "$(shell ls)"), ("intruder.radius_m", "0.01\nshell ls"),
-    ("g_eff", "mars\nshell ls"), ("description", "ok $(shell ls)"), ("description", "two\nlines"),
-])
+@pytest.mark.parametrize(
+    "key, evil",
+    [
+        ("settle.gravity", "earth\nshell date"),
+        ("numerics.stiffness_policy", "${x}"),
+        ("numerics.pair_variant", "$(shell ls)"),
+        ("intruder.radius_m", "0.01\nshell ls"),
+        ("g_eff", "mars\nshell ls"),
+        ("description", "ok $(shell ls)"),
+        ("description", "two\nlines"),
+    ],
+)
 def test_set_values_are_validated_by_their_field(key, evil):
     with pytest.raises(SpecError):
         S.load_scene("ci", sets=[f"{key}={evil}"])

@@ -1,4 +1,5 @@
 """Numerical stability and physical hard cases, on real LAMMPS runs of the ci scene."""
+
 from __future__ import annotations
 
 import json
@@ -18,7 +19,11 @@ pytestmark = pytest.mark.engine
 
 def run(tmp_path, *args, name="run"):
     p = sinkdem("run", "ci", *args, "--json", "--no-progress", "-o", tmp_path / name, timeout=900)
-    return p.returncode, (json.loads(p.stdout) if p.stdout.strip().startswith("{") else {}), p.stderr
+    return (
+        p.returncode,
+        (json.loads(p.stdout) if p.stdout.strip().startswith("{") else {}),
+        p.stderr,
+    )
 
 
 def test_timestep_above_the_stable_limit_is_refused_with_the_limit():
@@ -30,15 +35,27 @@ def test_timestep_above_the_stable_limit_is_refused_with_the_limit():
 def test_forced_unstable_timestep_in_the_sink_fails_with_the_reason(tmp_path):
     """Bed stable (dt = 0.48 T_R at 1 g), sink at 10 g with E scaled x10 (dt = 1.5 T_R): the run
     blows up after release and fails, caught by the energy guard or by LAMMPS's lost-atom check."""
-    code, r, err = run(tmp_path, "--g-eff", "10g", "--set", "numerics.stiffness_policy=constant_Pi",
-                       "--set", "numerics.timestep_s=7.7e-6", "--set", "numerics.allow_unstable_timestep=true")
+    code, r, err = run(
+        tmp_path,
+        "--g-eff",
+        "10g",
+        "--set",
+        "numerics.stiffness_policy=constant_Pi",
+        "--set",
+        "numerics.timestep_s=7.7e-6",
+        "--set",
+        "numerics.allow_unstable_timestep=true",
+    )
     assert code == 1, err
     assert r["status"] == "failed" and r["stage"] == "sink" and r["z_sink_m"] is None
-    assert r.get("stop_reason") == "blow-up" or r["error"].startswith("ERROR: Lost atoms"), r["error"]
+    assert r.get("stop_reason") == "blow-up" or r["error"].startswith("ERROR: Lost atoms"), r[
+        "error"
+    ]
 
 
 def _override(tmp_path, name, old, new):
     from orchestrator.decks.render import shipped_dir
+
     tpl = tmp_path / "tpl" / "lammps"
     tpl.mkdir(parents=True, exist_ok=True)
     text = (shipped_dir() / "lammps" / name).read_text()
@@ -50,19 +67,34 @@ def _override(tmp_path, name, old, new):
 def test_energy_guard_stops_a_run_that_gains_energy_from_nowhere(tmp_path):
     """An intruder block that throws the intruder down at 30 m/s puts more kinetic energy in the
     system than gravity can release: the energy-bound guard stops the run as a blow-up."""
-    tdir = _override(tmp_path, "intruder.j2", "velocity        intruder set 0 0 0",
-                     "velocity        intruder set 0 0 -30")
+    tdir = _override(
+        tmp_path,
+        "intruder.j2",
+        "velocity        intruder set 0 0 0",
+        "velocity        intruder set 0 0 -30",
+    )
     code, r, err = run(tmp_path, "--g-eff", "jupiter", "--templates", tdir)
     assert code == 1, err
-    assert r["status"] == "failed" and r["stop_reason"] == "blow-up" and r["blowup_guard"] == "guard"
+    assert (
+        r["status"] == "failed" and r["stop_reason"] == "blow-up" and r["blowup_guard"] == "guard"
+    )
     assert "energy bound" in r["error"] and r["z_sink_m"] is None
 
 
 def test_forced_very_unstable_timestep_fails_with_lost_atoms(tmp_path):
-    code, r, _ = run(tmp_path, "--set", "numerics.timestep_rayleigh_fraction=3",
-                     "--set", "numerics.allow_unstable_timestep=true")
+    code, r, _ = run(
+        tmp_path,
+        "--set",
+        "numerics.timestep_rayleigh_fraction=3",
+        "--set",
+        "numerics.allow_unstable_timestep=true",
+    )
     assert code == 1
-    assert r["status"] == "failed" and r["stage"] == "bed" and r["error"].startswith("ERROR: Lost atoms")
+    assert (
+        r["status"] == "failed"
+        and r["stage"] == "bed"
+        and r["error"].startswith("ERROR: Lost atoms")
+    )
     assert r["z_sink_m"] is None
 
 
@@ -75,8 +107,12 @@ def test_gravity_from_a_thousandth_of_g_to_ten_g(tmp_path, ci_run, g):
     scatter of this 750-bead scene (measured up to ~30 % for t_sink)."""
     args = ["--g-eff", g]
     if g == "0.001g":
-        args += ["--set", "numerics.stiffness_policy=Pi_floor", "--set",
-                 f"numerics.Pi_target={1.000001 * S.stiffness_number_Pi(S.load_scene('ci')):.17g}"]
+        args += [
+            "--set",
+            "numerics.stiffness_policy=Pi_floor",
+            "--set",
+            f"numerics.Pi_target={1.000001 * S.stiffness_number_Pi(S.load_scene('ci')):.17g}",
+        ]
     code, r, err = run(tmp_path, *args)
     assert code == 0, err
     assert r["status"] == "ok" and r["stop_reason"] == "at rest"
@@ -106,10 +142,16 @@ def test_heavy_intruder_reaches_the_floor(tmp_path):
 def test_intruder_released_overlapping_the_bed_is_failed_not_a_number(tmp_path):
     """A user intruder block that releases the intruder 2 mm into the bed: the run sees a contact
     force at release and fails instead of reporting a depth."""
-    tdir = _override(tmp_path, "intruder.j2", "$(c_touch+{{ release_gap_m }}:%.15g)", "$(c_touch-0.002:%.15g)")
+    tdir = _override(
+        tmp_path, "intruder.j2", "$(c_touch+{{ release_gap_m }}:%.15g)", "$(c_touch-0.002:%.15g)"
+    )
     code, r, err = run(tmp_path, "--g-eff", "jupiter", "--templates", tdir)
     assert code == 1, err
-    assert r["status"] == "failed" and r["stage"] == "release" and "in contact with the bed" in r["error"]
+    assert (
+        r["status"] == "failed"
+        and r["stage"] == "release"
+        and "in contact with the bed" in r["error"]
+    )
     assert r["z_sink_m"] is None
 
 
@@ -119,7 +161,9 @@ def test_negative_release_gap_is_refused():
 
 
 def test_bed_that_never_settles_fails_clearly(tmp_path):
-    code, r, _ = run(tmp_path, "--set", "settle.max_time_s=0.02", "--set", "settle.ke_per_bead_threshold=1e-9")
+    code, r, _ = run(
+        tmp_path, "--set", "settle.max_time_s=0.02", "--set", "settle.ke_per_bead_threshold=1e-9"
+    )
     assert code == 1
     assert r["status"] == "failed" and r["stage"] == "bed" and "did not settle" in r["error"]
     assert "settle.max_time_s" in r["message"]

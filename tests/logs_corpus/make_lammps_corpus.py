@@ -1,4 +1,5 @@
-"""Regenerate tests/logs_corpus/lammps-2025/: LAMMPS logs written on this machine at 1, 2 and 4 ranks.
+"""Regenerate tests/logs_corpus/lammps-2025/: LAMMPS logs written on this machine at 1, 2 and 4
+ranks.
 
 Run by hand (never by pytest), from the worktree root, with the project's venv:
 
@@ -16,6 +17,7 @@ The lammps repository's own example logs (examples/*/log.*) are NOT in the corpu
 does not commit material taken from public repositories, so the LAMMPS part of the corpus is these
 logs plus the shared reference logs of /work/shared/reference-logs (tests/reference/).
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -94,7 +96,8 @@ unfix ins
 """
 
 GRAN_FLOOR = """\
-fix floor all wall/gran granular hertz/material 1e6 0.3 0.3 tangential mindlin NULL 1.0 0.5 damping coeff_restitution zplane 0.0 NULL
+fix floor all wall/gran granular hertz/material 1e6 0.3 0.3 tangential mindlin NULL 1.0 0.5 \
+damping coeff_restitution zplane 0.0 NULL
 thermo_style custom step atoms ke c_1 c_xc[3]
 thermo_modify lost warn
 run 2000
@@ -122,12 +125,21 @@ DECKS = {  # name -> (deck, ranks, expected rc == 0)
 
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
-    manifest = json.loads(MANIFEST.read_text()) if MANIFEST.exists() else {"files": {}, "skipped": {}}
+    manifest = (
+        json.loads(MANIFEST.read_text()) if MANIFEST.exists() else {"files": {}, "skipped": {}}
+    )
     for name, (deck, ranks, ok) in DECKS.items():
         with tempfile.TemporaryDirectory(prefix="lmp-corpus-") as tmp:
             (Path(tmp) / "in.deck").write_text(deck)
             cmd = ([str(BIN / "mpiexec"), "-np", str(ranks)] if ranks > 1 else []) + [
-                str(BIN / "lmp"), "-in", "in.deck", "-log", "log.out", "-screen", "none"]
+                str(BIN / "lmp"),
+                "-in",
+                "in.deck",
+                "-log",
+                "log.out",
+                "-screen",
+                "none",
+            ]
             rc = subprocess.run(cmd, cwd=tmp, capture_output=True, timeout=300).returncode
             if (rc == 0) != ok:
                 raise SystemExit(f"{name}: rc {rc}")
@@ -135,9 +147,14 @@ def main() -> None:
             first = (OUT / name).read_text().splitlines()[0]
             manifest["files"][f"lammps-2025/{name}"] = {
                 "source": "written here by tests/logs_corpus/make_lammps_corpus.py (deck below)",
-                "engine": first, "release": "LAMMPS 22 Jul 2025 - Update 4 (PyPI wheel)",
-                "ranks": ranks, "produced": " ".join(cmd).replace(str(BIN), ".venv/bin"), "rc": rc,
-                "date": _dt.datetime.now().isoformat(timespec="seconds"), "deck": deck}
+                "engine": first,
+                "release": "LAMMPS 22 Jul 2025 - Update 4 (PyPI wheel)",
+                "ranks": ranks,
+                "produced": " ".join(cmd).replace(str(BIN), ".venv/bin"),
+                "rc": rc,
+                "date": _dt.datetime.now().isoformat(timespec="seconds"),
+                "deck": deck,
+            }
             print(f"ok   {name}: rc {rc}")
     MANIFEST.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
 

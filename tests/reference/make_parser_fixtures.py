@@ -11,6 +11,7 @@ middle of one line, the way a killed job leaves it. fixtures/MANIFEST.json recor
 the engine banner, the command line, the exit code, the date and what the file is there to show.
 Runtime: a few seconds.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -91,18 +92,30 @@ fix integr all nve/sphere
 # name -> (engine, launcher, extra args, env, deck, expected rc == 0?, what it shows)
 RUNS = {
     "lammps-2025/log.lj-yaml.np1": (
-        "lammps", [], [], {}, LJ_SETUP.format(n=5) + """\
+        "lammps",
+        [],
+        [],
+        {},
+        LJ_SETUP.format(n=5)
+        + """\
 thermo 25
 thermo_style custom step temp pe press
 thermo_modify line yaml
 run 100
 thermo_style yaml
 run 50
-""", True,
+""",
+        True,
         "thermo as YAML: `thermo_modify line yaml` (4 keywords, 5 rows) then `thermo_style yaml` "
-        "(12 keywords, 3 rows); a WARNING between the runs"),
+        "(12 keywords, 3 rows); a WARNING between the runs",
+    ),
     "lammps-2025/log.lj-multi-one.np2": (
-        "lammps", MPIEXEC_LMP, [], {}, LJ_SETUP.format(n=5) + """\
+        "lammps",
+        MPIEXEC_LMP,
+        [],
+        {},
+        LJ_SETUP.format(n=5)
+        + """\
 thermo 25
 thermo_style multi
 run 50
@@ -111,20 +124,34 @@ run 50
 run 50 pre no post no
 run 0
 minimize 1e-4 1e-6 100 1000
-""", True,
+""",
+        True,
         "2 MPI ranks; thermo_style multi (3 records), one, `run pre no post no` (no timing block), "
-        "`run 0`, `minimize` (Minimization stats inside the timing block): 5 sections"),
+        "`run 0`, `minimize` (Minimization stats inside the timing block): 5 sections",
+    ),
     "lammps-2025/log.lj-one.omp2": (
-        "lammps", [], ["-sf", "omp", "-pk", "omp", "2"], {"OMP_NUM_THREADS": "2"},
-        LJ_SETUP.format(n=3) + """\
+        "lammps",
+        [],
+        ["-sf", "omp", "-pk", "omp", "2"],
+        {"OMP_NUM_THREADS": "2"},
+        LJ_SETUP.format(n=3)
+        + """\
 thermo 10
 thermo_style one
 run 20
-""", True,
-        "1 MPI rank x 2 OpenMP threads: the Loop line says `on 2 procs`, the CPU line `1 MPI tasks x 2 "
-        "OpenMP threads`"),
+""",
+        True,
+        "1 MPI rank x 2 OpenMP threads: the Loop line says `on 2 procs`, the CPU line `1 MPI "
+        "tasks x 2 "
+        "OpenMP threads`",
+    ),
     "lammps-2025/log.gran-lost-warn-error.np2": (
-        "lammps", MPIEXEC_LMP, [], {}, GRAN_SETUP + """\
+        "lammps",
+        MPIEXEC_LMP,
+        [],
+        {},
+        GRAN_SETUP
+        + """\
 thermo 100
 thermo_style custom step atoms ke cpu
 thermo_modify lost warn
@@ -133,28 +160,50 @@ thermo_style custom step atoms ke
 run 500
 fix bad all print 10 "x" file /nonexistent/dir/out.txt
 run 10
-""", False,
-        "granular beads falling out of a `boundary p p f` box: a two-line `WARNING: Lost atoms` inside "
-        "the thermo rows of run 1; run 2 with other columns; then `ERROR on proc 0:` between runs"),
+""",
+        False,
+        "granular beads falling out of a `boundary p p f` box: a two-line `WARNING: Lost atoms` "
+        "inside "
+        "the thermo rows of run 1; run 2 with other columns; then `ERROR on proc 0:` between runs",
+    ),
     "lammps-2025/log.gran-lost-error-midrun.np1": (
-        "lammps", [], [], {}, GRAN_SETUP + """\
+        "lammps",
+        [],
+        [],
+        {},
+        GRAN_SETUP
+        + """\
 thermo 20
 thermo_style custom step atoms ke
 run 60
 thermo_modify lost error
 run 1000
-""", False,
-        "run 1 complete; run 2 dies mid-run with `ERROR: Lost atoms` after some thermo rows"),
+""",
+        False,
+        "run 1 complete; run 2 dies mid-run with `ERROR: Lost atoms` after some thermo rows",
+    ),
     "lammps-2025/log.lj-unknown-style.np1": (
-        "lammps", [], [], {}, LJ_SETUP.format(n=3) + """\
+        "lammps",
+        [],
+        [],
+        {},
+        LJ_SETUP.format(n=3)
+        + """\
 thermo 10
 run 20
 fix 2 all nve/bogus
 run 20
-""", False,
-        "one complete run, then `ERROR: Unrecognized fix style` and its `Last command:` line"),
+""",
+        False,
+        "one complete run, then `ERROR: Unrecognized fix style` and its `Last command:` line",
+    ),
     "lammps-2025/dumps": (
-        "lammps", MPIEXEC_LMP, [], {}, LJ_SETUP.format(n=4) + """\
+        "lammps",
+        MPIEXEC_LMP,
+        [],
+        {},
+        LJ_SETUP.format(n=4)
+        + """\
 dump d1 all custom 20 dump.lj.sorted id type x y z vx vy vz fx fy fz
 dump_modify d1 sort id
 dump d2 all custom 20 dump.lj.unsorted.gz id type x y z vx vy vz
@@ -173,16 +222,25 @@ dump d5 all atom 10 dump.lj.tri.atom
 dump d6 all custom 10 dump.lj.tri.custom id type x y z xs ys zs
 dump_modify d6 sort id
 run 20
-""", True,
-        "256-atom LJ, 2 ranks: custom dump sorted by id; unsorted gzip dump; atom dump (scaled xs ys "
-        "zs); ITEM: UNITS / ITEM: TIME; triclinic atom dump + a custom dump with both x and xs"),
+""",
+        True,
+        "256-atom LJ, 2 ranks: custom dump sorted by id; unsorted gzip dump; atom dump (scaled xs "
+        "ys "
+        "zs); ITEM: UNITS / ITEM: TIME; triclinic atom dump + a custom dump with both x and xs",
+    ),
     "liggghts-3.8.0/log.insert-two-runs.np2": (
-        "liggghts", MPIRUN_LIGGGHTS, [], {}, LIGGGHTS_SETUP + """\
+        "liggghts",
+        MPIRUN_LIGGGHTS,
+        [],
+        {},
+        LIGGGHTS_SETUP
+        + """\
 timestep 2e-6
 fix cyl all wall/gran model hertz tangential history primitive type 1 zcylinder 0.015 0. 0.
 fix bot all wall/gran model hertz tangential history primitive type 1 zplane 0.0
 fix ins all insert/rate/region seed 32452867 distributiontemplate pdd1 nparticles 120 \
-particlerate 20000 insert_every 1000 overlapcheck yes vel constant 0. 0. -0.5 region ins ntry_mc 1000
+particlerate 20000 insert_every 1000 overlapcheck yes vel constant 0. 0. -0.5 region ins \
+ntry_mc 1000
 compute ke all ke
 thermo_style custom step atoms c_ke cpu
 thermo 500
@@ -192,11 +250,18 @@ run 3000
 unfix ins
 thermo_style custom step atoms c_ke
 run 2000
-""", True,
+""",
+        True,
         "2 MPI ranks; `INFO: Particle insertion`, ` - a total of` and `WARNING:` lines inside the "
-        "thermo rows; two runs with different columns; old-style `Pair  time (%)` timing; a dump"),
+        "thermo rows; two runs with different columns; old-style `Pair  time (%)` timing; a dump",
+    ),
     "liggghts-3.8.0/log.lost-error-midrun.np1": (
-        "liggghts", [], [], {}, LIGGGHTS_SETUP + """\
+        "liggghts",
+        [],
+        [],
+        {},
+        LIGGGHTS_SETUP
+        + """\
 timestep 1e-5
 fix ins all insert/pack seed 32452867 distributiontemplate pdd1 maxattempt 100 insert_every once \
 overlapcheck yes all_in yes vel constant 0. 0. -0.5 region ins particles_in_region 20
@@ -205,19 +270,34 @@ thermo 500
 thermo_modify lost error norm no
 run 2000
 run 10000
-""", False,
-        "beads fall through the open floor: run 1 complete, run 2 ends mid-run in `ERROR: Lost atoms` "
-        "(LIGGGHTS prints `original 15 current 15`)"),
+""",
+        False,
+        "beads fall through the open floor: run 1 complete, run 2 ends mid-run in `ERROR: Lost "
+        "atoms` "
+        "(LIGGGHTS prints `original 15 current 15`)",
+    ),
 }
 
 # cut a real log in the middle of the k-th line that starts with `prefix` (as a killed job does)
 CUTS = {
-    "lammps-2025/log.lj-yaml.np1.cut": ("lammps-2025/log.lj-yaml.np1", "  - [", 3,
-                                        "cut inside the 3rd YAML data row of run 1"),
-    "lammps-2025/log.lj-multi-one.np2.cut": ("lammps-2025/log.lj-multi-one.np2", "PotEng", 2,
-                                             "cut inside the 2nd thermo_style multi record"),
-    "liggghts-3.8.0/log.insert-two-runs.np2.cut": ("liggghts-3.8.0/log.insert-two-runs.np2",
-                                                   "    4000 ", 1, "cut inside a thermo row of run 2"),
+    "lammps-2025/log.lj-yaml.np1.cut": (
+        "lammps-2025/log.lj-yaml.np1",
+        "  - [",
+        3,
+        "cut inside the 3rd YAML data row of run 1",
+    ),
+    "lammps-2025/log.lj-multi-one.np2.cut": (
+        "lammps-2025/log.lj-multi-one.np2",
+        "PotEng",
+        2,
+        "cut inside the 2nd thermo_style multi record",
+    ),
+    "liggghts-3.8.0/log.insert-two-runs.np2.cut": (
+        "liggghts-3.8.0/log.insert-two-runs.np2",
+        "    4000 ",
+        1,
+        "cut inside a thermo row of run 2",
+    ),
 }
 
 
@@ -236,18 +316,23 @@ def _run(name, engine, launcher, extra, env, deck, ok, note, manifest):
         # fprintf()s to the NULL screen), so its screen output is captured instead
         cmd += ["-screen", "none"] if engine == "lammps" else ["-echo", "both"]
         full_env = dict(os.environ, **env)
-        proc = subprocess.run(cmd, cwd=tmp, env=full_env, capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(
+            cmd, cwd=tmp, env=full_env, capture_output=True, text=True, timeout=300
+        )
         if (proc.returncode == 0) != ok:
-            raise SystemExit(f"{name}: rc={proc.returncode}, expected {'0' if ok else 'nonzero'}\n"
-                             f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+            raise SystemExit(
+                f"{name}: rc={proc.returncode}, expected {'0' if ok else 'nonzero'}\n"
+                f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+            )
         shown = " ".join(cmd).replace(str(VENV_BIN), ".venv/bin")
         if name.endswith("/dumps"):
             dest = OUT / name
             dest.mkdir(parents=True, exist_ok=True)
             for f in sorted(tmp.glob("dump.*")):
                 shutil.copy(f, dest / f.name)
-                manifest[f"{name}/{f.name}"] = dict(engine=_banner(tmp / "log.out"), command=shown,
-                                                    rc=proc.returncode, shows=note)
+                manifest[f"{name}/{f.name}"] = dict(
+                    engine=_banner(tmp / "log.out"), command=shown, rc=proc.returncode, shows=note
+                )
             shutil.copy(tmp / "log.out", dest / "log.dumps")
             (dest / "in.dumps").write_text(deck)
             return
@@ -256,8 +341,9 @@ def _run(name, engine, launcher, extra, env, deck, ok, note, manifest):
         shutil.copy(tmp / "log.out", dest)
         for f in sorted(tmp.glob("dump.*")):
             shutil.copy(f, dest.parent / f"{f.name}.{dest.name.split('.', 1)[1]}")
-        manifest[name] = dict(engine=_banner(dest), command=shown, rc=proc.returncode, shows=note,
-                              deck=deck)
+        manifest[name] = dict(
+            engine=_banner(dest), command=shown, rc=proc.returncode, shows=note, deck=deck
+        )
 
 
 def _cut(name, src, prefix, k, note, manifest):
@@ -268,8 +354,9 @@ def _cut(name, src, prefix, k, note, manifest):
             seen += 1
             if seen == k:
                 (OUT / name).write_text(text[: pos + len(line.rstrip("\n")) // 2])
-                manifest[name] = dict(engine=manifest[src]["engine"], command=f"cut of {src}",
-                                      rc=None, shows=note)
+                manifest[name] = dict(
+                    engine=manifest[src]["engine"], command=f"cut of {src}", rc=None, shows=note
+                )
                 return
         pos += len(line)
     raise SystemExit(f"{name}: no line {k} starting with {prefix!r} in {src}")
@@ -283,8 +370,12 @@ def main() -> None:
         _run(name, *spec, manifest)
     for name, spec in CUTS.items():
         _cut(name, *spec, manifest)
-    meta = dict(date=_dt.datetime.now().isoformat(timespec="seconds"), machine=platform.node(),
-                python=sys.version.split()[0], files=manifest)
+    meta = dict(
+        date=_dt.datetime.now().isoformat(timespec="seconds"),
+        machine=platform.node(),
+        python=sys.version.split()[0],
+        files=manifest,
+    )
     (OUT / "MANIFEST.json").write_text(json.dumps(meta, indent=1) + "\n")
     print("wrote", len(manifest), "fixtures to", OUT)
 

@@ -5,6 +5,7 @@ Each backend's folder gets the ci scene's bed and sink logs, trajectory and resu
 checks at 0.1 and 1 m/s, and meta.json with the engine version, machine and date. Run it after a
 change to the templates or the engine pins, on the machine kind CI uses, and commit the result.
 """
+
 from __future__ import annotations
 
 import sys

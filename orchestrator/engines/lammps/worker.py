@@ -7,6 +7,7 @@ liblammps.so resolves it without LD_LIBRARY_PATH, runs the deck with
 ``lammps.file``, and exits 0 on success or 1 with the engine's ERROR line on
 stderr. Under mpiexec every rank runs this same script (MPI_COMM_WORLD).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -24,6 +25,7 @@ def preload_mpi() -> None:
 def die_with_parent() -> None:
     """PR_SET_PDEATHSIG: a rank dies when its parent (sinkdem or the MPI proxy) dies."""
     import signal
+
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
     except (OSError, AttributeError):

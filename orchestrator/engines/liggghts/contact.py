@@ -7,6 +7,7 @@ gamma_t/gamma_n = sqrt(S_t/S_n) = sqrt(8 G*/(2 Y*)) = sqrt(2(1 - nu)/(2 - nu)) =
 normal_model_hertz.h), so the paper's kt/kn = 2/7 and gamma_t/gamma_n = 0.1 cannot be set there;
 a run records what it really used in result.json["effective_contact"].
 """
+
 from __future__ import annotations
 
 import math
@@ -51,8 +52,12 @@ def declaration(templates_dir) -> dict:
         raise SpecError(f"{path}: {exc}", path=str(path), valid="a TOML file") from None
     damping = doc.get("tangential_damping", SHIPPED_TANGENTIAL_DAMPING)
     if set(doc) - {"tangential_damping"} or not isinstance(damping, bool):
-        raise SpecError(f"{path}: valid: tangential_damping = true or false, nothing else",
-                        path=str(path), value=doc, valid="tangential_damping = true | false")
+        raise SpecError(
+            f"{path}: valid: tangential_damping = true or false, nothing else",
+            path=str(path),
+            value=doc,
+            valid="tangential_damping = true | false",
+        )
     return doc
 
 
@@ -68,5 +73,6 @@ def overrides_contact(templates_dir) -> bool:
     if templates_dir is None:
         return False
     folder = Path(templates_dir) / "liggghts"
-    return (not (folder / DECLARATION).is_file()
-            and any((folder / f).is_file() for f in ("contact.j2", "walls.j2")))
+    return not (folder / DECLARATION).is_file() and any(
+        (folder / f).is_file() for f in ("contact.j2", "walls.j2")
+    )

@@ -17,6 +17,7 @@ decks ask for; these variables carry the differences (docs/liggghts.md has the m
 - time-step check: `fix check/timestep/gran` reports dt as fractions of the Rayleigh and Hertz
   times; the decks print them on `SINKDEM_TIMESTEP` lines.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,29 +31,94 @@ LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well belo
 
 def _vars():
     rows = [
-        ("liggghts_restitution", "-", "coefficientRestitution handed to LIGGGHTS (equals the asked e: "
-         "its hertz damping gives exactly e, see docs/liggghts.md)", "material.restitution", "all"),
-        ("liggghts_beta", "-", "LIGGGHTS damping parameter ln e / sqrt(ln^2 e + pi^2) (for the record)",
-         "material.restitution", "all"),
-        ("soft_particles", "-", "emit `soft_particles yes` (E below LIGGGHTS's 5e6 Pa SI floor)",
-         "material, numerics", "all"),
-        ("hard_particles", "-", "emit `hard_particles yes` (E above LIGGGHTS's 1e9 Pa SI ceiling)",
-         "material, numerics", "all"),
-        ("liggghts_box_top_m", "m", "box top of LIGGGHTS bed and sink decks (room for the taller "
-         "insertion column)", "container, intruder", "bed,sink"),
+        (
+            "liggghts_restitution",
+            "-",
+            "coefficientRestitution handed to LIGGGHTS (equals the asked e: "
+            "its hertz damping gives exactly e, see docs/liggghts.md)",
+            "material.restitution",
+            "all",
+        ),
+        (
+            "liggghts_beta",
+            "-",
+            "LIGGGHTS damping parameter ln e / sqrt(ln^2 e + pi^2) (for the record)",
+            "material.restitution",
+            "all",
+        ),
+        (
+            "soft_particles",
+            "-",
+            "emit `soft_particles yes` (E below LIGGGHTS's 5e6 Pa SI floor)",
+            "material, numerics",
+            "all",
+        ),
+        (
+            "hard_particles",
+            "-",
+            "emit `hard_particles yes` (E above LIGGGHTS's 1e9 Pa SI ceiling)",
+            "material, numerics",
+            "all",
+        ),
+        (
+            "liggghts_box_top_m",
+            "m",
+            "box top of LIGGGHTS bed and sink decks (room for the taller insertion column)",
+            "container, intruder",
+            "bed,sink",
+        ),
         ("liggghts_insert_bottom_m", "m", "bottom of the insert/pack cylinder", "bead", "bed"),
-        ("liggghts_insert_height_m", "m", "top of the insert/pack cylinder: bead_count at a volume "
-         "fraction of 0.22 of the region", "container, settle", "bed"),
-        ("liggghts_insert_fraction", "-", "volume fraction of the insert/pack region at insertion",
-         "fixed", "bed"),
-        ("liggghts_insert_vel_sigma_m_s", "m/s", "std of the Gaussian velocity components at insertion "
-         "(initial_speed_m_s / sqrt 3)", "settle", "bed"),
+        (
+            "liggghts_insert_height_m",
+            "m",
+            "top of the insert/pack cylinder: bead_count at a volume "
+            "fraction of 0.22 of the region",
+            "container, settle",
+            "bed",
+        ),
+        (
+            "liggghts_insert_fraction",
+            "-",
+            "volume fraction of the insert/pack region at insertion",
+            "fixed",
+            "bed",
+        ),
+        (
+            "liggghts_insert_vel_sigma_m_s",
+            "m/s",
+            "std of the Gaussian velocity components at insertion (initial_speed_m_s / sqrt 3)",
+            "settle",
+            "bed",
+        ),
         ("liggghts_insert_attempts", "-", "maxattempt of insert/pack", "fixed", "bed"),
-        ("timestep_check_every_steps", "steps", "interval of fix check/timestep/gran", "numerics", "all"),
-        ("timestep_check_vmax_m_s", "m/s", "smallest impact speed check/timestep/gran assumes for the "
-         "Hertz time", "g_eff, intruder", "all"),
-        ("rayleigh_warn_fraction", "-", "check/timestep/gran warns above this dt / T_Rayleigh", "fixed", "all"),
-        ("hertz_warn_fraction", "-", "check/timestep/gran warns above this dt / T_Hertz", "fixed", "all"),
+        (
+            "timestep_check_every_steps",
+            "steps",
+            "interval of fix check/timestep/gran",
+            "numerics",
+            "all",
+        ),
+        (
+            "timestep_check_vmax_m_s",
+            "m/s",
+            "smallest impact speed check/timestep/gran assumes for the Hertz time",
+            "g_eff, intruder",
+            "all",
+        ),
+        (
+            "rayleigh_warn_fraction",
+            "-",
+            "check/timestep/gran warns above this dt / T_Rayleigh",
+            "fixed",
+            "all",
+        ),
+        (
+            "hertz_warn_fraction",
+            "-",
+            "check/timestep/gran warns above this dt / T_Hertz",
+            "fixed",
+            "all",
+        ),
     ]
     return tuple(DeckVariable(n, u, m, s, d) for n, u, m, s, d in rows)
 
@@ -71,15 +137,15 @@ def restitution_of_hertz_damping(beta: float, steps: int = 20000) -> float:
     """Restitution of LIGGGHTS's hertz contact with damping parameter beta, by integration.
 
     In units of the overlap scale and the contact time the normal contact is
-    x'' = -x^(3/2) - sqrt(5) |beta| x^(1/4) x', x(0) = 0, x'(0) = 1 (2 sqrt(5/6) sqrt(3/2) = sqrt(5)),
-    independent of E, R*, m* and the impact speed; the contact ends when x returns to 0
+    x'' = -x^(3/2) - sqrt(5) |beta| x^(1/4) x', x(0) = 0, x'(0) = 1 (2 sqrt(5/6) sqrt(3/2) =
+    sqrt(5)), independent of E, R*, m* and the impact speed; the contact ends when x returns to 0
     (limitForce off). Classical RK4, fixed step (about 6400 steps per contact). Returns -x'(end).
     """
     c = math.sqrt(5.0) * abs(beta)
 
     def acc(x, v):
         xp = max(x, 0.0)
-        return -xp ** 1.5 - c * xp ** 0.25 * v
+        return -(xp**1.5) - c * xp**0.25 * v
 
     h = 10.0 / steps
     t, x, v = 0.0, 0.0, 1.0
@@ -99,7 +165,8 @@ def restitution_of_hertz_damping(beta: float, steps: int = 20000) -> float:
 
 
 def liggghts_context(scene, kind: str, d) -> dict:
-    """Extra variables of a LIGGGHTS deck, formatted from the scene and its `Derived` numbers `d`."""
+    """Extra variables of a LIGGGHTS deck, formatted from the scene and its `Derived` numbers
+    `d`."""
     e = scene.material.restitution
     deck = d.bed if kind == "bed" else d.sink
     E = deck.contact.youngs_modulus_Pa
@@ -116,12 +183,16 @@ def liggghts_context(scene, kind: str, d) -> dict:
     }
     if kind in ("bed", "sink"):
         out["liggghts_box_top_m"] = d.liggghts_box_top_m
-    if kind == "bed":  # settle_min_steps (Derived.bed.min_steps) already waits for the taller column's fall
-        out.update({
-            "liggghts_insert_bottom_m": d.bed.liggghts_insert_bottom_m,
-            "liggghts_insert_height_m": d.bed.liggghts_insert_height_m,
-            "liggghts_insert_fraction": LIGGGHTS_INSERT_FRACTION,
-            "liggghts_insert_vel_sigma_m_s": d.bed.initial_speed_m_s / math.sqrt(3.0),
-            "liggghts_insert_attempts": 1000,
-        })
+    if (
+        kind == "bed"
+    ):  # settle_min_steps (Derived.bed.min_steps) already waits for the taller column's fall
+        out.update(
+            {
+                "liggghts_insert_bottom_m": d.bed.liggghts_insert_bottom_m,
+                "liggghts_insert_height_m": d.bed.liggghts_insert_height_m,
+                "liggghts_insert_fraction": LIGGGHTS_INSERT_FRACTION,
+                "liggghts_insert_vel_sigma_m_s": d.bed.initial_speed_m_s / math.sqrt(3.0),
+                "liggghts_insert_attempts": 1000,
+            }
+        )
     return out

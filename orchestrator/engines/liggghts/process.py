@@ -1,5 +1,6 @@
 """How LIGGGHTS runs a deck: Debian's liggghts 3.8.0 binary (or $SINKDEM_LIGGGHTS), MPI ranks
 through Open MPI's mpirun, one rank as a Slurm job step inside an allocation."""
+
 from __future__ import annotations
 
 import os
@@ -12,9 +13,11 @@ from typing import Optional
 from orchestrator.core.errors import EngineError
 from orchestrator.engines.process import EngineProcess, slurm_launcher, srun_prefix
 
-LIGGGHTS_INSTALL_HINT = ("LIGGGHTS not found: install it with `apt-get install -y liggghts` "
-                         "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
-                         "to the path of a liggghts binary")
+LIGGGHTS_INSTALL_HINT = (
+    "LIGGGHTS not found: install it with `apt-get install -y liggghts` "
+    "(Debian/Ubuntu package, LIGGGHTS-PUBLIC 3.8.0), or set SINKDEM_LIGGGHTS "
+    "to the path of a liggghts binary"
+)
 
 
 @lru_cache(maxsize=4)
@@ -27,6 +30,7 @@ def liggghts_path() -> Optional[str]:
 
 class Liggghts(EngineProcess):
     """The LIGGGHTS binary (Debian's liggghts 3.8.0); MPI ranks through Open MPI's mpirun."""
+
     backend = "liggghts"
     log_banner = "LIGGGHTS"
 
@@ -43,8 +47,9 @@ class Liggghts(EngineProcess):
             return srun_prefix(srun, 1, threads, self.step_name) + base if srun else base
         mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
         if mpirun is None:
-            raise EngineError("np > 1 with LIGGGHTS needs Open MPI's mpirun "
-                              "(apt-get install -y openmpi-bin)")
+            raise EngineError(
+                "np > 1 with LIGGGHTS needs Open MPI's mpirun (apt-get install -y openmpi-bin)"
+            )
         extra = ["--allow-run-as-root", "--oversubscribe"] if os.geteuid() == 0 else []
         return [mpirun, *extra, "-np", str(np)] + base
 
@@ -54,7 +59,8 @@ class Liggghts(EngineProcess):
         if path is None:
             raise EngineError(LIGGGHTS_INSTALL_HINT)
         # -log none: `liggghts -h` alone writes log.liggghts into the caller's folder
-        out = subprocess.run([path, "-log", "none", "-h"], capture_output=True, text=True,
-                             timeout=30).stdout
+        out = subprocess.run(
+            [path, "-log", "none", "-h"], capture_output=True, text=True, timeout=30
+        ).stdout
         first = out.strip().splitlines()[0] if out.strip() else "LIGGGHTS (unknown version)"
         return first
