@@ -46,12 +46,26 @@ def _modules() -> dict[str, Path]:
     return out
 
 
+def _type_checking_only(tree: ast.AST) -> set[int]:
+    """ids of the import nodes under `if TYPE_CHECKING:` (annotations only: never executed)."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING":
+            out.update(id(n) for b in node.body for n in ast.walk(b))
+    return out
+
+
 def _imports(name: str, path: Path, known: set[str]) -> set[str]:
-    """orchestrator modules `name` imports (anywhere in the file, lazy imports included)."""
+    """orchestrator modules `name` imports (anywhere in the file, lazy imports included; an
+    import under `if TYPE_CHECKING:` names a type for annotations and runs never, so it is not
+    counted)."""
     tree = ast.parse(path.read_text())
     pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
+    skip = _type_checking_only(tree)
     for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.Import):
             mods = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):

@@ -1,4 +1,3 @@
-"""Run: one scene end to end: the bed cache (packing included), the pipeline bed -> sink ->
-analysis with resume, progress lines, the run folder's typed result.json, and its picture
-(snapshot).
+"""Run: one scene end to end: the bed cache (packing included), bed -> sink -> analysis with
+resume, progress lines, the run folder's typed result.json, and its picture (snapshot).
 """
