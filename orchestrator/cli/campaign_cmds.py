@@ -54,42 +54,50 @@ def cmd_campaign(args) -> int:
     after = campaign_status(cdir)
     wall = time.perf_counter() - t0
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "campaign_dir": str(cdir),
-                    "status": {
-                        k: after[k] for k in ("total", "done", "failed", "running", "pending")
-                    },
-                    "wall_s": wall,
-                    "summary": summary,
-                    "report": str(report) if report else None,
-                },
-                indent=2,
-            )
-        )
+        _print_campaign_json(cdir, after, wall, summary, report)
     else:
-        print(
-            f"{after['done']}/{after['total']} done, {after['failed']} failed, "
-            f"{after['interrupted']} "
-            f"interrupted, {after['pending'] + after['queued']} pending, {after['running']} "
-            f"running elsewhere; "
-            f"{wall:.0f} s"
-        )
-        for o in outs:
-            if o.get("status") == "failed":
-                print(f"  failed {o['run_id']}: {o.get('error')}")
-            elif o.get("status") == "interrupted":
-                print(f"  interrupted {o['run_id']}: {o.get('message')}")
-        ts = (summary.get("fit") or {}).get("t_sink") or {}
-        if ts:
-            print(
-                f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, "
-                f"{ts['exponent_ci95_high']:.3f}]"
-            )
-        if report:
-            print(f"report: {report}")
+        _print_campaign_text(after, wall, outs, summary, report)
     return _exit_code(cdir, after)
+
+
+def _print_campaign_json(cdir: Path, after: dict, wall: float, summary: dict, report) -> None:
+    """The JSON line of a finished campaign: folder, run counts, wall time, summary, report."""
+    print(
+        json.dumps(
+            {
+                "campaign_dir": str(cdir),
+                "status": {k: after[k] for k in ("total", "done", "failed", "running", "pending")},
+                "wall_s": wall,
+                "summary": summary,
+                "report": str(report) if report else None,
+            },
+            indent=2,
+        )
+    )
+
+
+def _print_campaign_text(after: dict, wall: float, outs: list, summary: dict, report) -> None:
+    """The text summary of a finished campaign: counts, failed runs, the t_sink exponent."""
+    print(
+        f"{after['done']}/{after['total']} done, {after['failed']} failed, "
+        f"{after['interrupted']} "
+        f"interrupted, {after['pending'] + after['queued']} pending, {after['running']} "
+        f"running elsewhere; "
+        f"{wall:.0f} s"
+    )
+    for o in outs:
+        if o.get("status") == "failed":
+            print(f"  failed {o['run_id']}: {o.get('error')}")
+        elif o.get("status") == "interrupted":
+            print(f"  interrupted {o['run_id']}: {o.get('message')}")
+    ts = (summary.get("fit") or {}).get("t_sink") or {}
+    if ts:
+        print(
+            f"t_sink exponent {ts['exponent']:.3f} [{ts['exponent_ci95_low']:.3f}, "
+            f"{ts['exponent_ci95_high']:.3f}]"
+        )
+    if report:
+        print(f"report: {report}")
 
 
 def _exit_code(cdir: Path, after: dict) -> int:

@@ -38,6 +38,14 @@ def _common(sp, scene=True, backend=True):
 
 
 def _one_scene(sub) -> None:
+    """The subcommands on one scene: presets, render, run, bed."""
+    _presets_render_parsers(sub)
+    _run_parser(sub)
+    _bed_parser(sub)
+
+
+def _presets_render_parsers(sub) -> None:
+    """`sinkdem presets` (the preset table) and `sinkdem render` (a scene's decks)."""
     sp = sub.add_parser("presets", help="list presets with particle count and cost estimate")
     _common(sp, scene=False)
     sp.set_defaults(func=_command("scene_cmds", "cmd_presets"))
@@ -49,6 +57,9 @@ def _one_scene(sub) -> None:
     sp.add_argument("--seed", type=int)
     sp.set_defaults(func=_command("scene_cmds", "cmd_render"))
 
+
+def _run_parser(sub) -> None:
+    """`sinkdem run`: one scene end to end."""
     sp = sub.add_parser("run", help="run one scene end to end")
     _common(sp)
     sp.add_argument("--g-eff", dest="g_eff", help="m/s2, multiple of g (0.38g) or body name")
@@ -70,6 +81,9 @@ def _one_scene(sub) -> None:
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_command("scene_cmds", "cmd_run"))
 
+
+def _bed_parser(sub) -> None:
+    """`sinkdem bed`: pack (or find in the cache) the bed of a scene."""
     sp = sub.add_parser("bed", help="pack (or find in the bed cache) the bed of a scene, no sink")
     _common(sp)
     sp.add_argument(
@@ -94,6 +108,14 @@ def _one_scene(sub) -> None:
 
 
 def _campaigns(sub) -> None:
+    """The subcommands on a campaign: campaign, status, report."""
+    _campaign_parser(sub)
+    _status_parser(sub)
+    _report_parser(sub)
+
+
+def _campaign_parser(sub) -> None:
+    """`sinkdem campaign`: run a campaign TOML."""
     sp = sub.add_parser("campaign", help="run a campaign TOML (sweeps)")
     sp.add_argument("campaign", metavar="CAMPAIGN.toml")
     sp.add_argument("--jobs", type=int, default=None, help="concurrent runs (local executor)")
@@ -119,11 +141,17 @@ def _campaigns(sub) -> None:
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_campaign"))
 
+
+def _status_parser(sub) -> None:
+    """`sinkdem status`: the state of each run of a campaign folder."""
     sp = sub.add_parser("status", help="done / running / failed / pending of a campaign folder")
     sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=_command("campaign_cmds", "cmd_status"))
 
+
+def _report_parser(sub) -> None:
+    """`sinkdem report`: figures and report.md of a campaign folder (and the paper document)."""
     sp = sub.add_parser("report", help="figures and report.md of a campaign folder")
     sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
     sp.add_argument("--json", action="store_true")
@@ -188,7 +216,7 @@ def _fit_parsers(sub) -> None:
     sp.add_argument("--mass", type=float, required=True, help="intruder mass [kg]")
     sp.add_argument("--lambda", dest="lambda_m", type=float, required=True, help="lambda [m]")
     sp.add_argument("--json", action="store_true")
-    sp.set_defaults(func=_command("scene_cmds", "cmd_fit"))
+    sp.set_defaults(func=_command("file_cmds", "cmd_fit"))
 
     sp = sub.add_parser("predict", help="z_sink (Eq. 7) and t_sink of the sinking equation")
     sp.add_argument("--alpha", type=float, required=True, help="alpha [N s2/m2]")
@@ -197,7 +225,7 @@ def _fit_parsers(sub) -> None:
     sp.add_argument("--eta", type=float, default=0.0, help="inertial drag eta [kg/m]")
     sp.add_argument("--g-eff", dest="g_eff")
     sp.add_argument("--json", action="store_true")
-    sp.set_defaults(func=_command("scene_cmds", "cmd_predict"))
+    sp.set_defaults(func=_command("file_cmds", "cmd_predict"))
 
 
 def _picture_parsers(sub) -> None:
@@ -230,7 +258,7 @@ def _picture_parsers(sub) -> None:
     )
     sp.add_argument("-o", "--output", metavar="DIR", help="where the PNGs go (default RUN_DIR)")
     sp.add_argument("--json", action="store_true")
-    sp.set_defaults(func=_command("scene_cmds", "cmd_snapshot"))
+    sp.set_defaults(func=_command("file_cmds", "cmd_snapshot"))
 
     sp = sub.add_parser(
         "stress",
@@ -244,7 +272,7 @@ def _picture_parsers(sub) -> None:
     )
     sp.add_argument("--label", action="append", metavar="TEXT", help="a label per run, in order")
     sp.add_argument("--json", action="store_true")
-    sp.set_defaults(func=_command("scene_cmds", "cmd_stress"))
+    sp.set_defaults(func=_command("file_cmds", "cmd_stress"))
 
 
 def _check_parsers(sub) -> None:
@@ -270,7 +298,7 @@ def _check_parsers(sub) -> None:
     sp.add_argument("log", metavar="LOG")
     sp.add_argument("--run", type=int)
     sp.add_argument("--format", default="csv", choices=["csv", "json"])
-    sp.set_defaults(func=_command("scene_cmds", "cmd_parse_log"))
+    sp.set_defaults(func=_command("file_cmds", "cmd_parse_log"))
 
 
 def _tools(sub) -> None:
