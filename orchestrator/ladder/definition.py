@@ -80,336 +80,311 @@ STANDARD_AS_MEASURED = {
 }
 
 
+_DT = "numerics.timestep_rayleigh_fraction"
+_E = "material.youngs_modulus_Pa"
+_CANDIDATE = ((_E, 1.0e6), (_DT, 0.3))  # the candidate the knob rungs vary (see docs)
+_MOON_PI_FLOOR = (
+    (_DT, 0.3),
+    ("numerics.stiffness_policy", "Pi_floor"),
+    ("numerics.Pi_target", 3.0e6),
+)
+_LEGACY_PAIR = (("numerics.pair_variant", "gran_hertz_history"),)
+
+# The cheap knobs of the full ladder: (id, group, label, fields set on top of the candidate,
+# other Rung fields); seeds, bed and ref come from _knob_rungs unless given here.
+_KNOBS = (
+    ("skin-0.1", "neighbour", "skin 0.1 r", (("numerics.neighbor_skin_over_radius", 0.1),), {}),
+    ("skin-0.5", "neighbour", "skin 0.5 r", (("numerics.neighbor_skin_over_radius", 0.5),), {}),
+    ("skin-1.0", "neighbour", "skin 1.0 r", (("numerics.neighbor_skin_over_radius", 1.0),), {}),
+    (
+        "neigh-every5",
+        "neighbour",
+        "rebuild check every 5 steps",
+        (("numerics.neighbor_every_steps", 5),),
+        {},
+    ),
+    (
+        "neigh-delay10",
+        "neighbour",
+        "rebuild delay 10 steps",
+        (("numerics.neighbor_delay_steps", 10),),
+        {},
+    ),
+    (
+        "traj-1e-3",
+        "output",
+        "intruder output every 1e-3 s (10x sparser)",
+        (("output.trajectory_interval_s", 1e-3),),
+        {},
+    ),
+    (
+        "traj-1e-5",
+        "output",
+        "intruder output every 1e-5 s (10x denser)",
+        (("output.trajectory_interval_s", 1e-5),),
+        {},
+    ),
+    (
+        "dump-1e-3",
+        "output",
+        "full-bed dump every 1e-3 s (opt-in)",
+        (("output.bed_dump_interval_s", 1e-3),),
+        {},
+    ),
+    (
+        "fixed-run",
+        "stop",
+        "fixed run to stop.max_time_s (no early stop)",
+        (("stop.fixed_run", True),),
+        {},
+    ),
+    (
+        "rolling-0.1",
+        "physics",
+        "rolling resistance 0.1 (opt-in physics)",
+        (("material.rolling_friction", 0.1),),
+        {},
+    ),
+    ("pair-legacy", "pair", "pair gran/hertz/history (damping ~ delta^1/2)", _LEGACY_PAIR, {}),
+    ("np2", "parallel", "2 MPI ranks", (), {"np": 2}),
+    (
+        "omp2",
+        "parallel",
+        "2 OpenMP threads (-sf omp; pair granular has no omp style)",
+        (),
+        {"threads": 2},
+    ),
+    (
+        "pair-legacy-omp2",
+        "parallel",
+        "gran/hertz/history/omp, 2 threads",
+        _LEGACY_PAIR,
+        {"threads": 2},
+    ),
+    (
+        "concurrent2",
+        "parallel",
+        "2 runs at once, 1 rank each",
+        (),
+        {"seeds": (1, 2), "concurrent": 2},
+    ),
+)
+
+
 def _knob_rungs(base: tuple, base_id: str, bed: str, ref: str, seeds=(1, 2, 3)) -> list[Rung]:
-    """Rungs that change one cheap knob on top of `base` (a candidate setting)."""
+    """Rungs that change one cheap knob (_KNOBS) on top of `base` (a candidate setting)."""
     b = tuple(base)
     return [
-        Rung(
-            "skin-0.1",
-            "neighbour",
-            "skin 0.1 r",
-            b + (("numerics.neighbor_skin_over_radius", 0.1),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "skin-0.5",
-            "neighbour",
-            "skin 0.5 r",
-            b + (("numerics.neighbor_skin_over_radius", 0.5),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "skin-1.0",
-            "neighbour",
-            "skin 1.0 r",
-            b + (("numerics.neighbor_skin_over_radius", 1.0),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "neigh-every5",
-            "neighbour",
-            "rebuild check every 5 steps",
-            b + (("numerics.neighbor_every_steps", 5),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "neigh-delay10",
-            "neighbour",
-            "rebuild delay 10 steps",
-            b + (("numerics.neighbor_delay_steps", 10),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "traj-1e-3",
-            "output",
-            "intruder output every 1e-3 s (10x sparser)",
-            b + (("output.trajectory_interval_s", 1e-3),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "traj-1e-5",
-            "output",
-            "intruder output every 1e-5 s (10x denser)",
-            b + (("output.trajectory_interval_s", 1e-5),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "dump-1e-3",
-            "output",
-            "full-bed dump every 1e-3 s (opt-in)",
-            b + (("output.bed_dump_interval_s", 1e-3),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "fixed-run",
-            "stop",
-            "fixed run to stop.max_time_s (no early stop)",
-            b + (("stop.fixed_run", True),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "rolling-0.1",
-            "physics",
-            "rolling resistance 0.1 (opt-in physics)",
-            b + (("material.rolling_friction", 0.1),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung(
-            "pair-legacy",
-            "pair",
-            "pair gran/hertz/history (damping ~ delta^1/2)",
-            b + (("numerics.pair_variant", "gran_hertz_history"),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-        ),
-        Rung("np2", "parallel", "2 MPI ranks", b, bed=bed, ref=ref, seeds=seeds, np=2),
-        Rung(
-            "omp2",
-            "parallel",
-            "2 OpenMP threads (-sf omp; pair granular has no omp style)",
-            b,
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-            threads=2,
-        ),
-        Rung(
-            "pair-legacy-omp2",
-            "parallel",
-            "gran/hertz/history/omp, 2 threads",
-            b + (("numerics.pair_variant", "gran_hertz_history"),),
-            bed=bed,
-            ref=ref,
-            seeds=seeds,
-            threads=2,
-        ),
-        Rung(
-            "concurrent2",
-            "parallel",
-            "2 runs at once, 1 rank each",
-            b,
-            bed=bed,
-            ref=ref,
-            seeds=(1, 2),
-            concurrent=2,
-        ),
+        Rung(rid, group, label, b + sets, **{"bed": bed, "ref": ref, "seeds": seeds, **extra})
+        for rid, group, label, sets, extra in _KNOBS
     ]
+
+
+_OWN_BEDS_REF = "E1e6-0.3-own"  # the geometry rungs pack their own beds: measured against these
+
+# The rungs of the full ladder before its knob rungs (full_ladder)
+_FULL_RUNGS = (
+    Rung(
+        "ref",
+        "reference",
+        "paper: dt = 1e-6 s (0.062 T_R), E = 1e7 Pa",
+        PAPER,
+        bed="own",
+        ref="ref",
+    ),
+    Rung("dt-0.2", "timestep", "dt = 0.2 T_R, E = 1e7", ((_DT, 0.2),), bed="ref"),
+    Rung(
+        "dt-0.3",
+        "timestep",
+        "dt = 0.3 T_R, E = 1e7 (the standard preset before this ladder)",
+        ((_DT, 0.3),),
+        bed="ref",
+    ),
+    Rung(
+        "dt-0.35",
+        "timestep",
+        "dt = 0.35 T_R (stability limit), E = 1e7",
+        ((_DT, 0.35),),
+        bed="ref",
+    ),
+    Rung(
+        "E3e6-0.3",
+        "stiffness",
+        "E = 3e6 (Pi = 8.7e6), dt = 0.3 T_R",
+        ((_E, 3.0e6), (_DT, 0.3)),
+        bed="ref",
+    ),
+    Rung(
+        "E1e6-0.2",
+        "stiffness",
+        "E = 1e6 (Pi = 2.9e6), dt = 0.2 T_R",
+        ((_E, 1.0e6), (_DT, 0.2)),
+        bed="ref",
+    ),
+    Rung("E1e6-0.3", "stiffness", "E = 1e6 (Pi = 2.9e6), dt = 0.3 T_R", _CANDIDATE, bed="ref"),
+    Rung(
+        "E1e5-0.3",
+        "stiffness",
+        "E = 1e5 (Pi = 2.9e5), dt = 0.3 T_R",
+        ((_E, 1.0e5), (_DT, 0.3)),
+        bed="ref",
+    ),
+    Rung(
+        "dt-0.3-own",
+        "pipeline",
+        "dt = 0.3 T_R, E = 1e7, beds packed at it",
+        ((_DT, 0.3),),
+        bed="own",
+    ),
+    Rung(
+        "E1e6-0.3-own",
+        "pipeline",
+        "E = 1e6, dt = 0.3 T_R, beds packed at it",
+        _CANDIDATE,
+        bed="own",
+    ),
+    Rung(
+        "r-3mm",
+        "geometry",
+        "beads r = 3 mm (R/r = 5 instead of 6)",
+        _CANDIDATE + (("bead.radius_m", 0.003),),
+        bed="own",
+        ref=_OWN_BEDS_REF,
+    ),
+    Rung(
+        "lambda-40mm",
+        "geometry",
+        "container radius 40 mm (16 r instead of 20 r)",
+        _CANDIDATE + (("container.radius_m", 0.04),),
+        bed="own",
+        ref=_OWN_BEDS_REF,
+    ),
+    Rung(
+        "depth-60mm",
+        "geometry",
+        "bed depth 60 mm instead of 80",
+        _CANDIDATE + (("container.bed_depth_m", 0.06),),
+        bed="own",
+        ref=_OWN_BEDS_REF,
+    ),
+    Rung(
+        "moon-fixedE",
+        "gravity",
+        "Moon, fixed E = 1e7 (Pi = 1.8e8), dt = 0.3 T_R",
+        ((_DT, 0.3),),
+        g_eff="moon",
+        bed="ref",
+        ref="moon-fixedE",
+    ),
+    Rung(
+        "moon-Pifloor",
+        "gravity",
+        "Moon, Pi_floor 3e6 (E = 1.7e5), dt = 0.3 T_R",
+        _MOON_PI_FLOOR,
+        g_eff="moon",
+        bed="ref",
+        ref="moon-fixedE",
+    ),
+)
 
 
 def full_ladder() -> Ladder:
     """The ladder on the `standard` scene (~5800 beads); reference: the paper's dt = 1e-6 s, E = 1e7
     Pa."""
-    F = "numerics.timestep_rayleigh_fraction"
-    E = "material.youngs_modulus_Pa"
-    base = ((E, 1.0e6), (F, 0.3))  # the candidate the knob rungs vary (see docs)
-    rungs = [
-        Rung(
-            "ref",
-            "reference",
-            "paper: dt = 1e-6 s (0.062 T_R), E = 1e7 Pa",
-            PAPER,
-            bed="own",
-            ref="ref",
-        ),
-        Rung("dt-0.2", "timestep", "dt = 0.2 T_R, E = 1e7", ((F, 0.2),), bed="ref"),
-        Rung(
-            "dt-0.3",
-            "timestep",
-            "dt = 0.3 T_R, E = 1e7 (the standard preset before this ladder)",
-            ((F, 0.3),),
-            bed="ref",
-        ),
-        Rung(
-            "dt-0.35",
-            "timestep",
-            "dt = 0.35 T_R (stability limit), E = 1e7",
-            ((F, 0.35),),
-            bed="ref",
-        ),
-        Rung(
-            "E3e6-0.3",
-            "stiffness",
-            "E = 3e6 (Pi = 8.7e6), dt = 0.3 T_R",
-            ((E, 3.0e6), (F, 0.3)),
-            bed="ref",
-        ),
-        Rung(
-            "E1e6-0.2",
-            "stiffness",
-            "E = 1e6 (Pi = 2.9e6), dt = 0.2 T_R",
-            ((E, 1.0e6), (F, 0.2)),
-            bed="ref",
-        ),
-        Rung("E1e6-0.3", "stiffness", "E = 1e6 (Pi = 2.9e6), dt = 0.3 T_R", base, bed="ref"),
-        Rung(
-            "E1e5-0.3",
-            "stiffness",
-            "E = 1e5 (Pi = 2.9e5), dt = 0.3 T_R",
-            ((E, 1.0e5), (F, 0.3)),
-            bed="ref",
-        ),
-        Rung(
-            "dt-0.3-own",
-            "pipeline",
-            "dt = 0.3 T_R, E = 1e7, beds packed at it",
-            ((F, 0.3),),
-            bed="own",
-        ),
-        Rung(
-            "E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"
-        ),
-        Rung(
-            "r-3mm",
-            "geometry",
-            "beads r = 3 mm (R/r = 5 instead of 6)",
-            base + (("bead.radius_m", 0.003),),
-            bed="own",
-            ref="E1e6-0.3-own",
-        ),
-        Rung(
-            "lambda-40mm",
-            "geometry",
-            "container radius 40 mm (16 r instead of 20 r)",
-            base + (("container.radius_m", 0.04),),
-            bed="own",
-            ref="E1e6-0.3-own",
-        ),
-        Rung(
-            "depth-60mm",
-            "geometry",
-            "bed depth 60 mm instead of 80",
-            base + (("container.bed_depth_m", 0.06),),
-            bed="own",
-            ref="E1e6-0.3-own",
-        ),
-        Rung(
-            "moon-fixedE",
-            "gravity",
-            "Moon, fixed E = 1e7 (Pi = 1.8e8), dt = 0.3 T_R",
-            ((F, 0.3),),
-            g_eff="moon",
-            bed="ref",
-            ref="moon-fixedE",
-        ),
-        Rung(
-            "moon-Pifloor",
-            "gravity",
-            "Moon, Pi_floor 3e6 (E = 1.7e5), dt = 0.3 T_R",
-            ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
-            g_eff="moon",
-            bed="ref",
-            ref="moon-fixedE",
-        ),
-    ]
-    rungs += _knob_rungs(base, "E1e6-0.3", bed="ref", ref="E1e6-0.3")
+    rungs = _FULL_RUNGS + tuple(_knob_rungs(_CANDIDATE, "E1e6-0.3", bed="ref", ref="E1e6-0.3"))
     return Ladder(
         "standard",
         "standard",
-        tuple(rungs),
+        rungs,
         "standard scene with E = 1e7 Pa; reference = the paper's settings (dt = 1e-6 s, E = 1e7 "
         "Pa)",
         base=STANDARD_AS_MEASURED,
     )
 
 
+_QUICK_REF = "E1e6-0.3"  # the quick ladder's knob rungs are measured against the candidate
+
+# The rungs of the quick ladder (quick_ladder)
+_QUICK_RUNGS = (
+    Rung("ref", "reference", "paper: dt = 1e-6 s, E = 1e7 Pa", PAPER, bed="own", ref="ref"),
+    Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (ci preset)", ((_DT, 0.3),), bed="ref"),
+    Rung("E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R", _CANDIDATE, bed="ref"),
+    Rung("E1e5-0.3", "stiffness", "E = 1e5, dt = 0.3 T_R", ((_E, 1.0e5), (_DT, 0.3)), bed="ref"),
+    Rung(
+        "E1e6-0.3-own",
+        "pipeline",
+        "E = 1e6, dt = 0.3 T_R, beds packed at it",
+        _CANDIDATE,
+        bed="own",
+    ),
+    Rung(
+        "skin-0.5",
+        "neighbour",
+        "skin 0.5 r",
+        _CANDIDATE + (("numerics.neighbor_skin_over_radius", 0.5),),
+        bed="ref",
+        ref=_QUICK_REF,
+    ),
+    Rung(
+        "traj-1e-3",
+        "output",
+        "intruder output every 1e-3 s",
+        _CANDIDATE + (("output.trajectory_interval_s", 1e-3),),
+        bed="ref",
+        ref=_QUICK_REF,
+    ),
+    Rung(
+        "dump-1e-3",
+        "output",
+        "full-bed dump every 1e-3 s",
+        _CANDIDATE + (("output.bed_dump_interval_s", 1e-3),),
+        bed="ref",
+        ref=_QUICK_REF,
+    ),
+    Rung(
+        "fixed-run",
+        "stop",
+        "fixed run (no early stop)",
+        _CANDIDATE + (("stop.fixed_run", True),),
+        bed="ref",
+        ref=_QUICK_REF,
+    ),
+    Rung(
+        "pair-legacy",
+        "pair",
+        "pair gran/hertz/history",
+        _CANDIDATE + _LEGACY_PAIR,
+        bed="ref",
+        ref=_QUICK_REF,
+    ),
+    Rung("np2", "parallel", "2 MPI ranks", _CANDIDATE, bed="ref", ref=_QUICK_REF, np=2),
+    Rung(
+        "moon-Pifloor",
+        "gravity",
+        "Moon, Pi_floor 3e6, dt = 0.3 T_R",
+        _MOON_PI_FLOOR,
+        g_eff="moon",
+        bed="ref",
+        ref="moon-fixedE",
+    ),
+    Rung(
+        "moon-fixedE",
+        "gravity",
+        "Moon, fixed E = 1e7, dt = 0.3 T_R",
+        ((_DT, 0.3),),
+        g_eff="moon",
+        bed="ref",
+        ref="moon-fixedE",
+    ),
+)
+
+
 def quick_ladder() -> Ladder:
     """A reduced ladder on the `ci` scene (~750 beads): under 20 minutes with a cold bed cache."""
-    F = "numerics.timestep_rayleigh_fraction"
-    E = "material.youngs_modulus_Pa"
-    base = ((E, 1.0e6), (F, 0.3))
-    rungs = [
-        Rung("ref", "reference", "paper: dt = 1e-6 s, E = 1e7 Pa", PAPER, bed="own", ref="ref"),
-        Rung("dt-0.3", "timestep", "dt = 0.3 T_R, E = 1e7 (ci preset)", ((F, 0.3),), bed="ref"),
-        Rung("E1e6-0.3", "stiffness", "E = 1e6, dt = 0.3 T_R", base, bed="ref"),
-        Rung("E1e5-0.3", "stiffness", "E = 1e5, dt = 0.3 T_R", ((E, 1.0e5), (F, 0.3)), bed="ref"),
-        Rung(
-            "E1e6-0.3-own", "pipeline", "E = 1e6, dt = 0.3 T_R, beds packed at it", base, bed="own"
-        ),
-        Rung(
-            "skin-0.5",
-            "neighbour",
-            "skin 0.5 r",
-            base + (("numerics.neighbor_skin_over_radius", 0.5),),
-            bed="ref",
-            ref="E1e6-0.3",
-        ),
-        Rung(
-            "traj-1e-3",
-            "output",
-            "intruder output every 1e-3 s",
-            base + (("output.trajectory_interval_s", 1e-3),),
-            bed="ref",
-            ref="E1e6-0.3",
-        ),
-        Rung(
-            "dump-1e-3",
-            "output",
-            "full-bed dump every 1e-3 s",
-            base + (("output.bed_dump_interval_s", 1e-3),),
-            bed="ref",
-            ref="E1e6-0.3",
-        ),
-        Rung(
-            "fixed-run",
-            "stop",
-            "fixed run (no early stop)",
-            base + (("stop.fixed_run", True),),
-            bed="ref",
-            ref="E1e6-0.3",
-        ),
-        Rung(
-            "pair-legacy",
-            "pair",
-            "pair gran/hertz/history",
-            base + (("numerics.pair_variant", "gran_hertz_history"),),
-            bed="ref",
-            ref="E1e6-0.3",
-        ),
-        Rung("np2", "parallel", "2 MPI ranks", base, bed="ref", ref="E1e6-0.3", np=2),
-        Rung(
-            "moon-Pifloor",
-            "gravity",
-            "Moon, Pi_floor 3e6, dt = 0.3 T_R",
-            ((F, 0.3), ("numerics.stiffness_policy", "Pi_floor"), ("numerics.Pi_target", 3.0e6)),
-            g_eff="moon",
-            bed="ref",
-            ref="moon-fixedE",
-        ),
-        Rung(
-            "moon-fixedE",
-            "gravity",
-            "Moon, fixed E = 1e7, dt = 0.3 T_R",
-            ((F, 0.3),),
-            g_eff="moon",
-            bed="ref",
-            ref="moon-fixedE",
-        ),
-    ]
     return Ladder(
         "quick",
         "ci",
-        tuple(rungs),
+        _QUICK_RUNGS,
         "ci scene; reference = the paper's settings (dt = 1e-6 s, E = 1e7 Pa)",
     )
 
