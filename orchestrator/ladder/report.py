@@ -121,45 +121,7 @@ def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
     colors = {g: cmap(i % 10) for i, g in enumerate(groups)}
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), sharex=True)
     for ax, m, name in ((axes[0], "z_sink_m", "z_sink"), (axes[1], "t_sink_s", "t_sink")):
-        pts, sel = [], []
-        for r in rows:
-            if r["rung"] == r["ref"] or not math.isfinite(r.get(f"{m}_err", math.nan)):
-                continue
-            c, e, se = r["cost_s"], abs(100 * r[f"{m}_err"]), 100 * r[f"{m}_err_se"]
-            ax.errorbar(
-                c,
-                e,
-                yerr=se if math.isfinite(se) else None,
-                fmt="o",
-                ms=5,
-                capsize=2,
-                color=colors[r["group"]],
-                label=r["group"],
-            )
-            ax.annotate(r["rung"], (c, e), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
-            pts.append((c, e))
-            sel.append(r)
-        front = pareto_front(pts)
-        if front:
-            ax.plot(
-                [pts[i][0] for i in front],
-                [pts[i][1] for i in front],
-                "k--",
-                lw=0.8,
-                label="Pareto front",
-            )
-        ref = next((r for r in rows if r["rung"] == "ref"), None)
-        if ref:
-            ax.axvline(ref["cost_s"], color="grey", lw=0.8, ls=":")
-            ax.axvline(ref["cost_s"] / 5, color="red", lw=0.8, ls=":", label="5x cheaper than ref")
-        ax.axhline(3.0, color="red", lw=0.8, ls="-.", label="3 % error")
-        ax.set_xscale("log")
-        ax.set_xlabel("cost per run: engine loop time of bed packing + sink [s]")
-        ax.set_ylabel(f"|error of mean {name}| against its reference [%] (bars: 1 s.e.)")
-        ax.grid(True, which="both", alpha=0.3)
-        h, lab = ax.get_legend_handles_labels()
-        uniq = dict(zip(lab, h))
-        ax.legend(uniq.values(), uniq.keys(), fontsize=7)
+        _pareto_panel(ax, rows, m, name, colors)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -168,6 +130,48 @@ def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def _pareto_panel(ax, rows: list[dict], m: str, name: str, colors: dict) -> None:
+    """One panel of pareto_plot: each rung's cost against |error of mean `m`|, the Pareto front."""
+    pts = []
+    for r in rows:
+        if r["rung"] == r["ref"] or not math.isfinite(r.get(f"{m}_err", math.nan)):
+            continue
+        c, e, se = r["cost_s"], abs(100 * r[f"{m}_err"]), 100 * r[f"{m}_err_se"]
+        ax.errorbar(
+            c,
+            e,
+            yerr=se if math.isfinite(se) else None,
+            fmt="o",
+            ms=5,
+            capsize=2,
+            color=colors[r["group"]],
+            label=r["group"],
+        )
+        ax.annotate(r["rung"], (c, e), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
+        pts.append((c, e))
+    front = pareto_front(pts)
+    if front:
+        ax.plot(
+            [pts[i][0] for i in front],
+            [pts[i][1] for i in front],
+            "k--",
+            lw=0.8,
+            label="Pareto front",
+        )
+    ref = next((r for r in rows if r["rung"] == "ref"), None)
+    if ref:
+        ax.axvline(ref["cost_s"], color="grey", lw=0.8, ls=":")
+        ax.axvline(ref["cost_s"] / 5, color="red", lw=0.8, ls=":", label="5x cheaper than ref")
+    ax.axhline(3.0, color="red", lw=0.8, ls="-.", label="3 % error")
+    ax.set_xscale("log")
+    ax.set_xlabel("cost per run: engine loop time of bed packing + sink [s]")
+    ax.set_ylabel(f"|error of mean {name}| against its reference [%] (bars: 1 s.e.)")
+    ax.grid(True, which="both", alpha=0.3)
+    h, lab = ax.get_legend_handles_labels()
+    uniq = dict(zip(lab, h))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=7)
 
 
 def machine_info() -> dict:
@@ -281,6 +285,7 @@ def ladder_markdown(
     command: str,
     info: dict,
 ) -> str:
+    """The ladder's section of docs/benchmarks.md: method, tables, figure, recommendation."""
     engines = sorted({r.get("templates") for r in records if r.get("templates")})
     rec = recommend(rows)
     lines = [
@@ -289,6 +294,25 @@ def ladder_markdown(
         f"Command: `{command}`. Machine: {info['host']}, {info['cpu']}, {info['cores']} cores, "
         f"Python {info['python']}, {info['lammps_version']}. Date: {info['date']}.",
         "",
+        _method_paragraph(engines, info),
+        "",
+        ladder_table(rows),
+        "",
+        "Seed means ± standard errors:",
+        "",
+        values_table(rows),
+        "",
+        savings_table(rows, "E1e6-0.3", "concurrent2"),
+    ]
+    if plot:
+        lines += ["", f"![cost against error]({plot})", ""]
+    lines += _recommendation_lines(rec)
+    return "\n".join(lines)
+
+
+def _method_paragraph(engines: list, info: dict) -> str:
+    """The paragraph of ladder_markdown that says how cost and errors are measured."""
+    return (
         "Cost: engine loop time from the LAMMPS log (`Loop time`), one engine process at a time "
         "unless a rung measures concurrency; `bed loop` is packing the rung's bed at its own "
         "setting "
@@ -306,31 +330,23 @@ def ladder_markdown(
         f"({', '.join(engines)}); "
         "a rung with another pair style loads another contact template, and every template a run "
         "used "
-        f"matches the snapshot. {info.get('templates', '')}",
-        "",
-        ladder_table(rows),
-        "",
-        "Seed means ± standard errors:",
-        "",
-        values_table(rows),
-        "",
-        savings_table(rows, "E1e6-0.3", "concurrent2"),
-    ]
-    if plot:
-        lines += ["", f"![cost against error]({plot})", ""]
+        f"matches the snapshot. {info.get('templates', '')}"
+    )
+
+
+def _recommendation_lines(rec: Optional[dict]) -> list[str]:
+    """The closing lines of ladder_markdown: the recommended rung, or that none qualifies."""
     if rec:
-        lines += [
+        return [
             f"Cheapest numerics rung at least 5x cheaper than `ref` with |z_sink| and |t_sink| "
             f"errors "
             f"<= 3 %: `{rec['rung']}` ({rec['label']}; speed-up {rec['speedup']:.1f}).",
             "",
         ]
-    else:
-        lines += [
-            "No numerics rung is both 5x cheaper than `ref` and within 3 % in z_sink and t_sink.",
-            "",
-        ]
-    return "\n".join(lines)
+    return [
+        "No numerics rung is both 5x cheaper than `ref` and within 3 % in z_sink and t_sink.",
+        "",
+    ]
 
 
 def replace_block(doc: str, name: str, body: str, heading: str) -> str:
