@@ -30,16 +30,8 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.ladder.definition import Ladder, full_ladder, quick_ladder
-from orchestrator.ladder.execution import (
-    BenchConfig,
-    _bed_cost_record,
-    _done,
-    _log,
-    record_of,
-    run_dir_of,
-    run_ladder,
-    snapshot_templates,
-)
+from orchestrator.ladder.execution import BenchConfig, _done, _log, run_ladder, snapshot_templates
+from orchestrator.ladder.records import _bed_cost_record, record_of, run_dir_of
 from orchestrator.ladder.report import ladder_table, write_outputs
 
 

@@ -1,12 +1,12 @@
 """The ladder's execution: each rung's seeds run (once: finished runs are skipped), beds packed or
-aliased for paired rungs, and the cost read from the engine logs.
+aliased for paired rungs; each run's record (costs from the engine logs) is read by
+ladder/records.py.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import datetime as dt
-import hashlib
 import json
 import os
 import shutil
@@ -19,46 +19,20 @@ from typing import Optional
 
 from orchestrator import scene as S
 from orchestrator.ladder.definition import Ladder, Rung, check_ladder
-
-# noqa: F401 (re-exported)
-from orchestrator.readers.markers import loop_sections, neighbor_builds
+from orchestrator.ladder.records import (
+    _aliases_file,
+    _bed_cost_record,
+    log_costs as log_costs,  # re-exported: the face of the ladder and bench/ scripts
+    record_of,
+    run_dir_of,
+    templates_digest as templates_digest,  # re-exported
+)
+from orchestrator.readers.markers import (  # re-exported (the face of the ladder, bench/, tests)
+    NLOCAL_RE as NLOCAL_RE,
+    loop_sections as loop_sections,
+    neighbor_builds as neighbor_builds,
+)
 from orchestrator.run.result import read_result
-
-
-def log_costs(path: Path) -> dict:
-    """Loop seconds, CPU seconds (loop x CPU use), steps, particle-steps, neighbour builds of a
-    log."""
-    try:
-        text = Path(path).read_text(errors="replace")
-    except OSError:
-        return {}
-    secs = loop_sections(text)
-    loop = sum(s["loop_s"] for s in secs)
-    cpu = sum(
-        s["loop_s"] * (s["cpu_pct"] if s["cpu_pct"] is not None else 100.0) / 100.0 for s in secs
-    )
-    steps = sum(s["steps"] for s in secs)
-    psteps = float(sum(s["steps"] * s["atoms"] for s in secs))
-    builds, dangerous = neighbor_builds(text)
-    return {
-        "loop_s": loop,
-        "cpu_s": cpu,
-        "steps": steps,
-        "particle_steps": psteps,
-        "cpu_use": cpu / loop if loop > 0 else None,
-        "neighbor_builds": builds,
-        "dangerous_builds": dangerous,
-    }
-
-
-def templates_digest(spec_json: Path) -> str:
-    """Short hash of the templates a run used (their sha256 in spec.json)."""
-    try:
-        doc = json.loads(Path(spec_json).read_text())
-    except (OSError, json.JSONDecodeError):
-        return ""
-    parts = sorted(f"{t['name']}:{t.get('sha256', '')}" for t in doc.get("templates", []))
-    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:10]
 
 
 @dataclass
@@ -77,10 +51,6 @@ def _log(cfg: BenchConfig, msg: str) -> None:
     if cfg.progress:
         stamp = dt.datetime.now().strftime("%H:%M:%S")
         print(f"[bench {stamp}] {msg}", file=sys.stderr, flush=True)
-
-
-def run_dir_of(out: Path, rung: Rung, seed: int) -> Path:
-    return Path(out) / "runs" / rung.id / f"s{seed}"
 
 
 def _scene_key(d: dict) -> dict:
@@ -161,10 +131,6 @@ def _alias_bed(src_dir: Path, dst_cache: Path, key: str) -> None:
     os.replace(tmp, dst) if not dst.exists() else shutil.rmtree(tmp)
 
 
-def _aliases_file(out: Path) -> Path:
-    return Path(out) / "bed_aliases.json"
-
-
 def _record_alias(out: Path, key: str, src_key: str) -> None:
     f = _aliases_file(out)
     d = json.loads(f.read_text()) if f.exists() else {}
@@ -203,22 +169,7 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
     t0 = time.time()
     load0 = os.getloadavg()[0]
     if res is None:
-        if rung.bed == "own":
-            cache = Path(cfg.out) / "beds"
-        else:
-            src = source_bed_dir(ladder, rung, seed, cfg)
-            cache = Path(cfg.out) / "beds-paired"
-            key = S.Target.of(scene, "lammps", cfg.templates).bed_key
-            if (cache / key / "bed.json").exists():
-                old = (
-                    json.loads(_aliases_file(cfg.out).read_text()).get(key)
-                    if _aliases_file(cfg.out).exists()
-                    else None
-                )
-                if old != src.name:  # an alias to another bed (a source run was redone): replace it
-                    shutil.rmtree(cache / key)
-            _alias_bed(src, cache, key)
-            _record_alias(cfg.out, key, src.name)
+        cache = _bed_cache_of(ladder, rung, seed, cfg, scene)
         _log(cfg, f"run {rung.id} seed {seed} (bed {rung.bed})")
         if rdir.exists():
             shutil.rmtree(rdir)
@@ -232,17 +183,7 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
             label=f"{rung.id} s{seed}",
         )
         res = run_scene(S.Target.of(scene, "lammps", cfg.templates), opts).to_dict()
-        (rdir / "bench.json").write_text(
-            json.dumps(
-                {
-                    "load1_start": load0,
-                    "load1_end": os.getloadavg()[0],
-                    "started": t0,
-                    "elapsed_s": time.time() - t0,
-                    "jobs": 1 if alone else cfg.jobs,
-                }
-            )
-        )
+        _write_bench_json(rdir, load0, t0, 1 if alone else cfg.jobs)
         _log(
             cfg,
             f"  -> {res.get('status')} z_sink {res.get('z_sink_m')} t_sink {res.get('t_sink_s')} "
@@ -251,23 +192,40 @@ def run_one(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, alone: bool
     return record_of(ladder, rung, seed, cfg.out, res)
 
 
-def _bed_cost_record(rung: Rung, seed: int, bdir: Path) -> dict:
-    info = json.loads((bdir / "bed.json").read_text())
-    c = log_costs(bdir / "log.bed")
-    return {
-        "rung": rung.id,
-        "seed": seed,
-        "bed_key": info["key"],
-        "bed_wall_s": info["wall_s"],
-        "bed_loop_s": c.get("loop_s"),
-        "bed_cpu_s": c.get("cpu_s"),
-        "bed_steps": c.get("steps"),
-        "bed_particle_steps": c.get("particle_steps"),
-        "bed_cpu_use": c.get("cpu_use"),
-        "packing_fraction": info["packing_fraction"],
-        "bed_surface_m": info["surface_height_m"],
-        "settle_steps": info["settle_steps"],
-    }
+def _bed_cache_of(ladder: Ladder, rung: Rung, seed: int, cfg: BenchConfig, scene) -> Path:
+    """The bed cache a rung's run packs into (own beds) or finds its source rung's bed in (an alias
+    under beds-paired, replaced when it points at another bed)."""
+    if rung.bed == "own":
+        return Path(cfg.out) / "beds"
+    src = source_bed_dir(ladder, rung, seed, cfg)
+    cache = Path(cfg.out) / "beds-paired"
+    key = S.Target.of(scene, "lammps", cfg.templates).bed_key
+    if (cache / key / "bed.json").exists():
+        old = (
+            json.loads(_aliases_file(cfg.out).read_text()).get(key)
+            if _aliases_file(cfg.out).exists()
+            else None
+        )
+        if old != src.name:  # an alias to another bed (a source run was redone): replace it
+            shutil.rmtree(cache / key)
+    _alias_bed(src, cache, key)
+    _record_alias(cfg.out, key, src.name)
+    return cache
+
+
+def _write_bench_json(rdir: Path, load0: float, t0: float, jobs: int) -> None:
+    """bench.json of a run: the load average at start and end, start time, elapsed time, jobs."""
+    (rdir / "bench.json").write_text(
+        json.dumps(
+            {
+                "load1_start": load0,
+                "load1_end": os.getloadavg()[0],
+                "started": t0,
+                "elapsed_s": time.time() - t0,
+                "jobs": jobs,
+            }
+        )
+    )
 
 
 def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) -> dict:
@@ -281,66 +239,6 @@ def own_bed_cost(ladder: Ladder, rung: Rung, cfg: BenchConfig, seed: int = 1) ->
         _log(cfg, f"pack the own bed of {rung.id} seed {seed}")
     info = ensure_bed(target, cache_dir=cache, np_ranks=1)
     return _bed_cost_record(rung, seed, Path(info.path))
-
-
-def record_of(ladder: Ladder, rung: Rung, seed: int, out: Path, res: dict) -> dict:
-    rdir = run_dir_of(out, rung, seed)
-    sink = log_costs(rdir / "log.sink")
-    aliases = json.loads(_aliases_file(out).read_text()) if _aliases_file(out).exists() else {}
-    bed_key = res.get("bed_key")
-    bench = {}
-    if (rdir / "bench.json").exists():
-        bench = json.loads((rdir / "bench.json").read_text())
-    rec = {
-        "ladder": ladder.name,
-        "rung": rung.id,
-        "group": rung.group,
-        "seed": seed,
-        "status": res.get("status"),
-        "stop_reason": res.get("stop_reason"),
-        "z_sink_m": res.get("z_sink_m"),
-        "t_sink_s": res.get("t_sink_s"),
-        "kappa_N_m": res.get("kappa_N_m"),
-        "kappa_energy_N_m": res.get("kappa_energy_N_m"),
-        "Pi": res.get("Pi"),
-        "timestep_s": res.get("timestep_s"),
-        "g_eff_m_s2": res.get("g_eff_m_s2"),
-        "particles": res.get("particles"),
-        "np": rung.np,
-        "threads": rung.threads,
-        "concurrent": rung.concurrent,
-        "sink_loop_s": sink.get("loop_s"),
-        "sink_cpu_s": sink.get("cpu_s"),
-        "sink_cpu_use": sink.get("cpu_use"),
-        "sink_steps": sink.get("steps"),
-        "sink_particle_steps": sink.get("particle_steps"),
-        "sink_wall_s": res.get("wall_s"),
-        "total_wall_s": res.get("total_wall_s"),
-        "neighbor_builds": sink.get("neighbor_builds"),
-        "dangerous_builds": sink.get("dangerous_builds"),
-        "bed_key": bed_key,
-        "bed_origin": aliases.get(bed_key, bed_key),
-        "packing_fraction": res.get("packing_fraction"),
-        "bed_depth_m": res.get("bed_depth_m"),
-        "templates": templates_digest(rdir / "spec.json"),
-        "load1_start": bench.get("load1_start"),
-        "load1_end": bench.get("load1_end"),
-        "elapsed_s": bench.get("elapsed_s"),
-        "batch_elapsed_s": bench.get("batch_elapsed_s"),
-        "jobs": bench.get("jobs", 1),
-        "error": res.get("error"),
-    }
-    if rung.bed == "own":  # the bed this run packed (or reused from an earlier run of the same key)
-        bc = log_costs(rdir / "log.bed")
-        rec.update(
-            {
-                "bed_loop_s": bc.get("loop_s"),
-                "bed_cpu_s": bc.get("cpu_s"),
-                "bed_steps": bc.get("steps"),
-                "bed_particle_steps": bc.get("particle_steps"),
-            }
-        )
-    return rec
 
 
 def _run_concurrent(ladder: Ladder, rung: Rung, cfg: BenchConfig) -> list[dict]:
