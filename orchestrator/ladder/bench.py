@@ -98,6 +98,7 @@ def bench(
     figure: Optional[Path] = None,
     command: str = "",
 ) -> int:
+    """Run the ladder (finished runs skipped), then write its tables and plot; 1 if none ran."""
     ladder = quick_ladder() if quick else full_ladder()
     out = Path(out) / ladder.name
     out.mkdir(parents=True, exist_ok=True)
@@ -129,9 +130,15 @@ def bench(
         figure=figure,
         tdir=cfg.templates,
     )
+    _print_summary(rows, records, out, figure, time.time() - t0)
+    return 0
+
+
+def _print_summary(rows: list, records: list, out: Path, figure: Optional[Path], wall_s: float):
+    """The ladder table, where the tables and the plot went, and each run that did not finish."""
     print(ladder_table(rows))
     print(
-        f"bench: {len(records)} runs, {time.time() - t0:.0f} s; tables in {out / 'ladder.md'}, "
+        f"bench: {len(records)} runs, {wall_s:.0f} s; tables in {out / 'ladder.md'}, "
         f"plot in {figure or out / 'pareto.png'}"
     )
     failed = [r for r in records if r.get("status") != "ok"]
@@ -139,7 +146,6 @@ def bench(
         print(
             f"bench: {r['rung']} seed {r['seed']}: {r['status']}: {r.get('error')}", file=sys.stderr
         )
-    return 0
 
 
 if __name__ == "__main__":
