@@ -76,7 +76,17 @@ def parse_log_command(path, run: int | None, fmt: str) -> str:
             valid="an existing log file",
         )
     log = parse_log(path)
-    n = len(log.runs)
+    _check_run_index(path, run, len(log.runs))
+    if fmt == "json":
+        d = log.to_dict(tables=True)
+        if run is not None:
+            d["runs"] = [d["runs"][run - 1]]
+        return json.dumps(d, allow_nan=False) + "\n"
+    return _runs_csv(path, log, run)
+
+
+def _check_run_index(path, run: int | None, n: int) -> None:
+    """SpecError unless `run` is None or one of the log's n run sections (numbered from 1)."""
     if run is not None and not 1 <= run <= n:
         valid = f"1..{n}" if n else "none: the log has no run sections"
         raise SpecError(
@@ -86,12 +96,11 @@ def parse_log_command(path, run: int | None, fmt: str) -> str:
             value=run,
             valid=valid,
         )
+
+
+def _runs_csv(path, log: LogFile, run: int | None) -> str:
+    """The CSV of run `run`'s thermo table, or of every run's rows with a leading `run` column."""
     runs = log.runs if run is None else [log.runs[run - 1]]
-    if fmt == "json":
-        d = log.to_dict(tables=True)
-        if run is not None:
-            d["runs"] = [d["runs"][run - 1]]
-        return json.dumps(d, allow_nan=False) + "\n"
     if not runs:
         why = (
             f": {log.errors[0][1]}"
