@@ -21,15 +21,12 @@ ERROR line is printed is "failed".
 
 from __future__ import annotations
 
-import io
 import re
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 from orchestrator.readers.log_context import ContextLines, _float, _release
 from orchestrator.readers.log_sections import LogFile, RunSection
-
-if TYPE_CHECKING:
-    import pandas as pd
+from orchestrator.readers.log_table import thermo_table
 
 
 _MEMORY = re.compile(r"^\s*(Memory usage per processor|Per MPI rank memory allocation)")
@@ -49,21 +46,6 @@ _KEYWORD = re.compile(r"^[A-Za-z_][\w\[\]/.+-]*$")
 _NUM = r"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|(?i:nan|inf|infinity))"
 _NUMBERS = re.compile(rf"^\s*{_NUM}(?:\s+{_NUM})*\s*$")
 _ROW_RES: dict[int, re.Pattern] = {}
-_SMALL_TABLE = 200  # rows; larger tables go to pandas' C reader
-# thermo keywords that count things; every other column is float64 even if all its values print as
-# integers (an all-zero E_mol, a KinEng of "-0" once every atom is lost)
-_INT_KEYWORDS = {
-    "Step",
-    "Elapsed",
-    "Elaplong",
-    "Atoms",
-    "Nbuild",
-    "Ndanger",
-    "Bonds",
-    "Angles",
-    "Dihedrals",
-    "Impropers",
-}
 
 
 def _row_re(ncols: int) -> re.Pattern:
@@ -372,48 +354,13 @@ class _Scanner(ContextLines):
             index=r.index,
             style=r.style,
             columns=list(r.columns),
-            table=_table(r),
+            table=thermo_table(r),
             first_line=r.first_line,
             last_line=r.last_line,
             status=r.status,
             command=r.command,
             **info,
         )
-
-
-def _table(r: _Run) -> pd.DataFrame:
-    import pandas as pd  # on first use: `sinkdem run` follows the log without loading pandas
-
-    cols = list(r.columns)
-    for i, c in enumerate(cols):  # `thermo_style custom step step` is legal
-        if cols.index(c) != i:
-            cols[i] = f"{c}.{i}"
-    if r.style == "multi":
-        df = pd.DataFrame.from_records(r.records, columns=cols or None)
-        for c in df.columns:
-            if c in _INT_KEYWORDS and len(df) and df[c].notna().all() and (df[c] % 1 == 0).all():
-                df[c] = df[c].astype("int64")
-    elif not r.rows:
-        df = pd.DataFrame({c: pd.Series(dtype="float64") for c in cols})
-    else:
-        import numpy as np
-
-        if len(r.rows) <= _SMALL_TABLE:
-            # a few rows (most run sections): float() per cell is quicker than a read_csv call,
-            # whose fixed cost dominates logs of many short runs
-            arr = np.array([row.split() for row in r.rows], dtype="float64")
-        else:
-            arr = pd.read_csv(
-                io.StringIO("\n".join(r.rows)), sep=r"\s+", header=None, engine="c", dtype="float64"
-            ).to_numpy()
-        data = {}
-        for i, c in enumerate(cols):
-            v = arr[:, i]
-            if c in _INT_KEYWORDS and np.isfinite(v).all() and (v % 1 == 0).all():
-                v = v.astype("int64")
-            data[c] = v
-        df = pd.DataFrame(data, copy=False)
-    return df
 
 
 def parse_log_lines(lines, path: str | None = None) -> LogFile:
