@@ -9,94 +9,27 @@ dt)).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
 from typing import Optional
 
-from orchestrator.core.errors import UnknownEngineError
 from orchestrator.engines.contact import hertz_kn_Pa
 from orchestrator.engines.liggghts.context import LIGGGHTS_INSERT_FRACTION
 from orchestrator.engines.registry import backend as engine_backend
 from orchestrator.scene import derived as D
+from orchestrator.scene.cost import (
+    PROGRESS_WALL_S,
+    bed_particle_step_s as bed_particle_step_s,
+    expected_bed_steps,
+    progress_cap_steps,
+    settle_factor,
+    throughput,
+    throughput_table,
+)
 from orchestrator.scene.gravity import G_EARTH_M_S2
+from orchestrator.scene.sink_steps import sink_output_steps, sink_times, steps_of
 
 BOLTZMANN_J_K = 1.380649e-23
-PROGRESS_WALL_S = 4.0
-"""Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
-
-
-@lru_cache(maxsize=1)
-def throughput_table() -> dict:
-    """Measured cost per particle-step of each backend on this machine (data/throughput.json)."""
-    return json.loads(resources.files("orchestrator").joinpath("data/throughput.json").read_text())
-
-
-def throughput(backend: str) -> dict:
-    """The throughput entry of `backend` (data/throughput.json); UnknownEngineError when the
-    engine has none (a new engine adds its entry, measured: bench/bench_estimate.py)."""
-    engine_backend(backend)  # an unknown name: the registry's error
-    tab = throughput_table().get(backend)
-    if not isinstance(tab, dict):
-        have = ", ".join(k for k, v in throughput_table().items() if isinstance(v, dict))
-        raise UnknownEngineError(
-            f"backend {backend!r} has no entry in orchestrator/data/"
-            f"throughput.json; entries: {have}",
-            path="backend",
-            value=backend,
-            valid=have,
-        )
-    return tab
-
-
-def settle_factor(tab: dict, mu: float) -> float:
-    """Settling steps over the column's free-fall steps of one bed at settling friction mu:
-    F + (F0 - F) exp(-mu / mu_F), F = settle_factor (frictional beds), F0 =
-    settle_factor_frictionless (a frictionless bed rattles long after it has fallen), mu_F =
-    settle_factor_mu_scale."""
-    f = tab["settle_factor"]
-    f0 = tab.get("settle_factor_frictionless", f)
-    return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
-
-
-def expected_bed_steps(d: "Derived", friction: Optional[float] = None) -> int:
-    """Steps one bed of `d` is expected to settle in: int(settle_factor(mu) x its free-fall steps
-    d.bed.min_steps), mu the settling friction (default: the bed's, d.bed.friction). The one rule
-    of the estimator, the progress bar and the bed's restart points."""
-    mu = d.bed.friction if friction is None else friction
-    return int(settle_factor(throughput(d.backend), mu) * d.bed.min_steps)
-
-
-def bed_particle_step_s(tab: dict, particles: int) -> float:
-    """A bed's cost per particle-step on one core (a backend's throughput table `tab`):
-    per_particle_step_s (fitted on the small presets, up to small_bed_particles) rising
-    log-linearly in the particle count to bed_per_particle_step_s_full at full_bed_particles (the
-    full-scale beds), constant beyond."""
-    small, full = tab["per_particle_step_s"], tab.get("bed_per_particle_step_s_full")
-    if full is None:
-        return small
-    n0, n1 = tab.get("small_bed_particles", 5825), tab.get("full_bed_particles", 175441)
-    x = min(max(math.log(max(particles, 1) / n0) / math.log(n1 / n0), 0.0), 1.0)
-    return small + (full - small) * x
-
-
-def progress_cap_steps(particles: int, backend: str = "lammps") -> int:
-    """Most steps between two thermo lines so that progress refreshes every PROGRESS_WALL_S of wall
-    time on one core: PROGRESS_WALL_S / (per_step_s + per_particle_step_s N), at least 10.
-    Small scenes never reach the cap (their thermo interval is set by simulated time)."""
-    tab = throughput(backend)
-    per_step = (
-        tab["per_step_s"]
-        + tab.get("sink_per_particle_step_s", tab["per_particle_step_s"]) * particles
-    )
-    return max(10, int(PROGRESS_WALL_S / max(per_step, 1e-12)))
-
-
-def steps_of(t_s: float, dt: float, minimum: int = 1) -> int:
-    """max(minimum, round(t / dt)): a time as a whole number of steps."""
-    return max(minimum, int(round(t_s / dt)))
 
 
 @dataclass(frozen=True)
@@ -361,87 +294,24 @@ def _bed_numbers(s, backend: str, fill: D.LatticeFill) -> BedNumbers:
     )
 
 
-def _sink_times(s) -> tuple[float, float, float, float]:
-    """(re-equilibration, time limit, trajectory interval, thermo interval) of the sink in
-    seconds."""
-    g = s.g_eff_m_s2
-    depth = s.container.bed_depth_m
-    if s.settle.equilibrate_time_s is not None:
-        t_eq = s.settle.equilibrate_time_s
-    else:
-        t_eq = 0.0 if s.settle.gravity == "g_eff" else 0.25 * math.sqrt(depth / g)
-    t_max = (
-        s.stop.max_time_s
-        if s.stop.max_time_s is not None
-        else 20.0 * D.sink_time_scale_s(s) + 6.0 * math.sqrt(depth / g)
-    )
-    traj_dt = (
-        s.output.trajectory_interval_s
-        if s.output.trajectory_interval_s is not None
-        else 1e-4 * math.sqrt(G_EARTH_M_S2 / g)
-    )
-    thermo_dt = (
-        s.output.thermo_interval_s
-        if s.output.thermo_interval_s is not None
-        else D.expected_sink_time_s(s) / 100.0
-    )
-    return t_eq, t_max, traj_dt, thermo_dt
-
-
-REST_CHECKS_PER_WINDOW = 10
-"""The at-rest tests run every tenth of the rest window (issue 29): a run stops at most that long
-after its rule is met, where it was tested once per window before."""
-
-
-def rest_window_steps(window_s: float, dt_s: float, traj_every_steps: int) -> tuple[int, int, int]:
-    """(window w, sample s, check c) in steps of the at-rest tests: the speed sampled every s steps
-    and averaged over blocks of c steps, the window-mean test over the last w // c blocks (w a
-    multiple of c), both tests evaluated every c steps; c is a multiple of s and of the trajectory's
-    interval (the hold test samples the speed where the trajectory does), about w / 10."""
-    w = steps_of(window_s, dt_s, minimum=10)
-    sample = max(1, w // 200)
-    lcm = math.lcm(sample, traj_every_steps)
-    check = lcm * max(1, round(w / (REST_CHECKS_PER_WINDOW * lcm)))
-    return check * max(1, round(w / check)), sample, check
-
-
 def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
+    """The sink deck's numbers (SinkNumbers) at g_eff."""
     r, R, g = s.bead.radius_m, s.intruder.radius_m, s.g_eff_m_s2
     dt = D.timestep_s(s, g)
-    t_eq, t_max, traj_dt, thermo_dt = _sink_times(s)
-    traj_every = steps_of(traj_dt, dt)
-    window, sample, check = rest_window_steps(
-        s.stop.rest_window_factor * D.sink_time_scale_s(s), dt, traj_every
-    )
-    hold = 2 + math.ceil(
-        D.REST_HOLD_FRAC * math.sqrt(s.container.bed_depth_m / g) / (traj_every * dt)
-    )
-    thermo = steps_of(thermo_dt, dt)
-    if s.output.thermo_interval_s is None:
-        thermo = min(thermo, progress_cap_steps(fill.count + 1, backend))
-    checkpoint = (
-        steps_of(s.output.checkpoint_interval_s, dt) if s.output.checkpoint_interval_s else 0
-    )
-    if (
-        checkpoint
-    ):  # the check interval divides the checkpoint interval: a resumed run checks at the same steps
-        checkpoint = max(1, round(checkpoint / window)) * window
+    t_eq, t_max, traj_dt, thermo_dt = sink_times(s)
+    steps = sink_output_steps(s, backend, fill, dt)
+    window = steps["rest_window_steps"]
     deck = _deck_numbers(s, g, D.youngs_modulus_used_Pa(s, g), dt, sink=True)
     ff = s.farfield
     return SinkNumbers(
         **deck,
+        **steps,
         equilibrate_time_s=t_eq,
         equilibrate_steps=steps_of(t_eq, dt, minimum=0),
         max_time_s=t_max,
         max_steps=steps_of(t_max, dt, minimum=window),
         trajectory_interval_s=traj_dt,
-        traj_every_steps=traj_every,
         thermo_interval_s=thermo_dt,
-        thermo_every_steps=thermo,
-        rest_window_steps=window,
-        rest_sample_steps=sample,
-        rest_check_steps=check,
-        rest_hold_samples=hold,
         rest_hold_speed_fraction=D.REST_V_FRAC,
         guard_every_steps=max(1, window // 20),
         rest_speed_m_s=s.stop.rest_speed_fraction * math.sqrt(g * R),
@@ -449,7 +319,6 @@ def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
         bed_dump_every_steps=steps_of(s.output.bed_dump_interval_s, dt)
         if s.output.bed_dump_interval_s
         else 0,
-        checkpoint_every_steps=checkpoint,
         wall_friction=s.material.wall_friction
         if s.material.wall_friction is not None
         else s.material.friction,
