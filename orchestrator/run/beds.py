@@ -17,7 +17,7 @@ import json
 import os
 import shutil
 import threading
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -25,24 +25,27 @@ from filelock import FileLock
 
 from orchestrator import scene as S
 from orchestrator.core.io import write_text
-from orchestrator.core.errors import EngineError, Interrupted, PackingError
+from orchestrator.core.errors import EngineError, Interrupted
 from orchestrator.run import bed_restart, fast_packing
-from orchestrator.run.packing import MU_MAX, Attempt, first_friction, next_step
+from orchestrator.run.packing import Attempt, first_friction, next_step
 from orchestrator.decks.render import render_target
 from orchestrator.decks.variables import BED_DATA_FILE
 from orchestrator.readers.markers import loop_stats, settle_line
-from orchestrator.scene.derived import lattice_fill
 from orchestrator.run import bedcache
+from orchestrator.run.bed_attempts import (
+    Packed,
+    attempts_dir,
+    bed_info,
+    keep_attempt,
+    saved_attempts,
+    unreachable_error,
+)
 from orchestrator.run.bed_record import (
     BedInfo,
     _load,  # noqa: F401
     _with_volume,
     bed_geometry,
 )
-
-
-TARGET_PROTOCOLS = ("target", "fast")
-"""The bed protocols that pack to container.packing_fraction."""
 
 
 def default_cache_dir() -> Path:
@@ -152,9 +155,7 @@ def _pack_new(
     if scene.settle.protocol == "fast":
         return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
     packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
-    return _bed_info(
-        scene, target.bed_key, target.backend, cache / target.bed_key, [packed], packed
-    )
+    return bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, [packed], packed)
 
 
 def _damaged_entry(meta: Path) -> Optional[str]:
@@ -169,50 +170,16 @@ def _damaged_entry(meta: Path) -> Optional[str]:
     return why
 
 
-@dataclass
-class _Packed:
-    """One settling of the bed deck: its friction, cost and the bed geometry it gave."""
-
-    friction: float
-    settle_steps: int
-    ke_per_bead_J: float
-    wall_s: float
-    version: str
-    loop_s: float
-    particle_steps: float
-    surface_height_m: float
-    packing_fraction: float  # by the scene's settle.packing_measure (what the search reaches)
-    packing_fraction_centres: float
-    packing_fraction_volume: float
-    restart: dict = field(default_factory=dict)  # bed_restart.piece_facts: interval, continued from
+def _default_settle_friction(scene: S.Scene) -> float:
+    """The settling friction of a bed packed without a searched one: settle.friction, else the
+    material's."""
+    return scene.settle.friction if scene.settle.friction is not None else scene.material.friction
 
 
-@bedcache.names_full_disk
-def _pack_once(
-    target: S.Target,
-    tmp: Path,
-    cache: Path,
-    np_ranks: int,
-    threads: int,
-    on_log,
-    friction: Optional[float] = None,
-    every: int = 0,
-) -> _Packed:
-    """Render and run the bed deck in `tmp` (settling friction `friction` if given; restart points
-    every `every` steps, continued from a killed packing's: bed_restart.run_bed); a failed or
-    unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
-    scene, key = target.scene, target.bed_key
-    extra = {} if friction is None else {"friction": friction}
-    deck = render_target(target, "bed", **extra)
-    write_text(tmp / "bed.in", deck.text)
-    every = every if bed_restart.resumable(deck, target.backend) else 0
-    run = bed_restart.run_bed(
-        target, tmp, cache, deck.text, every, extra, np_ranks, threads, on_log
-    )
-    bed_restart.drop(tmp, cache, key)
-    res = run.result
+def _checked_bed_log(scene: S.Scene, res, tmp: Path, keep: Path) -> str:
+    """The bed log of a packing that ran, ended with its SINKDEM_SETTLE line and bed data, and
+    settled; otherwise EngineError (a failed or unsettled bed moved to `keep`)."""
     log_text = res.log_path.read_text(errors="replace") if res.log_path.exists() else ""
-    keep = cache / f".{key}.failed"
     if not res.ok:
         shutil.rmtree(keep, ignore_errors=True)
         tmp.rename(keep)
@@ -228,34 +195,57 @@ def _pack_once(
             f"(log in {tmp / 'log.bed'})",
             log_path=str(tmp / "log.bed"),
         )
-    settle_steps, ke = settle.steps, settle.ke_per_bead_J
     if not settle.settled:
         shutil.rmtree(keep, ignore_errors=True)
         tmp.rename(keep)
         threshold = scene.settle.ke_per_bead_threshold
         raise EngineError(
-            f"bed did not settle: mean KE per bead {ke:.3g} J after {settle_steps} steps is above "
+            f"bed did not settle: mean KE per bead {settle.ke_per_bead_J:.3g} J after "
+            f"{settle.steps} steps is above "
             f"{threshold:g} m_b g r; raise settle.max_time_s or settle.ke_per_bead_threshold "
             f"(log in {keep / 'log.bed'})",
             error_line="bed did not settle",
             log_path=str(keep / "log.bed"),
         )
+    return log_text
+
+
+@bedcache.names_full_disk
+def _pack_once(
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    np_ranks: int,
+    threads: int,
+    on_log,
+    friction: Optional[float] = None,
+    every: int = 0,
+) -> Packed:
+    """Render and run the bed deck in `tmp` (settling friction `friction` if given; restart points
+    every `every` steps, continued from a killed packing's: bed_restart.run_bed); a failed or
+    unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+    scene, key = target.scene, target.bed_key
+    extra = {} if friction is None else {"friction": friction}
+    deck = render_target(target, "bed", **extra)
+    write_text(tmp / "bed.in", deck.text)
+    every = every if bed_restart.resumable(deck, target.backend) else 0
+    run = bed_restart.run_bed(
+        target, tmp, cache, deck.text, every, extra, np_ranks, threads, on_log
+    )
+    bed_restart.drop(tmp, cache, key)
+    log_text = _checked_bed_log(scene, run.result, tmp, cache / f".{key}.failed")
+    settle = settle_line(log_text)
+    settle_steps, ke = settle.steps, settle.ke_per_bead_J
     _, loop, psteps = loop_stats(log_text)
     surface, core = bed_geometry(tmp / BED_DATA_FILE, scene.container.radius_m, scene.bead.radius_m)
-    used = (
-        friction
-        if friction is not None
-        else (
-            scene.settle.friction if scene.settle.friction is not None else scene.material.friction
-        )
-    )
+    used = friction if friction is not None else _default_settle_friction(scene)
     phi = core.volume if scene.settle.packing_measure == "volume" else core.centres
-    return _Packed(
+    return Packed(
         used,
         settle_steps,
         ke,
-        res.wall_s,
-        res.version,
+        run.result.wall_s,
+        run.result.version,
         loop,
         psteps,
         surface,
@@ -266,21 +256,15 @@ def _pack_once(
     )
 
 
-def _attempts_dir(cache: Path, key: str) -> Path:
-    """Where a target search keeps its attempts until the bed is accepted: a search stopped by any
-    signal (SIGKILL included) resumes from them instead of packing them again."""
-    return cache / f".{key}.attempts"
-
-
-def _saved_attempts(adir: Path) -> list[_Packed]:
-    """The attempts of an interrupted search, in order (attempt-N/attempt.json)."""
-    out = []
-    for n in range(1, 1000):
-        f = adir / f"attempt-{n}" / "attempt.json"
-        if not f.exists():
-            break
-        out.append(_Packed(**json.loads(f.read_text())))
-    return out
+def _search_so_far(scene: S.Scene, packed: list[Packed]):
+    """(attempts, verdict, next friction) of a target search from its saved attempts `packed`:
+    the verdict None and the first friction of packing.first_friction when there are none."""
+    phi_target, tol = scene.container.packing_fraction, scene.settle.target_tolerance
+    attempts = [Attempt(p.friction, p.packing_fraction) for p in packed]
+    if not attempts:
+        return attempts, None, first_friction(phi_target, scene.settle.friction)
+    verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts)
+    return attempts, verdict, verdict.next_friction
 
 
 def _pack_to_target(
@@ -294,21 +278,15 @@ def _pack_to_target(
     every: int = 0,
 ) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
-    Each attempt's deck, log and result are kept in the cache (`_attempts_dir`) as soon as it is
+    Each attempt's deck, log and result are kept in the cache (`attempts_dir`) as soon as it is
     packed, so a stopped search continues with the next attempt; they end in the bed folder
     (attempt-N/), whose bed is the accepted attempt's."""
     scene, key = target.scene, target.bed_key
     phi_target = scene.container.packing_fraction
     tol = scene.settle.target_tolerance
-    adir = _attempts_dir(cache, key)
-    packed = _saved_attempts(adir)
-    attempts = [Attempt(p.friction, p.packing_fraction) for p in packed]
-    verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts) if attempts else None
-    mu = (
-        first_friction(phi_target, scene.settle.friction)
-        if verdict is None
-        else verdict.next_friction
-    )
+    adir = attempts_dir(cache, key)
+    packed = saved_attempts(adir)
+    attempts, verdict, mu = _search_so_far(scene, packed)
     chosen = None
     while verdict is None or not verdict.done:
         if on_attempt is not None:
@@ -316,17 +294,16 @@ def _pack_to_target(
         p = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu, every=every)
         packed.append(p)
         attempts.append(Attempt(mu, p.packing_fraction))
-        _keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
+        keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
         verdict = next_step(phi_target, tol, attempts, scene.settle.max_attempts)
         chosen = p
         mu = verdict.next_friction
     if verdict.accepted is None:
         shutil.rmtree(adir, ignore_errors=True)
-        raise _unreachable(scene, phi_target, tol, attempts, verdict)
+        raise unreachable_error(scene, phi_target, tol, attempts, verdict)
     accepted = packed[attempts.index(verdict.accepted)]
-    if (
-        accepted is not chosen
-    ):  # an earlier attempt (or one of a stopped search): pack it again (deterministic)
+    # an earlier attempt (or one of a stopped search): pack it again (deterministic)
+    if accepted is not chosen:
         accepted = _pack_once(
             target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction, every=every
         )
@@ -334,7 +311,7 @@ def _pack_to_target(
     for d in sorted(adir.glob("attempt-*")):
         shutil.move(str(d), str(tmp / d.name))
     shutil.rmtree(adir, ignore_errors=True)
-    return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
+    return bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
 def _pack_fast(
@@ -344,12 +321,12 @@ def _pack_fast(
     on a miss."""
     scene = target.scene
 
-    def pack(mu: float) -> _Packed:
+    def pack(mu: float) -> Packed:
         return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
 
     packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
     if verdict.accepted is None:
-        raise _unreachable(
+        raise unreachable_error(
             scene,
             scene.container.packing_fraction,
             scene.settle.target_tolerance,
@@ -361,114 +338,7 @@ def _pack_fast(
         accepted = pack(accepted.friction)
         packed.append(accepted)
     key = target.bed_key
-    return _bed_info(scene, key, target.backend, cache / key, packed, accepted)
-
-
-def _keep_attempt(tmp: Path, dest: Path, p: _Packed) -> None:
-    """Copy one attempt's deck and log, with its result, out of the scratch folder (atomically)."""
-    part = dest.with_name(dest.name + ".part")
-    shutil.rmtree(part, ignore_errors=True)
-    part.mkdir(parents=True)
-    for name in ("bed.in", "log.bed"):
-        shutil.copy2(tmp / name, part / name)
-    (part / "attempt.json").write_text(json.dumps(asdict(p), indent=2))
-    shutil.rmtree(dest, ignore_errors=True)
-    part.rename(dest)
-
-
-def _unreachable(
-    scene: S.Scene, target: float, tol: float, attempts: list[Attempt], verdict
-) -> PackingError:
-    """The error of a target the search did not reach: the achieved value, the reachable range the
-    attempts show (the packing at the lowest and at the highest friction tried, and whether those
-    are the ends of the search's range, 0 and MU_MAX), the closest reachable value, the attempts."""
-    best = min(attempts, key=lambda a: abs(a.packing_fraction - target))
-    reach = (verdict.reachable_min, verdict.reachable_max)
-    closest = min(max(target, reach[0]), reach[1])
-    tried = ", ".join(f"mu {a.friction:g} -> {a.packing_fraction:.4f}" for a in attempts)
-    lo = min(attempts, key=lambda a: a.friction)
-    hi = max(attempts, key=lambda a: a.friction)
-    lo_end, hi_end = verdict.tried_lowest, verdict.tried_highest
-    rng = (
-        f"{reach[0]:.4f} to {reach[1]:.4f}"
-        if lo_end and hi_end
-        else f"at most {reach[1]:.4f}"
-        if lo_end
-        else f"at least {reach[0]:.4f}"
-        if hi_end
-        else f"{reach[0]:.4f} to {reach[1]:.4f} measured so far"
-    )
-    ends = (
-        f"settling friction {lo.friction:g} -> {lo.packing_fraction:.4f}, {hi.friction:g} -> "
-        f"{hi.packing_fraction:.4f}; the search's range is 0 to {MU_MAX:g}"
-    )
-    why = (
-        f"no settling friction from 0 to {MU_MAX:g} reaches it"
-        if verdict.unreachable
-        else "the search stopped short"
-    )
-    return PackingError(
-        f"container.packing_fraction = {target:g} (core packing by {scene.settle.packing_measure}, "
-        f"settle.packing_measure) not reached within {tol:g} ({why}, {len(attempts)} attempt(s)): "
-        f"achieved "
-        f"{best.packing_fraction:.4f} (settling friction {best.friction:g}); the closest "
-        f"reachable is "
-        f"{closest:.4f} ({verdict.reason}); reachable: {rng} ({ends}); attempts: {tried}; valid: a "
-        f"target within {tol:g} of what this scene packs to ({rng})",
-        target=target,
-        achieved=best.packing_fraction,
-        reachable=reach,
-    )
-
-
-def _bed_info(
-    scene: S.Scene, key: str, backend: str, final: Path, packed: list[_Packed], chosen: _Packed
-) -> BedInfo:
-    wall = sum(p.wall_s for p in packed)
-    loop = sum(p.loop_s for p in packed)
-    psteps = sum(p.particle_steps for p in packed)
-    return BedInfo(
-        key=key,
-        backend=backend,
-        path=str(final),
-        bead_count=lattice_fill(scene).count,
-        settle_steps=chosen.settle_steps,
-        ke_per_bead_J=chosen.ke_per_bead_J,
-        wall_s=wall,
-        engine_version=chosen.version,
-        particle_steps_per_s=psteps / loop if loop else 0.0,
-        surface_height_m=chosen.surface_height_m,
-        packing_fraction=chosen.packing_fraction,
-        settle_gravity_m_s2=S.settle_gravity_m_s2(scene),
-        protocol=scene.settle.protocol,
-        target_packing_fraction=(
-            scene.container.packing_fraction if scene.settle.protocol in TARGET_PROTOCOLS else None
-        ),
-        settle_friction=chosen.friction,
-        youngs_modulus_bed_Pa=S.bed_youngs_modulus_Pa(scene),
-        attempts=[
-            {
-                "friction": p.friction,
-                "packing_fraction": p.packing_fraction,
-                "packing_fraction_centres": p.packing_fraction_centres,
-                "packing_fraction_volume": p.packing_fraction_volume,
-                "settle_steps": p.settle_steps,
-                "wall_s": p.wall_s,
-                **(
-                    {"resumed_from_step": p.restart["resumed_from_step"]}
-                    if p.restart.get("resumed_from_step") is not None
-                    else {}
-                ),
-            }
-            for p in packed
-        ],
-        particle_steps=psteps,
-        packing_measure=scene.settle.packing_measure,
-        packing_fraction_centres=chosen.packing_fraction_centres,
-        packing_fraction_volume=chosen.packing_fraction_volume,
-        restart_every_steps=chosen.restart.get("restart_every_steps"),
-        resumed_from_step=chosen.restart.get("resumed_from_step"),
-    )
+    return bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:
