@@ -104,33 +104,20 @@ def next_step(
     attempt by `min_step` (default `min_friction_step(tolerance)`) or the search stops.
     """
     step = min_friction_step(tolerance) if min_step is None else min_step
-    lo_mu = min(a.friction for a in attempts)
-    hi_mu = max(a.friction for a in attempts)
     phis = [a.packing_fraction for a in attempts]
-    ends = {"tried_lowest": lo_mu <= step, "tried_highest": hi_mu >= mu_max - step}
+    ends = {
+        "tried_lowest": min(a.friction for a in attempts) <= step,
+        "tried_highest": max(a.friction for a in attempts) >= mu_max - step,
+    }
     shown = dict(reachable_min=min(phis), reachable_max=max(phis), **ends)
     best = min(attempts, key=lambda a: abs(a.packing_fraction - phi_target))
     if abs(best.packing_fraction - phi_target) <= tolerance:
         return Verdict(True, best, None, reason="within tolerance", **shown)
-    above = [
-        a for a in attempts if a.packing_fraction > phi_target
-    ]  # too dense: need more friction
-    below = [
-        a for a in attempts if a.packing_fraction < phi_target
-    ]  # too loose: need less friction
-    at_lo = min(attempts, key=lambda a: a.friction).packing_fraction
-    at_hi = max(attempts, key=lambda a: a.friction).packing_fraction
-    if not above and ends["tried_lowest"]:
-        why = (
-            f"the densest end, settling friction {lo_mu:g}, packs to {at_lo:.4f}, and no bed "
-            f"packed denser than {max(phis):.4f}"
-        )
-        return Verdict(True, None, None, reason=why, unreachable=True, **shown)
-    if not below and ends["tried_highest"]:
-        why = (
-            f"the loosest end, settling friction {hi_mu:g}, packs to {at_hi:.4f}, and no bed "
-            f"packed looser than {min(phis):.4f}"
-        )
+    # too dense: need more friction; too loose: need less friction
+    above = [a for a in attempts if a.packing_fraction > phi_target]
+    below = [a for a in attempts if a.packing_fraction < phi_target]
+    why = _end_unreachable(attempts, above, below, ends)
+    if why is not None:
         return Verdict(True, None, None, reason=why, unreachable=True, **shown)
     if len(attempts) >= max_attempts:
         why = f"{len(attempts)} attempts (settle.max_attempts) used"
@@ -142,6 +129,27 @@ def next_step(
     if mu is None:
         return Verdict(True, None, None, reason=why, unreachable=True, **shown)
     return Verdict(False, None, mu, **shown)
+
+
+def _end_unreachable(
+    attempts: list[Attempt], above: list[Attempt], below: list[Attempt], ends: dict
+) -> Optional[str]:
+    """Why the target is out of reach when an end of the friction range has been tried: none
+    denser than it at the lowest friction, or none looser at the highest; None otherwise."""
+    phis = [a.packing_fraction for a in attempts]
+    lo = min(attempts, key=lambda a: a.friction)
+    hi = max(attempts, key=lambda a: a.friction)
+    if not above and ends["tried_lowest"]:
+        return (
+            f"the densest end, settling friction {lo.friction:g}, packs to "
+            f"{lo.packing_fraction:.4f}, and no bed packed denser than {max(phis):.4f}"
+        )
+    if not below and ends["tried_highest"]:
+        return (
+            f"the loosest end, settling friction {hi.friction:g}, packs to "
+            f"{hi.packing_fraction:.4f}, and no bed packed looser than {min(phis):.4f}"
+        )
+    return None
 
 
 def _in_bracket(

@@ -55,27 +55,9 @@ def finish_sink(
         raise full
     common = _run_facts(scene, res, bed, log_text, total_wall_s)
     if not res.ok:
-        contact = _release_contact(scene, d, run_dir)
-        if contact:
-            raise RunFailed(
-                "release", f"{contact}; then the engine failed: {res.error_line}", facts=common
-            )
-        raise RunFailed(
-            "sink",
-            res.error_line,
-            facts=common,
-            message=f"engine failed: {res.error_line} (log: {res.log_path})",
-        )
-    end = end_line(log_text)
+        raise _engine_failure(scene, d, run_dir, res, common)
     release_text = release_log.read_text(errors="replace") if release_log else log_text
-    rel = release_line(release_text)
-    if end is None or rel is None:
-        raise RunFailed(
-            "sink",
-            "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
-            message=f"incomplete sink log {res.log_path}",
-            facts=common,
-        )
+    end, rel = _end_and_release(res, log_text, release_text, common)
     code, halt_fix = stop_code(log_text, end)
     try:
         traj, zc0 = raw_to_trajectory(run_dir / TRAJ_FILE, d.intruder_mass_kg)
@@ -98,6 +80,37 @@ def finish_sink(
     _check_trajectory(scene, d, run_dir, traj, code, halt_fix, common)
     out = _analysed(scene, d, traj, zc0, code, common)
     return {**out, **depths_from_surface(out)}
+
+
+def _engine_failure(scene: S.Scene, d, run_dir: Path, res, common: dict) -> RunFailed:
+    """The RunFailed of a sink the engine failed: at release when the intruder was released in
+    contact (_release_contact), else in the sink."""
+    contact = _release_contact(scene, d, run_dir)
+    if contact:
+        return RunFailed(
+            "release", f"{contact}; then the engine failed: {res.error_line}", facts=common
+        )
+    return RunFailed(
+        "sink",
+        res.error_line,
+        facts=common,
+        message=f"engine failed: {res.error_line} (log: {res.log_path})",
+    )
+
+
+def _end_and_release(res, log_text: str, release_text: str, common: dict):
+    """The SINKDEM_END line of the sink log and the SINKDEM_RELEASE line of the release log;
+    RunFailed when either is missing."""
+    end = end_line(log_text)
+    rel = release_line(release_text)
+    if end is None or rel is None:
+        raise RunFailed(
+            "sink",
+            "sink deck ended without its SINKDEM_RELEASE/SINKDEM_END lines",
+            message=f"incomplete sink log {res.log_path}",
+            facts=common,
+        )
+    return end, rel
 
 
 def _cut_by_full_disk(run_dir: Path, log_path: Path, log_text: str) -> Optional[OSError]:

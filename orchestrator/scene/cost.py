@@ -9,13 +9,10 @@ import json
 import math
 from functools import lru_cache
 from importlib import resources
-from typing import TYPE_CHECKING, Optional
+from typing import Optional
 
 from orchestrator.core.errors import UnknownEngineError
 from orchestrator.engines.registry import backend as engine_backend
-
-if TYPE_CHECKING:  # annotations only: scene/numbers.py imports this module
-    from orchestrator.scene.numbers import Derived
 
 PROGRESS_WALL_S = 4.0
 """Thermo lines (the progress feed) at least every this many seconds of wall time, predicted."""
@@ -54,10 +51,11 @@ def settle_factor(tab: dict, mu: float) -> float:
     return f + (f0 - f) * math.exp(-mu / tab.get("settle_factor_mu_scale", 0.005))
 
 
-def expected_bed_steps(d: "Derived", friction: Optional[float] = None) -> int:
-    """Steps one bed of `d` is expected to settle in: int(settle_factor(mu) x its free-fall steps
-    d.bed.min_steps), mu the settling friction (default: the bed's, d.bed.friction). The one rule
-    of the estimator, the progress bar and the bed's restart points."""
+def expected_bed_steps(d, friction: Optional[float] = None) -> int:
+    """Steps one bed of `d` (a run's `Derived` numbers, scene/numbers.py) is expected to settle
+    in: int(settle_factor(mu) x its free-fall steps d.bed.min_steps), mu the settling friction
+    (default: the bed's, d.bed.friction). The one rule of the estimator, the progress bar and the
+    bed's restart points."""
     mu = d.bed.friction if friction is None else friction
     return int(settle_factor(throughput(d.backend), mu) * d.bed.min_steps)
 
