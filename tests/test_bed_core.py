@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from orchestrator.analysis.bed_core import core_packing, lens_area_m2, sphere_in_core_m3
-from orchestrator.run import beds as B
+from orchestrator.run import bed_record, beds as B
 
 V1 = 4.0 / 3.0 * math.pi  # unit sphere
 
@@ -114,7 +114,7 @@ def test_a_bed_of_an_earlier_version_gets_its_volume_measured(tmp_path, monkeypa
     info = B._with_volume(B._load(tmp_path / "bed.json", reused=True), scene)
     assert info.packing_by("centres") == 0.5
     assert info.packing_by("volume") == pytest.approx(math.pi / 6, abs=0.03)
-    assert (tmp_path / B.VOLUME_FILE).exists() and json.loads(
+    assert (tmp_path / bed_record.VOLUME_FILE).exists() and json.loads(
         (tmp_path / "bed.json").read_text()
     ) == old
 

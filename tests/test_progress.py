@@ -7,12 +7,8 @@ import pytest
 
 from orchestrator.run import progress as P
 from orchestrator import scene as S
-from orchestrator.decks.variables import (
-    PROGRESS_WALL_S,
-    deck_context,
-    progress_cap_steps,
-    throughput_table,
-)
+from orchestrator.decks.variables import deck_context
+from orchestrator.scene.cost import PROGRESS_WALL_S, progress_cap_steps, throughput_table
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-fast", "standard", "ci"])

@@ -9,7 +9,8 @@ from helpers import sinkdem
 from orchestrator import scene as S
 from orchestrator.core.errors import RenderError
 from orchestrator.decks.render import render_scene
-from orchestrator.decks.variables import deck_context, linear_tangential_N_m
+from orchestrator.decks.variables import deck_context
+from orchestrator.scene.numbers import linear_tangential_N_m
 
 VARIANTS = ["material.wall_friction=0", "material.tangential_model=linear_history"]
 

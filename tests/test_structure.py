@@ -12,12 +12,6 @@ from helpers import ROOT
 PKG = ROOT / "orchestrator"
 MAX_MODULE_LINES = 450
 MAX_FUNCTION_LINES = 50
-# Functions allowed over MAX_FUNCTION_LINES, each at most its length here: they sit in files another
-# branch of issue 25 rewrites (the one Target from campaign to engine). To be emptied after that
-# merge; an entry that is no longer over the limit fails test_the_allow_list_is_still_needed.
-LONG_FUNCTIONS_ALLOWED = {
-    "orchestrator/cli/scene_cmds.py:cmd_fit": 51,
-}
 # bottom to top (docs/design.md); a module may import from its own layer and the ones below
 # (engines below scene since issue 25: a run's numbers and its bed_from ask the engine registry)
 LAYERS = [
@@ -149,18 +143,8 @@ def test_no_module_over_450_lines():
 
 
 def test_no_function_over_50_lines():
-    long = {
-        k: n
-        for k, n in _function_lengths().items()
-        if n > LONG_FUNCTIONS_ALLOWED.get(k, MAX_FUNCTION_LINES)
-    }
+    long = {k: n for k, n in _function_lengths().items() if n > MAX_FUNCTION_LINES}
     assert not long, long
-
-
-def test_the_allow_list_is_still_needed():
-    lengths = _function_lengths()
-    stale = [k for k in LONG_FUNCTIONS_ALLOWED if lengths.get(k, 0) <= MAX_FUNCTION_LINES]
-    assert not stale, f"no longer over {MAX_FUNCTION_LINES} lines: take off the allow-list {stale}"
 
 
 def test_no_import_circle():

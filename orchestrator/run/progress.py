@@ -2,7 +2,7 @@
 
 On a terminal bars redraw in place; otherwise (CI, files) a line is printed when a run has moved
 10 % or REFRESH_S seconds have passed, so logs stay short. The decks print thermo lines at least
-every few seconds of wall time at any bead count (variables.progress_cap_steps).
+every few seconds of wall time at any bead count (scene/cost.py progress_cap_steps).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from orchestrator.readers.log import ThermoFollower
 
 REFRESH_S = 6.0
 """Progress lines when not on a terminal: one once this much wall time passed (thermo lines come at
-least every variables.PROGRESS_WALL_S, so two lines are at most about 10 s apart)."""
+least every scene.cost.PROGRESS_WALL_S, so two lines are at most about 10 s apart)."""
 
 
 def _bar(frac: float, width: int = 24) -> str:

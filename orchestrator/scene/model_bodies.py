@@ -64,7 +64,7 @@ class Material(StrictModel):
         description="tangential spring during the sink: mindlin (k_t a, a the contact radius) or "
         "linear_history (a constant k_t, the Mindlin value at the contact radius of a bead loaded "
         "by half the "
-        "bed's depth; variables.linear_tangential_N_m); the bed packs with mindlin (LAMMPS)",
+        "bed's depth; scene.numbers.linear_tangential_N_m); the bed packs with mindlin (LAMMPS)",
     )
     tangential_law: Literal["paper", "liggghts"] = Field(
         "paper",
