@@ -29,101 +29,100 @@ from orchestrator.engines.liggghts.contact import LIGGGHTS_MAX_E_PA, LIGGGHTS_MI
 LIGGGHTS_INSERT_FRACTION = 0.22  # random (overlap-checked) insertion: well below RSA jamming ~0.38
 
 
-def _vars():
-    rows = [
-        (
-            "liggghts_restitution",
-            "-",
-            "coefficientRestitution handed to LIGGGHTS (equals the asked e: "
-            "its hertz damping gives exactly e, see docs/liggghts.md)",
-            "material.restitution",
-            "all",
-        ),
-        (
-            "liggghts_beta",
-            "-",
-            "LIGGGHTS damping parameter ln e / sqrt(ln^2 e + pi^2) (for the record)",
-            "material.restitution",
-            "all",
-        ),
-        (
-            "soft_particles",
-            "-",
-            "emit `soft_particles yes` (E below LIGGGHTS's 5e6 Pa SI floor)",
-            "material, numerics",
-            "all",
-        ),
-        (
-            "hard_particles",
-            "-",
-            "emit `hard_particles yes` (E above LIGGGHTS's 1e9 Pa SI ceiling)",
-            "material, numerics",
-            "all",
-        ),
-        (
-            "liggghts_box_top_m",
-            "m",
-            "box top of LIGGGHTS bed and sink decks (room for the taller insertion column)",
-            "container, intruder",
-            "bed,sink",
-        ),
-        ("liggghts_insert_bottom_m", "m", "bottom of the insert/pack cylinder", "bead", "bed"),
-        (
-            "liggghts_insert_height_m",
-            "m",
-            "top of the insert/pack cylinder: bead_count at a volume "
-            "fraction of 0.22 of the region",
-            "container, settle",
-            "bed",
-        ),
-        (
-            "liggghts_insert_fraction",
-            "-",
-            "volume fraction of the insert/pack region at insertion",
-            "fixed",
-            "bed",
-        ),
-        (
-            "liggghts_insert_vel_sigma_m_s",
-            "m/s",
-            "std of the Gaussian velocity components at insertion (initial_speed_m_s / sqrt 3)",
-            "settle",
-            "bed",
-        ),
-        ("liggghts_insert_attempts", "-", "maxattempt of insert/pack", "fixed", "bed"),
-        (
-            "timestep_check_every_steps",
-            "steps",
-            "interval of fix check/timestep/gran",
-            "numerics",
-            "all",
-        ),
-        (
-            "timestep_check_vmax_m_s",
-            "m/s",
-            "smallest impact speed check/timestep/gran assumes for the Hertz time",
-            "g_eff, intruder",
-            "all",
-        ),
-        (
-            "rayleigh_warn_fraction",
-            "-",
-            "check/timestep/gran warns above this dt / T_Rayleigh",
-            "fixed",
-            "all",
-        ),
-        (
-            "hertz_warn_fraction",
-            "-",
-            "check/timestep/gran warns above this dt / T_Hertz",
-            "fixed",
-            "all",
-        ),
-    ]
-    return tuple(DeckVariable(n, u, m, s, d) for n, u, m, s, d in rows)
+# (name, unit, meaning, scene section, deck kinds) of each LIGGGHTS-only variable
+_VARIABLE_ROWS = (
+    (
+        "liggghts_restitution",
+        "-",
+        "coefficientRestitution handed to LIGGGHTS (equals the asked e: "
+        "its hertz damping gives exactly e, see docs/liggghts.md)",
+        "material.restitution",
+        "all",
+    ),
+    (
+        "liggghts_beta",
+        "-",
+        "LIGGGHTS damping parameter ln e / sqrt(ln^2 e + pi^2) (for the record)",
+        "material.restitution",
+        "all",
+    ),
+    (
+        "soft_particles",
+        "-",
+        "emit `soft_particles yes` (E below LIGGGHTS's 5e6 Pa SI floor)",
+        "material, numerics",
+        "all",
+    ),
+    (
+        "hard_particles",
+        "-",
+        "emit `hard_particles yes` (E above LIGGGHTS's 1e9 Pa SI ceiling)",
+        "material, numerics",
+        "all",
+    ),
+    (
+        "liggghts_box_top_m",
+        "m",
+        "box top of LIGGGHTS bed and sink decks (room for the taller insertion column)",
+        "container, intruder",
+        "bed,sink",
+    ),
+    ("liggghts_insert_bottom_m", "m", "bottom of the insert/pack cylinder", "bead", "bed"),
+    (
+        "liggghts_insert_height_m",
+        "m",
+        "top of the insert/pack cylinder: bead_count at a volume fraction of 0.22 of the region",
+        "container, settle",
+        "bed",
+    ),
+    (
+        "liggghts_insert_fraction",
+        "-",
+        "volume fraction of the insert/pack region at insertion",
+        "fixed",
+        "bed",
+    ),
+    (
+        "liggghts_insert_vel_sigma_m_s",
+        "m/s",
+        "std of the Gaussian velocity components at insertion (initial_speed_m_s / sqrt 3)",
+        "settle",
+        "bed",
+    ),
+    ("liggghts_insert_attempts", "-", "maxattempt of insert/pack", "fixed", "bed"),
+    (
+        "timestep_check_every_steps",
+        "steps",
+        "interval of fix check/timestep/gran",
+        "numerics",
+        "all",
+    ),
+    (
+        "timestep_check_vmax_m_s",
+        "m/s",
+        "smallest impact speed check/timestep/gran assumes for the Hertz time",
+        "g_eff, intruder",
+        "all",
+    ),
+    (
+        "rayleigh_warn_fraction",
+        "-",
+        "check/timestep/gran warns above this dt / T_Rayleigh",
+        "fixed",
+        "all",
+    ),
+    (
+        "hertz_warn_fraction",
+        "-",
+        "check/timestep/gran warns above this dt / T_Hertz",
+        "fixed",
+        "all",
+    ),
+)
 
-
-LIGGGHTS_VARIABLES: tuple[DeckVariable, ...] = _vars()
+LIGGGHTS_VARIABLES: tuple[DeckVariable, ...] = tuple(
+    DeckVariable(n, u, m, s, d) for n, u, m, s, d in _VARIABLE_ROWS
+)
 
 
 def beta_of_restitution(e: float) -> float:
