@@ -21,6 +21,7 @@ from helpers import sinkdem
 from orchestrator.analysis import fit as F
 from orchestrator.analysis import kinematics as K
 from orchestrator.analysis import solver as S
+from orchestrator.analysis import solver_drag as SD
 from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.analysis import stats as St
 from orchestrator.core.errors import FitError, SpecError
@@ -73,7 +74,7 @@ def test_sinkdem_fit_recovers_kappa_and_eta_within_5_percent(tmp_path):
     assert abs(e["kappa_N_m"] - kappa) < 3 * e["kappa_se_N_m"]
     assert abs(e["eta_kg_m"] - eta) < 3 * e["eta_se_kg_m"]
     # Eq. 1 with the fitted pair predicts the trajectory's own stop; Eq. 7 (eta = 0) overshoots
-    z_true = S.solve_z_sink_drag(ALPHA, LAM, MASS, eta)
+    z_true = SD.solve_z_sink_drag(ALPHA, LAM, MASS, eta)
     assert abs(e["z_sink_eq1_m"] / z_true - 1) < 0.01
     assert e["z_sink_eq7_m"] > 1.01 * z_true
 
@@ -185,16 +186,16 @@ def test_lambda_free_recovers_lambda_and_tests_the_reference(lam_true):
 
 def test_z_sink_with_drag_closed_form_against_the_ode():
     for eta in (0.0, 0.005, 0.02, 0.1):
-        z = S.solve_z_sink_drag(ALPHA, LAM, MASS, eta)
+        z = SD.solve_z_sink_drag(ALPHA, LAM, MASS, eta)
         ode = S.integrate_motion(ALPHA, LAM, MASS, G0, eta_kg_m=eta).z_sink_m
         assert z == pytest.approx(ode, rel=1e-9)
-    assert S.solve_z_sink_drag(ALPHA, LAM, MASS, 0.0) == pytest.approx(
+    assert SD.solve_z_sink_drag(ALPHA, LAM, MASS, 0.0) == pytest.approx(
         S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m, rel=1e-12
     )
-    assert S.solve_z_sink_drag(ALPHA, LAM, MASS, -0.01) > S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m
-    assert math.isinf(S.solve_z_sink_drag(0.1, LAM, MASS, 0.0))  # c < 1: never stops
+    assert SD.solve_z_sink_drag(ALPHA, LAM, MASS, -0.01) > S.solve_z_sink(ALPHA, LAM, MASS).z_sink_m
+    assert math.isinf(SD.solve_z_sink_drag(0.1, LAM, MASS, 0.0))  # c < 1: never stops
     with pytest.raises(SpecError, match="eta_kg_m"):
-        S.solve_z_sink_drag(ALPHA, LAM, MASS, math.nan)
+        SD.solve_z_sink_drag(ALPHA, LAM, MASS, math.nan)
 
 
 # ------------------------------------------------------------------ campaign statistics
@@ -379,7 +380,7 @@ def test_campaign_summary_and_report_show_eq1_beside_eq7(tmp_path):
     assert sk["eta_kg_m"] == pytest.approx(eta, rel=0.1)
     assert sk["alpha_eq1_N_s2_m2"] == pytest.approx(ALPHA, rel=0.02)
     for grp in sk["by_mass"]:
-        z_true = S.solve_z_sink_drag(ALPHA, LAM, grp["mass_kg"], eta)
+        z_true = SD.solve_z_sink_drag(ALPHA, LAM, grp["mass_kg"], eta)
         assert grp["z_sink_dem_mean_m"] == pytest.approx(z_true, rel=0.005)
         assert abs(grp["gap_eq1_rel"]) < 0.01
         assert grp["gap_eq1_ci95"][0] <= grp["gap_eq1_rel"] <= grp["gap_eq1_ci95"][1]

@@ -287,6 +287,40 @@ class CampaignFit:
         }
 
 
+def _campaign_columns(table, g_eff_m_s2, kappa_N_m, t_sink_s, z_sink_m) -> dict[str, Any]:
+    """The four per-run columns of fit_campaign: the keyword arrays, else the table's columns."""
+    cols = {
+        "g_eff_m_s2": g_eff_m_s2,
+        "kappa_N_m": kappa_N_m,
+        "t_sink_s": t_sink_s,
+        "z_sink_m": z_sink_m,
+    }
+    for k, v in cols.items():
+        if v is None and table is not None and k in table.columns:
+            cols[k] = table[k].to_numpy()
+    if cols["g_eff_m_s2"] is None:
+        raise FitError("campaign fit: no g_eff_m_s2 column")
+    return cols
+
+
+def _campaign_parts(groups: Any, bound_rel_per_decade: float) -> tuple:
+    """(part name, column, fit of (g_eff, column)) of each part of a CampaignFit."""
+    return (
+        ("alpha", "kappa_N_m", fit_alpha),
+        ("t_sink", "t_sink_s", fit_t_sink_power_law),
+        ("z_sink", "z_sink_m", z_sink_stats),
+        ("alpha_relative", "kappa_N_m", fit_alpha_relative),
+        ("kappa_power_law", "kappa_N_m", lambda g, k: fit_power_law(g, k, groups=groups)),
+        (
+            "z_sink_equivalence",
+            "z_sink_m",
+            lambda g, z: equivalence_trend(
+                g, z, bound_rel_per_decade=bound_rel_per_decade, groups=groups
+            ),
+        ),
+    )
+
+
 def fit_campaign(
     table: pd.DataFrame | None = None,
     *,
@@ -308,33 +342,10 @@ def fit_campaign(
     the same as arrays (keywords override table columns). strict: raise FitError naming every
     part that could not be fitted and why; otherwise return None for it and list the problem.
     """
-    cols = {
-        "g_eff_m_s2": g_eff_m_s2,
-        "kappa_N_m": kappa_N_m,
-        "t_sink_s": t_sink_s,
-        "z_sink_m": z_sink_m,
-    }
-    for k, v in cols.items():
-        if v is None and table is not None and k in table.columns:
-            cols[k] = table[k].to_numpy()
-    if cols["g_eff_m_s2"] is None:
-        raise FitError("campaign fit: no g_eff_m_s2 column")
+    cols = _campaign_columns(table, g_eff_m_s2, kappa_N_m, t_sink_s, z_sink_m)
     parts: dict[str, Any] = {}
     problems: list[str] = []
-    for name, col, fn in (
-        ("alpha", "kappa_N_m", fit_alpha),
-        ("t_sink", "t_sink_s", fit_t_sink_power_law),
-        ("z_sink", "z_sink_m", z_sink_stats),
-        ("alpha_relative", "kappa_N_m", fit_alpha_relative),
-        ("kappa_power_law", "kappa_N_m", lambda g, k: fit_power_law(g, k, groups=groups)),
-        (
-            "z_sink_equivalence",
-            "z_sink_m",
-            lambda g, z: equivalence_trend(
-                g, z, bound_rel_per_decade=z_sink_bound_rel_per_decade, groups=groups
-            ),
-        ),
-    ):
+    for name, col, fn in _campaign_parts(groups, z_sink_bound_rel_per_decade):
         if cols[col] is None:
             parts[name] = None
             problems.append(f"{name}: no {col} column")

@@ -191,6 +191,29 @@ def _smoothed_acceleration(t: np.ndarray, a: np.ndarray, width_s: float) -> np.n
     return (cs[w:] - cs[:-w]) / w
 
 
+def _sink_point(
+    t: np.ndarray,
+    z: np.ndarray,
+    v: np.ndarray,
+    i_rest: int,
+    i_pk: int,
+    v_thr: float,
+    t_hold: float,
+    L: float,
+) -> tuple[float, float, float]:
+    """(t_sink [s], z_sink [m], z_rest [m]) of a run at rest: steps 2 and 3 of sink_kinematics."""
+    i_hold = int(np.searchsorted(t, t[i_rest] + t_hold, side="right"))
+    z_rest = float(np.median(z[i_rest:i_hold]))
+    ks = np.flatnonzero((v[i_pk : i_hold - 1] > 0) & (v[i_pk + 1 : i_hold] <= 0)) + i_pk + 1
+    for k in ks:
+        tc, zc = _arrival(t, z, v, int(k), i_pk)
+        if zc >= z_rest - DEPTH_FRAC * L:
+            return tc, zc, z_rest
+    j = int(np.flatnonzero(v[:i_rest] > v_thr)[-1])  # exists: v[i_pk] > v_thr
+    t_sink = _crossing(t[j], t[j + 1], v[j], v[j + 1], v_thr)
+    return t_sink, float(np.interp(t_sink, t, z)), z_rest
+
+
 def sink_kinematics(
     traj: Trajectory, g_eff_m_s2: float, *, length_scale_m: float | None = None
 ) -> SinkKinematics:
@@ -221,18 +244,7 @@ def sink_kinematics(
     t_sink = z_sink = z_rest = None
     i_end = t.size
     if i_rest is not None:
-        i_hold = int(np.searchsorted(t, t[i_rest] + t_hold, side="right"))
-        z_rest = float(np.median(z[i_rest:i_hold]))
-        ks = np.flatnonzero((v[i_pk : i_hold - 1] > 0) & (v[i_pk + 1 : i_hold] <= 0)) + i_pk + 1
-        for k in ks:
-            tc, zc = _arrival(t, z, v, int(k), i_pk)
-            if zc >= z_rest - DEPTH_FRAC * L:
-                t_sink, z_sink = tc, zc
-                break
-        else:
-            j = int(np.flatnonzero(v[:i_rest] > v_thr)[-1])  # exists: v[i_pk] > v_thr
-            t_sink = _crossing(t[j], t[j + 1], v[j], v[j + 1], v_thr)
-            z_sink = float(np.interp(t_sink, t, z))
+        t_sink, z_sink, z_rest = _sink_point(t, z, v, i_rest, i_pk, v_thr, t_hold, L)
         i_end = int(np.searchsorted(t, t_sink, side="right"))
     seg = _smoothed_acceleration(t, a[: max(i_end, 1)], SMOOTH_FRAC * math.sqrt(L / g))
     return SinkKinematics(
