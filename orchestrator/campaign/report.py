@@ -12,14 +12,11 @@ import pandas as pd
 
 from orchestrator.campaign.earlier import earlier_lines
 from orchestrator.campaign.figures import (
-    fig_accel,
     fig_dynamics,
     fig_engines,  # noqa: F401
-    fig_eq1,
-    fig_lambda,
-    fig_mass,
     fig_scaling,
 )
+from orchestrator.campaign.figures_fits import fig_accel, fig_eq1, fig_lambda, fig_mass
 from orchestrator.campaign.report_replicates import replicate_lines
 from orchestrator.campaign.report_sinking import sinking_lines
 from orchestrator.scene.gravity import describe_g
