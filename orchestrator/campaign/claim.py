@@ -11,9 +11,7 @@ from pathlib import Path
 from filelock import Timeout
 
 from orchestrator import scene as S
-from orchestrator.campaign.model import (
-    Campaign,
-    RunEntry,
+from orchestrator.campaign.folder import (
     bed_cache_dir,
     run_dir,
     run_lock,
@@ -21,6 +19,7 @@ from orchestrator.campaign.model import (
     running_info,
     unmark_queued,
 )
+from orchestrator.campaign.model import Campaign, RunEntry
 from orchestrator.core.errors import RenderError
 from orchestrator.core.io import naming, write_json_atomic
 from orchestrator.engines.process import STOP

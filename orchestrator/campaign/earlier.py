@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from orchestrator.campaign.model import run_dir, run_state
+from orchestrator.campaign.folder import run_dir, run_state
 from orchestrator.run.result import read_result
 from orchestrator.scene.fingerprint import template_file_shas
 

@@ -17,7 +17,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from orchestrator.campaign.local import run_local
-from orchestrator.campaign.model import Campaign, campaign_presence, fails_again_if_rerun, run_state
+from orchestrator.campaign.folder import campaign_presence, fails_again_if_rerun, run_state
+from orchestrator.campaign.model import Campaign
 from orchestrator.run.progress import Board
 
 

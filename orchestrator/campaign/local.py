@@ -6,7 +6,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from orchestrator.campaign.claim import beds_needed, counts_as_done, execute_run, ran_to_the_end
-from orchestrator.campaign.model import Campaign, RunEntry, bed_cache_dir
+from orchestrator.campaign.folder import bed_cache_dir
+from orchestrator.campaign.model import Campaign, RunEntry
 from orchestrator.core.errors import Interrupted, SinkdemError
 from orchestrator.run.beds import ensure_bed
 from orchestrator.run.progress import Board, Progress, ThermoWatcher

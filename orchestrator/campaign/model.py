@@ -18,28 +18,25 @@ Status is derived from disk only, so running the campaign again runs only what i
 
 from __future__ import annotations
 
-import fcntl
 import itertools
 import json
-import os
-import shutil
-import socket
-import subprocess
-import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Optional
-
-from filelock import FileLock, Timeout
 
 from orchestrator import scene as S
 from orchestrator.campaign.estimate import Estimate, estimate as estimate_of
 from orchestrator.core.errors import SpecError
 from orchestrator.core.io import flatten, read_toml
 from orchestrator.engines import registry
-from orchestrator.run.result import RunStatus, fails_again, is_finished, read_result, result_problem
+
+# the folder's state on disk (campaign/folder.py), importable from here as before
+from orchestrator.campaign.folder import bed_cache_dir as bed_cache_dir
+from orchestrator.campaign.folder import campaign_status as campaign_status
+from orchestrator.campaign.folder import fails_again_if_rerun as fails_again_if_rerun
+from orchestrator.campaign.folder import run_dir as run_dir
+from orchestrator.campaign.folder import run_state as run_state
 from orchestrator.scene.gravity import parse_g_eff
 
 CAMPAIGN_KEYS = {
@@ -125,10 +122,9 @@ def _err(path: str, value: Any, valid: str, what: str = "") -> SpecError:
     )
 
 
-def load_campaign(
-    path: Path | str | dict, *, backend: str | None = None, templates: Path | str | None = None
-) -> Campaign:
-    """Read and validate a campaign; every run's scene is resolved and validated here."""
+def _read_campaign_table(path: Path | str | dict) -> tuple[dict, Path | None, Path]:
+    """(table, source file or None, folder relative paths start from) of a campaign; SpecError
+    on a key that is not a campaign key."""
     source = None
     if isinstance(path, dict):
         data = dict(path)
@@ -146,6 +142,14 @@ def load_campaign(
             value=data[k],
             valid=", ".join(sorted(CAMPAIGN_KEYS)),
         )
+    return data, source, root
+
+
+def load_campaign(
+    path: Path | str | dict, *, backend: str | None = None, templates: Path | str | None = None
+) -> Campaign:
+    """Read and validate a campaign; every run's scene is resolved and validated here."""
+    data, source, root = _read_campaign_table(path)
     name = data.get("name", source.stem if source else "campaign")
     S.check_name(name, "name")
     base = _base_scene(data, root)
@@ -324,202 +328,6 @@ def _describe(sweep: dict) -> str:
 
 
 # ---------------------------------------------------------------- status on disk
-
-
-def run_dir(cdir: Path, run_id: str) -> Path:
-    return Path(cdir) / "runs" / run_id
-
-
-def bed_cache_dir(cdir: Path) -> Path:
-    """Beds of a campaign: $SINKDEM_CACHE/beds when set (shared across campaigns), else
-    CAMPAIGN_DIR/beds."""
-    env = os.environ.get("SINKDEM_CACHE")
-    return Path(env) / "beds" if env else Path(cdir) / "beds"
-
-
-def run_lock(cdir: Path, run_id: str) -> FileLock:
-    (Path(cdir) / "runs").mkdir(parents=True, exist_ok=True)
-    return FileLock(str(Path(cdir) / "runs" / f"{run_id}.lock"))
-
-
-STATES = ("done", "running", "queued", "interrupted", "failed", "pending")
-
-
-def fails_again_if_rerun(cdir: Path, run_id: str) -> bool:
-    """A failed run whose result says the same inputs fail the same way (run.result.fails_again):
-    `sinkdem campaign` again leaves it unless --retry-failed."""
-    res = read_result(run_dir(cdir, run_id))
-    return res is not None and fails_again(res.to_dict())
-
-
-def run_state(cdir: Path, run_id: str) -> str:
-    """done | failed | interrupted | running | queued | pending, from the files alone.
-
-    A result.json says done (ok, reached_floor), interrupted (a signal or a cancelled Slurm step:
-    the campaign started again continues it) or failed; without one a run is running while a
-    process holds its lock, queued while it is submitted and a campaign process is alive, else
-    pending."""
-    if (run_dir(cdir, run_id) / "result.json").exists():
-        res = read_result(run_dir(cdir, run_id))  # unreadable: failed
-        status = res.status if res is not None else None
-        return (
-            "done"
-            if is_finished(status)
-            else "interrupted"
-            if status is RunStatus.interrupted
-            else "failed"
-        )
-    if (Path(cdir) / "runs" / f"{run_id}.lock").exists():
-        lock = run_lock(cdir, run_id)
-        try:
-            lock.acquire(timeout=0)
-        except Timeout:
-            return "running"
-        lock.release()
-    if queued_marker(cdir, run_id).exists() and campaign_alive(cdir):
-        return "queued"
-    return "pending"
-
-
-def queued_marker(cdir: Path, run_id: str) -> Path:
-    return Path(cdir) / "runs" / f"{run_id}.queued"
-
-
-def mark_queued(cdir: Path, run_id: str, executor: str) -> None:
-    from orchestrator.core.io import write_json_atomic
-
-    (Path(cdir) / "runs").mkdir(parents=True, exist_ok=True)
-    write_json_atomic(queued_marker(cdir, run_id), {"executor": executor, "submitted": time.time()})
-
-
-def unmark_queued(cdir: Path, run_id: str) -> None:
-    try:
-        queued_marker(cdir, run_id).unlink()
-    except FileNotFoundError:
-        pass
-
-
-@contextmanager
-def campaign_presence(cdir: Path):
-    """Held by a campaign process while it works on the folder (a shared POSIX lock: several
-    processes at once; `campaign_alive` tests it from any process, on any node)."""
-    Path(cdir).mkdir(parents=True, exist_ok=True)
-    fh = open(Path(cdir) / "campaign.lock", "a+")
-    try:
-        fcntl.lockf(fh, fcntl.LOCK_SH)
-        yield
-    finally:
-        fh.close()
-
-
-def campaign_alive(cdir: Path) -> bool:
-    p = Path(cdir) / "campaign.lock"
-    if not p.exists():
-        return False
-    with open(p, "a+") as fh:
-        try:
-            fcntl.lockf(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            return True
-        fcntl.lockf(fh, fcntl.LOCK_UN)
-        return False
-
-
-def running_info() -> dict:
-    """Where this process runs: host, pid and the Slurm job it is part of (empty outside Slurm)."""
-    env = os.environ
-    info = {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
-    if env.get("SLURM_JOB_ID"):
-        info.update(
-            {
-                "slurm_job_id": env["SLURM_JOB_ID"],
-                "slurm_job_name": env.get("SLURM_JOB_NAME"),
-                "slurm_nodelist": env.get("SLURM_JOB_NODELIST") or env.get("SLURM_NODELIST"),
-            }
-        )
-    return info
-
-
-def slurm_steps() -> dict:
-    """Slurm job steps of this cluster by name (sinkdem names an engine step sinkdem-<run id>-...):
-    {name: step id}; empty when squeue is absent or fails."""
-    squeue = shutil.which("squeue")
-    if squeue is None:
-        return {}
-    try:
-        out = subprocess.run(
-            [squeue, "-h", "-s", "-o", "%i %j"], capture_output=True, text=True, timeout=10
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        return {}
-    return {ln.split()[1]: ln.split()[0] for ln in out.splitlines() if len(ln.split()) == 2}
-
-
-def campaign_status(cdir: Path) -> dict:
-    cdir = Path(cdir)
-    meta = cdir / "campaign.json"
-    if not meta.exists():
-        raise SpecError(
-            f"{cdir}: not a campaign folder (no campaign.json); valid: a folder written by "
-            "`sinkdem campaign`",
-            path="CAMPAIGN_DIR",
-            value=str(cdir),
-            valid="campaign folder",
-        )
-    doc = json.loads(meta.read_text())
-    counts = {k: 0 for k in STATES}
-    per_run = []
-    steps = None
-    for r in doc["runs"]:
-        st = run_state(cdir, r["run_id"])
-        counts[st] += 1
-        row = {
-            "run_id": r["run_id"],
-            "state": st,
-            **{f"sweep.{k}": v for k, v in r["sweep"].items()},
-        }
-        if st == "running":
-            try:
-                info = json.loads((run_dir(cdir, r["run_id"]) / "running.json").read_text())
-            except (OSError, json.JSONDecodeError):
-                info = {}
-            row.update({k: info.get(k) for k in ("host", "pid", "slurm_job_id")})
-            if info.get("slurm_job_id"):
-                steps = slurm_steps() if steps is None else steps
-                row["slurm_step_id"] = next(
-                    (
-                        sid
-                        for name, sid in steps.items()
-                        if name.startswith(f"sinkdem-{r['run_id'][:24]}-")
-                    ),
-                    None,
-                )
-        elif st in ("failed", "interrupted"):
-            res = read_result(run_dir(cdir, r["run_id"]))
-            row.update(
-                {"stage": res.stage, "error": res.error or res.message}
-                if res is not None
-                else {"stage": None, "error": unreadable_result(run_dir(cdir, r["run_id"]))}
-            )
-        per_run.append(row)
-    earlier = [
-        rid for rid in doc.get("runs_not_in_this_version", []) if run_state(cdir, rid) == "done"
-    ]
-    return {
-        "campaign": doc["name"],
-        "total": len(doc["runs"]),
-        **counts,
-        "runs": per_run,
-        "earlier_done": earlier,
-    }
-
-
-def unreadable_result(rdir: Path) -> str:
-    """What `status` says of a run whose result.json cannot be read (half-written, not a result):
-    a failed run, which the campaign started again runs again (the file kept as
-    result.previous.json)."""
-    f = Path(rdir) / "result.json"
-    return f"result.json unreadable: {result_problem(rdir)}; the run will be redone ({f})"
 
 
 def write_campaign_json(c: Campaign, cdir: Path) -> None:

@@ -244,7 +244,7 @@ def _relative_to(out_md: Path):
 
 def _header_lines(cdir: Path, out_md: Path, data_dir: Path, rel) -> list[str]:
     """The title, where the report comes from, and a note when the campaign is not finished."""
-    from orchestrator.campaign.model import campaign_status
+    from orchestrator.campaign.folder import campaign_status
 
     L = [
         "# The paper's study, reproduced",
@@ -498,7 +498,7 @@ def _comparison_sections(
 
 def _unfinished(cdir: Path) -> list[str]:
     """One line naming the runs of a comparison campaign that have no result yet (none: no line)."""
-    from orchestrator.campaign.model import campaign_status
+    from orchestrator.campaign.folder import campaign_status
 
     open_runs = [r for r in campaign_status(cdir)["runs"] if r["state"] in ("pending", "running")]
     if not open_runs:

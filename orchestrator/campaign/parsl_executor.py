@@ -18,14 +18,8 @@ import sys
 from pathlib import Path
 
 from orchestrator.campaign.claim import beds_needed, counts_as_done, ran_to_the_end
-from orchestrator.campaign.model import (
-    Campaign,
-    RunEntry,
-    bed_cache_dir,
-    mark_queued,
-    run_dir,
-    unmark_queued,
-)
+from orchestrator.campaign.folder import bed_cache_dir, mark_queued, run_dir, unmark_queued
+from orchestrator.campaign.model import Campaign, RunEntry
 from orchestrator.engines.process import STOP
 from orchestrator.core.errors import SpecError
 

@@ -131,7 +131,7 @@ def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
     """What packing each bed once saved: measured bed wall times, against one bed per run."""
     if df.empty or "bed_key" not in df:
         return {}
-    from orchestrator.campaign.model import bed_cache_dir
+    from orchestrator.campaign.folder import bed_cache_dir
 
     beds = {}
     for key in df["bed_key"].dropna().unique():
