@@ -210,7 +210,7 @@ def test_gaps_point_to_where_they_are_measured():
 def test_a_comparison_campaign_names_its_runs_not_yet_finished(tmp_path):
     """A LIGGGHTS or gap campaign still packing its bed has no result to tabulate: the document says
     which of its runs are still to come, rather than leaving an empty table unexplained."""
-    from orchestrator.campaign.paper_report import _unfinished
+    from orchestrator.campaign.paper_sections import _unfinished
 
     doc = {
         "name": "g",

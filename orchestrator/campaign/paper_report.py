@@ -31,82 +31,50 @@ import pandas as pd
 
 from orchestrator.campaign.paper_compare import PAPER, _f, comparison_rows, verdict  # noqa: F401
 from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
+from orchestrator.campaign.paper_sections import _load, _md_table, comparison_sections
+from orchestrator.campaign.paper_sections import side_by_side as side_by_side
 from orchestrator.scene.gravity import describe_g
-from orchestrator.run.result import FINISHED
 
 
-def _md_table(rows: list[dict], cols: list[str]) -> str:
-    out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    for r in rows:
-        out.append("| " + " | ".join(str(r.get(c, "")) for c in cols) + " |")
-    return "\n".join(out)
-
-
-def _status_text(r: pd.Series) -> str:
-    """ok, or how a run ended without a sink depth: its stop reason and how close to the floor."""
-    if r["status"] == "ok":
-        return "ok"
-    why = r.get("stop_reason") if isinstance(r.get("stop_reason"), str) else None
-    gap = r.get("floor_gap_m")
-    gap_s = (
-        f", {gap * 100:.2f} cm above the floor"
-        if gap is not None and math.isfinite(float(gap))
-        else ""
+def _settings_line(spec: dict) -> str:
+    """The scene's settings of a run's spec.json on one line: stiffness, dt, friction, sizes."""
+    sc, dv = spec["scene"], spec.get("derived", {})
+    e_bed = sc["settle"].get("youngs_modulus_Pa") or sc["material"]["youngs_modulus_Pa"]
+    return (
+        f"- settings: E = {sc['material']['youngs_modulus_Pa']:.3g} Pa (sink), bed packed at "
+        f"E = {e_bed:.3g} Pa, "
+        f"dt = {dv.get('timestep_s', float('nan')):.3g} s, policy "
+        f"{sc['numerics']['stiffness_policy']}, "
+        f"e = {sc['material']['restitution']}, mu = {sc['material']['friction']}, "
+        f"R = {sc['intruder']['radius_m']} m, rho_int = {sc['intruder']['density_kg_m3']} "
+        f"kg/m3, "
+        f"lambda = {sc['container']['radius_m']} m, bed {sc['container']['bed_depth_m']} m, "
+        f"target packing {sc['container']['packing_fraction']} "
+        f"({sc['settle'].get('protocol', 'poured')})"
     )
-    return f"{r['status']}{f' ({why}{gap_s})' if why else ''}"
 
 
-def side_by_side(base: pd.DataFrame, other: pd.DataFrame, label_of) -> list[dict]:
-    """Each run of `other` beside the baseline run at the same g_eff: z_sink and t_sink of an ok
-    run; v_max and kappa of any finished run (a reached_floor run keeps the kappa of its penetration
-    phase when the bed slowed it, run/sink.py::_kappa_above_floor). Percentages: against the
-    baseline."""
-    rows = []
-    b_ok = base[base["status"] == "ok"]
-    for _, r in other.iterrows():
-        b = b_ok[np.isclose(b_ok["g_eff_m_s2"], r["g_eff_m_s2"])]
-        b0 = b.iloc[0] if len(b) else None
-
-        def d(col, scale=1.0, fmt=".3g", ok_only=True):
-            v = (
-                r.get(col)
-                if r["status"] == "ok" or (not ok_only and r["status"] in FINISHED)
-                else None
-            )
-            v = None if v is None or pd.isna(v) else v
-            w = b0.get(col) if b0 is not None else None
-            if v is None or w is None or not all(math.isfinite(float(x)) for x in (v, w)):
-                return _f(v, fmt, scale)
-            return f"{v * scale:{fmt}} ({(v - w) / w * 100:+.1f} %)"
-
-        rows.append(
-            {
-                "run": label_of(r),
-                "g_eff": f"{r['g_eff_m_s2']:.3g}",
-                "status": _status_text(r),
-                "packing": _f(r.get("packing_fraction"), ".3f"),
-                "z_sink [cm]": d("z_sink_m", 100, ".2f"),
-                "t_sink [s]": d("t_sink_s", 1, ".3f"),
-                "v_max [m/s]": d("v_max_m_s", 1, ".3g", ok_only=False),
-                "kappa [N/m]": d("kappa_N_m", 1, ".4g", ok_only=False),
-                "baseline z_sink [cm]": _f(b0["z_sink_m"] if b0 is not None else None, ".2f", 100),
-            }
-        )
-    return rows
-
-
-def _load(cdir: Path) -> tuple[pd.DataFrame, dict]:
-    from orchestrator.campaign.results import write_results
-
-    return write_results(cdir)
-
-
-def _sweep_label(r: pd.Series) -> str:
-    keys = [k for k in r.index if k.startswith("sweep.") and k not in ("sweep.g_eff", "sweep.seed")]
-    return ", ".join(f"{k[6:]} = {r[k]}" for k in keys if pd.notna(r[k])) or str(r.get("scene"))
+def _ok_run_lines(ok: pd.DataFrame, cdir: Path, spec: dict | None) -> list[str]:
+    """Particles, packing achieved (by centres or volume) and wall time of the ok runs."""
+    vol = bed_volume_fraction(ok, cdir, spec["scene"] if spec is not None else None)
+    by = (
+        "by centre count"
+        if (ok.get("packing_measure", pd.Series(dtype=object)).fillna("centres") == "centres").all()
+        else "by volume"
+    )
+    return [
+        f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
+        f"{ok['packing_fraction'].mean():.4f} (bed core, {by})"
+        + (f"; by solid volume {vol:.4f} (docs/scenes.md)" if vol is not None else ""),
+        f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed "
+        f"{ok['bed_wall_s'].iloc[0] / 60:.1f} min "
+        f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
+        f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run",
+    ]
 
 
 def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
+    """The report's provenance: campaign, engine and versions, settings, machine, packing, cost."""
     doc = json.loads((cdir / "campaign.json").read_text())
     ok = df[df["status"] == "ok"]
     lines = []
@@ -121,45 +89,14 @@ def provenance_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
     sv = (spec or {}).get("provenance", {}).get("sinkdem_version", "?")
     lines.append(f"- engine: {', '.join(versions) or '?'}; sinkdem {sv}")
     if spec is not None:
-        sc, dv = spec["scene"], spec.get("derived", {})
-        e_bed = sc["settle"].get("youngs_modulus_Pa") or sc["material"]["youngs_modulus_Pa"]
-        lines.append(
-            f"- settings: E = {sc['material']['youngs_modulus_Pa']:.3g} Pa (sink), bed packed at "
-            f"E = {e_bed:.3g} Pa, "
-            f"dt = {dv.get('timestep_s', float('nan')):.3g} s, policy "
-            f"{sc['numerics']['stiffness_policy']}, "
-            f"e = {sc['material']['restitution']}, mu = {sc['material']['friction']}, "
-            f"R = {sc['intruder']['radius_m']} m, rho_int = {sc['intruder']['density_kg_m3']} "
-            f"kg/m3, "
-            f"lambda = {sc['container']['radius_m']} m, bed {sc['container']['bed_depth_m']} m, "
-            f"target packing {sc['container']['packing_fraction']} "
-            f"({sc['settle'].get('protocol', 'poured')})"
-        )
+        lines.append(_settings_line(spec))
         prov = spec.get("provenance", {})
         lines.append(
             f"- machine: {prov.get('host', platform.node())}, np = {prov.get('np')}, python "
             f"{prov.get('python')}"
         )
     if len(ok):
-        vol = bed_volume_fraction(ok, cdir, spec["scene"] if spec is not None else None)
-        by = (
-            "by centre count"
-            if (
-                ok.get("packing_measure", pd.Series(dtype=object)).fillna("centres") == "centres"
-            ).all()
-            else "by volume"
-        )
-        lines.append(
-            f"- particles: {int(ok['particles'].iloc[0])}; packing fraction achieved "
-            f"{ok['packing_fraction'].mean():.4f} (bed core, {by})"
-            + (f"; by solid volume {vol:.4f} (docs/scenes.md)" if vol is not None else "")
-        )
-        lines.append(
-            f"- wall time: {ok['wall_s'].sum() / 3600:.2f} h of sink runs, bed "
-            f"{ok['bed_wall_s'].iloc[0] / 60:.1f} min "
-            f"(packed once); {ok['particle_steps'].sum():.3g} particle-steps, "
-            f"{ok['particle_steps_per_s'].mean():.3g} particle-steps/s per run"
-        )
+        lines += _ok_run_lines(ok, cdir, spec)
     return lines
 
 
@@ -347,7 +284,7 @@ def write_paper_report(
     )
     L += ["## Provenance", ""] + provenance_lines(df, cdir) + [""]
     L += _cost_section(df, cdir)
-    L += _comparison_sections(df, liggghts, gaps, cdir, fig_dir, rel)
+    L += comparison_sections(df, liggghts, gaps, cdir, fig_dir, rel)
     if notes is not None and Path(notes).exists():
         L += [Path(notes).read_text().rstrip(), ""]
     out_md.parent.mkdir(parents=True, exist_ok=True)
@@ -398,115 +335,3 @@ def _cost_section(df: pd.DataFrame, cdir: Path) -> list[str]:
             "",
         ]
     return L
-
-
-def _comparison_sections(
-    df: pd.DataFrame,
-    liggghts: list[Path] | None,
-    gaps: list[Path] | None,
-    cdir: Path,
-    fig_dir: Path,
-    rel,
-) -> list[str]:
-    """The LIGGGHTS study and the one-knob variants, each beside the baseline runs (and a figure of
-    the LIGGGHTS runs' depth and speed beside the baseline's)."""
-    from orchestrator.campaign.figures import fig_engines
-
-    L: list[str] = []
-    lig = [Path(d) for d in liggghts or [] if Path(d, "campaign.json").exists()]
-    if lig:
-        L += [
-            "## LIGGGHTS 3.8 beside LAMMPS",
-            "",
-            "The same scene through LIGGGHTS (its Hertz model fixes kt/kn and the damping ratio "
-            "from "
-            "Poisson's ratio; docs/liggghts.md). Percentages: against the LAMMPS run at the same "
-            "g_eff.",
-            "",
-        ]
-        groups = [(f"lammps ({cdir.name})", df, cdir)]
-        for ldir in lig:
-            ldf, _ = _load(ldir)
-            doc = json.loads((ldir / "campaign.json").read_text())
-            groups.append((f"liggghts ({doc['name']})", ldf, ldir))
-            L += [
-                f"### {doc['name']}",
-                "",
-                f"{doc.get('description') or ''}",
-                "",
-                _md_table(
-                    side_by_side(df, ldf, lambda r: f"liggghts {describe_g(r['g_eff_m_s2'])}"),
-                    [
-                        "run",
-                        "g_eff",
-                        "status",
-                        "packing",
-                        "z_sink [cm]",
-                        "t_sink [s]",
-                        "v_max [m/s]",
-                        "kappa [N/m]",
-                        "baseline z_sink [cm]",
-                    ],
-                ),
-                *_unfinished(ldir),
-                "",
-            ]
-        f_eng = fig_engines(groups, fig_dir / "fig_engines.png")
-        if f_eng:
-            L += [
-                f"![Depth and speed against time on LAMMPS and LIGGGHTS]({rel(f_eng)})",
-                "",
-                "Each engine's run at each g_eff that a LIGGGHTS campaign has finished (ok or "
-                "reached the floor).",
-                "",
-            ]
-    if gaps:
-        L += [
-            "## Where the numbers differ from the paper, measured",
-            "",
-            "One-knob variants of the 1 g run (each its own campaign); percentages against the "
-            "baseline run "
-            "at the same g_eff.",
-            "",
-        ]
-        for gdir in gaps:
-            if not Path(gdir, "campaign.json").exists():
-                continue
-            gdf, _ = _load(Path(gdir))
-            L += [
-                f"### {Path(gdir).name}",
-                "",
-                _md_table(
-                    side_by_side(df, gdf, _sweep_label),
-                    [
-                        "run",
-                        "g_eff",
-                        "status",
-                        "packing",
-                        "z_sink [cm]",
-                        "t_sink [s]",
-                        "v_max [m/s]",
-                        "kappa [N/m]",
-                        "baseline z_sink [cm]",
-                    ],
-                ),
-                *_unfinished(Path(gdir)),
-                "",
-            ]
-    return L
-
-
-def _unfinished(cdir: Path) -> list[str]:
-    """One line naming the runs of a comparison campaign that have no result yet (none: no line)."""
-    from orchestrator.campaign.folder import campaign_status
-
-    open_runs = [r for r in campaign_status(cdir)["runs"] if r["state"] in ("pending", "running")]
-    if not open_runs:
-        return []
-
-    def named(r: dict) -> str:
-        axes = ", ".join(f"{k[6:]} = {v}" for k, v in r.items() if k.startswith("sweep."))
-        return f"{axes or r['run_id']} ({r['state']})"
-
-    what = "; ".join(named(r) for r in open_runs)
-    return ["", f"Not finished yet: {what}. `sinkdem campaign` on `{cdir.name}` continues it."]
