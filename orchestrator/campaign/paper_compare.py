@@ -99,21 +99,25 @@ def _depth_time_rows(ok: pd.DataFrame, fit: dict) -> list[dict]:
                 "verdict": "agrees" if zs.get("flat") else "gap",
             }
         )
-    ts = fit.get("t_sink") or {}
-    if ts:
-        lo, hi = ts["exponent_ci95_low"], ts["exponent_ci95_high"]
-        half = 0.5 * (hi - lo)
-        rows.append(
-            {
-                "quantity": "t_sink ~ g_eff^b: b (95 % interval)",
-                "paper": "-1/2",
-                "tool": f"{ts['exponent']:.3f} [{lo:.3f}, {hi:.3f}]",
-                "verdict": "agrees"
-                if lo <= -0.5 <= hi
-                else verdict(ts["exponent"], half / 1.96, -0.5, 0.0),
-            }
-        )
-    return rows
+    return rows + _t_sink_rows(fit.get("t_sink") or {})
+
+
+def _t_sink_rows(ts: dict) -> list[dict]:
+    """The t_sink exponent b of t_sink ~ g_eff^b against the paper's -1/2 (none without a fit)."""
+    if not ts:
+        return []
+    lo, hi = ts["exponent_ci95_low"], ts["exponent_ci95_high"]
+    half = 0.5 * (hi - lo)
+    return [
+        {
+            "quantity": "t_sink ~ g_eff^b: b (95 % interval)",
+            "paper": "-1/2",
+            "tool": f"{ts['exponent']:.3f} [{lo:.3f}, {hi:.3f}]",
+            "verdict": "agrees"
+            if lo <= -0.5 <= hi
+            else verdict(ts["exponent"], half / 1.96, -0.5, 0.0),
+        }
+    ]
 
 
 def _kappa_rows(ok: pd.DataFrame, fit: dict, summary: dict) -> list[dict]:
@@ -228,15 +232,20 @@ def _kinematics_rows(ok: pd.DataFrame) -> list[dict]:
                     "verdict": "agrees" if s_a > -1 else "gap",
                 }
             )
-    if "packing_fraction" in ok and len(ok):
-        phi = float(ok["packing_fraction"].mean())
-        pp, ppe = PAPER["packing_fraction"]
-        rows.append(
-            {
-                "quantity": "packing fraction (bed core)",
-                "paper": f"{pp} ± {ppe}",
-                "tool": f"{phi:.3f}",
-                "verdict": verdict(phi, None, pp, ppe),
-            }
-        )
-    return rows
+    return rows + _packing_rows(ok)
+
+
+def _packing_rows(ok: pd.DataFrame) -> list[dict]:
+    """The mean packing fraction of the bed core against the paper's (none without ok runs)."""
+    if "packing_fraction" not in ok or not len(ok):
+        return []
+    phi = float(ok["packing_fraction"].mean())
+    pp, ppe = PAPER["packing_fraction"]
+    return [
+        {
+            "quantity": "packing fraction (bed core)",
+            "paper": f"{pp} ± {ppe}",
+            "tool": f"{phi:.3f}",
+            "verdict": verdict(phi, None, pp, ppe),
+        }
+    ]

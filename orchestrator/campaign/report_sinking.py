@@ -77,6 +77,24 @@ def _tests_lines(summary: dict) -> list[str]:
     return L
 
 
+def _gap(v: float | None, ci) -> str:
+    """A relative gap and its 95 % interval in percent ("-" when there is none)."""
+    return "-" if v is None else f"{v * 100:+.1f} % [{ci[0] * 100:+.1f}, {ci[1] * 100:+.1f}]"
+
+
+def _by_mass_row(r: dict) -> str:
+    """One row of the z_sink table of _eq1_lines: DEM, Eq. 7 and Eq. 1 at one mass."""
+    return (
+        f"| {r['mass_kg'] * 1e3:.4g} | {r['lambda_m'] * 100:.3g} | {r['n']} | "
+        f"{_fmt(r['z_sink_dem_mean_m'], 100, '.3f')} +- "
+        f"{_fmt(r['z_sink_dem_se_m'], 100, '.2f')} | "
+        f"{_fmt(r['z_sink_eq7_m'], 100, '.3f')} | {_gap(r['gap_eq7_rel'], r['gap_eq7_ci95'])} | "
+        f"{_fmt(r['z_sink_eq1_m'], 100, '.3f')} | {_gap(r['gap_eq1_rel'], r['gap_eq1_ci95'])} | "
+        f"{_fmt(r['z_sink_eq7_per_run_mean_m'], 100, '.3f')} | "
+        f"{_fmt(r['z_sink_eq1_per_run_mean_m'], 100, '.3f')} |"
+    )
+
+
 def _eq1_lines(sk: dict) -> list[str]:
     L: list[str] = []
     L += [
@@ -96,22 +114,7 @@ def _eq1_lines(sk: dict) -> list[str]:
         "| own-fit Eq. 7 | own-fit Eq. 1 |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in sk.get("by_mass", []):
-
-        def gp(v, ci):
-            return (
-                "-" if v is None else f"{v * 100:+.1f} % [{ci[0] * 100:+.1f}, {ci[1] * 100:+.1f}]"
-            )
-
-        L.append(
-            f"| {r['mass_kg'] * 1e3:.4g} | {r['lambda_m'] * 100:.3g} | {r['n']} | "
-            f"{_fmt(r['z_sink_dem_mean_m'], 100, '.3f')} +- "
-            f"{_fmt(r['z_sink_dem_se_m'], 100, '.2f')} | "
-            f"{_fmt(r['z_sink_eq7_m'], 100, '.3f')} | {gp(r['gap_eq7_rel'], r['gap_eq7_ci95'])} | "
-            f"{_fmt(r['z_sink_eq1_m'], 100, '.3f')} | {gp(r['gap_eq1_rel'], r['gap_eq1_ci95'])} | "
-            f"{_fmt(r['z_sink_eq7_per_run_mean_m'], 100, '.3f')} | "
-            f"{_fmt(r['z_sink_eq1_per_run_mean_m'], 100, '.3f')} |"
-        )
+    L += [_by_mass_row(r) for r in sk.get("by_mass", [])]
     L += [
         "",
         "Gaps are (model - DEM)/DEM with 95 % intervals from a bootstrap over runs. The own-fit "
