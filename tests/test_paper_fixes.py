@@ -13,7 +13,8 @@ from orchestrator import scene as S
 from orchestrator.analysis.synthetic import synthetic_trajectory
 from orchestrator.analysis.campaign_fit import stiffness_groups, t_sink_exponent_split
 from orchestrator.analysis.fit import fit_kappa_lambda
-from orchestrator.campaign.results import _lambda_by_container, _linear_spring_contact
+from orchestrator.campaign.results import _linear_spring_contact
+from orchestrator.campaign.sinking import _lambda_by_container
 from orchestrator.run.facts import effective_contact
 
 RHO, R_BEAD = 14.0, 0.0025

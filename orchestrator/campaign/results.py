@@ -9,13 +9,13 @@ g_eff), the t_sink power-law exponent with its 95 % interval, z_sink mean and sp
 the model's z_sink from the fitted alpha (Eq. 7), the tests that can fail (alpha from kappa/g,
 kappa ~ g^s, the z_sink equivalence test, t_sink's exponent split by independent and rescaled
 runs), the Eq. 1 analysis (`sinking`: campaign alpha and eta, Eq. 7 and Eq. 1 predictions beside
-the runs, per mass and per container radius), the cost of the campaign and what bed reuse saved.
+the runs, per mass and per container radius: campaign/sinking.py), the cost of the campaign and
+what bed reuse saved.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 from pathlib import Path
@@ -25,7 +25,6 @@ import pandas as pd
 
 from orchestrator.core.errors import FitError, SinkdemError, SpecError
 from orchestrator.analysis.fit import (
-    eq1_eq7_predictions,
     fit_campaign,
     fit_kappa,
     fit_kappa_eta,
@@ -35,10 +34,9 @@ from orchestrator.analysis.fit import (
 from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.analysis.replicates import replicate_summary
 from orchestrator.analysis.solver import solve_z_sink
+from orchestrator.campaign.sinking import sinking_summary
 from orchestrator.core.io import clean_json as _clean
 from orchestrator.run.result import read_result
-
-REFIT_SEED = 20261215
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -226,172 +224,6 @@ def refit_runs(df: pd.DataFrame, cdir: Path) -> pd.DataFrame:
     return pd.concat(
         [df.drop(columns=[c for c in extra.columns if c in df.columns]), extra], axis=1
     )
-
-
-def _mean_se(x: np.ndarray) -> tuple[float, float]:
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan
-    return float(x.mean()), (float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan)
-
-
-def sinking_summary(ok: pd.DataFrame, *, n_boot: int = 200, seed: int = REFIT_SEED) -> dict:
-    """Campaign-level Eq. 1 analysis of the ok runs' refit.* columns.
-
-    alpha_eq2 = mean(kappa_eq2/g), alpha_eq1 = mean(kappa_eq1/g) (relative weights), eta = mean of
-    the per-run eta [kg/m] (Eq. 1's eta has no g in it: eta v^2 and m g both scale with g). For
-    every (mass, container radius) group: the DEM z_sink mean +- SE, Eq. 7 with alpha_eq2, Eq. 1
-    with (alpha_eq1, eta), and their relative gaps to the DEM mean with 95 % intervals from a
-    bootstrap over runs (the campaign constants re-estimated on each resample). Per g_eff: t_sink
-    from the runs, Eq. 6 and Eq. 1. Per container radius: the free lambda's mean over runs.
-    """
-    need = ["refit.kappa_eq2_N_m", "refit.kappa_eq1_N_m", "refit.eta_kg_m"]
-    if ok.empty or any(c not in ok for c in need):
-        return {"problems": ["no refit columns (no ok run with a trajectory.csv)"]}
-    d = ok.dropna(subset=need + ["z_sink_m"])
-    if len(d) < 2:
-        return {"problems": [f"{len(d)} run(s) with refit values; need 2"]}
-    g = d["g_eff_m_s2"].to_numpy(float)
-    r2 = d["refit.kappa_eq2_N_m"].to_numpy(float) / g
-    r1 = d["refit.kappa_eq1_N_m"].to_numpy(float) / g
-    eta = d["refit.eta_kg_m"].to_numpy(float)
-    a2, a2_se = _mean_se(r2)
-    a1, a1_se = _mean_se(r1)
-    e, e_se = _mean_se(eta)
-    out: dict = {
-        "n_runs": int(len(d)),
-        "alpha_eq2_N_s2_m2": a2,
-        "alpha_eq2_se_N_s2_m2": a2_se,
-        "alpha_eq1_N_s2_m2": a1,
-        "alpha_eq1_se_N_s2_m2": a1_se,
-        "eta_kg_m": e,
-        "eta_se_kg_m": e_se,
-        "eta_sd_kg_m": float(np.std(eta, ddof=1)),
-        "acceleration": "interval_mean",
-        "problems": [],
-    }
-    # eta per g (it should not depend on g)
-    out["eta_by_g"] = [
-        {
-            "g_eff_m_s2": float(gg),
-            "eta_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[0],
-            "eta_se_kg_m": _mean_se(grp["refit.eta_kg_m"].to_numpy(float))[1],
-            "n": int(len(grp)),
-        }
-        for gg, grp in d.groupby("g_eff_m_s2")
-    ]
-    rng = np.random.default_rng(seed)
-    boots = rng.integers(0, len(d), size=(n_boot, len(d)))
-    out["by_mass"] = _z_sink_by_mass(d, r1, r2, eta, a1, a2, e, boots)
-    out["t_sink_by_g"] = _t_sink_by_g(d, a1, a2, e)
-    if "refit.lambda_free_m" in d:
-        out["lambda_by_container"] = _lambda_by_container(d)
-    return out
-
-
-def _z_sink_by_mass(
-    d: pd.DataFrame, r1, r2, eta, a1: float, a2: float, e: float, boots
-) -> list[dict]:
-    """Per (mass, container radius): the DEM z_sink against Eq. 7 and Eq. 1, gaps with bootstrap
-    intervals."""
-    groups = []
-    zall = d["z_sink_m"].to_numpy(float)
-    for (m, lam), grp in d.groupby(["intruder_mass_kg", "lambda_m"]):
-        m, lam = float(m), float(lam)
-        zd, zd_se = _mean_se(grp["z_sink_m"].to_numpy(float))
-        in_grp = np.isin(np.arange(len(d)), [d.index.get_loc(i) for i in grp.index])
-        z1, _, z7, _ = eq1_eq7_predictions(a1, e, a2, lam, m, None)
-        bz1, bz7, bzd = [], [], []
-        for b in boots:  # resample runs: the campaign constants and the group's DEM mean
-            zz1, _, zz7, _ = eq1_eq7_predictions(
-                float(r1[b].mean()), float(eta[b].mean()), float(r2[b].mean()), lam, m, None
-            )
-            bz1.append(math.nan if zz1 is None else zz1)
-            bz7.append(math.nan if zz7 is None else zz7)
-            mine = b[in_grp[b]]
-            bzd.append(float(zall[mine].mean()) if mine.size else zd)
-
-        def gap(z, bz):
-            if z is None or not math.isfinite(zd):
-                return None, None, None
-            gz = np.asarray(bz) / np.asarray(bzd) - 1.0
-            gz = gz[np.isfinite(gz)]
-            lo, hi = np.percentile(gz, [2.5, 97.5]) if gz.size else (math.nan, math.nan)
-            return z / zd - 1.0, float(lo), float(hi)
-
-        g7, g7lo, g7hi = gap(z7, bz7)
-        g1, g1lo, g1hi = gap(z1, bz1)
-        groups.append(
-            {
-                "mass_kg": m,
-                "lambda_m": lam,
-                "n": int(len(grp)),
-                "z_sink_dem_mean_m": zd,
-                "z_sink_dem_se_m": zd_se,
-                "z_sink_eq7_m": z7,
-                "z_sink_eq1_m": z1,
-                "gap_eq7_rel": g7,
-                "gap_eq7_ci95": [g7lo, g7hi],
-                "gap_eq1_rel": g1,
-                "gap_eq1_ci95": [g1lo, g1hi],
-                "z_sink_eq1_per_run_mean_m": _mean_se(grp["refit.z_sink_eq1_m"].to_numpy(float))[0],
-                "z_sink_eq7_per_run_mean_m": _mean_se(grp["refit.z_sink_eq7_m"].to_numpy(float))[0],
-            }
-        )
-    return groups
-
-
-def _t_sink_by_g(d: pd.DataFrame, a1: float, a2: float, e: float) -> list[dict]:
-    """Per (g_eff, mass, radius): the DEM t_sink against Eq. 6 and Eq. 1."""
-    tg = []
-    for (gg, m, lam), grp in d.groupby(["g_eff_m_s2", "intruder_mass_kg", "lambda_m"]):
-        t_d, t_se = _mean_se(grp["t_sink_s"].to_numpy(float))
-        _, t1, _, t6 = eq1_eq7_predictions(a1, max(e, 0.0), a2, float(lam), float(m), float(gg))
-        tg.append(
-            {
-                "g_eff_m_s2": float(gg),
-                "mass_kg": float(m),
-                "lambda_m": float(lam),
-                "n": int(len(grp)),
-                "t_sink_dem_mean_s": t_d,
-                "t_sink_dem_se_s": t_se,
-                "t_sink_eq6_s": t6,
-                "t_sink_eq1_s": t1,
-            }
-        )
-    return tg
-
-
-def _lambda_by_container(d: pd.DataFrame) -> list[dict]:
-    """Per container radius: the mean of the free lambda over the runs whose fit is a number (a
-    fit at the grid's ceiling is counted in n_at_ceiling, not averaged), and how many intervals
-    hold the radius."""
-    lg = []
-    for lam, grp in d.groupby("lambda_m"):
-        ceiling = (
-            grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
-            if "refit.lambda_free_at_ceiling" in grp
-            else np.zeros(len(grp), bool)
-        )
-        lf = grp["refit.lambda_free_m"].to_numpy(float)[~ceiling]
-        lm, lse = _mean_se(lf) if lf.size else (None, None)
-        lg.append(
-            {
-                "container_radius_m": float(lam),
-                "n": int(len(grp)),
-                "n_at_ceiling": int(ceiling.sum()),
-                "lambda_free_mean_m": lm,
-                "lambda_free_se_m": lse,
-                "lambda_free_over_radius": lm / float(lam) if lm is not None else None,
-                "runs_with_radius_in_ci95": int(
-                    (
-                        (grp["refit.lambda_free_ci95_low_m"] <= lam)
-                        & (grp["refit.lambda_free_ci95_high_m"].fillna(np.inf) >= lam)
-                    ).sum()
-                ),
-            }
-        )
-    return lg
 
 
 def _groups(ok: pd.DataFrame) -> np.ndarray | None:
