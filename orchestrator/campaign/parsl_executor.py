@@ -104,70 +104,87 @@ def _run_app_body(target_json: str, cdir: str, run_id: str, np_ranks: int, label
     return execute_run(target_json, cdir, run_id, np_ranks, label, None)
 
 
-def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -> list[dict]:
-    import parsl
-    from parsl import python_app
-
-    # Parsl starts its interchange and worker pool as scripts from the environment's bin folder
+def _put_bin_on_path() -> None:
+    """Parsl starts its interchange and worker pool as scripts from the environment's bin folder:
+    put that folder on PATH."""
     bindir = str(Path(sys.executable).parent)
     if bindir not in os.environ.get("PATH", "").split(os.pathsep):
         os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+
+
+def _pack_beds(bed_app, c: Campaign, cdir: Path, todo: list[RunEntry]) -> None:
+    """Pack the beds the runs need, one app each, before any run is submitted."""
+    beds = beds_needed(c, todo)
+    cache = str(bed_cache_dir(Path(cdir).resolve()))
+    for fut in [bed_app(t.to_json(), cache, c.np_ranks) for t in beds.values()]:
+        try:
+            _result_unless_stopped(fut)
+        except _Stopped:
+            break
+        except Exception:  # a bed app lost with its worker: each run packs (or waits for) its bed
+            pass
+
+
+def _submit_runs(run_app, c: Campaign, cdir: Path, todo: list[RunEntry]) -> list[tuple]:
+    """(run, future) of each run submitted, each marked queued; none if stopped meanwhile."""
+    futs = []
+    # stopped while the beds were packed: submit nothing
+    for r in [] if STOP.is_set() else todo:
+        mark_queued(cdir, r.run_id, "parsl")
+        futs.append(
+            (
+                r,
+                run_app(
+                    r.target.to_json(),
+                    str(Path(cdir).resolve()),
+                    r.run_id,
+                    c.np_ranks,
+                    r.run_id[:8],
+                ),
+            )
+        )
+    return futs
+
+
+def _collect_runs(futs: list[tuple], c: Campaign, cdir: Path, board) -> list[dict]:
+    """Each submitted run's outcome, in order, reported to the progress board as it ends."""
+    outs = []
+    for r, fut in futs:
+        try:
+            out = _result_unless_stopped(fut)
+        except _Stopped:
+            # SIGTERM/SIGINT to the campaign: stop waiting; cleanup() cancels the blocks (Slurm
+            # then sends SIGTERM to the workers: runs in flight record "interrupted")
+            outs.append({"run_id": r.run_id, "skipped": "campaign interrupted"})
+            continue
+        except Exception as exc:  # a worker lost or an app error: recorded, the others go on
+            out = {
+                "run_id": r.run_id,
+                "status": "failed",
+                "error": f"{type(exc).__name__}: {exc}",
+            }
+            _record_lost(cdir, r, c, out["error"])
+        unmark_queued(cdir, r.run_id)
+        outs.append(out)
+        board.finished(
+            r.run_id[:8], counts_as_done(out), r.estimate.sink_wall_s, ran=ran_to_the_end(out)
+        )
+    return outs
+
+
+def run_parsl(c: Campaign, cdir: Path, todo: list[RunEntry], jobs: int, board) -> list[dict]:
+    """Run the campaign's beds, then its runs, as Parsl apps; the outcome of each run."""
+    import parsl
+    from parsl import python_app
+
+    _put_bin_on_path()
     cfg = load_config(c, str(Path(cdir).resolve() / "parsl"), jobs)
     dfk = parsl.load(cfg)
     try:
-        bed_app = python_app(_bed_app_body, data_flow_kernel=dfk)
-        run_app = python_app(_run_app_body, data_flow_kernel=dfk)
-        beds = beds_needed(c, todo)
-        cache = str(bed_cache_dir(Path(cdir).resolve()))
-        for fut in [bed_app(t.to_json(), cache, c.np_ranks) for t in beds.values()]:
-            try:
-                _result_unless_stopped(fut)
-            except _Stopped:
-                break
-            except (
-                Exception
-            ):  # a bed app lost with its worker: each run packs (or waits for) its bed
-                pass
+        _pack_beds(python_app(_bed_app_body, data_flow_kernel=dfk), c, cdir, todo)
         board.runs_start()
-        futs = []
-        for r in (
-            [] if STOP.is_set() else todo
-        ):  # stopped while the beds were packed: submit nothing
-            mark_queued(cdir, r.run_id, "parsl")
-            futs.append(
-                (
-                    r,
-                    run_app(
-                        r.target.to_json(),
-                        str(Path(cdir).resolve()),
-                        r.run_id,
-                        c.np_ranks,
-                        r.run_id[:8],
-                    ),
-                )
-            )
-        outs = []
-        for r, fut in futs:
-            try:
-                out = _result_unless_stopped(fut)
-            except _Stopped:  # SIGTERM/SIGINT to the campaign: stop waiting; cleanup() cancels the
-                outs.append(
-                    {"run_id": r.run_id, "skipped": "campaign interrupted"}
-                )  # blocks (Slurm
-                continue  # then sends SIGTERM to the workers: runs in flight record "interrupted")
-            except Exception as exc:  # a worker lost or an app error: recorded, the others go on
-                out = {
-                    "run_id": r.run_id,
-                    "status": "failed",
-                    "error": f"{type(exc).__name__}: {exc}",
-                }
-                _record_lost(cdir, r, c, out["error"])
-            unmark_queued(cdir, r.run_id)
-            outs.append(out)
-            board.finished(
-                r.run_id[:8], counts_as_done(out), r.estimate.sink_wall_s, ran=ran_to_the_end(out)
-            )
-        return outs
+        futs = _submit_runs(python_app(_run_app_body, data_flow_kernel=dfk), c, cdir, todo)
+        return _collect_runs(futs, c, cdir, board)
     finally:
         for r in todo:
             unmark_queued(cdir, r.run_id)

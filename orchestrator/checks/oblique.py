@@ -39,6 +39,22 @@ class Oblique:
         return asdict(self)
 
 
+# the SINKDEM_OBLIQUE lines run_oblique needs, in the order _impact_speeds returns them
+_IMPACTS = (("pair", "before"), ("pair", "after"), ("wall", "before"), ("wall", "after"))
+
+
+def _impact_speeds(log_path: Path) -> tuple:
+    """(u_t, v_n) of the pair before and after, then of the wall before and after, from the
+    SINKDEM_OBLIQUE lines of the log; EngineError when one is missing."""
+    vals = oblique_speeds(log_path.read_text(errors="replace"))
+    try:
+        return tuple(vals[k] for k in _IMPACTS)
+    except KeyError as exc:
+        raise EngineError(
+            f"oblique collision log lacks SINKDEM_OBLIQUE {exc} (log: {log_path})"
+        ) from None
+
+
 def run_oblique(
     scene: S.Scene,
     speed_m_s: float,
@@ -68,14 +84,7 @@ def run_oblique(
             error_line=res.error_line,
             log_path=str(res.log_path),
         )
-    vals = oblique_speeds(res.log_path.read_text(errors="replace"))
-    try:
-        (ut0, vn0), (ut1, vn1) = vals[("pair", "before")], vals[("pair", "after")]
-        (wt0, wn0), (wt1, wn1) = vals[("wall", "before")], vals[("wall", "after")]
-    except KeyError as exc:
-        raise EngineError(
-            f"oblique collision log lacks SINKDEM_OBLIQUE {exc} (log: {res.log_path})"
-        ) from None
+    (ut0, vn0), (ut1, vn1), (wt0, wn0), (wt1, wn1) = _impact_speeds(res.log_path)
     from orchestrator.run.facts import effective_contact
 
     c = effective_contact(S.Target.of(scene, backend, templates_dir))  # what the runs record
