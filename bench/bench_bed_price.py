@@ -26,9 +26,9 @@ from orchestrator.campaign.estimate import (  # noqa: E402
     bed_frictions,
     estimate,
     mpi_speedup,
-    settle_factor,
 )
 from orchestrator.campaign.model import load_campaign  # noqa: E402
+from orchestrator.scene.cost import settle_factor  # noqa: E402
 from orchestrator.ladder.report import write_doc_block  # noqa: E402
 
 DATA = ROOT / "docs" / "data"

@@ -77,7 +77,8 @@ def test_estimator_prices_each_attempt_of_the_search():
     from pathlib import Path
 
     from orchestrator import scene as S
-    from orchestrator.campaign.estimate import bed_frictions, estimate_scene, settle_factor
+    from orchestrator.campaign.estimate import bed_frictions, estimate_scene
+    from orchestrator.scene.cost import settle_factor
 
     v1 = str(Path(__file__).resolve().parents[1] / "examples" / "scenes" / "paper-fast-v1.toml")
     tab = S.throughput_table()["lammps"]
