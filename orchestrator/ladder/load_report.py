@@ -7,8 +7,7 @@ import math
 from pathlib import Path
 from typing import Optional
 
-from orchestrator.ladder.report import machine_info
-from orchestrator.ladder.statistics import pareto_front
+from orchestrator.ladder.report import draw_pareto_front, machine_info
 
 
 def _pct(e, se) -> str:
@@ -118,15 +117,7 @@ def _pareto_panel(ax, rows: list[dict], m: str, name: str, lim: float) -> None:
             textcoords="offset points",
         )
         pts.append((r["cost_s"], abs(100 * e)))
-    front = pareto_front(pts)
-    if front:
-        ax.plot(
-            [pts[i][0] for i in front],
-            [pts[i][1] for i in front],
-            "k--",
-            lw=0.8,
-            label="Pareto front",
-        )
+    draw_pareto_front(ax, pts)
     ref = next((r for r in rows if r["rung"] == "ref"), None)
     if ref:
         ax.axvline(ref["cost_s"], color="grey", ls=":", lw=0.8, label="reference cost")

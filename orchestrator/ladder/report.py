@@ -109,6 +109,19 @@ def values_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def draw_pareto_front(ax, pts: list[tuple[float, float]]) -> None:
+    """The Pareto front of (cost, error) points as a dashed line (statistics.pareto_front)."""
+    front = pareto_front(pts)
+    if front:
+        ax.plot(
+            [pts[i][0] for i in front],
+            [pts[i][1] for i in front],
+            "k--",
+            lw=0.8,
+            label="Pareto front",
+        )
+
+
 def pareto_plot(rows: list[dict], path: Path, title: str = "") -> Path:
     """Cost (loop seconds per run, bed packing included) against |error| of z_sink and t_sink."""
     import matplotlib
@@ -151,15 +164,7 @@ def _pareto_panel(ax, rows: list[dict], m: str, name: str, colors: dict) -> None
         )
         ax.annotate(r["rung"], (c, e), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
         pts.append((c, e))
-    front = pareto_front(pts)
-    if front:
-        ax.plot(
-            [pts[i][0] for i in front],
-            [pts[i][1] for i in front],
-            "k--",
-            lw=0.8,
-            label="Pareto front",
-        )
+    draw_pareto_front(ax, pts)
     ref = next((r for r in rows if r["rung"] == "ref"), None)
     if ref:
         ax.axvline(ref["cost_s"], color="grey", lw=0.8, ls=":")
