@@ -49,15 +49,42 @@ def _wait_for(cond, what: str, timeout: float = 300):
     pytest.fail(f"never reached: {what}")
 
 
-def _engine_pids(marker: str) -> list[int]:
-    """Engines (orchestrator.engines.lammps.worker children) still running in the folder named
-    by `marker`."""
-    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
-    return [
-        int(ln.split()[0])
-        for ln in out.splitlines()[1:]
-        if "orchestrator.engines.lammps.worker" in ln and marker in ln
-    ]
+def _engine_pids(under: Path) -> list[int]:
+    """Engines (orchestrator.engines.lammps.worker processes) whose working folder is `under` or
+    inside it. The worker is started with the deck's bare name in its run folder, so the folder
+    is found from /proc/PID/cwd, not from the command line."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            args = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            cwd = Path(os.readlink(proc / "cwd"))
+        except OSError:  # the process ended while being looked at, or is not ours to read
+            continue
+        if "orchestrator.engines.lammps.worker" in args and cwd.is_relative_to(under):
+            pids.append(int(proc.name))
+    return pids
+
+
+def test_engine_pids_finds_a_worker_in_its_folder(tmp_path):
+    """The orphan check below can fail: a process named like the engine worker, running in a
+    folder of the cache, is found; once it has ended it is not."""
+    folder = tmp_path / "beds" / ".abc.tmp-1"
+    folder.mkdir(parents=True)
+    fake = subprocess.Popen(
+        ["python3", "-c", "import time; time.sleep(60)", "orchestrator.engines.lammps.worker"],
+        cwd=folder,
+    )
+    try:
+        assert _wait_for(lambda: _engine_pids(tmp_path / "beds"), "the worker seen", 10) == [
+            fake.pid
+        ]
+        assert not _engine_pids(tmp_path / "elsewhere")
+    finally:
+        fake.kill()
+        fake.wait()
+    assert not _engine_pids(tmp_path / "beds")
 
 
 def _term(proc: subprocess.Popen) -> tuple[int, str]:
@@ -90,7 +117,7 @@ def test_sigterm_in_bed_then_in_sink_then_resume(tmp_path):
     assert "interrupted" in err and "run it again" in err
     assert not list(beds.glob(".*.tmp-*")), "the bed's temporary folder was left in the cache"
     assert not list(beds.glob("*/bed.json")), "an interrupted bed must not be in the cache"
-    assert not _engine_pids(".tmp-"), "an engine outlived sinkdem"
+    assert not _engine_pids(beds), "an engine outlived sinkdem"
     # ---- 2: again: the bed is packed, then SIGTERM during the sink, after a restart point
     proc = _start(out, env)
     _wait_for(lambda: list(out.glob("sink.restart.*")), "a restart point of the sink")
@@ -105,6 +132,7 @@ def test_sigterm_in_bed_then_in_sink_then_resume(tmp_path):
     size = (out / "traj.raw").stat().st_size
     time.sleep(1.0)
     assert (out / "traj.raw").stat().st_size == size, "the engine still writes after sinkdem exited"
+    assert not _engine_pids(tmp_path), "an engine outlived sinkdem"
     # ---- 3: the same command continues from the restart point and ends ok
     again = subprocess.run(
         SINKDEM + ARGS + ["-o", str(out), "--json"],
