@@ -13,7 +13,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-RECOMPUTED = ["paper-full", "paper-full-gaps"]
+# every committed campaign table with its summary
+RECOMPUTED = sorted(
+    d.name
+    for d in (ROOT / "docs" / "data").iterdir()
+    if (d / "results.csv").exists() and (d / "summary.json").exists()
+)
 
 
 def _flat(x, p=""):
@@ -68,3 +73,9 @@ def test_table_mode_needs_a_table(tmp_path):
     )
     assert p.returncode == 2 and "results.csv" in p.stderr
     assert not (tmp_path / "summary.json").exists()
+
+
+def test_the_committed_tables_are_found():
+    assert {"paper-full", "paper-full-gaps", "paper-full-replicates", "mass-sweep"} <= set(
+        RECOMPUTED
+    )
