@@ -255,3 +255,57 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     r = S.load_scene("ci").bead.radius_m
     assert abs(bed["surface_height_m"] - ref["surface_height_m"]) < 0.5 * r
     assert len(read_atoms(folder / "bed.data").type) == bed["bead_count"]
+
+
+FAST = ["--set", "settle.protocol=fast"]
+
+
+def test_the_fast_bed_resumes_with_its_own_rest_test():
+    """A fast bed (bed_fast.in.j2) is continued by bed_resume.in.j2 with the fast deck's settle
+    block: its rest test starts after the drop (fast_drop_steps), not after the pour's fall."""
+    target = S.Target.of(S.load_scene("ci", sets=["settle.protocol=fast"]))
+    bed = render_target(target, "bed", friction=0.1)
+    resume = render_target(
+        target,
+        "bed_resume",
+        friction=0.1,
+        resume_file="bed.restart.1",
+        bed_restart_every_steps=EVERY,
+    ).text
+
+    def block(text):
+        return sorted(ln for ln in _settle_block(text) if not ln.startswith("#"))
+
+    assert block(resume) == block(bed.text)
+    drop = f"(step>={target.derived.bed.min_steps})"
+    assert drop not in "".join(block(bed.text)), "the fast deck's rest test is the pour's"
+    assert R.resumable(bed, "lammps")
+
+
+@pytest.mark.engine
+def test_sigkill_during_a_fast_bed_continues_from_its_restart_point(tmp_path, started):
+    """The fast protocol's bed (issue 29: beds survive kills) as the target protocol's above."""
+    cache = tmp_path / "cache"
+    every = 1000
+    args = ["bed", "ci", *FAST, "--restart-steps", str(every), "--no-progress", "--json"]
+    key = S.bed_key(S.load_scene("ci", sets=["settle.protocol=fast"]))
+    proc = subprocess.Popen(
+        SINKDEM + args + ["--bed-cache", str(cache)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    started.append(proc)
+    tmp = _wait_for(lambda: _restart_written(f".{key}.tmp-*", cache), "a restart point")[0]
+    proc.kill()
+    proc.wait()
+    _wait_for(lambda: not _engines(tmp), "the engine to die with its parent", timeout=30)
+    done = subprocess.run(
+        SINKDEM + args + ["--bed-cache", str(cache)], capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, done.stderr
+    bed = json.loads(done.stdout)
+    assert bed["key"] == key and bed["protocol"] == "fast" and bed["restart_every_steps"] == every
+    assert bed["resumed_from_step"] > 0 and bed["resumed_from_step"] % every == 0
+    assert bed["settle_steps"] > bed["resumed_from_step"]
+    assert not [p.name for p in cache.iterdir() if p.name.startswith(".")], "temporary folders left"
+    assert len(read_atoms(cache / key / "bed.data").type) == bed["bead_count"]

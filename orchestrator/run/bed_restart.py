@@ -1,10 +1,10 @@
 """Restart points of bed packing: a killed packing continues from the last one, not from step 0.
 
-The bed deck (bed.in, rendered from bed.in.j2, whose templates the bed key hashes) is run through a
-wrapper deck (`bed.run.in`, from the opt-in template bed_restart.in.j2) that sets `restart N
-bed.restart.1 bed.restart.2` and includes it: the engine writes a restart point every N steps, in
-two files in turn, and the bed is packed by the same deck as without them (only a bed deck
-rendered from bed.in.j2, the one bed_resume.in.j2 continues: `resumable`). N is
+The bed deck (bed.in, rendered from bed.in.j2 or, for the fast protocol, bed_fast.in.j2, whose
+templates the bed key hashes) is run through a wrapper deck (`bed.run.in`, from the opt-in template
+bed_restart.in.j2) that sets `restart N bed.restart.1 bed.restart.2` and includes it: the engine
+writes a restart point every N steps, in two files in turn, and the bed is packed by the same deck
+as without them (only the shipped bed decks bed_resume.in.j2 continues: `resumable`). N is
 `restart_every_steps`: RESTART_WALL_S of one core at the estimator's bed cost for the bed's bead
 count (data/throughput.json), a multiple of the rest test's interval; none for a bed expected to
 settle in less (small beds).
@@ -64,10 +64,14 @@ def restart_every_steps(target: S.Target, given: Optional[int] = None) -> int:
     return int(steps // bed.check_steps) * bed.check_steps
 
 
+RESUMABLE_DECKS = ("bed.in.j2", "bed_fast.in.j2")
+"""The bed decks bed_resume.in.j2 continues (their settle blocks: tests/test_bed_restart.py)."""
+
+
 def resumable(deck, backend: str) -> bool:
-    """True when the rendered bed deck `deck` (decks.render.RenderedDeck) is bed.in.j2's, the deck
-    bed_resume.in.j2 continues; another bed deck (another protocol's) gets no restart points."""
-    return any(t.name == f"{backend}/bed.in.j2" for t in deck.templates)
+    """True when the rendered bed deck `deck` (decks.render.RenderedDeck) is one bed_resume.in.j2
+    continues (RESUMABLE_DECKS); another bed deck (a user's own) gets no restart points."""
+    return any(t.name in {f"{backend}/{name}" for name in RESUMABLE_DECKS} for t in deck.templates)
 
 
 def restart_dir(cache: Path, key: str) -> Path:

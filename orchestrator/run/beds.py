@@ -153,7 +153,7 @@ def _pack_new(
     if scene.settle.protocol == "target":
         return _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
     if scene.settle.protocol == "fast":
-        return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt)
+        return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
     packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
     return bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, [packed], packed)
 
@@ -315,14 +315,21 @@ def _pack_to_target(
 
 
 def _pack_fast(
-    target: S.Target, tmp: Path, cache: Path, np_ranks: int, threads: int, on_log, on_attempt
+    target: S.Target,
+    tmp: Path,
+    cache: Path,
+    np_ranks: int,
+    threads: int,
+    on_log,
+    on_attempt,
+    every: int = 0,
 ) -> BedInfo:
     """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only
-    on a miss."""
+    on a miss; restart points every `every` steps, as the other protocols'."""
     scene = target.scene
 
     def pack(mu: float) -> Packed:
-        return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu)
+        return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu, every=every)
 
     packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
     if verdict.accepted is None:

@@ -53,11 +53,13 @@ def settle_factor(tab: dict, mu: float) -> float:
 
 def expected_bed_steps(d, friction: Optional[float] = None) -> int:
     """Steps one bed of `d` (a run's `Derived` numbers, scene/numbers.py) is expected to settle
-    in: int(settle_factor(mu) x its free-fall steps d.bed.min_steps), mu the settling friction
-    (default: the bed's, d.bed.friction). The one rule of the estimator, the progress bar and the
-    bed's restart points."""
+    in: int(f x settle_factor(mu) x its free-fall steps d.bed.min_steps), mu the settling
+    friction (default: the bed's, d.bed.friction), f the protocol's d.bed.settle_steps_fraction (a
+    fast bed's steps over a pour's; 1 for a pour). The one rule of the estimator, the progress bar
+    and the bed's restart points."""
     mu = d.bed.friction if friction is None else friction
-    return int(settle_factor(throughput(d.backend), mu) * d.bed.min_steps)
+    f = d.bed.settle_steps_fraction
+    return int(f * settle_factor(throughput(d.backend), mu) * d.bed.min_steps)
 
 
 def bed_particle_step_s(tab: dict, particles: int) -> float:

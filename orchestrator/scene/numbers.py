@@ -127,6 +127,7 @@ class BedNumbers(DeckNumbers):
     initial_temperature_K: float  # m_b 0.01 g r / (3 k_B): k_B T = m_b v^2 / 3
     liggghts_insert_bottom_m: float  # 0.5 r
     liggghts_insert_height_m: float  # max(h_lattice, 0.5 r + 2 r + N V_b / (0.22 pi (R_ins - r)^2))
+    settle_steps_fraction: float = 1.0  # fast protocol: its settling steps / a pour's (measured)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -291,7 +292,17 @@ def _bed_numbers(s, backend: str, fill: D.LatticeFill) -> BedNumbers:
         initial_temperature_K=m_b * 0.01 * g * r / (3.0 * BOLTZMANN_J_K),
         liggghts_insert_bottom_m=0.5 * r,
         liggghts_insert_height_m=height,
+        settle_steps_fraction=fast_settle_fraction(s, backend),
     )
+
+
+def fast_settle_fraction(s, backend: str) -> float:
+    """Settling steps of a fast bed (settle.protocol = "fast") over those of a pour of the same
+    beads at the same friction: the backend's measured `fast_settle_fraction`
+    (data/throughput.json); 1 for every other protocol."""
+    if s.settle.protocol != "fast":
+        return 1.0
+    return float(throughput(backend).get("fast_settle_fraction", 1.0))
 
 
 def _sink_numbers(s, backend: str, fill: D.LatticeFill) -> SinkNumbers:
