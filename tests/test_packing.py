@@ -217,3 +217,41 @@ def test_a_jump_across_the_target_stops_once_the_bracket_is_below_the_step():
 def test_minimum_friction_step_follows_the_tolerance():
     assert P.min_friction_step(0.02) == pytest.approx(0.0075)
     assert P.min_friction_step(0.0001) == P.MU_STEP_FLOOR
+
+
+FAST_FULL = [
+    "settle.protocol=fast",
+    "container.packing_fraction=0.629",
+    "container.bed_depth_m=0.25628",
+    "settle.target_tolerance=0.005",
+]
+"""The full-scale fast beds of docs/data/paper-full-fast (the study's scene at the packing of its
+poured replicate beds, 0.629 by centres)."""
+
+
+def test_estimator_prices_the_full_scale_fast_bed_from_its_measured_steps():
+    """Issue 29: beds priced within 25 % at full scale. The fast bed of seed 1 (1.75e5 beads)
+    settled in 9 128 steps (its bed.json); a pour's price at its friction is 11 747, 29 % more,
+    so the fast protocol is priced at fast_settle_fraction of it (data/throughput.json)."""
+    import json
+    from pathlib import Path
+
+    from orchestrator import scene as S
+    from orchestrator.campaign.estimate import estimate_scene
+
+    root = Path(__file__).resolve().parents[1]
+    measured = json.loads(
+        (root / "docs/data/paper-full-fast/bed-82e3b1511290abd4.json").read_text()
+    )
+    v1 = str(root / "examples" / "scenes" / "paper-fast-v1.toml")
+    scene = S.load_scene(v1, sets=FAST_FULL, seed=1)
+    assert S.bed_key(scene) == measured["key"], "not the scene of the measured bed"
+    assert measured["protocol"] == "fast" and measured["bead_count"] > 1.7e5
+    priced = estimate_scene(scene).bed_steps
+    assert abs(priced / measured["settle_steps"] - 1) < 0.25
+    poured = S.load_scene(
+        v1,
+        sets=FAST_FULL[1:]
+        + ['settle.protocol="poured"', f"settle.friction={measured['settle_friction']}"],
+    )
+    assert estimate_scene(poured).bed_steps / measured["settle_steps"] > 1.25  # the old price
