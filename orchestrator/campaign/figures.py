@@ -29,7 +29,7 @@ from orchestrator.run.result import FINISHED  # noqa: E402
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g  # noqa: E402
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     """Lay out, write (120 dpi) and close a report figure; returns its path."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -91,7 +91,7 @@ def fig_dynamics(df: pd.DataFrame, cdir: Path, path: Path) -> Path | None:
         "sqrt(z$_{max}$/g$_{eff}$); positive down)",
         fontsize=10,
     )
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_engines(groups: list[tuple[str, pd.DataFrame, Path]], path: Path) -> Path | None:
@@ -140,10 +140,10 @@ def fig_engines(groups: list[tuple[str, pd.DataFrame, Path]], path: Path) -> Pat
     fig.suptitle(
         "The same scene on each engine: the intruder's depth and speed (positive down)", fontsize=10
     )
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _plain_log_ticks(axis) -> None:
+def plain_log_ticks(axis) -> None:
     """Ticks at 1, 2, 5 x 10^k on a log axis, written plainly (no minor labels)."""
     axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
@@ -231,5 +231,5 @@ def fig_scaling(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
         a.legend(fontsize=7)
         for axis, scale in ((a.xaxis, a.get_xscale()), (a.yaxis, a.get_yscale())):
             if scale == "log":
-                _plain_log_ticks(axis)
-    return _save(fig, path)
+                plain_log_ticks(axis)
+    return save_figure(fig, path)

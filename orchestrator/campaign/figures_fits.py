@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.campaign.figures import _plain_log_ticks, _save  # selects the Agg backend
+from orchestrator.campaign.figures import plain_log_ticks, save_figure  # selects the Agg backend
 import matplotlib.pyplot as plt
 from orchestrator.scene.gravity import G_EARTH_M_S2, describe_g
 
@@ -89,8 +89,8 @@ def fig_eq1(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)
     for a in ax[1:]:
-        _plain_log_ticks(a.xaxis)
-    return _save(fig, path)
+        plain_log_ticks(a.xaxis)
+    return save_figure(fig, path)
 
 
 def _mass_curves(sk: dict, lam: float, mm: np.ndarray) -> tuple[list[float], list[float]]:
@@ -170,7 +170,7 @@ def fig_mass(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
@@ -206,7 +206,7 @@ def fig_lambda(df: pd.DataFrame, summary: dict, path: Path) -> Path | None:
     ax.set_ylim(bottom=0, top=max(np.nanmax(R) * 1.3, np.nanmax(lf) * 1.3))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _accel_run(ok: pd.DataFrame) -> pd.Series:
@@ -290,5 +290,5 @@ def fig_accel(df: pd.DataFrame, cdir: Path, path: Path) -> tuple[Path, dict] | N
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    _save(fig, path)
+    save_figure(fig, path)
     return path, _accel_info(r, g, ks, ki, t)
