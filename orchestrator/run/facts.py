@@ -68,7 +68,9 @@ def default_run_dir(target: S.Target) -> Path:
     return Path("runs") / f"{t.scene.name}-{t.spec_hash[:10]}"
 
 
-def provenance(scene: S.Scene, backend: str, np_ranks: int, threads: int) -> dict:
+def provenance(backend: str, np_ranks: int, threads: int) -> dict:
+    """Where and by what a run was made: sinkdem, the engine and its version, ranks and threads,
+    Python, host and time (spec.json's `provenance`)."""
     return {
         "sinkdem_version": __version__,
         "backend": backend,

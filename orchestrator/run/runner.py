@@ -87,7 +87,7 @@ def prepare_run(target: S.Target, opts: RunOptions) -> PreparedRun:
     scene = target.scene
     run_dir = Path(opts.run_dir) if opts.run_dir else default_run_dir(target)
     bed_deck, sink_deck = check_target(target)
-    prov = provenance(scene, target.backend, opts.np_ranks, opts.threads)
+    prov = provenance(target.backend, opts.np_ranks, opts.threads)
     templates = {t.name: t for t in bed_deck.templates + sink_deck.templates}
     spec_doc = {
         "spec_hash": target.spec_hash,
