@@ -257,7 +257,8 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     assert len(read_atoms(folder / "bed.data").type) == bed["bead_count"]
 
 
-FAST = ["--set", "settle.protocol=fast"]
+FAST = ["--set", "settle.protocol=fast", "--set", "container.packing_fraction=0.55"]
+"""A fast ci bed: 0.55 by centres is in reach of the dense start (ci packs 0.5475-0.5586)."""
 
 
 def test_the_fast_bed_resumes_with_its_own_rest_test():
@@ -288,7 +289,7 @@ def test_sigkill_during_a_fast_bed_continues_from_its_restart_point(tmp_path, st
     cache = tmp_path / "cache"
     every = 1000
     args = ["bed", "ci", *FAST, "--restart-steps", str(every), "--no-progress", "--json"]
-    key = S.bed_key(S.load_scene("ci", sets=["settle.protocol=fast"]))
+    key = S.bed_key(S.load_scene("ci", sets=[FAST[1], FAST[3]]))
     proc = subprocess.Popen(
         SINKDEM + args + ["--bed-cache", str(cache)],
         stdout=subprocess.DEVNULL,

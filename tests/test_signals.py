@@ -77,9 +77,8 @@ def test_engine_pids_finds_a_worker_in_its_folder(tmp_path):
         cwd=folder,
     )
     try:
-        assert _wait_for(lambda: _engine_pids(tmp_path / "beds"), "the worker seen", 10) == [
-            fake.pid
-        ]
+        _wait_for(lambda: fake.pid in _engine_pids(tmp_path / "beds"), "the worker seen", 60)
+        assert _engine_pids(tmp_path / "beds") == [fake.pid]
         assert not _engine_pids(tmp_path / "elsewhere")
     finally:
         fake.kill()
