@@ -4,7 +4,8 @@
 
 Measured beds: the full-scale campaigns' results (docs/data/paper-full*/results.csv: bed key,
 bed_wall_s, packing_attempts, settle_friction, np of the run that used the bed), the paper-fast bed
-of docs/data/paper-fast-run/bed.json and the LIGGGHTS bed of
+of docs/data/paper-fast-run/bed.json, the fast beds of docs/data/paper-full-fast/bed-*.json and the
+LIGGGHTS bed of
 docs/data/paper-full-liggghts/bed-b940f673-attempt-*.json (with their settling steps). Each bed's
 scene is the campaign's run with that bed key (examples/*.toml). Estimate: `estimate(target)`
 (orchestrator/campaign/estimate.py) on the bed's number of MPI ranks (mpi_speedup). The settling
@@ -28,7 +29,7 @@ from orchestrator.campaign.estimate import (  # noqa: E402
     mpi_speedup,
 )
 from orchestrator.campaign.model import load_campaign  # noqa: E402
-from orchestrator.scene.cost import settle_factor  # noqa: E402
+from orchestrator.scene.cost import expected_bed_steps  # noqa: E402
 from orchestrator.ladder.report import write_doc_block  # noqa: E402
 
 DATA = ROOT / "docs" / "data"
@@ -56,6 +57,9 @@ NOTES = {
     "sooner, which the price does not model",
     "b512a5ba1545b878": "in sample: its cost per particle-step is the table's full-scale bed cost",
     "b940f673927e6bb8": "in sample: the LIGGGHTS full-scale bed cost",
+    "82e3b1511290abd4": "packed 2026-12-17 on a machine at 0.46 of the table's speed (its sink ran "
+    "at 2.24e6 particle-steps/s on 2 ranks, issue 29's baseline sink at 4.85e6): its steps are "
+    "priced within 0.4 %",
 }
 
 
@@ -95,7 +99,20 @@ def json_beds() -> list[dict]:
         json.loads((DATA / "paper-full-liggghts" / f"bed-b940f673-attempt-{n}.json").read_text())
         for n in (1, 2)
     ]
-    return [
+    fast = [
+        {
+            "key": b["key"],
+            "campaign": "paper-full-fast (the fast protocol, one attempt)",
+            "target": S.Target.of(S.load_scene(V1, sets=FAST_SETS, seed=seed)),
+            "np": 2,
+            "measured_s": b["wall_s"],
+            "attempts": len(b["attempts"]),
+            "friction": b["settle_friction"],
+            "steps": [a["settle_steps"] for a in b["attempts"]],
+        }
+        for seed, b in fast_beds()
+    ]
+    return fast + [
         {
             "key": pf["key"],
             "campaign": "paper-fast-run (paper-fast of that day: v1, settle.friction 0.09)",
@@ -119,13 +136,34 @@ def json_beds() -> list[dict]:
     ]
 
 
+FAST_SETS = [
+    "settle.protocol=fast",
+    "container.packing_fraction=0.629",
+    "container.bed_depth_m=0.25628",
+    "settle.target_tolerance=0.005",
+]
+"""The full-scale fast beds' scene (examples/paper_full_fast.toml)."""
+
+
+def fast_beds() -> list[tuple[int, dict]]:
+    """(seed, bed.json) of the committed full-scale fast beds, docs/data/paper-full-fast/bed-*.json,
+    the seed from the campaign's table."""
+    seeds = {
+        r["bed_key"]: int(float(r["seed"]))
+        for r in csv.DictReader(open(DATA / "paper-full-fast" / "results.csv"))
+    }
+    beds = [
+        json.loads(p.read_text()) for p in sorted((DATA / "paper-full-fast").glob("bed-*.json"))
+    ]
+    return [(seeds[b["key"]], b) for b in beds if b["key"] in seeds]
+
+
 def price(row: dict) -> dict:
     t = row["target"]
     e = estimate(t)
     sp = mpi_speedup(row["np"], t.backend)
     mus = bed_frictions(t.scene)
-    tab = S.throughput_table()[t.backend]
-    steps = [int(settle_factor(tab, mu) * t.derived.bed.min_steps) for mu in mus]
+    steps = [expected_bed_steps(t.derived, mu) for mu in mus]
     return {
         **row,
         "estimate_s": e.bed_wall_s / sp,
