@@ -99,9 +99,10 @@ def estimate(target: S.Target) -> Estimate:
 
 def bed_frictions(scene: S.Scene) -> list[float]:
     """The settling frictions of the beds a bed's packing is priced at: a poured bed's one friction
-    (settle.friction, else the material's); a fast bed's predicted one; for the target protocol the attempts the friction search
-    makes (packing.replay from settle.friction or the prior) on the full-scale beds' measured
-    phi(mu) (packing.phi_full_scale, by the scene's measure), as many as it packs until it stops."""
+    (settle.friction, else the material's); a fast bed's predicted one; for the target protocol
+    the attempts the friction search makes (packing.replay from settle.friction or the prior) on
+    the full-scale beds' measured phi(mu) (packing.phi_full_scale, by the scene's measure), as many
+    as it packs until it stops."""
     st = scene.settle
     if st.protocol == "fast":  # one bed at the friction the calibration predicts (a miss: a second)
         from orchestrator.run.fast_packing import predicted_friction
