@@ -153,3 +153,17 @@ def test_results_name_what_is_inside_the_campaign_folder_relative_to_it(tmp_path
     assert row["bed_origin.folder"] == row["bed_origin.asked"] == f"beds/{key}"
     assert row["run_dir"] == f"runs/{rid}"
     assert not any(str(tmp_path) in str(v) for v in row.to_numpy())
+
+
+def test_campaign_json_names_its_bed_cache_as_an_absolute_path(tmp_path, monkeypatch):
+    """A campaign started with a relative -o (and no SINKDEM_CACHE) records where its beds were,
+    not a path that means another folder from another working directory."""
+    from pathlib import Path
+
+    from orchestrator.campaign.model import load_campaign, write_campaign_json
+
+    monkeypatch.delenv("SINKDEM_CACHE", raising=False)
+    monkeypatch.chdir(tmp_path)
+    write_campaign_json(load_campaign(ROOT / "examples" / "demo.toml"), Path("out"))
+    doc = json.loads((tmp_path / "out" / "campaign.json").read_text())
+    assert doc["bed_cache"] == str((tmp_path / "out" / "beds").resolve())

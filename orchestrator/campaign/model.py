@@ -336,7 +336,7 @@ def write_campaign_json(c: Campaign, cdir: Path) -> None:
 
     cdir.mkdir(parents=True, exist_ok=True)
     doc = c.to_dict()
-    doc["bed_cache"] = str(bed_cache_dir(cdir))
+    doc["bed_cache"] = str(bed_cache_dir(cdir).resolve())  # where the beds were, from any cwd
     old = cdir / "campaign.json"
     if old.exists():
         prev_doc = json.loads(old.read_text())
