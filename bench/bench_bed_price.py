@@ -103,14 +103,14 @@ def json_beds() -> list[dict]:
         {
             "key": b["key"],
             "campaign": "paper-full-fast (the fast protocol, one attempt)",
-            "target": S.Target.of(S.load_scene(V1, sets=FAST_SETS, seed=seed)),
+            "target": target,
             "np": 2,
             "measured_s": b["wall_s"],
             "attempts": len(b["attempts"]),
             "friction": b["settle_friction"],
             "steps": [a["settle_steps"] for a in b["attempts"]],
         }
-        for seed, b in fast_beds()
+        for target, b in fast_beds()
     ]
     return fast + [
         {
@@ -136,26 +136,15 @@ def json_beds() -> list[dict]:
     ]
 
 
-FAST_SETS = [
-    "settle.protocol=fast",
-    "container.packing_fraction=0.629",
-    "container.bed_depth_m=0.25628",
-    "settle.target_tolerance=0.005",
-]
-"""The full-scale fast beds' scene (examples/paper_full_fast.toml)."""
-
-
-def fast_beds() -> list[tuple[int, dict]]:
-    """(seed, bed.json) of the committed full-scale fast beds, docs/data/paper-full-fast/bed-*.json,
-    the seed from the campaign's table."""
-    seeds = {
-        r["bed_key"]: int(float(r["seed"]))
-        for r in csv.DictReader(open(DATA / "paper-full-fast" / "results.csv"))
-    }
+def fast_beds() -> list[tuple[S.Target, dict]]:
+    """(target, bed.json) of the committed full-scale fast beds (docs/data/paper-full-fast/
+    bed-*.json), each target the run of examples/paper_full_fast.toml with that bed key."""
+    c = load_campaign(ROOT / "examples" / "paper_full_fast.toml")
+    targets = {c.target(r).bed_key: c.target(r) for r in c.runs}
     beds = [
         json.loads(p.read_text()) for p in sorted((DATA / "paper-full-fast").glob("bed-*.json"))
     ]
-    return [(seeds[b["key"]], b) for b in beds if b["key"] in seeds]
+    return [(targets[b["key"]], b) for b in beds]
 
 
 def price(row: dict) -> dict:

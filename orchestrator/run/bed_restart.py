@@ -4,7 +4,7 @@ The bed deck (bed.in, rendered from bed.in.j2 or, for the fast protocol, bed_fas
 templates the bed key hashes) is run through a wrapper deck (`bed.run.in`, from the opt-in template
 bed_restart.in.j2) that sets `restart N bed.restart.1 bed.restart.2` and includes it: the engine
 writes a restart point every N steps, in two files in turn, and the bed is packed by the same deck
-as without them (only the shipped bed decks bed_resume.in.j2 continues: `resumable`). N is
+as without them (only the shipped bed decks, the ones bed_resume.in.j2 continues: `resumable`). N is
 `restart_every_steps`: RESTART_WALL_S of one core at the estimator's bed cost for the bed's bead
 count (data/throughput.json), a multiple of the rest test's interval; none for a bed expected to
 settle in less (small beds).
