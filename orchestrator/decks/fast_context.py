@@ -7,18 +7,13 @@ equations are in scene/fast_bed.py.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from orchestrator.decks.variables_bed import Var as BedVar
 from orchestrator.scene.fast_bed import START_PACKING_FRACTION, fast_bed_numbers
 
 
-@dataclass(frozen=True)
-class Var:
-    name: str
-    unit: str
-    meaning: str
-    source: str
-    decks: str = "bed (fast)"
+def Var(name: str, unit: str, meaning: str, source: str, decks: str = "bed (fast)") -> BedVar:
+    """A template variable (variables_bed.Var) of these decks by default."""
+    return BedVar(name, unit, meaning, source, decks)
 
 
 FAST_VARIABLES = [

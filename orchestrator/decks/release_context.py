@@ -21,8 +21,8 @@ default (the sink deck is then sink.in.j2, and no run id changes):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+from orchestrator.decks.variables_bed import Var as BedVar
 from orchestrator import scene as S
 from orchestrator.analysis.surface import ENVELOPE_DEPTH_RADII, envelope_points
 from orchestrator.scene.numbers import steps_of
@@ -34,15 +34,9 @@ LOAD_RAMP_FACTOR, LOAD_HOLD_FACTOR = 2, 2
 """The gravity ramp and the hold after it, in units of the relaxation t_L."""
 
 
-@dataclass(frozen=True)
-class Var:
-    """Same fields as variables.Var (that module imports this one)."""
-
-    name: str
-    unit: str
-    meaning: str
-    source: str
-    decks: str = "sink"
+def Var(name: str, unit: str, meaning: str, source: str, decks: str = "sink") -> BedVar:
+    """A template variable (variables_bed.Var) of these decks by default."""
+    return BedVar(name, unit, meaning, source, decks)
 
 
 RELEASE_VARIABLES = [
