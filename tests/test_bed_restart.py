@@ -257,8 +257,19 @@ def test_sigkill_during_bed_packing_continues_from_its_restart_point(tmp_path, s
     assert len(read_atoms(folder / "bed.data").type) == bed["bead_count"]
 
 
-FAST = ["--set", "settle.protocol=fast", "--set", "container.packing_fraction=0.55"]
-"""A fast ci bed: 0.55 by centres is in reach of the dense start (ci packs 0.5475-0.5586)."""
+FAST_SETS = [
+    "settle.protocol=fast",
+    "container.packing_fraction=0.55",
+    "settle.target_tolerance=0.06",
+    "settle.max_attempts=1",
+]
+"""A fast ci bed in one attempt. A continued packing does not repeat the uninterrupted one step
+for step, and the core packing of a 660-bead bed moves with that: continued from steps 1000 to 6000
+at its predicted friction it packed 0.520 to 0.538 by centres. At the default tolerance (0.02) a
+continued first attempt could miss 0.55 and the search pack its second attempt from step 0
+(resumed_from_step None: a red CI). The wide tolerance keeps the test on the restart; with one
+attempt allowed, a miss is a PackingError, not a quiet repack."""
+FAST = [a for s in FAST_SETS for a in ("--set", s)]
 
 
 def test_the_fast_bed_resumes_with_its_own_rest_test():
@@ -289,7 +300,7 @@ def test_sigkill_during_a_fast_bed_continues_from_its_restart_point(tmp_path, st
     cache = tmp_path / "cache"
     every = 1000
     args = ["bed", "ci", *FAST, "--restart-steps", str(every), "--no-progress", "--json"]
-    key = S.bed_key(S.load_scene("ci", sets=[FAST[1], FAST[3]]))
+    key = S.bed_key(S.load_scene("ci", sets=FAST_SETS))
     proc = subprocess.Popen(
         SINKDEM + args + ["--bed-cache", str(cache)],
         stdout=subprocess.DEVNULL,
@@ -306,6 +317,7 @@ def test_sigkill_during_a_fast_bed_continues_from_its_restart_point(tmp_path, st
     assert done.returncode == 0, done.stderr
     bed = json.loads(done.stdout)
     assert bed["key"] == key and bed["protocol"] == "fast" and bed["restart_every_steps"] == every
+    assert len(bed["attempts"]) == 1, bed["attempts"]
     assert bed["resumed_from_step"] > 0 and bed["resumed_from_step"] % every == 0
     assert bed["settle_steps"] > bed["resumed_from_step"]
     assert not [p.name for p in cache.iterdir() if p.name.startswith(".")], "temporary folders left"
