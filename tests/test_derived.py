@@ -115,6 +115,20 @@ def test_rest_window_contact_and_linear_tangential(moon):
     )
 
 
+@pytest.mark.parametrize("g_eff", ["earth", "moon", "vesta"])
+def test_checkpoints_are_the_asked_interval_in_whole_rest_checks(g_eff):
+    """output.checkpoint_interval_s in steps, rounded to whole rest checks (a resumed run tests at
+    the same steps), not to whole windows: at full scale on the Moon a window (13 020 steps) is
+    40 min of one core, which a run stopped just before its next checkpoint lost."""
+    scene = S.load_scene("paper-fast", g_eff=g_eff)
+    d = S.Derived.of(scene)
+    asked = scene.output.checkpoint_interval_s / d.sink.timestep_s
+    every, c = d.sink.checkpoint_every_steps, d.sink.rest_check_steps
+    assert every % c == 0 and every >= c
+    assert abs(every - asked) <= c / 2 or (every == c and asked < c)
+    assert every < d.sink.rest_window_steps
+
+
 def test_the_deck_variables_are_the_derived_numbers(moon):
     t = S.Target.of(moon, "liggghts")
     d = t.derived

@@ -26,6 +26,39 @@ from orchestrator.run.result import read_result
 from orchestrator.run.sink import finish_sink
 
 RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
+KEEP_RESTART_POINTS = 2
+"""Sink restart points kept while a run goes on: the newest, and the one before it for when a kill
+cut the newest (resume_run falls back to it). At full scale each is about 60 MB, and a Moon run
+checkpointed every 0.02 s writes two dozen."""
+
+
+def restart_points(run_dir: Path) -> list:
+    """The sink restart points `sink.restart.<step>` in `run_dir`, newest first: (step, path)."""
+    return sorted(
+        ((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
+        reverse=True,
+    )
+
+
+def prune_restart_points(run_dir: Path, keep: int = KEEP_RESTART_POINTS) -> list:
+    """Remove every restart point of `run_dir` but the newest `keep`; returns the paths removed."""
+    gone = [p for _, p in restart_points(run_dir)[keep:]]
+    for p in gone:
+        p.unlink(missing_ok=True)
+    return gone
+
+
+class PruningFeed:
+    """The sink's on_log: each chunk of the engine's log to `feed`, then the restart points beyond
+    the newest KEEP_RESTART_POINTS removed. The engine's supervisor reads the log once per poll, so
+    a run keeps at most KEEP_RESTART_POINTS plus the restart points of one poll interval."""
+
+    def __init__(self, feed, run_dir: Path):
+        self.feed, self.run_dir = feed, Path(run_dir)
+
+    def __call__(self, text: str) -> None:
+        self.feed(text)
+        prune_restart_points(self.run_dir)
 
 
 @dataclass
@@ -57,10 +90,7 @@ def _restart_point(run_dir: Path, spec_hash_: str) -> Optional[ResumePoint]:
     except (OSError, json.JSONDecodeError):
         return None
     rel = release_line(log.read_text(errors="replace"))
-    files = sorted(
-        ((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
-        reverse=True,
-    )
+    files = restart_points(run_dir)
     if rel is None or not files:
         return None
     attempt = 1 + len(list(run_dir.glob("log.sink.resume*")))
@@ -91,7 +121,7 @@ def resume_run(
         error = res.error_line or ""
         if res.ok or "read_restart" not in error and "restart" not in error:
             break
-        path.unlink()  # a restart file cut by the kill: fall back to the previous one
+        path.unlink(missing_ok=True)  # cut by the kill: fall back to the previous one
     _drop_repeated_rows(run_dir / TRAJ_FILE)
     spec_doc.setdefault("resumed", []).append(
         {
@@ -144,7 +174,7 @@ def _resume_from(
             log_name,
             np=opts.np_ranks,
             threads=opts.threads,
-            on_log=watch.feed,
+            on_log=PruningFeed(watch.feed, run_dir),
             timeout_s=opts.timeout_s,
         )
     finally:

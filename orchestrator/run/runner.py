@@ -39,7 +39,7 @@ from orchestrator.run.facts import (
 )
 from orchestrator.run.progress import Progress, ThermoWatcher
 from orchestrator.run.result import RunResult, write_result
-from orchestrator.run.resume import interrupted, resume_point, resume_run
+from orchestrator.run.resume import PruningFeed, interrupted, resume_point, resume_run
 from orchestrator.run.sink import finish_sink
 
 __all__ = [
@@ -209,7 +209,7 @@ def _sink_stage(
             "log.sink",
             np=opts.np_ranks,
             threads=opts.threads,
-            on_log=watch.feed,
+            on_log=PruningFeed(watch.feed, run_dir),
             timeout_s=opts.timeout_s,
         )
     finally:

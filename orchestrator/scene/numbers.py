@@ -163,9 +163,7 @@ class SinkNumbers(DeckNumbers):
     rest_speed_m_s: float  # rest_speed_fraction sqrt(g_eff R)
     floor_margin_m: float  # stop.floor_margin_m, else 2 r
     bed_dump_every_steps: int  # steps(output.bed_dump_interval_s), 0 without
-    checkpoint_every_steps: (
-        int  # max(1, round(steps(checkpoint_interval_s) / window)) window, 0 without
-    )
+    checkpoint_every_steps: int  # max(1, round(steps(checkpoint_interval_s) / c)) c, 0 without
     wall_friction: float  # material.wall_friction, else material.friction
     # kt sqrt(R_eff delta), delta = (F / (kn sqrt(R_eff)))^(2/3), F = rho phi g_eff H/2 (2r)^2
     kt_linear_N_m: float

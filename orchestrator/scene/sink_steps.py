@@ -63,7 +63,7 @@ def rest_window_steps(window_s: float, dt_s: float, traj_every_steps: int) -> tu
 
 def sink_output_steps(s, backend: str, fill: D.LatticeFill, dt: float) -> dict:
     """The sink's step counts of outputs and tests: trajectory, thermo (capped for the progress
-    feed), the at-rest window, sample, check and hold, checkpoints (a multiple of the window)."""
+    feed), the at-rest window, sample, check and hold, checkpoints (a multiple of the check)."""
     g = s.g_eff_m_s2
     _, _, traj_dt, thermo_dt = sink_times(s)
     traj_every = steps_of(traj_dt, dt)
@@ -80,8 +80,10 @@ def sink_output_steps(s, backend: str, fill: D.LatticeFill, dt: float) -> dict:
         steps_of(s.output.checkpoint_interval_s, dt) if s.output.checkpoint_interval_s else 0
     )
     # the check interval divides the checkpoint interval: a resumed run checks at the same steps
+    # (a multiple of the check, not of the window: at full scale on the Moon a window is 14 400
+    # steps, 40 min of one core, and a stopped run lost up to that much)
     if checkpoint:
-        checkpoint = max(1, round(checkpoint / window)) * window
+        checkpoint = max(1, round(checkpoint / check)) * check
     return dict(
         traj_every_steps=traj_every,
         thermo_every_steps=thermo,

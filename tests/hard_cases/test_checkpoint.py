@@ -1,5 +1,5 @@
 """Checkpoints: a run killed with SIGKILL continues from its last restart point and matches an
-uninterrupted run (same engine build, same ranks)."""
+uninterrupted run (same engine build, same ranks); a run keeps only its newest restart points."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from helpers import SINKDEM, sinkdem
+from orchestrator import scene as S
+from orchestrator.run.resume import KEEP_RESTART_POINTS
 
 pytestmark = pytest.mark.engine
 
@@ -23,9 +25,17 @@ ARGS = [
     "--g-eff",
     "jupiter",
     "--set",
-    "output.checkpoint_interval_s=0.02",
+    "output.checkpoint_interval_s=0.01",
     "--no-progress",
 ]
+EVERY = S.Target.of(
+    S.load_scene("ci", sets=[ARGS[5]], g_eff="jupiter")
+).derived.sink.checkpoint_every_steps
+"""1 820 steps: two rest checks (not whole windows of 7 280 steps), 18 restart points a run."""
+
+
+def _steps(folder):
+    return sorted(int(p.rsplit(".", 1)[1]) for p in glob.glob(str(folder / "sink.restart.*")))
 
 
 def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
@@ -39,9 +49,10 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    deadline = time.time() + 300
-    while time.time() < deadline and len(glob.glob(str(b / "sink.restart.*"))) < 2:
-        time.sleep(0.1)
+    deadline, most = time.time() + 300, 0
+    while time.time() < deadline and max(_steps(b), default=0) < 12 * EVERY:
+        most = max(most, len(_steps(b)))
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     size = (b / "traj.raw").stat().st_size
@@ -49,8 +60,14 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
         1.5
     )  # the engine died with the orchestrator: nothing writes into the folder any more
     assert (b / "traj.raw").stat().st_size == size, "an orphaned engine is still running"
-    restarts = sorted(int(p.rsplit(".", 1)[1]) for p in glob.glob(str(b / "sink.restart.*")))
+    restarts = _steps(b)
     assert restarts, "no restart point was written before the kill"
+    # twelve written, the older ones removed as the run went on: the newest two are kept, and
+    # those written since the engine's log was last read (every 0.5 s; a ci restart point is
+    # about 0.6 s here) are not yet removed
+    assert max(restarts) >= 12 * EVERY and all(r % EVERY == 0 for r in restarts)
+    assert min(restarts) >= 6 * EVERY and max(most, len(restarts)) <= 6, (most, restarts)
+    assert len(restarts) >= KEEP_RESTART_POINTS
     assert not (b / "result.json").exists()
     again = sinkdem(*ARGS, "--json", "-o", b, timeout=600)
     assert again.returncode == 0, again.stderr
