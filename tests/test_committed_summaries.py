@@ -79,3 +79,43 @@ def test_the_committed_tables_are_found():
     assert {"paper-full", "paper-full-gaps", "paper-full-replicates", "mass-sweep"} <= set(
         RECOMPUTED
     )
+
+
+def _one_g(name: str):
+    import pandas as pd
+
+    df = pd.read_csv(ROOT / "docs" / "data" / name / "results.csv")
+    return df[(df["status"] == "ok") & ((df["g_eff_m_s2"] - 9.80665).abs() < 1e-6)]
+
+
+def test_the_fast_bed_validation_table_is_recomputed_from_docs_data():
+    """docs/scenes.md "Validation at full scale": the fast beds against the poured replicates at
+    1 g, the table as route_lines writes it from the two committed results.csv."""
+    from orchestrator.campaign.report_replicates import route_lines
+
+    lines = route_lines(_one_g("paper-full-replicates"), _one_g("paper-full-fast"))
+    assert len(lines) >= 2 + 5
+    doc = (ROOT / "docs" / "scenes.md").read_text()
+    assert "\n".join(lines) in doc
+
+
+def test_route_difference_is_welch_with_two_beds_or_more():
+    """route_difference against Welch's interval computed here (scipy's t), and against one more
+    reference bed's interval with one bed."""
+    from scipy import stats
+
+    from orchestrator.analysis.replicates import route_difference
+
+    ref, other = [14.89, 14.79, 14.83], [14.52, 14.60]
+    d = route_difference("z", ref, other)
+    vr, vo = stats.tvar(ref) / 3, stats.tvar(other) / 2
+    nu = (vr + vo) ** 2 / (vr**2 / 2 + vo**2 / 1)
+    assert d.diff == pytest.approx(14.56 - 14.836666666, abs=1e-8)
+    assert d.diff_half == pytest.approx(stats.t.ppf(0.975, nu) * math.sqrt(vr + vo), rel=1e-12)
+    one = route_difference("z", ref, other[:1])
+    assert (
+        one.diff_half
+        == one.one_more_half
+        == pytest.approx(stats.t.ppf(0.975, 2) * stats.tstd(ref) * math.sqrt(4 / 3), rel=1e-12)
+    )
+    assert not one.inside and math.isnan(one.sd_other)

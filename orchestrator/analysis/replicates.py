@@ -232,3 +232,55 @@ def replicate_summary(ok: pd.DataFrame) -> list[dict[str, Any]] | None:
             entry["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
         out.append(entry)
     return out
+
+
+@dataclass(frozen=True)
+class RouteDifference:
+    """One quantity on the beds of two preparation routes at one g_eff (issue 29: fast beds against
+    poured ones), each bed one value (its runs' mean).
+
+    The reference route: mean m_r, sd s_r over n_r beds, and the half-width for one more of its
+    beds, t(0.975, n_r - 1) s_r sqrt(1 + 1/n_r). The other route: m_o, s_o over n_o beds. The
+    difference d = m_o - m_r with its 95 % half-width: with n_o = 1, that of one more reference bed;
+    with n_o >= 2, Welch's, t(0.975, nu) sqrt(s_r^2/n_r + s_o^2/n_o), nu = (s_r^2/n_r +
+    s_o^2/n_o)^2 / ((s_r^2/n_r)^2/(n_r - 1) + (s_o^2/n_o)^2/(n_o - 1)). `inside`: |d| <= half."""
+
+    quantity: str
+    n_ref: int
+    mean_ref: float
+    sd_ref: float
+    one_more_half: float
+    n_other: int
+    mean_other: float
+    sd_other: float
+    diff: float
+    diff_half: float
+
+    @property
+    def inside(self) -> bool:
+        return abs(self.diff) <= self.diff_half
+
+
+def route_difference(quantity: str, ref: np.ndarray, other: np.ndarray) -> RouteDifference:
+    """The RouteDifference of `quantity` from the per-bed values of the two routes (finite ones);
+    FitError when the reference has fewer than two beds or the other none."""
+    r = np.asarray(ref, float)
+    o = np.asarray(other, float)
+    r, o = r[np.isfinite(r)], o[np.isfinite(o)]
+    if r.size < 2 or o.size < 1:
+        raise FitError(
+            f"{quantity}: a route comparison needs at least 2 reference beds and 1 other "
+            f"(got {r.size} and {o.size})"
+        )
+    nr, no = int(r.size), int(o.size)
+    sr = float(r.std(ddof=1))
+    one_more = t_quantile(0.975, nr - 1) * sr * math.sqrt(1 + 1 / nr)
+    so = float(o.std(ddof=1)) if no >= 2 else math.nan
+    if no >= 2:
+        vr, vo = sr**2 / nr, so**2 / no
+        nu = (vr + vo) ** 2 / (vr**2 / (nr - 1) + vo**2 / (no - 1))
+        half = t_quantile(0.975, nu) * math.sqrt(vr + vo)
+    else:
+        half = one_more
+    mr, mo = float(r.mean()), float(o.mean())
+    return RouteDifference(quantity, nr, mr, sr, one_more, no, mo, so, mo - mr, half)

@@ -83,3 +83,45 @@ def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
     elif eq:
         L += ["", f"- paired equivalence of z_sink: {eq.get('message', 'not tested')}"]
     return L
+
+
+ROUTE_QUANTITIES = (
+    ("z_sink_m", "z_sink (cm)", 100.0),
+    ("z_sink_surface_m", "z_sink from the surface (cm)", 100.0),
+    ("t_sink_s", "t_sink (s)", 1.0),
+    ("v_max_m_s", "v_max (m/s)", 1.0),
+    ("kappa_N_m", "kappa (N/m)", 1.0),
+    ("kappa_energy_N_m", "kappa, energy form (N/m)", 1.0),
+)
+"""The quantities of a route comparison (route_lines): results.csv column, label, scale."""
+
+
+def _per_bed(df: pd.DataFrame, col: str) -> "pd.Series":
+    return df.groupby("bed_key")[col].mean() if col in df else pd.Series(dtype=float)
+
+
+def route_lines(ref: pd.DataFrame, other: pd.DataFrame, names=("poured", "fast")) -> list[str]:
+    """A markdown table of two bed-preparation routes (analysis/replicates.route_difference) at
+    one g_eff: `ref` and `other` are the ok rows of results.csv, one value per bed."""
+    from orchestrator.analysis.replicates import route_difference
+
+    a, b = names
+    L = [
+        f"| | {a}: mean, bed-to-bed sd (beds) | 95 % interval for one more {a} bed | "
+        f"{b}: mean, sd (beds) | {b} - {a} mean (95 % interval) | inside |",
+        "|---|---:|---:|---:|---:|---|",
+    ]
+    for col, label, k in ROUTE_QUANTITIES:
+        r, o = _per_bed(ref, col).dropna(), _per_bed(other, col).dropna()
+        if len(r) < 2 or len(o) < 1:
+            continue
+        d = route_difference(col, r.to_numpy(), o.to_numpy())
+        sd_o = f", {d.sd_other * k:.2g}" if d.n_other >= 2 else ""
+        rel = 100 * d.diff / d.mean_ref
+        L.append(
+            f"| {label} | {d.mean_ref * k:.4g}, {d.sd_ref * k:.2g} ({d.n_ref}) | "
+            f"+- {d.one_more_half * k:.2g} | {d.mean_other * k:.4g}{sd_o} ({d.n_other}) | "
+            f"{d.diff * k:+.2g} ({rel:+.1f} %) +- {d.diff_half * k:.2g} | "
+            f"{'yes' if d.inside else 'no'} |"
+        )
+    return L
