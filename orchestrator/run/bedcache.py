@@ -234,17 +234,17 @@ def place(info, run_dir: Path) -> None:
 
 
 def names_full_disk(pack):
-    """Decorate the bed packing (`beds._pack_once(target, tmp, ...)`): an engine failure or an
-    output that cannot be read, in a scratch folder on a full disk, is a write that failed for
-    want of space, named: `cannot write <tmp>/bed.data: No space left on device ...`."""
+    """Decorate the bed packing (`beds._pack_once(job, ...)`, its scratch folder job.tmp): an engine
+    failure or an output that cannot be read, in a scratch folder on a full disk, is a write that
+    failed for want of space, named: `cannot write <tmp>/bed.data: No space left on device ...`."""
 
     @functools.wraps(pack)
-    def wrapper(target, tmp, *args, **kwargs):
+    def wrapper(job, *args, **kwargs):
         try:
-            return pack(target, tmp, *args, **kwargs)
+            return pack(job, *args, **kwargs)
         except (EngineError, ParseError) as exc:
             full = cut_short(
-                Path(tmp) / BED_DATA_FILE, f"the bed deck's output is cut short ({exc})"
+                Path(job.tmp) / BED_DATA_FILE, f"the bed deck's output is cut short ({exc})"
             )
             if full is not None:
                 raise full from None

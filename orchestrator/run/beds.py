@@ -17,7 +17,7 @@ import json
 import os
 import shutil
 import threading
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -123,7 +123,8 @@ def ensure_bed(
         _scratch(tmp)
         every = bed_restart.restart_every_steps(target, restart_every_steps)
         try:
-            info = _pack_new(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
+            job = PackJob(target, tmp, cache, np_ranks, threads, on_log, every)
+            info = _pack_new(job, on_attempt)
             bedcache.stamp(info, tmp / BED_DATA_FILE)
             info.repacked_because = damaged
             write_text(tmp / "bed.json", json.dumps(asdict(info), indent=2))
@@ -137,25 +138,38 @@ def ensure_bed(
         return info
 
 
-def _pack_new(
-    target: S.Target,
-    tmp: Path,
-    cache: Path,
-    np_ranks: int,
-    threads: int,
-    on_log,
-    on_attempt,
-    every: int,
-) -> BedInfo:
-    """Pack the bed of `target` in folder tmp by its scene's protocol (target: the friction
+@dataclass(frozen=True)
+class PackJob:
+    """One bed's packing: its target, the scratch folder it is packed in, the cache (whose waiting
+    restart points it continues), the engine's ranks and threads, the engine-log feed, and restart
+    points every `every` steps (0: none). `pack(friction)` packs it once (the protocols below call
+    it once per attempt)."""
+
+    target: S.Target
+    tmp: Path
+    cache: Path
+    np_ranks: int
+    threads: int
+    on_log: Optional[Callable[[str], None]] = None
+    every: int = 0
+
+    def pack(self, friction: Optional[float] = None) -> Packed:
+        return _pack_once(self, friction)
+
+
+def _pack_new(job: PackJob, on_attempt) -> BedInfo:
+    """Pack the bed of `job` in its scratch folder by its scene's protocol (target: the friction
     search; fast; poured: one settling) and return its record."""
+    target = job.target
     scene = target.scene
     if scene.settle.protocol == "target":
-        return _pack_to_target(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
+        return _pack_to_target(job, on_attempt)
     if scene.settle.protocol == "fast":
-        return _pack_fast(target, tmp, cache, np_ranks, threads, on_log, on_attempt, every)
-    packed = _pack_once(target, tmp, cache, np_ranks, threads, on_log, every=every)
-    return bed_info(scene, target.bed_key, target.backend, cache / target.bed_key, [packed], packed)
+        return _pack_fast(job, on_attempt)
+    packed = job.pack()
+    return bed_info(
+        scene, target.bed_key, target.backend, job.cache / target.bed_key, [packed], packed
+    )
 
 
 def _damaged_entry(meta: Path) -> Optional[str]:
@@ -211,26 +225,18 @@ def _checked_bed_log(scene: S.Scene, res, tmp: Path, keep: Path) -> str:
 
 
 @bedcache.names_full_disk
-def _pack_once(
-    target: S.Target,
-    tmp: Path,
-    cache: Path,
-    np_ranks: int,
-    threads: int,
-    on_log,
-    friction: Optional[float] = None,
-    every: int = 0,
-) -> Packed:
-    """Render and run the bed deck in `tmp` (settling friction `friction` if given; restart points
-    every `every` steps, continued from a killed packing's: bed_restart.run_bed); a failed or
-    unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+def _pack_once(job: PackJob, friction: Optional[float] = None) -> Packed:
+    """Render and run the bed deck in job.tmp (settling friction `friction` if given; restart
+    points every job.every steps, continued from a killed packing's: bed_restart.run_bed); a failed
+    or unsettled bed is moved to ``.KEY.failed`` and raises EngineError."""
+    target, tmp, cache = job.target, job.tmp, job.cache
     scene, key = target.scene, target.bed_key
     extra = {} if friction is None else {"friction": friction}
     deck = render_target(target, "bed", **extra)
     write_text(tmp / "bed.in", deck.text)
-    every = every if bed_restart.resumable(deck, target.backend) else 0
+    every = job.every if bed_restart.resumable(deck, target.backend) else 0
     run = bed_restart.run_bed(
-        target, tmp, cache, deck.text, every, extra, np_ranks, threads, on_log
+        target, tmp, cache, deck.text, every, extra, job.np_ranks, job.threads, job.on_log
     )
     bed_restart.drop(tmp, cache, key)
     log_text = _checked_bed_log(scene, run.result, tmp, cache / f".{key}.failed")
@@ -267,20 +273,12 @@ def _search_so_far(scene: S.Scene, packed: list[Packed]):
     return attempts, verdict, verdict.next_friction
 
 
-def _pack_to_target(
-    target: S.Target,
-    tmp: Path,
-    cache: Path,
-    np_ranks: int,
-    threads: int,
-    on_log,
-    on_attempt,
-    every: int = 0,
-) -> BedInfo:
+def _pack_to_target(job: PackJob, on_attempt) -> BedInfo:
     """The `target` protocol: the friction search of packing.next_step, one packed bed per attempt.
     Each attempt's deck, log and result are kept in the cache (`attempts_dir`) as soon as it is
     packed, so a stopped search continues with the next attempt; they end in the bed folder
     (attempt-N/), whose bed is the accepted attempt's."""
+    target, tmp, cache = job.target, job.tmp, job.cache
     scene, key = target.scene, target.bed_key
     phi_target = scene.container.packing_fraction
     tol = scene.settle.target_tolerance
@@ -291,7 +289,7 @@ def _pack_to_target(
     while verdict is None or not verdict.done:
         if on_attempt is not None:
             on_attempt(len(packed) + 1, mu)
-        p = _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu, every=every)
+        p = job.pack(mu)
         packed.append(p)
         attempts.append(Attempt(mu, p.packing_fraction))
         keep_attempt(tmp, adir / f"attempt-{len(packed)}", p)
@@ -304,9 +302,7 @@ def _pack_to_target(
     accepted = packed[attempts.index(verdict.accepted)]
     # an earlier attempt (or one of a stopped search): pack it again (deterministic)
     if accepted is not chosen:
-        accepted = _pack_once(
-            target, tmp, cache, np_ranks, threads, on_log, friction=accepted.friction, every=every
-        )
+        accepted = job.pack(accepted.friction)
         packed.append(accepted)
     for d in sorted(adir.glob("attempt-*")):
         shutil.move(str(d), str(tmp / d.name))
@@ -314,22 +310,11 @@ def _pack_to_target(
     return bed_info(scene, key, target.backend, cache / key, packed, accepted)
 
 
-def _pack_fast(
-    target: S.Target,
-    tmp: Path,
-    cache: Path,
-    np_ranks: int,
-    threads: int,
-    on_log,
-    on_attempt,
-    every: int = 0,
-) -> BedInfo:
+def _pack_fast(job: PackJob, on_attempt) -> BedInfo:
     """The `fast` protocol (run/fast_packing.py): a bed at the predicted friction, another only
-    on a miss; restart points every `every` steps, as the other protocols'."""
-    scene = target.scene
-
-    def pack(mu: float) -> Packed:
-        return _pack_once(target, tmp, cache, np_ranks, threads, on_log, friction=mu, every=every)
+    on a miss; restart points every job.every steps, as the other protocols'."""
+    scene = job.target.scene
+    pack = job.pack
 
     packed, attempts, verdict = fast_packing.search(scene, pack, on_attempt)
     if verdict.accepted is None:
@@ -344,8 +329,8 @@ def _pack_fast(
     if accepted is not packed[-1]:  # an earlier attempt: pack it again (deterministic)
         accepted = pack(accepted.friction)
         packed.append(accepted)
-    key = target.bed_key
-    return bed_info(scene, key, target.backend, cache / key, packed, accepted)
+    key = job.target.bed_key
+    return bed_info(scene, key, job.target.backend, job.cache / key, packed, accepted)
 
 
 def link_bed(info: BedInfo, run_dir: Path) -> None:
