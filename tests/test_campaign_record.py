@@ -167,3 +167,46 @@ def test_campaign_json_names_its_bed_cache_as_an_absolute_path(tmp_path, monkeyp
     write_campaign_json(load_campaign(ROOT / "examples" / "demo.toml"), Path("out"))
     doc = json.loads((tmp_path / "out" / "campaign.json").read_text())
     assert doc["bed_cache"] == str((tmp_path / "out" / "beds").resolve())
+
+
+@pytest.mark.engine
+def test_a_campaign_continued_with_another_bed_cache_is_warned(tmp_path, monkeypatch):
+    """A campaign folder made with its own beds (no SINKDEM_CACHE) and continued with
+    SINKDEM_CACHE set would pack every bed again: `sinkdem campaign` warns, naming both caches
+    and the fix; the other way round too; nothing when the cache is the recorded one."""
+    import os
+    from pathlib import Path
+
+    from orchestrator.campaign.model import load_campaign, moved_bed_cache, write_campaign_json
+
+    camp = tmp_path / "c.toml"
+    camp.write_text('name = "t"\nscene = "ci"\n[sweep]\ng_eff = ["earth"]\n')
+    out, shared = tmp_path / "out", tmp_path / "shared"
+    monkeypatch.delenv("SINKDEM_CACHE", raising=False)
+    write_campaign_json(load_campaign(camp), out)
+    assert moved_bed_cache(out) is None  # no bed yet
+    (out / "beds" / "0123456789abcdef").mkdir(parents=True)
+    (out / "beds" / "0123456789abcdef" / "bed.json").write_text("{}")
+    assert moved_bed_cache(out) is None  # the cache in effect is the recorded one
+    env = {k: v for k, v in os.environ.items() if k != "SINKDEM_CACHE"}
+    cli = sinkdem(
+        "campaign",
+        camp,
+        "-o",
+        out,
+        "--beds-only",
+        "--no-progress",
+        env={**env, "SINKDEM_CACHE": str(shared)},
+    )
+    assert cli.returncode == 0, cli.stderr
+    assert f"warning: bed cache {(shared / 'beds').resolve()} is not the one" in cli.stderr
+    assert "0123456789abcdef" in cli.stderr and "unset SINKDEM_CACHE" in cli.stderr
+    # campaign.json now records the shared cache (which holds the ci bed): continued without it
+    assert (
+        Path(json.loads((out / "campaign.json").read_text())["bed_cache"])
+        == (shared / "beds").resolve()
+    )
+    w = moved_bed_cache(out)
+    assert w is not None and f"set SINKDEM_CACHE={shared.resolve()}" in w
+    monkeypatch.setenv("SINKDEM_CACHE", str(shared))
+    assert moved_bed_cache(out) is None

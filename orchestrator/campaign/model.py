@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -328,6 +329,38 @@ def _describe(sweep: dict) -> str:
 
 
 # ---------------------------------------------------------------- status on disk
+
+
+def moved_bed_cache(cdir: Path) -> str | None:
+    """A warning when the bed cache in effect (folder.bed_cache_dir: $SINKDEM_CACHE/beds, else
+    CAMPAIGN_DIR/beds) is not the one campaign.json recorded and that one holds beds: a campaign
+    continued so would pack its beds again (half an hour each at full scale); None otherwise."""
+    old = Path(cdir) / "campaign.json"
+    try:
+        recorded = json.loads(old.read_text()).get("bed_cache")
+    except (OSError, ValueError):
+        return None
+    if not recorded:
+        return None
+    now = bed_cache_dir(cdir).resolve()
+    beds = sorted(p.parent.name for p in Path(recorded).glob("*/bed.json"))
+    if Path(recorded).resolve() == now or not beds:
+        return None
+    env = os.environ.get("SINKDEM_CACHE")
+    why = f"SINKDEM_CACHE={env} puts it there" if env else "SINKDEM_CACHE is not set"
+    rec = Path(recorded)
+    if rec.resolve() == (Path(cdir) / "beds").resolve():
+        fix = "unset SINKDEM_CACHE"
+    elif rec.name == "beds":
+        fix = f"set SINKDEM_CACHE={rec.parent}"
+    else:
+        fix = f"copy them into {now}"
+    shown = ", ".join(beds[:4]) + (" ..." if len(beds) > 4 else "")
+    return (
+        f"bed cache {now} is not the one this campaign folder was made with ({recorded}, which "
+        f"holds {len(beds)} bed(s): {shown}); {why}, and beds not in {now} are packed again; "
+        f"to reuse them, {fix}"
+    )
 
 
 def write_campaign_json(c: Campaign, cdir: Path) -> None:

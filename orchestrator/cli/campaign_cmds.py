@@ -7,7 +7,12 @@ import sys
 import time
 from pathlib import Path
 
-from orchestrator.campaign.model import campaign_status, load_campaign, write_campaign_json
+from orchestrator.campaign.model import (
+    campaign_status,
+    load_campaign,
+    moved_bed_cache,
+    write_campaign_json,
+)
 from orchestrator.cli.output import _at_least_one, _campaign_warnings
 from orchestrator.core.errors import EXIT_HELD_ELSEWHERE, EXIT_INTERRUPTED
 
@@ -29,6 +34,9 @@ def cmd_campaign(args) -> int:
     executor = args.executor if args.executor != "local" or c.executor == "local" else c.executor
     check_runs(c)
     cdir = Path(args.output) if args.output else Path("runs") / c.name
+    moved = moved_bed_cache(cdir)
+    if moved is not None:
+        print(f"warning: {moved}", file=sys.stderr)
     write_campaign_json(c, cdir)
     if args.beds_only:
         return _beds_only(c, cdir, jobs, args)
