@@ -119,3 +119,22 @@ def test_route_difference_is_welch_with_two_beds_or_more():
         == pytest.approx(stats.t.ppf(0.975, 2) * stats.tstd(ref) * math.sqrt(4 / 3), rel=1e-12)
     )
     assert not one.inside and math.isnan(one.sd_other)
+
+
+def test_committed_linear_spring_runs_name_the_linear_spring():
+    """issue 28: a run with material.tangential_model = linear_history has an effective_contact
+    that names it (and its kt_linear_N_m), in every committed table."""
+    import pandas as pd
+
+    seen = 0
+    for name in RECOMPUTED:
+        df = pd.read_csv(ROOT / "docs" / "data" / name / "results.csv")
+        col = "sweep.material.tangential_model"
+        if col not in df:
+            continue
+        lin = df[df[col] == "linear_history"]
+        for _, r in lin.iterrows():
+            seen += 1
+            assert "linear_history" in r["effective_contact.model"], (name, r["run_id"])
+            assert r["effective_contact.kt_linear_N_m"] > 0
+    assert seen >= 1
