@@ -138,3 +138,21 @@ def test_committed_linear_spring_runs_name_the_linear_spring():
             assert "linear_history" in r["effective_contact.model"], (name, r["run_id"])
             assert r["effective_contact.kt_linear_N_m"] > 0
     assert seen >= 1
+
+
+def test_free_lambda_fits_at_the_grids_ceiling_are_not_averaged():
+    """issue 28: the full-scale study's table predates refit.lambda_free_at_ceiling; its three free
+    fits at the grid's top (about 300 z_max = 45 m) are counted as at the ceiling, and the mean is
+    that of the other three (recomputed here from results.csv)."""
+    import pandas as pd
+
+    df = pd.read_csv(ROOT / "docs" / "data" / "paper-full" / "results.csv")
+    ok = df[df["status"] == "ok"]
+    lam = ok["refit.lambda_free_m"].dropna()
+    top = 300 * ok.loc[lam.index, "z_max_m"]
+    numbers = lam[lam < 0.9 * top]
+    assert len(lam) == 6 and len(numbers) == 3
+    s = json.loads((ROOT / "docs/data/paper-full/summary.json").read_text())
+    (entry,) = s["sinking"]["lambda_by_container"]
+    assert entry["n_at_ceiling"] == 3
+    assert entry["lambda_free_mean_m"] == pytest.approx(numbers.mean(), rel=1e-12)

@@ -157,17 +157,33 @@ def _t_sink_by_g(d: pd.DataFrame, a1: float, a2: float, e: float) -> list[dict]:
     return tg
 
 
+CEILING_NEAR = 0.98
+"""A table made before `refit.lambda_free_at_ceiling`: a free lambda above CEILING_NEAR x the
+grid's top (fit_lambda.LAMBDA_GRID_HIGH x z_max_m) is at the ceiling. The grid's top is 300 times
+the fit window's end, within 1 % of z_max, and its next point down is 3 % lower."""
+
+
+def _at_ceiling(grp: pd.DataFrame) -> np.ndarray:
+    """Per run: the free-lambda fit ended at the grid's ceiling (not a number): the table's own
+    column, else inferred for a table made before it (CEILING_NEAR)."""
+    if "refit.lambda_free_at_ceiling" in grp:
+        return grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
+    if "z_max_m" not in grp:
+        return np.zeros(len(grp), bool)
+    from orchestrator.analysis.fit_lambda import LAMBDA_GRID_HIGH
+
+    top = LAMBDA_GRID_HIGH * grp["z_max_m"].to_numpy(float)
+    with np.errstate(invalid="ignore"):
+        return grp["refit.lambda_free_m"].to_numpy(float) >= CEILING_NEAR * top
+
+
 def _lambda_by_container(d: pd.DataFrame) -> list[dict]:
     """Per container radius: the mean of the free lambda over the runs whose fit is a number (a
-    fit at the grid's ceiling is counted in n_at_ceiling, not averaged), and how many intervals
-    hold the radius."""
+    fit at the grid's ceiling is counted in n_at_ceiling, not averaged: `_at_ceiling`), and how
+    many intervals hold the radius."""
     lg = []
     for lam, grp in d.groupby("lambda_m"):
-        ceiling = (
-            grp["refit.lambda_free_at_ceiling"].fillna(False).astype(bool).to_numpy()
-            if "refit.lambda_free_at_ceiling" in grp
-            else np.zeros(len(grp), bool)
-        )
+        ceiling = _at_ceiling(grp)
         lf = grp["refit.lambda_free_m"].to_numpy(float)[~ceiling]
         lm, lse = _mean_se(lf) if lf.size else (None, None)
         lg.append(
