@@ -119,11 +119,10 @@ def ensure_bed(
         if damaged is None and meta.exists():
             return _with_volume(_load(meta, reused=True), scene)
         bed_restart.clear_dead(cache, key)
-        tmp = cache / f".{key}.tmp-{os.getpid()}"
-        _scratch(tmp)
+        tmp = _scratch(cache / f".{key}.tmp-{os.getpid()}")
         every = bed_restart.restart_every_steps(target, restart_every_steps)
+        job = PackJob(target, tmp, cache, np_ranks, threads, on_log, every)
         try:
-            job = PackJob(target, tmp, cache, np_ranks, threads, on_log, every)
             info = _pack_new(job, on_attempt)
             bedcache.stamp(info, tmp / BED_DATA_FILE)
             info.repacked_because = damaged
