@@ -91,12 +91,19 @@ def _one_g(name: str):
 def test_the_fast_bed_validation_table_is_recomputed_from_docs_data():
     """docs/scenes.md "Validation at full scale": the fast beds against the poured replicates at
     1 g, the table as route_lines writes it from the two committed results.csv."""
-    from orchestrator.campaign.report_replicates import route_lines
+    from orchestrator.campaign.report_replicates import (
+        ROUTE_BED_HEADER,
+        route_bed_lines,
+        route_lines,
+    )
 
-    lines = route_lines(_one_g("paper-full-replicates"), _one_g("paper-full-fast"))
-    assert len(lines) >= 2 + 5
+    poured, fast = _one_g("paper-full-replicates"), _one_g("paper-full-fast")
+    beds = [*ROUTE_BED_HEADER, *route_bed_lines(poured, "poured"), *route_bed_lines(fast, "fast")]
+    lines = route_lines(poured, fast)
+    assert len(lines) >= 2 + 5 and len(beds) >= 2 + 4
     doc = (ROOT / "docs" / "scenes.md").read_text()
-    assert "\n".join(lines) in doc
+    for table in (beds, lines):  # on a miss, the message is the table as it should read
+        assert "\n".join(table) in doc, "\n".join(table)
 
 
 def test_route_difference_is_welch_with_two_beds_or_more():

@@ -125,3 +125,30 @@ def route_lines(ref: pd.DataFrame, other: pd.DataFrame, names=("poured", "fast")
             f"{'yes' if d.inside else 'no'} |"
         )
     return L
+
+
+ROUTE_BED_HEADER = (
+    "| route | seed | bed key | mu_s | packing, centres | volume | z_sink cm | from the surface cm "
+    "| t_sink s | v_max m/s | kappa N/m (a(z)) | alpha |",
+    "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+)
+"""The header of route_bed_lines' table."""
+
+
+def route_bed_lines(df: pd.DataFrame, route: str) -> list[str]:
+    """One markdown row per run of `df` (ok rows of results.csv), by seed: its bed and its sink."""
+
+    def f(x, fmt: str, scale: float = 1.0) -> str:
+        return "-" if x is None or pd.isna(x) else format(float(x) * scale, fmt)
+
+    L = []
+    for _, r in df.sort_values("seed").iterrows():
+        L.append(
+            f"| {route} | {int(r['seed'])} | {r['bed_key']} | {f(r.get('settle_friction'), '.4f')} "
+            f"| {f(r.get('packing_fraction_centres'), '.4f')} "
+            f"| {f(r.get('packing_fraction_volume'), '.4f')} | {f(r['z_sink_m'], '.2f', 100)} "
+            f"| {f(r.get('z_sink_surface_m'), '.2f', 100)} | {f(r.get('t_sink_s'), '.3f')} "
+            f"| {f(r.get('v_max_m_s'), '.3f')} | {f(r.get('kappa_N_m'), '.2f')} +- "
+            f"{f(r.get('kappa_se_N_m'), '.2f')} | {f(r.get('alpha_N_s2_m2'), '.3f')} |"
+        )
+    return L
