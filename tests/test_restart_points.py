@@ -33,3 +33,11 @@ def test_the_sink_log_feed_prunes_as_it_feeds(tmp_path):
     (tmp_path / "sink.restart.400").write_bytes(b"x")
     feed("step 400\n")
     assert [n for n, _ in RS.restart_points(tmp_path)] == [400, 300]
+
+
+def test_a_failed_removal_never_stops_the_feed(tmp_path):
+    """The folder gone (or read-only): the log still reaches the progress feed, no error."""
+    fed = []
+    feed = RS.PruningFeed(fed.append, tmp_path / "gone")
+    feed("step 1\n")
+    assert fed == ["step 1\n"]

@@ -51,14 +51,18 @@ def prune_restart_points(run_dir: Path, keep: int = KEEP_RESTART_POINTS) -> list
 class PruningFeed:
     """The sink's on_log: each chunk of the engine's log to `feed`, then the restart points beyond
     the newest KEEP_RESTART_POINTS removed. The engine's supervisor reads the log once per poll, so
-    a run keeps at most KEEP_RESTART_POINTS plus the restart points of one poll interval."""
+    a run keeps at most KEEP_RESTART_POINTS plus the restart points of one poll interval. A removal
+    that fails (a read-only or vanished folder) is left for the next chunk: it never stops a run."""
 
     def __init__(self, feed, run_dir: Path):
         self.feed, self.run_dir = feed, Path(run_dir)
 
     def __call__(self, text: str) -> None:
         self.feed(text)
-        prune_restart_points(self.run_dir)
+        try:
+            prune_restart_points(self.run_dir)
+        except OSError:
+            pass
 
 
 @dataclass
