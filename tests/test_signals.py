@@ -9,6 +9,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -72,8 +73,10 @@ def test_engine_pids_finds_a_worker_in_its_folder(tmp_path):
     folder of the cache, is found; once it has ended it is not."""
     folder = tmp_path / "beds" / ".abc.tmp-1"
     folder.mkdir(parents=True)
+    # this interpreter, not `python3` from PATH: a pyenv shim is a shell script whose child
+    # python, with the same command line, outlives a kill of the shim
     fake = subprocess.Popen(
-        ["python3", "-c", "import time; time.sleep(60)", "orchestrator.engines.lammps.worker"],
+        [sys.executable, "-c", "import time; time.sleep(60)", "orchestrator.engines.lammps.worker"],
         cwd=folder,
     )
     try:
