@@ -342,13 +342,12 @@ def moved_bed_cache(cdir: Path) -> str | None:
         return None
     if not recorded:
         return None
-    now = bed_cache_dir(cdir).resolve()
-    beds = sorted(p.parent.name for p in Path(recorded).glob("*/bed.json"))
-    if Path(recorded).resolve() == now or not beds:
+    rec, now = Path(recorded), bed_cache_dir(cdir).resolve()
+    beds = sorted(p.parent.name for p in rec.glob("*/bed.json"))
+    if rec.resolve() == now or not beds:
         return None
     env = os.environ.get("SINKDEM_CACHE")
     why = f"SINKDEM_CACHE={env} puts it there" if env else "SINKDEM_CACHE is not set"
-    rec = Path(recorded)
     if rec.resolve() == (Path(cdir) / "beds").resolve():
         fix = "unset SINKDEM_CACHE"
     elif rec.name == "beds":
