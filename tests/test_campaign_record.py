@@ -18,6 +18,9 @@ import pytest
 from helpers import ROOT, sinkdem
 
 MAIN = ROOT / "tests" / "data" / "campaign_main_dc95f2d"
+ADDED_SINCE_DC95F2D = {  # results.csv columns the analysis has gained since (refit_runs)
+    f"refit.kappa_az_from_{d}cm{se}_N_m" for d in (1, 2) for se in ("", "_se")
+}
 ABSOLUTE = re.compile(r"(^|[\s(\"'=:,;])/(root|home|tmp|work|Users|scratch|var|opt|mnt)/")
 
 
@@ -85,7 +88,10 @@ def test_a_campaign_folder_of_main_resumes_with_nothing_rerun(tmp_path):
     assert "2 runs, 2 done, 0 to run" in p.stderr
     assert _files(tmp_path / "out" / "runs") == runs_before  # nothing started, nothing rewritten
     new = pd.read_csv(tmp_path / "out" / "results.csv")
-    pd.testing.assert_frame_equal(new, pd.read_csv(MAIN / "out" / "results.csv"))
+    old = pd.read_csv(MAIN / "out" / "results.csv")
+    # every column of then, with the same values; new columns only where the analysis grew
+    pd.testing.assert_frame_equal(new[old.columns], old)
+    assert {c for c in new.columns if c not in old.columns} <= ADDED_SINCE_DC95F2D
 
 
 @pytest.mark.engine
@@ -107,7 +113,8 @@ def test_a_campaign_prices_each_run_once_and_reports_from_elsewhere(tmp_path, mo
     assert doc["schema_version"] == 2 and doc["sink"]["z_sink_m"] > 0 and "z_sink_m" not in doc
     table = pd.read_csv(made / "results.csv")
     old = pd.read_csv(MAIN / "out" / "results.csv")
-    assert list(table.columns) == list(old.columns)
+    assert list(table.columns)[: len(old.columns)] == list(old.columns)
+    assert set(table.columns[len(old.columns) :]) <= ADDED_SINCE_DC95F2D
     assert list(table["z_sink_m"]) == pytest.approx(list(old["z_sink_m"]), rel=1e-6)
     moved = tmp_path / "elsewhere" / "moved"
     moved.parent.mkdir()

@@ -47,6 +47,16 @@ METHODS = {
     "eq1": "Eq. 1 with the drag eta v^2 (interval-mean acceleration)",
 }
 TRIMS = {"az_from_1cm": 0.01, "az_from_2cm": 0.02}
+METHOD_COLUMNS = {
+    "az": "kappa_N_m",
+    "az_mean": "refit.kappa_eq2_N_m",
+    "az_from_1cm": "refit.kappa_az_from_1cm_N_m",
+    "az_from_2cm": "refit.kappa_az_from_2cm_N_m",
+    "energy": "kappa_energy_N_m",
+    "eq1": "refit.kappa_eq1_N_m",
+}
+"""Each method's kappa column in a campaign's results.csv (result.json keys and the refit.*
+columns of campaign/results.refit_runs), so a committed table gives alpha by method alone."""
 TRIM_END_FRACTION = 0.8
 
 
@@ -121,8 +131,21 @@ def kappa_by_method(
             out[name] = MethodKappa(name, kappa, se, fit.z_start_m, fit.z_end_m, fit.n_points)
     except FitError:
         return out
+    return out | trimmed_kappas(traj, g_eff_m_s2, mass_kg, lambda_m, z_sink_m)
+
+
+def trimmed_kappas(
+    traj: Trajectory,
+    g_eff_m_s2: float,
+    mass_kg: float,
+    lambda_m: float,
+    z_sink_m: float | None = None,
+) -> dict[str, MethodKappa]:
+    """The trimmed a(z) windows of TRIMS (from z0 to TRIM_END_FRACTION z_sink) that can be fitted;
+    z_sink from the trajectory's kinematics when not given."""
     if z_sink_m is None:
         z_sink_m = sink_kinematics(traj, g_eff_m_s2).z_sink_m
+    out: dict[str, MethodKappa] = {}
     for name, z0 in TRIMS.items():
         if z_sink_m is None or not z_sink_m > z0:
             continue

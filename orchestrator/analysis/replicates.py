@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from orchestrator.analysis.alpha_methods import METHOD_COLUMNS, METHODS
 from orchestrator.analysis.kinematics import jsonable
 from orchestrator.analysis.stats import t_quantile
 from orchestrator.core.errors import FitError
@@ -97,7 +98,8 @@ class Spread:
         return {k: jsonable(v) for k, v in self.__dict__.items()}
 
 
-def _spread(quantity: str, g: float | None, y: np.ndarray) -> Spread:
+def spread_over_beds(quantity: str, g: float | None, y: np.ndarray) -> Spread:
+    """mean, sd and mean +- t(0.975, n-1) sd / sqrt(n) of one value per bed (NaNs dropped)."""
     y = y[np.isfinite(y)]
     n = int(y.size)
     if n == 0:
@@ -133,7 +135,7 @@ def bed_spread(ok: pd.DataFrame) -> dict[str, Any]:
         levels = []
         for g, grp in d.groupby("g_eff_m_s2"):
             per_bed = grp.groupby("bed_key")[q].mean().to_numpy(float)
-            levels.append(_spread(q, float(g), per_bed))
+            levels.append(spread_over_beds(q, float(g), per_bed))
         sd, dof = _pooled_sd(levels)
         out[q] = {
             "by_g": [s.to_dict() for s in levels],
@@ -142,8 +144,40 @@ def bed_spread(ok: pd.DataFrame) -> dict[str, Any]:
         }
     if "alpha_N_s2_m2" in d:
         per_bed = d.groupby("bed_key")["alpha_N_s2_m2"].mean().to_numpy(float)
-        out["alpha_N_s2_m2"]["over_beds"] = _spread("alpha_N_s2_m2", None, per_bed).to_dict()
+        over = spread_over_beds("alpha_N_s2_m2", None, per_bed)
+        out["alpha_N_s2_m2"]["over_beds"] = over.to_dict()
     return out
+
+
+def alpha_methods_by_bed(ok: pd.DataFrame) -> list[dict[str, Any]]:
+    """alpha by method with the bed as the unit (issue 28, items 1 and 7), from the table's
+    kappa column of each method (alpha_methods.METHOD_COLUMNS; a method whose column the table
+    lacks is left out). For each method, every run's alpha = kappa / g_eff; at each g_eff one
+    value per bed (the mean of its runs there), and over beds one per bed (the mean of kappa / g
+    over its runs), each summarised as spread_over_beds does.
+    """
+    d = _replicate_rows(ok)
+    rows = []
+    for name, col in METHOD_COLUMNS.items():
+        if col not in d or not d[col].notna().any():
+            continue
+        a = d[col].astype(float) / d["g_eff_m_s2"]
+        by_g = [
+            spread_over_beds(name, float(g), a[grp.index].groupby(grp["bed_key"]).mean().to_numpy())
+            for g, grp in d.groupby("g_eff_m_s2")
+        ]
+        per_bed = a.groupby(d["bed_key"]).mean()
+        rows.append(
+            {
+                "method": name,
+                "label": METHODS[name],
+                "kappa_column": col,
+                "by_g": [s.to_dict() for s in by_g],
+                "over_beds": spread_over_beds(name, None, per_bed.to_numpy(float)).to_dict(),
+                "alpha_by_bed": {str(b): jsonable(v) for b, v in per_bed.items()},
+            }
+        )
+    return rows
 
 
 @dataclass(frozen=True)
@@ -230,6 +264,9 @@ def replicate_summary(ok: pd.DataFrame) -> list[dict[str, Any]] | None:
             entry["z_sink_equivalence_paired"] = paired_equivalence(grp).to_dict()
         except FitError as exc:
             entry["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
+        methods = alpha_methods_by_bed(grp)
+        if methods:
+            entry["alpha_by_method"] = methods
         out.append(entry)
     return out
 

@@ -70,9 +70,14 @@ def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
             f"| {name} [{unit}] | pooled sd | {part['pooled_dof']} dof | | "
             f"{_f(part['pooled_sd'], k)} | |"
         )
-    eq = rep.get("z_sink_equivalence_paired") or {}
+    L += _alpha_method_lines(rep.get("alpha_by_method") or [])
+    return L + _paired_lines(rep.get("z_sink_equivalence_paired") or {})
+
+
+def _paired_lines(eq: dict) -> list[str]:
+    """The paired equivalence test of z_sink, beds as the unit (or why it was not run)."""
     if eq.get("verdict") in ("passed", "failed", "undecided"):
-        L += [
+        return [
             "",
             f"- z_sink independent of g_eff, beds as the unit (paired TOST, bound "
             f"+-{eq['bound_rel_per_decade'] * 100:.0f} % per decade): **{eq['verdict']}**; "
@@ -80,8 +85,32 @@ def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
             f"[{eq['ci90_low_rel_per_decade'] * 100:+.2f}, "
             f"{eq['ci90_high_rel_per_decade'] * 100:+.2f}] % over {eq['n_beds']} beds.",
         ]
-    elif eq:
-        L += ["", f"- paired equivalence of z_sink: {eq.get('message', 'not tested')}"]
+    if eq:
+        return ["", f"- paired equivalence of z_sink: {eq.get('message', 'not tested')}"]
+    return []
+
+
+def _alpha_method_lines(rows: list[dict]) -> list[str]:
+    """The replicates' alpha by method (analysis/alpha_methods.alpha_methods_by_bed): per method
+    at each g_eff and over beds, the beds' mean, bed-to-bed sd and the mean's 95 % interval."""
+    if not rows:
+        return []
+    L = [
+        "",
+        "alpha = kappa / g_eff by method (lambda = the container radius; "
+        "analysis/alpha_methods.py), the bed as the unit:",
+        "",
+        "| method | g_eff | beds | alpha mean [N s2/m2] | bed-to-bed sd | "
+        "95 % interval of the mean |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        for s in r["by_g"] + ([r["over_beds"]] if len(r["by_g"]) > 1 else []):
+            g = "all (per bed)" if s["g_eff_m_s2"] is None else describe_g(s["g_eff_m_s2"])
+            L.append(
+                f"| {r['label']} | {g} | {s['n_beds']} | {_f(s['mean'])} | {_f(s['sd'])} | "
+                f"[{_f(s['ci95_low'])}, {_f(s['ci95_high'])}] |"
+            )
     return L
 
 

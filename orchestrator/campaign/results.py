@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.core.errors import FitError, SinkdemError, SpecError
+from orchestrator.analysis.alpha_methods import trimmed_kappas
 from orchestrator.analysis.fit import (
     fit_campaign,
     fit_kappa,
@@ -151,7 +152,7 @@ def bed_savings(df: pd.DataFrame, cdir: Path) -> dict:
     }
 
 
-def _refit_one(traj: Path, g: float, m: float, lam: float) -> dict:
+def _refit_one(traj: Path, g: float, m: float, lam: float, z_sink_m: float | None) -> dict:
     """refit.* values of one run (docstring of refit_runs)."""
     out: dict = {}
     k2 = fit_kappa(traj, g, m, lam, accel="interval_mean")
@@ -188,6 +189,10 @@ def _refit_one(traj: Path, g: float, m: float, lam: float) -> dict:
             "refit.lambda_free_at_ceiling": kl.at_ceiling,
         }
     )
+    # last, so the columns of tables made before them keep their order
+    for name, t in trimmed_kappas(traj, g, m, lam, z_sink_m).items():
+        out[f"refit.kappa_{name}_N_m"] = t.kappa_N_m
+        out[f"refit.kappa_{name}_se_N_m"] = t.kappa_se_N_m
     return out
 
 
@@ -201,7 +206,9 @@ def refit_runs(df: pd.DataFrame, cdir: Path) -> pd.DataFrame:
       (1 - exp(-z/lambda)), fitted linearly in both (fit.fit_kappa_eta);
     refit.z_sink_eq1_m, refit.t_sink_eq1_s: Eq. 1 with the run's own pair; refit.z_sink_eq7_m,
       refit.t_sink_eq6_s: Eq. 7 / Eq. 6 with the run's Eq. 2 kappa;
-    refit.lambda_free_m (+ ci95 low/high): lambda fitted with kappa (fit.fit_kappa_lambda).
+    refit.lambda_free_m (+ ci95 low/high): lambda fitted with kappa (fit.fit_kappa_lambda);
+    refit.kappa_az_from_1cm_N_m, refit.kappa_az_from_2cm_N_m (+ _se): Eq. 2 on the sampled force
+      from 1 (2) cm to 0.8 z_sink only (alpha_methods.trimmed_kappas).
     A run whose refit fails gets refit.error (the message) and NaN elsewhere.
     """
     if df.empty or "status" not in df:
@@ -212,8 +219,13 @@ def refit_runs(df: pd.DataFrame, cdir: Path) -> pd.DataFrame:
         traj = Path(cdir) / "runs" / str(r["run_id"]) / "trajectory.csv"
         if r.get("status") == "ok" and traj.exists():
             try:
+                z = r.get("z_sink_m")
                 out = _refit_one(
-                    traj, float(r["g_eff_m_s2"]), float(r["intruder_mass_kg"]), float(r["lambda_m"])
+                    traj,
+                    float(r["g_eff_m_s2"]),
+                    float(r["intruder_mass_kg"]),
+                    float(r["lambda_m"]),
+                    float(z) if pd.notna(z) else None,
                 )
             except SinkdemError as exc:
                 out = {"refit.error": str(exc)}
