@@ -321,3 +321,43 @@ def test_sinkdem_stress_draws_the_runs_and_refuses_a_run_without_a_snapshot(rele
     for row, res in zip(rows, (r1, r2)):  # analysed again: the numbers of the run's own result
         assert row["side_over_weight"] == pytest.approx(res["stress_profile"]["side_over_weight"])
     assert fig.stat().st_size > 10_000
+
+
+@pytest.mark.engine
+def test_a_run_made_before_the_surface_keys_gets_them_from_its_bed_data(release_runs, tmp_path):
+    """A campaign's results.csv fills the surface keys of a run whose result.json predates them
+    (the study's seed-1 1 g run) from the run folder's bed.data: the values the run measured
+    itself."""
+    import json
+    import shutil
+
+    from orchestrator.campaign.results import collect
+
+    d0, r0 = release_runs["plain"]
+    rid = "0123456789abcdef"
+    run = tmp_path / "runs" / rid
+    shutil.copytree(d0, run)
+    res = json.loads((run / "result.json").read_text())
+    keys = ("surface_height_m", "surface_source", "release_offset_m", "z_sink_surface_m")
+    found = [k for k in keys if _drop_key(res, k)]
+    assert found == list(keys)  # the run had each of them, now gone as in an earlier run
+    (run / "result.json").write_text(json.dumps(res))
+    (tmp_path / "campaign.json").write_text(
+        json.dumps({"name": "old", "scene": "x", "backend": "lammps", "runs": [
+            {"run_id": rid, "sweep": {}}]})
+    )  # fmt: skip
+    row = collect(tmp_path).iloc[0]
+    assert row["surface_source"] == "bed.data"
+    for k in ("surface_height_m", "release_offset_m", "z_sink_surface_m"):
+        assert row[k] == pytest.approx(r0[k], abs=1e-9), k
+    (run / "bed.data").unlink()  # without the bed the row stays as the run wrote it
+    assert "release_offset_m" not in collect(tmp_path)
+
+
+def _drop_key(d: dict, key: str) -> bool:
+    """Remove key wherever it sits in result.json's groups; whether it was there."""
+    hit = d.pop(key, None) is not None
+    for v in d.values():
+        if isinstance(v, dict):
+            hit = _drop_key(v, key) or hit
+    return hit

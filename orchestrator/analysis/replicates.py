@@ -3,7 +3,8 @@
 A replicate campaign sinks the same scene into several beds (one per seed, each its own bed
 key) at each g_eff. Two statistics follow, with the bed as the unit:
 
-* Bed-to-bed spread (`bed_spread`). For each quantity y (z_sink, t_sink, v_max, kappa and
+* Bed-to-bed spread (`bed_spread`). For each quantity y (z_sink from release and below the
+  bed's local surface, t_sink, v_max, kappa and
   alpha = kappa / g_eff) and each g_eff: the mean over beds, the sample standard deviation
   sd = sqrt(sum (y_b - mean)^2 / (n - 1)), and the 95 % interval of the mean, mean +- t(0.975,
   n-1) sd / sqrt(n). The pooled sd over the g_eff levels is sqrt(sum_g (n_g - 1) sd_g^2 /
@@ -30,7 +31,14 @@ from orchestrator.analysis.kinematics import jsonable
 from orchestrator.analysis.stats import t_quantile
 from orchestrator.core.errors import FitError
 
-QUANTITIES = ("z_sink_m", "t_sink_s", "v_max_m_s", "kappa_N_m", "alpha_N_s2_m2")
+QUANTITIES = (
+    "z_sink_m",
+    "z_sink_surface_m",
+    "t_sink_s",
+    "v_max_m_s",
+    "kappa_N_m",
+    "alpha_N_s2_m2",
+)
 Z_SINK_BOUND_REL_PER_DECADE = 0.05  # as analysis.campaign_fit: < 5 % per decade of g
 
 

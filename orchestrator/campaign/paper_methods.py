@@ -75,7 +75,7 @@ def alpha_method_lines(df: pd.DataFrame, cdir: Path, data_dir: Path | None = Non
     return L + [""]
 
 
-def _surface_of(r: pd.Series, cdir: Path) -> dict:
+def surface_of(r: pd.Series, cdir: Path) -> dict:
     """A run's surface keys: result.json's, else measured now from its bed.data (as packed)."""
     if pd.notna(r.get("release_offset_m")):
         return {k: r.get(k) for k in ("surface_height_m", "surface_source", "release_offset_m")}
@@ -100,7 +100,7 @@ def surface_lines(df: pd.DataFrame, cdir: Path) -> list[str]:
 
     rows = []
     for _, r in _ok(df).iterrows():
-        s = _surface_of(r, cdir)
+        s = surface_of(r, cdir)
         off = s.get("release_offset_m")
         if off is None or not math.isfinite(off):
             continue

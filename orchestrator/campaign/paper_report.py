@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.campaign.paper_compare import PAPER, _f, comparison_rows, verdict  # noqa: F401
+from orchestrator.campaign.paper_causes import Cause, attach_causes, load_causes
 from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
 from orchestrator.campaign.paper_sections import _load, _md_table, comparison_sections
 from orchestrator.campaign.paper_sections import side_by_side as side_by_side
@@ -204,9 +205,12 @@ def _header_lines(cdir: Path, out_md: Path, data_dir: Path, rel) -> list[str]:
     return L
 
 
-def _comparison_table_lines(df: pd.DataFrame, summary: dict, gaps, notes) -> list[str]:
-    """The section "Paper against this tool": the table of comparison_rows and what it reads."""
-    rows = comparison_rows(df, summary)
+def _comparison_table_lines(
+    df: pd.DataFrame, summary: dict, gaps, notes, causes: list[Cause] | None = None
+) -> list[str]:
+    """The section "Paper against this tool": the table of comparison_rows, each gap with its
+    measured cause or "not explained" (paper_causes.py), and what it reads."""
+    rows, cause_lines = attach_causes(comparison_rows(df, summary), causes or [])
     problems = (summary.get("fit") or {}).get("problems") or (
         [summary["error"]] if summary.get("error") else []
     )
@@ -220,10 +224,12 @@ def _comparison_table_lines(df: pd.DataFrame, summary: dict, gaps, notes) -> lis
         "",
         "`agrees`: the difference is within the combined error bar (the paper's and this tool's, "
         "in quadrature; at least 1 % of the paper's value where neither is quoted); `gap`: it is "
-        "not.",
+        "not. A gap's cause is one measured by a run that moved the number by more than the "
+        "bed-to-bed interval, stated with its interval; else it is `not explained`.",
         "",
-        _md_table(rows, ["quantity", "paper", "tool", "verdict"]),
+        _md_table(rows, ["quantity", "paper", "tool", "verdict", "cause"]),
         "",
+        *cause_lines,
     ]
     L += _gap_pointer(rows, gaps, notes)
     return L + [f"- not fitted: {p}" for p in problems] + ([""] if problems else [])
@@ -259,6 +265,7 @@ def write_paper_report(
     gaps: list[Path] | None = None,
     liggghts: list[Path] | None = None,
     notes: Optional[Path] = None,
+    causes: Optional[Path] = None,
 ) -> Path:
     """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
     from orchestrator.campaign.figures import fig_dynamics, fig_scaling
@@ -274,7 +281,9 @@ def write_paper_report(
     f_sca = fig_scaling(df, summary, fig_dir / "fig_scaling.png") if not df.empty else None
     rel = _relative_to(out_md)
     L = _header_lines(cdir, out_md, data_dir, rel)
-    L += _comparison_table_lines(df, summary, gaps, notes)
+    L += _comparison_table_lines(
+        df, summary, gaps, notes, load_causes(causes) if causes is not None else None
+    )
     L += _figure_lines(f_dyn, f_sca, rel)
     L += (
         alpha_method_lines(df, cdir, data_dir)

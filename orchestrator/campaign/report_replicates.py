@@ -12,6 +12,7 @@ from orchestrator.scene.gravity import describe_g
 
 _UNITS = {
     "z_sink_m": ("z_sink", "cm", 100.0),
+    "z_sink_surface_m": ("z_sink below the surface", "cm", 100.0),
     "t_sink_s": ("t_sink", "s", 1.0),
     "v_max_m_s": ("v_max", "m/s", 1.0),
     "kappa_N_m": ("kappa a(z)", "N/m", 1.0),

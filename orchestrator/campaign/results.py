@@ -35,6 +35,7 @@ from orchestrator.analysis.fit import (
 from orchestrator.core.io import write_atomic, write_json_atomic
 from orchestrator.analysis.replicates import replicate_summary
 from orchestrator.analysis.solver import solve_z_sink
+from orchestrator.run.release import depths_from_surface
 from orchestrator.campaign.sinking import sinking_summary
 from orchestrator.core.io import clean_json as _clean
 from orchestrator.run.result import read_result
@@ -70,12 +71,31 @@ def collect(cdir: Path) -> pd.DataFrame:
         row.update(relative_paths(_flat(res.to_dict()), cdir, Path(res.run_dir).parent.parent))
         row["run_dir"] = f"runs/{r['run_id']}"  # relative to the campaign folder, which may move
         row.update(_linear_spring_contact(cdir / "runs" / r["run_id"], res.backend))
+        row.update(_surface_backfill(row, cdir))
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:  # sweep columns mix numbers and body names: keep them as text
         if col.startswith("sweep.") and df[col].map(type).nunique() > 1:
             df[col] = df[col].astype(str)
     return df
+
+
+def _surface_backfill(row: dict, cdir: Path) -> dict:
+    """The surface keys (release_offset_m, z_sink_surface_m, ...) of an ok run made before runs
+    measured them, from its folder's bed.data (paper_methods.surface_of: the bed as packed);
+    {} when the run has them or its folder has no bed.data."""
+    if row.get("status") != "ok" or row.get("release_offset_m") is not None:
+        return {}
+    if not (cdir / row["run_dir"] / "bed.data").exists() or row.get("release_height_m") is None:
+        return {}
+    from orchestrator.campaign.paper_methods import surface_of
+
+    facts = surface_of(pd.Series(row), cdir)
+    if facts.get("release_offset_m") is None:
+        return {}
+    keep = ("surface_height_m", "surface_source", "release_offset_m")
+    out = {k: facts[k] for k in keep}
+    return out | depths_from_surface(row | out)
 
 
 def relative_paths(row: dict, cdir: Path, written_in: Path) -> dict:

@@ -301,6 +301,7 @@ def cmd_report(args) -> int:
             gaps=args.gaps,
             liggghts=args.liggghts,
             notes=args.notes,
+            causes=args.causes,
         )
     if args.json:
         print(

@@ -193,6 +193,13 @@ def _report_parser(sub) -> None:
         "--notes", metavar="FILE.md", type=Path, help="with --paper: a section appended as written"
     )
     sp.add_argument(
+        "--causes",
+        metavar="FILE.toml",
+        type=Path,
+        help="with --paper: the measured cause of each gap of the table ([[cause]] quantity, "
+        "text); a gap without one says 'not explained'",
+    )
+    sp.add_argument(
         "--table",
         action="store_true",
         help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
