@@ -102,8 +102,12 @@ def test_the_fast_bed_validation_table_is_recomputed_from_docs_data():
     lines = route_lines(poured, fast)
     assert len(lines) >= 2 + 5 and len(beds) >= 2 + 4
     doc = (ROOT / "docs" / "scenes.md").read_text()
+    head = "### Validation at full scale"
+    assert doc.count(head) == 1
+    section = doc.split(head)[1].split("\n#")[0]  # the tables belong to that section alone
     for table in (beds, lines):  # on a miss, the message is the table as it should read
-        assert "\n".join(table) in doc, "\n".join(table)
+        assert "\n".join(table) in section, "\n".join(table)
+        assert doc.count("\n".join(table)) == 1
 
 
 def test_route_difference_is_welch_with_two_beds_or_more():
