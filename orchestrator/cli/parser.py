@@ -155,6 +155,18 @@ def _report_parser(sub) -> None:
     sp = sub.add_parser("report", help="figures and report.md of a campaign folder")
     sp.add_argument("campaign_dir", metavar="CAMPAIGN_DIR")
     sp.add_argument("--json", action="store_true")
+    _paper_args(sp)
+    sp.add_argument(
+        "--table",
+        action="store_true",
+        help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
+        "its summary.json from the table alone (no run folders needed)",
+    )
+    sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
+
+
+def _paper_args(sp) -> None:
+    """`sinkdem report`'s --paper and the options that go with it."""
     sp.add_argument(
         "--paper",
         metavar="OUT.md",
@@ -199,13 +211,6 @@ def _report_parser(sub) -> None:
         help="with --paper: the measured cause of each gap of the table ([[cause]] quantity, "
         "text); a gap without one says 'not explained'",
     )
-    sp.add_argument(
-        "--table",
-        action="store_true",
-        help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
-        "its summary.json from the table alone (no run folders needed)",
-    )
-    sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
 
 
 def _fits_and_checks(sub) -> None:

@@ -19,6 +19,7 @@ from typing import Any, Optional
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from orchestrator.core.io import write_json_atomic
+from orchestrator.run.restart_points import prune_restart_points
 from orchestrator.run.result_groups import (
     FLAT_ORDER,
     GROUPS,
@@ -222,8 +223,7 @@ def write_result(run_dir: Path, record: dict) -> RunResult:
     record["run_dir"] = str(run_dir)
     result = RunResult.of_record(record)
     if result.finished:
-        for p in Path(run_dir).glob("sink.restart.*"):
-            p.unlink()
+        prune_restart_points(Path(run_dir), keep=0)
     write_json_atomic(Path(run_dir) / "result.json", result.to_doc())
     return result
 

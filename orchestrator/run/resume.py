@@ -5,7 +5,6 @@ continuation of a killed sink run, and the record keys of an interrupted run (wh
 from __future__ import annotations
 
 import json
-import re
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -23,29 +22,12 @@ from orchestrator.run.bed_from import bed_of_run
 from orchestrator.run.facts import RunOptions
 from orchestrator.run.progress import Progress, ThermoWatcher
 from orchestrator.run.result import read_result
+from orchestrator.run.restart_points import (  # noqa: F401 (the names resume has always had)
+    KEEP_RESTART_POINTS,
+    prune_restart_points,
+    restart_points,
+)
 from orchestrator.run.sink import finish_sink
-
-RESTART_RE = re.compile(r"^sink\.restart\.(\d+)$")
-KEEP_RESTART_POINTS = 2
-"""Sink restart points kept while a run goes on: the newest, and the one before it for when a kill
-cut the newest (resume_run falls back to it). At full scale each is about 60 MB, and a Moon run
-checkpointed every 0.02 s writes two dozen."""
-
-
-def restart_points(run_dir: Path) -> list:
-    """The sink restart points `sink.restart.<step>` in `run_dir`, newest first: (step, path)."""
-    return sorted(
-        ((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESTART_RE.match(p.name))),
-        reverse=True,
-    )
-
-
-def prune_restart_points(run_dir: Path, keep: int = KEEP_RESTART_POINTS) -> list:
-    """Remove every restart point of `run_dir` but the newest `keep`; returns the paths removed."""
-    gone = [p for _, p in restart_points(run_dir)[keep:]]
-    for p in gone:
-        p.unlink(missing_ok=True)
-    return gone
 
 
 class PruningFeed:
