@@ -274,6 +274,29 @@ def cmd_status(args) -> int:
     return 0
 
 
+def cmd_engines(args) -> int:
+    """The engines-and-laws table of the folders (report_engines.py), printed or put in --doc."""
+    from orchestrator.campaign.report_engines import (
+        engine_table_lines,
+        read_summary,
+        read_table,
+    )
+    from orchestrator.ladder.report import write_doc_block
+
+    lines = engine_table_lines([read_table(d) for d in args.folders], read_summary(args.spread))
+    if not lines:
+        print("sinkdem engines: no finished runs in " + ", ".join(map(str, args.folders)))
+        return 1
+    sources = ", ".join(f"`{d}`" for d in [*args.folders, args.spread])
+    body = "\n".join([f"Command: `sinkdem engines ... --spread ...` on {sources}.", "", *lines])
+    if args.doc is None:
+        print(body)
+    else:
+        write_doc_block(args.doc, "engines-table", body, "## Engines and contact laws on one bed")
+        print(args.doc)
+    return 0
+
+
 def cmd_report(args) -> int:
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results

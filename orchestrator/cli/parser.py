@@ -108,10 +108,11 @@ def _bed_parser(sub) -> None:
 
 
 def _campaigns(sub) -> None:
-    """The subcommands on a campaign: campaign, status, report."""
+    """The subcommands on a campaign: campaign, status, report, engines."""
     _campaign_parser(sub)
     _status_parser(sub)
     _report_parser(sub)
+    _engines_parser(sub)
 
 
 def _campaign_parser(sub) -> None:
@@ -163,6 +164,28 @@ def _report_parser(sub) -> None:
         "its summary.json from the table alone (no run folders needed)",
     )
     sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
+
+
+def _engines_parser(sub) -> None:
+    """`sinkdem engines`: the engines and contact laws on one bed, judged by the bed spread."""
+    sp = sub.add_parser(
+        "engines",
+        help="the engines and contact laws on one bed against LAMMPS with the paper's law "
+        "(campaign/report_engines.py)",
+    )
+    sp.add_argument("folders", metavar="DIR", nargs="+", type=Path, help="campaign or data folders")
+    sp.add_argument(
+        "--spread",
+        metavar="DIR",
+        type=Path,
+        required=True,
+        help="the replicate campaign (or its data folder) whose bed-to-bed sd judges the "
+        "differences",
+    )
+    sp.add_argument(
+        "--doc", metavar="FILE.md", type=Path, help="write the table into FILE's generated block"
+    )
+    sp.set_defaults(func=_command("campaign_cmds", "cmd_engines"))
 
 
 def _paper_args(sp) -> None:
