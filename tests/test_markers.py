@@ -18,7 +18,7 @@ RE_ALLOWED = {
     "scene/gravity.py": "gravity values",
     "scene/fingerprint.py": "template includes",
     "decks/render.py": "template tokens",
-    "run/resume.py": "restart file names",
+    "run/restart_points.py": "restart file names",
     "scene/bed_origin.py": "bed keys of bed_from",
 }
 
