@@ -103,7 +103,10 @@ def engine_runs(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
 
 
 def _is_reference(r) -> bool:
-    return r["engine"] == "lammps" and r["law"].endswith("(the paper's)")
+    """A run with the paper's law (Mindlin, 2/7, 0.1): only LAMMPS sets it (LIGGGHTS's kt/kn and
+    gamma_t/gamma_n are fixed by its model, docs/liggghts.md), and the law is read from
+    result.json's effective_contact, not from the engine's name."""
+    return r["law"].endswith("(the paper's)")
 
 
 def engine_table_lines(frames: Sequence[pd.DataFrame], summary: dict) -> list[str]:
