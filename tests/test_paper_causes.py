@@ -106,8 +106,18 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
     m, lo, hi = _ci(earth["kappa_energy_N_m"] / G_EARTH)
     assert f"energy form gives {m:.3f} [{lo:.3f}, {hi:.3f}]" in text
     moon = rep[rep["g_eff_m_s2"] == 1.62]
-    assert len(moon) == 1  # "one run"; with more beds the text says their spread
-    r = moon.iloc[0]
-    assert (
-        f"{r['z_sink_surface_m'] * 100:.2f} cm below its surface, {r['z_sink_m'] * 100:.2f}" in text
-    )
+    assert moon["bed_key"].nunique() == 2  # "two beds"
+    z_surface, z = moon["z_sink_surface_m"].mean() * 100, moon["z_sink_m"].mean() * 100
+    assert f"two beds stop {z_surface:.2f} cm below their surface ({z:.2f} cm from" in text
+    summary = json.loads((DATA / "paper-full-replicates" / "summary.json").read_text())
+    for key, lead in (
+        ("z_sink_surface_equivalence_paired", "two beds: "),
+        ("z_sink_equivalence_paired", "from release "),
+    ):
+        eq = summary["replicates"][0][key]
+        m, lo, hi = (
+            eq[k] * 100
+            for k in ("slope_rel_per_decade", "ci90_low_rel_per_decade", "ci90_high_rel_per_decade")
+        )
+        assert f"{lead}{m:.1f}" in text and f"[{lo:.1f}, {hi:.1f}]" in text, key
+    assert summary["replicates"][0]["z_sink_surface_equivalence_paired"]["verdict"] == "passed"

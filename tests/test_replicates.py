@@ -168,3 +168,21 @@ def test_replicate_campaign_summary_and_report(tmp_path):
     text = write_report(tmp_path, df, summary).read_text()
     assert "## Bed to bed (replicates)" in text and "paired TOST" in text
     assert text.count("| bed") >= 6
+
+
+def test_the_depth_below_the_surface_gets_its_own_paired_test():
+    """Released higher above the surface at low g, the beds sink deeper from release while the
+    depth below the surface stays flat: each test sees its own depth."""
+    t = _beds_with_trend(-0.30)  # from release: deeper at low g by 30 % per decade
+    t["z_sink_surface_m"] = _beds_with_trend(0.0)["z_sink_m"]
+    t["sweep.seed"] = t["seed"]
+    (rep,) = replicate_summary(t)
+    assert rep["z_sink_equivalence_paired"]["verdict"] == "failed"
+    surface = rep["z_sink_surface_equivalence_paired"]
+    assert surface["verdict"] == "passed" and surface["quantity"] == "z_sink_surface_m"
+    assert surface["slope_rel_per_decade"] == pytest.approx(
+        paired_equivalence(t, "z_sink_surface_m").slope_rel_per_decade
+    )
+    assert "z_sink_surface_equivalence_paired" not in replicate_summary(
+        t.drop(columns=["z_sink_surface_m"])
+    )[0]

@@ -40,6 +40,13 @@ QUANTITIES = (
     "alpha_N_s2_m2",
 )
 Z_SINK_BOUND_REL_PER_DECADE = 0.05  # as analysis.campaign_fit: < 5 % per decade of g
+PAIRED_TESTS = (
+    ("z_sink_m", "z_sink_equivalence_paired"),
+    ("z_sink_surface_m", "z_sink_surface_equivalence_paired"),
+)
+"""The paired equivalence tests of summary.json's replicates: z_sink from release, and below the
+bed's local surface (the paper's z is the distance travelled below the surface) where the table
+has it."""
 
 
 def _replicate_rows(ok: pd.DataFrame) -> pd.DataFrame:
@@ -268,10 +275,13 @@ def replicate_summary(ok: pd.DataFrame) -> list[dict[str, Any]] | None:
             "bed_keys": sorted(str(k) for k in grp["bed_key"].unique()),
             "spread": bed_spread(grp),
         }
-        try:
-            entry["z_sink_equivalence_paired"] = paired_equivalence(grp).to_dict()
-        except FitError as exc:
-            entry["z_sink_equivalence_paired"] = {"verdict": "not tested", "message": str(exc)}
+        for q, key in PAIRED_TESTS:
+            if q not in grp:
+                continue
+            try:
+                entry[key] = paired_equivalence(grp, q).to_dict()
+            except FitError as exc:
+                entry[key] = {"verdict": "not tested", "message": str(exc)}
         methods = alpha_methods_by_bed(grp)
         if methods:
             entry["alpha_by_method"] = methods

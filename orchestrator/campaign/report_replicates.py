@@ -72,22 +72,24 @@ def _group_lines(rep: dict, ok: pd.DataFrame) -> list[str]:
             f"{_f(part['pooled_sd'], k)} | |"
         )
     L += _alpha_method_lines(rep.get("alpha_by_method") or [])
-    return L + _paired_lines(rep.get("z_sink_equivalence_paired") or {})
+    L += _paired_lines(rep.get("z_sink_equivalence_paired") or {}, "z_sink")
+    surface = rep.get("z_sink_surface_equivalence_paired") or {}
+    return L + _paired_lines(surface, "z_sink below the surface")
 
 
-def _paired_lines(eq: dict) -> list[str]:
-    """The paired equivalence test of z_sink, beds as the unit (or why it was not run)."""
+def _paired_lines(eq: dict, name: str) -> list[str]:
+    """A paired equivalence test of a depth, beds as the unit (or why it was not run)."""
     if eq.get("verdict") in ("passed", "failed", "undecided"):
         return [
             "",
-            f"- z_sink independent of g_eff, beds as the unit (paired TOST, bound "
+            f"- {name} independent of g_eff, beds as the unit (paired TOST, bound "
             f"+-{eq['bound_rel_per_decade'] * 100:.0f} % per decade): **{eq['verdict']}**; "
             f"mean slope {eq['slope_rel_per_decade'] * 100:+.2f} % per decade, 90 % interval "
             f"[{eq['ci90_low_rel_per_decade'] * 100:+.2f}, "
             f"{eq['ci90_high_rel_per_decade'] * 100:+.2f}] % over {eq['n_beds']} beds.",
         ]
     if eq:
-        return ["", f"- paired equivalence of z_sink: {eq.get('message', 'not tested')}"]
+        return ["", f"- paired equivalence of {name}: {eq.get('message', 'not tested')}"]
     return []
 
 
