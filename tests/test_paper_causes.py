@@ -109,6 +109,15 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
     assert moon["bed_key"].nunique() == 2  # "two beds"
     z_surface, z = moon["z_sink_surface_m"].mean() * 100, moon["z_sink_m"].mean() * 100
     assert f"two beds stop {z_surface:.2f} cm below their surface ({z:.2f} cm from" in text
+    g_moon = 1.62
+    trimmed, energy, whole = (
+        (moon[c] / g_moon).mean()
+        for c in ("refit.kappa_az_from_1cm_N_m", "kappa_energy_N_m", "kappa_N_m")
+    )
+    assert (
+        f"{trimmed:.3f} from 1 cm and {energy:.3f} by energy against {whole:.3f} for the whole fit"
+        in text
+    )
     summary = json.loads((DATA / "paper-full-replicates" / "summary.json").read_text())
     for key, lead in (
         ("z_sink_surface_equivalence_paired", "two beds: "),
