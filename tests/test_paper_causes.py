@@ -130,3 +130,28 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
         )
         assert f"{lead}{m:.1f}" in text and f"[{lo:.1f}, {hi:.1f}]" in text, key
     assert summary["replicates"][0]["z_sink_surface_equivalence_paired"]["verdict"] == "passed"
+
+
+def test_report_table_paper_rewrites_the_committed_section_from_docs_data(tmp_path):
+    """`sinkdem report docs/data/paper-full --table --paper OUT --causes ... --notes ...` writes the
+    section "Paper against this tool" from the data folder alone: from a damaged copy of the
+    document it gives back the committed one, the other sections untouched."""
+    import shutil
+    import subprocess
+    import sys
+
+    doc = (ROOT / "docs" / "paper-reproduction.md").read_text()
+    out = tmp_path / "paper.md"
+    head = "## Paper against this tool"
+    pre, rest = doc.split(head, 1)
+    out.write_text(pre + head + "\n\nstale table\n" + rest[rest.index("\n## ") :])
+    data = tmp_path / "paper-full"
+    shutil.copytree(DATA / "paper-full", data)
+    cmd = [sys.executable, "-m", "orchestrator.cli", "report", data, "--table", "--paper", out]
+    cmd += ["--causes", CAUSES, "--notes", DATA / "paper-full" / "notes.md"]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    assert out.read_text() == doc
+    out.write_text("# no such section\n")
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode != 0 and "Paper against this tool" in p.stderr

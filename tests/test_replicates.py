@@ -183,6 +183,7 @@ def test_the_depth_below_the_surface_gets_its_own_paired_test():
     assert surface["slope_rel_per_decade"] == pytest.approx(
         paired_equivalence(t, "z_sink_surface_m").slope_rel_per_decade
     )
-    assert "z_sink_surface_equivalence_paired" not in replicate_summary(
-        t.drop(columns=["z_sink_surface_m"])
-    )[0]
+    assert (
+        "z_sink_surface_equivalence_paired"
+        not in replicate_summary(t.drop(columns=["z_sink_surface_m"]))[0]
+    )

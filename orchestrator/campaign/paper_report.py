@@ -34,6 +34,7 @@ from orchestrator.campaign.paper_causes import Cause, attach_causes, load_causes
 from orchestrator.campaign.paper_methods import alpha_method_lines, surface_lines
 from orchestrator.campaign.paper_sections import _load, _md_table, comparison_sections
 from orchestrator.campaign.paper_sections import side_by_side as side_by_side
+from orchestrator.core.errors import SpecError
 from orchestrator.scene.gravity import describe_g
 
 
@@ -298,6 +299,28 @@ def write_paper_report(
         L += [Path(notes).read_text().rstrip(), ""]
     out_md.parent.mkdir(parents=True, exist_ok=True)
     out_md.write_text("\n".join(L) + "\n")
+    return out_md
+
+
+def rewrite_comparison_section(
+    out_md: Path, data_dir: Path, gaps=None, notes=None, causes: Optional[Path] = None
+) -> Path:
+    """`sinkdem report DATA --table --paper OUT.md`: the section "Paper against this tool" of an
+    existing OUT.md written again from a data folder's results.csv and summary.json (for a study
+    whose campaign folder is gone; the other sections stay as they are)."""
+    out_md, data_dir = Path(out_md), Path(data_dir)
+    doc = out_md.read_text() if out_md.exists() else ""
+    head, nxt = "## Paper against this tool", "\n## "
+    if head not in doc:
+        raise SpecError(f"{out_md}: no section {head!r} to rewrite (write it from a campaign)")
+    df = pd.read_csv(data_dir / "results.csv")
+    summary = json.loads((data_dir / "summary.json").read_text())
+    lines = _comparison_table_lines(
+        df, summary, gaps, notes, load_causes(causes) if causes is not None else None
+    )
+    pre, rest = doc.split(head, 1)
+    post = rest[rest.index(nxt) + 1 :] if nxt in rest else ""
+    out_md.write_text(pre + "\n".join(lines) + "\n" + post)
     return out_md
 
 

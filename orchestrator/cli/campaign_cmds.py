@@ -306,6 +306,12 @@ def cmd_report(args) -> int:
         from orchestrator.campaign.results import resummarize_table
 
         summary = resummarize_table(cdir)
+        if getattr(args, "paper", None):
+            from orchestrator.campaign.paper_report import rewrite_comparison_section
+
+            rewrite_comparison_section(
+                args.paper, cdir, gaps=args.gaps, notes=args.notes, causes=args.causes
+            )
         print(json.dumps({"summary": summary}, indent=2) if args.json else cdir / "summary.json")
         return 0
     campaign_status(cdir)  # validates the folder
