@@ -297,23 +297,29 @@ def cmd_engines(args) -> int:
     return 0
 
 
+def _report_table(args, cdir: Path) -> int:
+    """`sinkdem report DATA --table [--paper OUT.md]`: summary.json (and OUT's comparison section)
+    from a data folder's results.csv alone."""
+    from orchestrator.campaign.results import resummarize_table
+
+    summary = resummarize_table(cdir)
+    if getattr(args, "paper", None):
+        from orchestrator.campaign.paper_report import rewrite_comparison_section
+
+        rewrite_comparison_section(
+            args.paper, cdir, gaps=args.gaps, notes=args.notes, causes=args.causes
+        )
+    print(json.dumps({"summary": summary}, indent=2) if args.json else cdir / "summary.json")
+    return 0
+
+
 def cmd_report(args) -> int:
     from orchestrator.campaign.report import write_report
     from orchestrator.campaign.results import write_results
 
     cdir = Path(args.campaign_dir)
     if getattr(args, "table", False):
-        from orchestrator.campaign.results import resummarize_table
-
-        summary = resummarize_table(cdir)
-        if getattr(args, "paper", None):
-            from orchestrator.campaign.paper_report import rewrite_comparison_section
-
-            rewrite_comparison_section(
-                args.paper, cdir, gaps=args.gaps, notes=args.notes, causes=args.causes
-            )
-        print(json.dumps({"summary": summary}, indent=2) if args.json else cdir / "summary.json")
-        return 0
+        return _report_table(args, cdir)
     campaign_status(cdir)  # validates the folder
     df, summary = write_results(cdir)
     path = write_report(cdir, df, summary)
