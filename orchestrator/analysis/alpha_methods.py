@@ -22,7 +22,7 @@ run's own 95 % interval.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -160,7 +160,7 @@ def trimmed_kappas(
             )
         except FitError:
             continue
-        out[name] = MethodKappa(name, t.kappa_N_m, t.kappa_se_N_m, t.z_from_m, t.z_to_m, t.n_points)
+        out[name] = replace(t, method=name)
     return out
 
 

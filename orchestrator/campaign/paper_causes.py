@@ -74,11 +74,13 @@ def attach_causes(rows: list[dict], causes: list[Cause]) -> tuple[list[dict], li
             return None
         return next((c for c in causes if c.covers(str(r.get("quantity", "")))), None)
 
+    def cause(r: dict, c: Cause | None) -> str:
+        if c is not None:
+            return f"cause {used.index(c) + 1}"
+        return NOT_EXPLAINED if str(r.get("verdict", "")).startswith("gap") else ""
+
     hits = [match(r) for r in rows]
     used = [c for c in causes if c in hits]
-    out = [r | {"cause": f"cause {used.index(c) + 1}" if c else ""} for r, c in zip(rows, hits)]
-    for r in out:
-        if not r["cause"] and str(r.get("verdict", "")).startswith("gap"):
-            r["cause"] = NOT_EXPLAINED
+    out = [r | {"cause": cause(r, c)} for r, c in zip(rows, hits)]
     lines = [f"{i}. {c.text}" for i, c in enumerate(used, 1)]
     return out, (["Causes of the gaps, measured:", "", *lines, ""] if lines else [])

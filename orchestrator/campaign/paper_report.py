@@ -267,13 +267,16 @@ def write_paper_report(
     liggghts: list[Path] | None = None,
     notes: Optional[Path] = None,
     causes: Optional[Path] = None,
+    results: Optional[tuple[pd.DataFrame, dict]] = None,
 ) -> Path:
-    """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc)."""
+    """Write OUT.md, DATA/results.csv, DATA/summary.json and FIGURES/*.png (see the module doc).
+    results: the campaign's (table, summary) when the caller has just written them
+    (campaign.results.write_results), so they are not computed twice."""
     from orchestrator.campaign.figures import fig_dynamics, fig_scaling
     from orchestrator.campaign.report import rest_slice_lines
 
     cdir, out_md, data_dir, fig_dir = Path(cdir), Path(out_md), Path(data_dir), Path(fig_dir)
-    df, summary = _load(cdir)
+    df, summary = results if results is not None else _load(cdir)
     data_dir.mkdir(parents=True, exist_ok=True)
     fig_dir.mkdir(parents=True, exist_ok=True)
     shutil.copy2(cdir / "results.csv", data_dir / "results.csv")

@@ -123,17 +123,16 @@ def engine_table_lines(frames: Sequence[pd.DataFrame], summary: dict) -> list[st
         lab for _, lab, *_ in QUANTITIES
     )
     L = [head + " |", "|---|---|---|---|" + "---:|" * len(QUANTITIES)]
-    for _, r in runs.iterrows():
+    is_ref = runs.apply(_is_reference, axis=1)
+    for i, r in runs.iterrows():
         ref = runs[
-            (runs["bed_key"] == r["bed_key"])
-            & (runs["g_eff_m_s2"] == r["g_eff_m_s2"])
-            & runs.apply(_is_reference, axis=1)
+            (runs["bed_key"] == r["bed_key"]) & (runs["g_eff_m_s2"] == r["g_eff_m_s2"]) & is_ref
         ]
         cells = []
         for q, _, k, fmt in QUANTITIES:
             v = r[q]
             cell = "-" if not math.isfinite(v) else f"{v * k:{fmt}}"
-            if len(ref) == 1 and not _is_reference(r) and math.isfinite(v):
+            if len(ref) == 1 and not is_ref[i] and math.isfinite(v):
                 d = v - float(ref.iloc[0][q])
                 out = q in h and abs(d) > h[q]
                 cell += f" ({d * k:+{fmt}}{'*' if out else ''})"

@@ -337,6 +337,7 @@ def cmd_report(args) -> int:
             liggghts=args.liggghts,
             notes=args.notes,
             causes=args.causes,
+            results=(df, summary),
         )
     if args.json:
         print(
