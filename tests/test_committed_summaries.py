@@ -75,6 +75,56 @@ def test_table_mode_needs_a_table(tmp_path):
     assert not (tmp_path / "summary.json").exists()
 
 
+def _report(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "report", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+
+
+def test_add_runs_completes_a_data_table_from_a_campaign_folder(tmp_path):
+    """A campaign finished in parts (the first part's folder gone with its machine): the data
+    folder's table holds one run, stale; `report DATA --table --add-runs CAMPAIGN` replaces it
+    with the campaign's row, appends the other in the campaign's order, and the summary counts
+    both, as the campaign's own report does."""
+    import pandas as pd
+
+    camp = tmp_path / "campaign"
+    shutil.copytree(ROOT / "tests/data/campaign_main_dc95f2d/out", camp)
+    assert _report(camp).returncode == 0
+    full = pd.read_csv(camp / "results.csv")
+    assert len(full) == 2
+    data = tmp_path / "data"
+    data.mkdir()
+    part = full.iloc[:1].copy()
+    part["z_sink_m"] = 1.0  # stale: the campaign's row must replace it
+    part = part.drop(columns=["refit.kappa_az_from_1cm_N_m"])  # a column the old table lacked
+    part.to_csv(data / "results.csv", index=False)
+    p = _report(data, "--table", "--add-runs", camp)
+    assert p.returncode == 0, p.stderr
+    got = pd.read_csv(data / "results.csv")
+    assert list(got["run_id"]) == list(full["run_id"])
+    assert list(got["z_sink_m"]) == pytest.approx(list(full["z_sink_m"]), rel=1e-12)
+    assert list(got.columns)[-1] == "refit.kappa_az_from_1cm_N_m"  # new columns come last
+    assert sorted(got.columns) == sorted(full.columns)
+    summary = json.loads((data / "summary.json").read_text())
+    assert summary["runs_with_result"] == 2
+    assert summary["fit"] == json.loads((camp / "summary.json").read_text())["fit"]
+
+
+def test_add_runs_refuses_what_is_not_a_campaign_folder(tmp_path):
+    data = tmp_path / "data"
+    shutil.copytree(ROOT / "docs/data/paper-full-replicates", data)
+    before = (data / "results.csv").read_text()
+    p = _report(data, "--table", "--add-runs", tmp_path / "nowhere")
+    assert p.returncode == 2 and "nowhere" in p.stderr and "campaign.json" in p.stderr
+    assert (data / "results.csv").read_text() == before
+    p = _report(data, "--add-runs", ROOT / "tests/data/campaign_main_dc95f2d/out")
+    assert p.returncode == 2 and "--table" in p.stderr
+
+
 def test_the_committed_tables_are_found():
     assert {"paper-full", "paper-full-gaps", "paper-full-replicates", "mass-sweep"} <= set(
         RECOMPUTED

@@ -365,6 +365,38 @@ def write_results(cdir: Path) -> tuple[pd.DataFrame, dict]:
     return df, summary
 
 
+def add_campaign_rows(data_dir: Path, campaign_dirs: list[Path]) -> pd.DataFrame:
+    """The data folder's results.csv with the runs of campaign folders added (written back).
+
+    For a campaign finished in parts whose earlier folders are gone (another machine): each
+    campaign folder's table is written as `sinkdem report` writes it (write_results); a run
+    already in the data table (same run id) is replaced by the campaign's row, a new run is
+    appended in the campaign's order; the table's columns keep their order, new ones come last.
+    """
+    data_dir = Path(data_dir)
+    table = data_dir / "results.csv"
+    old = pd.read_csv(table) if table.is_file() else pd.DataFrame()
+    for cdir in campaign_dirs:
+        if not (Path(cdir) / "campaign.json").is_file():
+            raise SpecError(
+                f"{cdir} is not a campaign folder (no campaign.json): --add-runs takes the "
+                f"folder `sinkdem campaign -o` wrote",
+                path="add_runs",
+                value=str(cdir),
+                valid="a campaign folder",
+            )
+        new, _ = write_results(Path(cdir))
+        if new.empty:
+            continue
+        order = list(dict.fromkeys([*old.get("run_id", []), *new["run_id"]]))
+        columns = list(old.columns) + [c for c in new.columns if c not in old.columns]
+        kept = old[~old["run_id"].isin(new["run_id"])] if len(old) else old
+        both = pd.concat([kept, new], ignore_index=True).set_index("run_id", drop=False)
+        old = both.loc[order].reset_index(drop=True).reindex(columns=columns)
+    write_atomic(table, old.to_csv(index=False))
+    return old
+
+
 def resummarize_table(data_dir: Path) -> dict:
     """summary.json of a data folder (docs/data/NAME) recomputed from its results.csv alone.
 

@@ -14,7 +14,7 @@ from orchestrator.campaign.model import (
     write_campaign_json,
 )
 from orchestrator.cli.output import _at_least_one, _campaign_warnings
-from orchestrator.core.errors import EXIT_HELD_ELSEWHERE, EXIT_INTERRUPTED
+from orchestrator.core.errors import EXIT_HELD_ELSEWHERE, EXIT_INTERRUPTED, SpecError
 
 
 def cmd_campaign(args) -> int:
@@ -300,8 +300,10 @@ def cmd_engines(args) -> int:
 def _report_table(args, cdir: Path) -> int:
     """`sinkdem report DATA --table [--paper OUT.md]`: summary.json (and OUT's comparison section)
     from a data folder's results.csv alone."""
-    from orchestrator.campaign.results import resummarize_table
+    from orchestrator.campaign.results import add_campaign_rows, resummarize_table
 
+    if getattr(args, "add_runs", None):
+        add_campaign_rows(cdir, args.add_runs)
     summary = resummarize_table(cdir)
     if getattr(args, "paper", None):
         from orchestrator.campaign.paper_report import rewrite_comparison_section
@@ -320,6 +322,13 @@ def cmd_report(args) -> int:
     cdir = Path(args.campaign_dir)
     if getattr(args, "table", False):
         return _report_table(args, cdir)
+    if getattr(args, "add_runs", None):
+        raise SpecError(
+            "--add-runs adds runs to a data folder's table: it needs --table",
+            path="add_runs",
+            value=str(args.add_runs[0]),
+            valid="with --table",
+        )
     campaign_status(cdir)  # validates the folder
     df, summary = write_results(cdir)
     path = write_report(cdir, df, summary)

@@ -163,6 +163,14 @@ def _report_parser(sub) -> None:
         help="CAMPAIGN_DIR is a data folder (docs/data/NAME) holding results.csv: rewrite "
         "its summary.json from the table alone (no run folders needed)",
     )
+    sp.add_argument(
+        "--add-runs",
+        metavar="CAMPAIGN_DIR",
+        type=Path,
+        action="append",
+        help="with --table: first add (or replace, by run id) the runs of a campaign folder in "
+        "the data folder's results.csv (a campaign finished in parts; repeatable)",
+    )
     sp.set_defaults(func=_command("campaign_cmds", "cmd_report"))
 
 
