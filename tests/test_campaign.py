@@ -274,6 +274,27 @@ def test_full_scale_study_keeps_its_bed_and_its_run_ids_when_the_preset_moves():
     assert [r.run_id for r in nodamp.runs] == ["78122c3b5426f584", "7f9f2657b32aef0d"]
 
 
+def test_the_replicate_bed_campaigns_of_2026_12_25_keep_their_run_ids():
+    """The campaigns run on replicate bed seed 3 on 2026-12-25 (the replicates' last Moon run, its
+    folder lost with the machine it ran on; the bed's stress state as released, and with its
+    walls loaded): the ids docs/data holds, on the bed key of the replicates' seed 3."""
+    from orchestrator.campaign.model import load_campaign
+
+    root = Path(__file__).resolve().parents[1]
+    reps = load_campaign(root / "examples" / "paper_full_replicates.toml")
+    ids = {}
+    for name in ("replicates_moon3", "stress_probe_seed3", "stress_seed3"):
+        c = load_campaign(root / "examples" / f"paper_full_{name}.toml")
+        assert {S.bed_key(r.scene, c.backend, c.templates) for r in c.runs} == {"88bb147131588c2a"}
+        ids[name] = [r.run_id for r in c.runs]
+    assert ids == {
+        "replicates_moon3": ["bbe637290569a816"],
+        "stress_probe_seed3": ["a164378faa0b25c2"],
+        "stress_seed3": ["68ac7e0812d833b1"],
+    }
+    assert reps.runs[-1].run_id == "bbe637290569a816"  # the same run as the replicates' own
+
+
 def test_report_of_a_campaign_whose_only_run_was_interrupted(tmp_path):
     """A campaign stopped (SIGTERM) before any run had a trajectory still writes its report: the
     results table has dashes where no run got that far (it raised KeyError on 'v_max_m_s')."""
