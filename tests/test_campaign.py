@@ -277,13 +277,14 @@ def test_full_scale_study_keeps_its_bed_and_its_run_ids_when_the_preset_moves():
 def test_the_replicate_bed_campaigns_of_2026_12_25_keep_their_run_ids():
     """The campaigns run on replicate bed seed 3 on 2026-12-25 (the replicates' last Moon run, its
     folder lost with the machine it ran on; the bed's stress state as released, and with its
-    walls loaded): the ids docs/data holds, on the bed key of the replicates' seed 3."""
+    walls loaded; the release at the local surface): the ids docs/data holds, on the bed key of
+    the replicates' seed 3."""
     from orchestrator.campaign.model import load_campaign
 
     root = Path(__file__).resolve().parents[1]
     reps = load_campaign(root / "examples" / "paper_full_replicates.toml")
     ids = {}
-    for name in ("replicates_moon3", "stress_probe_seed3", "stress_seed3"):
+    for name in ("replicates_moon3", "stress_probe_seed3", "stress_seed3", "surface_seed3"):
         c = load_campaign(root / "examples" / f"paper_full_{name}.toml")
         assert {S.bed_key(r.scene, c.backend, c.templates) for r in c.runs} == {"88bb147131588c2a"}
         ids[name] = [r.run_id for r in c.runs]
@@ -291,6 +292,7 @@ def test_the_replicate_bed_campaigns_of_2026_12_25_keep_their_run_ids():
         "replicates_moon3": ["bbe637290569a816"],
         "stress_probe_seed3": ["a164378faa0b25c2"],
         "stress_seed3": ["68ac7e0812d833b1"],
+        "surface_seed3": ["5bae71d46764e5de"],
     }
     assert reps.runs[-1].run_id == "bbe637290569a816"  # the same run as the replicates' own
 
