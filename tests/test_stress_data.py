@@ -59,3 +59,76 @@ def test_the_loads_balance_the_weight():
     for p in PROFILES:
         assert p["floor_N"] + p["side_N"] == pytest.approx(p["weight_N"] + p["net_force_N"])
         assert p["beads"] == 175440
+
+
+def _lambda_cell(fit: dict) -> str:
+    lam = fit["lambda_m"]
+    if fit["c_per_m"] < 0:
+        return f"{lam * 100:.1f} cm (c < 0)"
+    return f"{lam * 100:.1f} cm (K {fit['K']:.2f})"
+
+
+def stress_table(profiles: list[dict]) -> list[str]:
+    """docs/release.md's full-scale table, one row per state, from stress.json."""
+    lines = [
+        "| bed seed 3, 1 g | floor / weight | wall / weight | core sigma_zz / hydrostatic "
+        "| K_wall | mu mobilized | Janssen lambda_J (section) | Janssen lambda_J (core) "
+        "| core packing (centres / volume) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for p in profiles:
+        lines.append(
+            f"| {p['label']} | {p['floor_over_weight']:.2f} | {p['side_over_weight']:.2f} "
+            f"| {p['hydrostatic_ratio_core']:.2f} | {p['K_wall']:.2f} "
+            f"| {p['mu_wall_mobilized']:.2f} | {_lambda_cell(p['janssen_section'])} "
+            f"| {_lambda_cell(p['janssen_core'])} "
+            f"| {p['packing_centres']:.4f} / {p['packing_volume']:.4f} |"
+        )
+    return lines
+
+
+def test_release_md_table_is_stress_json():
+    doc = (ROOT / "docs" / "release.md").read_text()
+    block = doc.split("<!-- stress-table begin -->\n")[1].split("<!-- stress-table end -->")[0]
+    assert block.strip().splitlines() == stress_table(PROFILES), "\n".join(stress_table(PROFILES))
+
+
+def test_the_sink_table_is_the_two_runs_against_the_replicates_spread():
+    """docs/release.md's table of the 1 g sink into each state: the replicates' seed-3 1 g run
+    against the walls-loaded run, and the interval for one run on one more bed from the three
+    replicate beds at 1 g (t(0.975, 2) sd sqrt(1 + 1/3)); the packing carry of the text."""
+    from scipy import stats
+
+    rep = pd.read_csv(ROOT / "docs/data/paper-full-replicates/results.csv")
+    earth = rep[(rep["g_eff_m_s2"] == 9.80665) & (rep["status"] == "ok")]
+    assert earth["bed_key"].nunique() == 3
+    plain = earth[earth["run_id"] == "35082555fe27004a"].iloc[0]
+    loaded = pd.read_csv(DATA / "results.csv").iloc[0]
+    assert loaded["run_id"] == "68ac7e0812d833b1" and loaded["bed_key"] == plain["bed_key"]
+    t = stats.t.ppf(0.975, 2) * (1 + 1 / 3) ** 0.5
+    doc = (ROOT / "docs" / "release.md").read_text()
+    for name, col, scale, fmt in (
+        ("z_sink from release [cm]", "z_sink_m", 100, ".2f"),
+        ("z_sink below the local surface [cm]", "z_sink_surface_m", 100, ".2f"),
+        ("t_sink [s]", "t_sink_s", 1, ".3f"),
+        ("v_max [m/s]", "v_max_m_s", 1, ".3f"),
+        ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", 1, ".2f"),
+    ):
+        a, b = plain[col] * scale, loaded[col] * scale
+        half = t * earth[col].std() * scale
+        dfmt = fmt.replace(".", "+.")
+        row = f"| {name} | {a:{fmt}} | {b:{fmt}} | {b - a:{dfmt}} | +- {half:{fmt}} |"
+        assert row in doc, row
+    for name, col in (
+        ("kappa, a(z) from 1 cm to 0.8 z_sink [N/m]", "refit.kappa_az_from_1cm_N_m"),
+        ("kappa, energy form [N/m]", "kappa_energy_N_m"),
+    ):
+        a, b = plain[col], loaded[col]
+        assert f"| {name} | {a:.2f} | {b:.2f} | {b - a:+.2f} | |" in doc, name
+    assert plain["refit.lambda_free_at_ceiling"] and loaded["refit.lambda_free_at_ceiling"]
+    profiles = {p["label"]: p for p in PROFILES}
+    loosening = (
+        profiles["as released"]["packing_centres"] - profiles["walls loaded"]["packing_centres"]
+    )
+    assert f"loosens the core by\n  {loosening:.4f} by centres" in doc
+    assert f"that is about {loosening * 210:.2f} cm: an estimate" in doc
