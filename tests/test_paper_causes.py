@@ -106,9 +106,9 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
     m, lo, hi = _ci(earth["kappa_energy_N_m"] / G_EARTH)
     assert f"energy form gives {m:.3f} [{lo:.3f}, {hi:.3f}]" in text
     moon = rep[rep["g_eff_m_s2"] == 1.62]
-    assert moon["bed_key"].nunique() == 2  # "two beds"
+    assert moon["bed_key"].nunique() == 3  # "three beds"
     z_surface, z = moon["z_sink_surface_m"].mean() * 100, moon["z_sink_m"].mean() * 100
-    assert f"two beds stop {z_surface:.2f} cm below their surface ({z:.2f} cm from" in text
+    assert f"three beds stop {z_surface:.2f} cm below their surface ({z:.2f} cm from" in text
     g_moon = 1.62
     trimmed, energy, whole = (
         (moon[c] / g_moon).mean()
@@ -120,8 +120,8 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
     )
     summary = json.loads((DATA / "paper-full-replicates" / "summary.json").read_text())
     for key, lead in (
-        ("z_sink_surface_equivalence_paired", "two beds: "),
-        ("z_sink_equivalence_paired", "from release "),
+        ("z_sink_surface_equivalence_paired", "paired on three beds, is "),
+        ("z_sink_equivalence_paired", "surface and "),
     ):
         eq = summary["replicates"][0][key]
         m, lo, hi = (
@@ -129,7 +129,8 @@ def test_the_committed_causes_are_recomputed_from_docs_data():
             for k in ("slope_rel_per_decade", "ci90_low_rel_per_decade", "ci90_high_rel_per_decade")
         )
         assert f"{lead}{m:.1f}" in text and f"[{lo:.1f}, {hi:.1f}]" in text, key
-    assert summary["replicates"][0]["z_sink_surface_equivalence_paired"]["verdict"] == "passed"
+    for key in ("z_sink_surface_equivalence_paired", "z_sink_equivalence_paired"):
+        assert summary["replicates"][0][key]["verdict"] == "undecided"  # "both undecided"
 
 
 def test_report_table_paper_rewrites_the_committed_section_from_docs_data(tmp_path):
