@@ -132,3 +132,28 @@ def test_the_sink_table_is_the_two_runs_against_the_replicates_spread():
     )
     assert f"loosens the core by\n  {loosening:.4f} by centres" in doc
     assert f"that is about {loosening * 210:.2f} cm: an estimate" in doc
+
+
+def test_the_surface_release_table_is_its_run_against_the_touching_release():
+    """docs/release.md's table of the release at the surface (issue 28, item 6): its run in
+    docs/data/paper-full-surface-seed3 against the replicates' seed-3 1 g run, same bed."""
+    from scipy import stats
+
+    rep = pd.read_csv(ROOT / "docs/data/paper-full-replicates/results.csv")
+    earth = rep[(rep["g_eff_m_s2"] == 9.80665) & (rep["status"] == "ok")]
+    plain = earth[earth["run_id"] == "35082555fe27004a"].iloc[0]
+    surf = pd.read_csv(ROOT / "docs/data/paper-full-surface-seed3/results.csv").iloc[0]
+    assert surf["bed_key"] == plain["bed_key"] and surf["release_offset_m"] == 0.0
+    t = stats.t.ppf(0.975, 2) * (1 + 1 / 3) ** 0.5
+    doc = (ROOT / "docs" / "release.md").read_text()
+    for name, a_col, b_col, scale, fmt in (
+        ("z_sink below the local surface [cm]", "z_sink_surface_m", "z_sink_surface_m", 100, ".2f"),
+        ("z_sink from release [cm]", "z_sink_m", "z_sink_m", 100, ".2f"),
+        ("v_max [m/s]", "v_max_m_s", "v_max_m_s", 1, ".3f"),
+        ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", "kappa_N_m", 1, ".2f"),
+    ):
+        a, b = plain[a_col] * scale, surf[b_col] * scale
+        half = t * earth[a_col].std() * scale
+        dfmt = fmt.replace(".", "+.")
+        row = f"| {name} | {a:{fmt}} | {b:{fmt}} | {b - a:{dfmt}} | +- {half:{fmt}} |"
+        assert row in doc, row
