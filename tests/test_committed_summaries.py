@@ -38,17 +38,21 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _report(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "report", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+
+
 @pytest.mark.parametrize("name", RECOMPUTED)
 def test_committed_summary_is_recomputed_from_its_table(tmp_path, name):
     src = ROOT / "docs" / "data" / name
     work = tmp_path / name
     shutil.copytree(src, work)
-    p = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "report", str(work), "--table"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+    p = _report(work, "--table")
     assert p.returncode == 0, p.stderr
     old = dict(_flat(json.loads((src / "summary.json").read_text())))
     new = dict(_flat(json.loads((work / "summary.json").read_text())))
@@ -65,23 +69,9 @@ def test_the_full_scale_jupiter_run_counts_as_rescaled():
 
 
 def test_table_mode_needs_a_table(tmp_path):
-    p = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "report", str(tmp_path), "--table"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+    p = _report(tmp_path, "--table")
     assert p.returncode == 2 and "results.csv" in p.stderr
     assert not (tmp_path / "summary.json").exists()
-
-
-def _report(*args) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "report", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
 
 
 def test_add_runs_completes_a_data_table_from_a_campaign_folder(tmp_path):

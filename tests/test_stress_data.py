@@ -93,32 +93,52 @@ def test_release_md_table_is_stress_json():
     assert block.strip().splitlines() == stress_table(PROFILES), "\n".join(stress_table(PROFILES))
 
 
-def test_the_sink_table_is_the_two_runs_against_the_replicates_spread():
-    """docs/release.md's table of the 1 g sink into each state: the replicates' seed-3 1 g run
-    against the walls-loaded run, and the interval for one run on one more bed from the three
-    replicate beds at 1 g (t(0.975, 2) sd sqrt(1 + 1/3)); the packing carry of the text."""
-    from scipy import stats
+TWIN = "35082555fe27004a"  # the replicates' seed-3 1 g run: released touching, bed as released
 
+
+def _replicates_at_1g() -> tuple[pd.DataFrame, pd.Series]:
+    """The three replicate beds' 1 g runs, and the seed-3 twin among them."""
     rep = pd.read_csv(ROOT / "docs/data/paper-full-replicates/results.csv")
     earth = rep[(rep["g_eff_m_s2"] == 9.80665) & (rep["status"] == "ok")]
     assert earth["bed_key"].nunique() == 3
-    plain = earth[earth["run_id"] == "35082555fe27004a"].iloc[0]
-    loaded = pd.read_csv(DATA / "results.csv").iloc[0]
-    assert loaded["run_id"] == "68ac7e0812d833b1" and loaded["bed_key"] == plain["bed_key"]
+    return earth, earth[earth["run_id"] == TWIN].iloc[0]
+
+
+def _assert_rows_against_twin(doc: str, other: pd.Series, rows) -> None:
+    """Each `| name | twin | other | difference | +- one more bed |` row is in doc: the interval
+    for one run on one more bed from the three replicate beds at 1 g, t(0.975, 2) sd
+    sqrt(1 + 1/3)."""
+    from scipy import stats
+
+    earth, plain = _replicates_at_1g()
+    assert other["bed_key"] == plain["bed_key"]
     t = stats.t.ppf(0.975, 2) * (1 + 1 / 3) ** 0.5
-    doc = (ROOT / "docs" / "release.md").read_text()
-    for name, col, scale, fmt in (
-        ("z_sink from release [cm]", "z_sink_m", 100, ".2f"),
-        ("z_sink below the local surface [cm]", "z_sink_surface_m", 100, ".2f"),
-        ("t_sink [s]", "t_sink_s", 1, ".3f"),
-        ("v_max [m/s]", "v_max_m_s", 1, ".3f"),
-        ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", 1, ".2f"),
-    ):
-        a, b = plain[col] * scale, loaded[col] * scale
+    for name, col, scale, fmt in rows:
+        a, b = plain[col] * scale, other[col] * scale
         half = t * earth[col].std() * scale
         dfmt = fmt.replace(".", "+.")
         row = f"| {name} | {a:{fmt}} | {b:{fmt}} | {b - a:{dfmt}} | +- {half:{fmt}} |"
         assert row in doc, row
+
+
+def test_the_sink_table_is_the_two_runs_against_the_replicates_spread():
+    """docs/release.md's table of the 1 g sink into each state: the twin against the
+    walls-loaded run, judged by the replicates' spread; the packing carry of the text."""
+    loaded = pd.read_csv(DATA / "results.csv").iloc[0]
+    assert loaded["run_id"] == "68ac7e0812d833b1"
+    doc = (ROOT / "docs" / "release.md").read_text()
+    _assert_rows_against_twin(
+        doc,
+        loaded,
+        (
+            ("z_sink from release [cm]", "z_sink_m", 100, ".2f"),
+            ("z_sink below the local surface [cm]", "z_sink_surface_m", 100, ".2f"),
+            ("t_sink [s]", "t_sink_s", 1, ".3f"),
+            ("v_max [m/s]", "v_max_m_s", 1, ".3f"),
+            ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", 1, ".2f"),
+        ),
+    )
+    _, plain = _replicates_at_1g()
     for name, col in (
         ("kappa, a(z) from 1 cm to 0.8 z_sink [N/m]", "refit.kappa_az_from_1cm_N_m"),
         ("kappa, energy form [N/m]", "kappa_energy_N_m"),
@@ -136,24 +156,16 @@ def test_the_sink_table_is_the_two_runs_against_the_replicates_spread():
 
 def test_the_surface_release_table_is_its_run_against_the_touching_release():
     """docs/release.md's table of the release at the surface (issue 28, item 6): its run in
-    docs/data/paper-full-surface-seed3 against the replicates' seed-3 1 g run, same bed."""
-    from scipy import stats
-
-    rep = pd.read_csv(ROOT / "docs/data/paper-full-replicates/results.csv")
-    earth = rep[(rep["g_eff_m_s2"] == 9.80665) & (rep["status"] == "ok")]
-    plain = earth[earth["run_id"] == "35082555fe27004a"].iloc[0]
+    docs/data/paper-full-surface-seed3 against the twin, same bed."""
     surf = pd.read_csv(ROOT / "docs/data/paper-full-surface-seed3/results.csv").iloc[0]
-    assert surf["bed_key"] == plain["bed_key"] and surf["release_offset_m"] == 0.0
-    t = stats.t.ppf(0.975, 2) * (1 + 1 / 3) ** 0.5
-    doc = (ROOT / "docs" / "release.md").read_text()
-    for name, a_col, b_col, scale, fmt in (
-        ("z_sink below the local surface [cm]", "z_sink_surface_m", "z_sink_surface_m", 100, ".2f"),
-        ("z_sink from release [cm]", "z_sink_m", "z_sink_m", 100, ".2f"),
-        ("v_max [m/s]", "v_max_m_s", "v_max_m_s", 1, ".3f"),
-        ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", "kappa_N_m", 1, ".2f"),
-    ):
-        a, b = plain[a_col] * scale, surf[b_col] * scale
-        half = t * earth[a_col].std() * scale
-        dfmt = fmt.replace(".", "+.")
-        row = f"| {name} | {a:{fmt}} | {b:{fmt}} | {b - a:{dfmt}} | +- {half:{fmt}} |"
-        assert row in doc, row
+    assert surf["release_offset_m"] == 0.0
+    _assert_rows_against_twin(
+        (ROOT / "docs" / "release.md").read_text(),
+        surf,
+        (
+            ("z_sink below the local surface [cm]", "z_sink_surface_m", 100, ".2f"),
+            ("z_sink from release [cm]", "z_sink_m", 100, ".2f"),
+            ("v_max [m/s]", "v_max_m_s", 1, ".3f"),
+            ("kappa, a(z), lambda = 0.15 m [N/m]", "kappa_N_m", 1, ".2f"),
+        ),
+    )
